@@ -1,0 +1,20 @@
+"""The one exception type the engine raises for bad input.
+
+Every message is one sentence that names the limb, shape or field (and the
+file, when there is one) and what is wrong with it; see SPEC.md, "Errors".
+"""
+
+from __future__ import annotations
+
+
+class ModelError(ValueError):
+    """Bad input to the model: an assembly, a shape, a chain or a request."""
+
+    def __init__(self, message: str, *, source: str | None = None) -> None:
+        self.message = message
+        self.source = source
+        super().__init__(f"{source}: {message}" if source else message)
+
+    def with_source(self, source: str) -> ModelError:
+        """The same error, naming the file it came from."""
+        return ModelError(self.message, source=source)

@@ -1,0 +1,244 @@
+"""Posing an assembly: the attach transform A, the joint transform J and
+``T_limb = T_parent · J · A`` (SPEC.md, "How a limb is placed").
+
+Everything is computed from the joint values every time, so nothing drifts
+however long the sliders are dragged. The tree is composed by pointer
+doubling: each pass multiplies every limb's transform by its current
+ancestor's, so a tree of depth D takes ceil(log2 D) vectorised passes instead
+of one Python step per limb. The batched form poses ``N`` joint-value sets
+at once and works in chunks to bound its memory.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass
+import weakref
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from app.errors import ModelError
+from app.model import Assembly
+from app.tolerances import TOL
+from app.transforms import Array, rotation_about_axis, transform_from
+
+_REVOLUTE, _PRISMATIC = 0, 1
+
+
+def attach_rotation(u: ArrayLike, v: ArrayLike) -> Array:
+    """The smallest rotation taking unit ``u`` onto unit ``v`` (SPEC.md, step 1).
+
+    About ``u × v`` by the angle with cosine ``u·v`` and sine ``|u × v|``; the
+    identity when parallel; when opposite, half a turn about ``unit(u × e)``
+    with ``e`` the coordinate axis of u's smallest component (first on a tie).
+    """
+    u = np.asarray(u, dtype=np.float64)
+    v = np.asarray(v, dtype=np.float64)
+    axis = np.cross(u, v)
+    s = np.linalg.norm(axis)
+    c = float(np.dot(u, v))
+    if s <= TOL.parallel:
+        if c > 0:
+            return np.eye(3)
+        e = np.eye(3)[int(np.argmin(np.abs(u)))]
+        axis = np.cross(u, e)
+        return rotation_about_axis(axis / np.linalg.norm(axis), np.pi)
+    return rotation_about_axis(axis / s, np.arctan2(s, c))
+
+
+def attach_transform(p0: ArrayLike, p1: ArrayLike, q0: ArrayLike, q1: ArrayLike) -> Array:
+    """A: turns the limb so Q0→Q1 lines up with P0→P1, then moves Q0 onto P0. (4, 4)."""
+    p0, p1, q0, q1 = (np.asarray(x, dtype=np.float64) for x in (p0, p1, q0, q1))
+    u = (q1 - q0) / np.linalg.norm(q1 - q0)
+    v = (p1 - p0) / np.linalg.norm(p1 - p0)
+    R = attach_rotation(u, v)
+    return transform_from(R, p0 - R @ q0)
+
+
+@dataclass(frozen=True, eq=False)
+class Compiled:
+    """What posing needs of an assembly, precomputed once per (immutable) assembly.
+
+    attach : (L, 4, 4) A for each limb (a root's own transform)
+    hinge_point, hinge_dir : (J, 3) P0 and unit v of each joint, parent coordinates
+    joint_limb : (J,) limb of each joint; kind : (J,) 0 revolute, 1 prismatic
+    datum : (J,); parent : (L,) -1 for roots
+    point_owner : (P,) limb of each shape point; local_points : (P, 3); offsets : (L + 1,)
+    """
+
+    attach: Array
+    hinge_point: Array
+    hinge_dir: Array
+    joint_limb: NDArray[np.int64]
+    kind: NDArray[np.int64]
+    datum: Array
+    parent: NDArray[np.int64]
+    point_owner: NDArray[np.int64]
+    local_points: Array
+    offsets: NDArray[np.int64]
+
+
+_CACHE: weakref.WeakKeyDictionary[Assembly, Compiled] = weakref.WeakKeyDictionary()
+
+
+def _compiled(assembly: Assembly) -> Compiled:
+    # Keyed on the (immutable) assembly object itself; dropped with it.
+    found = _CACHE.get(assembly)
+    if found is None:
+        found = _CACHE[assembly] = _compile(assembly)
+    return found
+
+
+def _compile(assembly: Assembly) -> Compiled:
+    L = len(assembly.limbs)
+    attach = np.tile(np.eye(4), (L, 1, 1))
+    hinge = np.zeros((L, 2, 3))
+    for i, limb in enumerate(assembly.limbs):
+        if limb.parent is None:
+            if limb.transform is not None:
+                attach[i] = np.asarray(limb.transform, dtype=np.float64)
+            continue
+        P = assembly.shapes[assembly.limb(limb.parent).shape].points[list(limb.parent_points)]
+        Q = assembly.shapes[limb.shape].points[list(limb.points)]
+        attach[i] = attach_transform(P[0], P[1], Q[0], Q[1])
+        hinge[i] = P[0], (P[1] - P[0]) / np.linalg.norm(P[1] - P[0])
+    joints = assembly.joint_index
+    kinds = np.array(
+        [_PRISMATIC if assembly.limbs[i].joint == "prismatic" else _REVOLUTE for i in joints],
+        dtype=np.int64,
+    )
+    datum = np.array([assembly.limbs[i].datum for i in joints], dtype=np.float64)
+    shape_points = [assembly.shapes[limb.shape].points for limb in assembly.limbs]
+    counts = np.array([len(p) for p in shape_points], dtype=np.int64)
+    return Compiled(
+        attach=attach,
+        hinge_point=hinge[joints, 0],
+        hinge_dir=hinge[joints, 1],
+        joint_limb=joints,
+        kind=kinds,
+        datum=datum,
+        parent=assembly.parent_index,
+        point_owner=np.repeat(np.arange(L), counts),
+        local_points=np.concatenate(shape_points) if L else np.zeros((0, 3)),
+        offsets=np.concatenate([[0], np.cumsum(counts)]),
+    )
+
+
+def compiled(assembly: Assembly) -> Compiled:
+    """The precomputed posing data of ``assembly`` (cached for its lifetime)."""
+    return _compiled(assembly)
+
+
+def joint_transforms(c: Compiled, d: Array) -> Array:
+    """J for every joint: ``d`` (..., J) joint moves (value - datum) -> (..., J, 4, 4)."""
+    R = rotation_about_axis(c.hinge_dir, np.where(c.kind == _REVOLUTE, d, 0.0))
+    shift = np.where((c.kind == _PRISMATIC)[:, None], d[..., None] * c.hinge_dir, 0.0)
+    p0 = c.hinge_point
+    return transform_from(R, p0 - np.einsum("...ij,...j->...i", R, p0) + shift)
+
+
+def compose_tree(local: Array, parent: NDArray[np.int64]) -> Array:
+    """World transforms from local ones: ``T_i = T_parent(i) · local_i``.
+
+    local : (..., L, 4, 4); parent : (L,) with -1 for roots. Pointer doubling:
+    ceil(log2(depth)) passes, each vectorised over limbs and batch.
+    """
+    M = np.array(local, dtype=np.float64, copy=True)
+    anc = parent.copy()
+    active = np.flatnonzero(anc >= 0)
+    while active.size:
+        M[..., active, :, :] = M[..., anc[active], :, :] @ M[..., active, :, :]
+        anc[active] = anc[anc[active]]
+        active = active[anc[active] >= 0]
+    return M
+
+
+def _check_q(assembly: Assembly, q: Array) -> Array:
+    J = len(assembly.joint_names)
+    if q.shape[-1:] != (J,):
+        raise ModelError(f"expected {J} joint values per set ({', '.join(assembly.joint_names)}), "
+                         f"got shape {q.shape}")
+    if not np.all(np.isfinite(q)):
+        raise ModelError("joint values must be finite numbers")
+    return q
+
+
+def _pose_q(assembly: Assembly, q: Array) -> Array:
+    c = _compiled(assembly)
+    local = np.broadcast_to(c.attach, q.shape[:-1] + c.attach.shape).copy()
+    if len(c.joint_limb):
+        local[..., c.joint_limb, :, :] = joint_transforms(c, q - c.datum) @ c.attach[c.joint_limb]
+    return compose_tree(local, c.parent)
+
+
+def limb_transforms(assembly: Assembly, q: ArrayLike | None = None) -> Array:
+    """World transform of every limb, in file order: (L, 4, 4).
+
+    q : (J,) joint values in ``assembly.joint_names`` order; default the
+    assembly's own values.
+    """
+    q = assembly.joint_values() if q is None else np.asarray(q, dtype=np.float64)
+    return _pose_q(assembly, _check_q(assembly, q))
+
+
+DEFAULT_CHUNK_BYTES = 256 * 2**20
+
+
+def iter_pose_batch(
+    assembly: Assembly, q: ArrayLike, *, chunk_bytes: int = DEFAULT_CHUNK_BYTES
+) -> Iterator[tuple[slice, Array]]:
+    """Pose many joint-value sets, a chunk at a time: yields ``(rows, (n, L, 4, 4))``.
+
+    q : (N, J). Each chunk's working memory stays near ``chunk_bytes``.
+    """
+    q = _check_q(assembly, np.atleast_2d(np.asarray(q, dtype=np.float64)))
+    per_set = max(1, len(assembly.limbs)) * 16 * 8 * 3  # local, world and a temporary
+    step = max(1, chunk_bytes // per_set)
+    for start in range(0, len(q), step):
+        rows = slice(start, min(start + step, len(q)))
+        yield rows, _pose_q(assembly, q[rows])
+
+
+def pose_batch(
+    assembly: Assembly, q: ArrayLike, *, chunk_bytes: int = DEFAULT_CHUNK_BYTES
+) -> Array:
+    """World transforms for every set of joint values: q (N, J) -> (N, L, 4, 4).
+
+    Computed in chunks of about ``chunk_bytes`` into one output array; use
+    :func:`iter_pose_batch` when even the output would not fit.
+    """
+    q = np.atleast_2d(np.asarray(q, dtype=np.float64))
+    out = np.empty((len(q), len(assembly.limbs), 4, 4))
+    for rows, chunk in iter_pose_batch(assembly, q, chunk_bytes=chunk_bytes):
+        out[rows] = chunk
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class Pose:
+    """A solved pose: limb transforms (L, 4, 4) and all world points (P, 3).
+
+    ``points_of(i)`` is limb i's slice of ``points``, in its shape's point order.
+    """
+
+    assembly: Assembly
+    transforms: Array
+    points: Array
+
+    def points_of(self, limb: int) -> Array:
+        o = _compiled(self.assembly).offsets
+        return self.points[o[limb] : o[limb + 1]]
+
+
+def world_points(assembly: Assembly, transforms: Array) -> Array:
+    """Every shape point in world coordinates, one vectorised transform: (..., P, 3)."""
+    c = _compiled(assembly)
+    T = transforms[..., c.point_owner, :, :]
+    return np.einsum("...pij,pj->...pi", T[..., :3, :3], c.local_points) + T[..., :3, 3]
+
+
+def solve(assembly: Assembly, q: ArrayLike | None = None) -> Pose:
+    """Pose ``assembly`` at ``q`` (default its own values): transforms and world points."""
+    T = limb_transforms(assembly, q)
+    return Pose(assembly, T, world_points(assembly, T))
