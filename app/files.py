@@ -27,8 +27,16 @@ PARTS_DIR = Path(os.environ.get("ROBOT_BUILDER_PARTS", ROOT / "parts"))
 ROBOTS_DIR = Path(os.environ.get("ROBOT_BUILDER_ROBOTS", ROOT / "robots"))
 
 _LIMB_KEYS = {
-    "name", "shape", "parent", "parent_points", "points", "joint",
-    "value", "datum", "limits", "transform",
+    "name",
+    "shape",
+    "parent",
+    "parent_points",
+    "points",
+    "joint",
+    "value",
+    "datum",
+    "limits",
+    "transform",
 }
 _TOP_KEYS = {"format", "version", "name", "shapes", "limbs"}
 _SHAPE_KEYS = {"points", "lines", "color"}

@@ -239,7 +239,9 @@ class Assembly:
             if lo > hi:
                 raise ModelError(f"{where}: limits [{lo}, {hi}] have the lower above the upper")
             if not lo - TOL.limit <= limb.value <= hi + TOL.limit:
-                raise ModelError(f"{where}: value {limb.value:g} is outside its limits [{lo:g}, {hi:g}]")
+                raise ModelError(
+                    f"{where}: value {limb.value:g} is outside its limits [{lo:g}, {hi:g}]"
+                )
         if limb.parent is None:
             if limb.transform is not None:
                 check_transform(limb.transform, f"{where}: transform")

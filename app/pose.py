@@ -11,9 +11,9 @@ at once and works in chunks to bound its memory.
 
 from __future__ import annotations
 
+import weakref
 from collections.abc import Iterator
 from dataclasses import dataclass
-import weakref
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -157,8 +157,10 @@ def compose_tree(local: Array, parent: NDArray[np.int64]) -> Array:
 def _check_q(assembly: Assembly, q: Array) -> Array:
     J = len(assembly.joint_names)
     if q.shape[-1:] != (J,):
-        raise ModelError(f"expected {J} joint values per set ({', '.join(assembly.joint_names)}), "
-                         f"got shape {q.shape}")
+        raise ModelError(
+            f"expected {J} joint values per set ({', '.join(assembly.joint_names)}), "
+            f"got shape {q.shape}"
+        )
     if not np.all(np.isfinite(q)):
         raise ModelError("joint values must be finite numbers")
     return q
