@@ -15,6 +15,7 @@ import tempfile
 from collections.abc import Mapping
 from pathlib import Path
 
+from app.drive import Drive
 from app.errors import ModelError
 from app.model import Assembly, Limb, Shape
 
@@ -37,8 +38,9 @@ _LIMB_KEYS = {
     "datum",
     "limits",
     "transform",
+    "drive",
 }
-_TOP_KEYS = {"format", "version", "name", "shapes", "limbs"}
+_TOP_KEYS = {"format", "version", "name", "shapes", "limbs", "keyframes"}
 _SHAPE_KEYS = {"points", "lines", "color"}
 _SAFE_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.\- ]{0,99}$")
 
@@ -93,6 +95,7 @@ def limb_from_dict(data: object, position: int) -> Limb:
         if not isinstance(transform, list | tuple):
             raise ModelError(f"{where}: transform must be a 4x4 list of numbers")
         transform = tuple(tuple(row) if isinstance(row, list | tuple) else row for row in transform)
+    drive = data.get("drive")
     return Limb(
         name=name,
         shape=shape,
@@ -104,6 +107,7 @@ def limb_from_dict(data: object, position: int) -> Limb:
         datum=data.get("datum", 0.0),
         limits=limits,
         transform=transform,
+        drive=None if drive is None else Drive.from_dict(drive, f"{where}: drive"),
     )
 
 
@@ -138,7 +142,12 @@ def assembly_from_dict(data: object, *, library: Path | None = PARTS_DIR) -> Ass
             found = library / f"{limb.shape}.json"
             if _SAFE_NAME.match(limb.shape) and found.is_file():
                 shapes[limb.shape] = load_shape(found)
-    return Assembly.create(name, shapes, limbs)
+    keyframes = data.get("keyframes", {})
+    if not isinstance(keyframes, Mapping) or not all(
+        isinstance(v, Mapping) for v in keyframes.values()
+    ):
+        raise ModelError('keyframes must be an object of named poses {"name": {"limb": value}}')
+    return Assembly.create(name, shapes, limbs, keyframes=keyframes)
 
 
 def limb_to_dict(limb: Limb) -> dict:
@@ -156,19 +165,24 @@ def limb_to_dict(limb: Limb) -> dict:
         out["limits"] = list(limb.limits)
     if limb.transform is not None:
         out["transform"] = [list(map(float, row)) for row in limb.transform]
+    if limb.drive is not None:
+        out["drive"] = limb.drive.to_dict()
     return out
 
 
 def assembly_to_dict(assembly: Assembly) -> dict:
     """The self-contained JSON object: every shape used is embedded."""
     used = dict.fromkeys(limb.shape for limb in assembly.limbs)
-    return {
+    out = {
         "format": FORMAT,
         "version": VERSION,
         "name": assembly.name,
         "shapes": {k: assembly.shapes[k].to_dict() for k in used},
         "limbs": [limb_to_dict(limb) for limb in assembly.limbs],
     }
+    if assembly.keyframes:
+        out["keyframes"] = {k: dict(v) for k, v in assembly.keyframes.items()}
+    return out
 
 
 # -- files -------------------------------------------------------------------

@@ -19,6 +19,7 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import NDArray
 
+from app.drive import Drive
 from app.errors import ModelError
 from app.tolerances import TOL
 from app.transforms import check_transform
@@ -104,6 +105,7 @@ class Limb:
     datum: float = 0.0
     limits: tuple[float, float] | None = None
     transform: tuple[tuple[float, ...], ...] | None = None
+    drive: Drive | None = None
 
     @property
     def movable(self) -> bool:
@@ -116,13 +118,15 @@ class Assembly:
     """A robot: named shapes and a tree of limbs, validated on construction.
 
     Build with :meth:`create`; limbs keep file order, ``order`` lists their
-    indices parents first.
+    indices parents first. ``keyframes`` are named poses, each a mapping of
+    limb name -> joint value (joints it leaves out keep their ``value``).
     """
 
     name: str
     shapes: Mapping[str, Shape]
     limbs: tuple[Limb, ...]
     meta: Mapping[str, object] = field(default_factory=dict)
+    keyframes: Mapping[str, Mapping[str, float]] = field(default_factory=dict)
 
     @classmethod
     def create(
@@ -131,8 +135,11 @@ class Assembly:
         shapes: Mapping[str, Shape],
         limbs: Iterable[Limb],
         meta: Mapping[str, object] | None = None,
+        keyframes: Mapping[str, Mapping[str, float]] | None = None,
     ) -> Assembly:
-        assembly = cls(str(name), dict(shapes), tuple(limbs), dict(meta or {}))
+        frames = {str(k): dict(v) if isinstance(v, Mapping) else v
+                  for k, v in (keyframes or {}).items()}
+        assembly = cls(str(name), dict(shapes), tuple(limbs), dict(meta or {}), frames)
         assembly._validate()
         return assembly
 
@@ -201,13 +208,27 @@ class Assembly:
         return self.with_values(dict(zip(self.joint_names, q, strict=True)))
 
     def with_limbs(self, limbs: Iterable[Limb]) -> Assembly:
-        return Assembly.create(self.name, self.shapes, limbs, self.meta)
+        return Assembly.create(self.name, self.shapes, limbs, self.meta, self.keyframes)
 
     def with_shapes(self, shapes: Mapping[str, Shape]) -> Assembly:
-        return Assembly.create(self.name, shapes, self.limbs, self.meta)
+        return Assembly.create(self.name, shapes, self.limbs, self.meta, self.keyframes)
 
     def renamed(self, name: str) -> Assembly:
-        return Assembly.create(name, self.shapes, self.limbs, self.meta)
+        return Assembly.create(name, self.shapes, self.limbs, self.meta, self.keyframes)
+
+    def with_keyframes(self, keyframes: Mapping[str, Mapping[str, float]]) -> Assembly:
+        """The same robot with these named poses (all of them, replacing the old)."""
+        return Assembly.create(self.name, self.shapes, self.limbs, self.meta, keyframes)
+
+    def keyframe(self, name: str) -> NDArray[np.float64]:
+        """(J,) float: the joint vector of keyframe ``name``, in :attr:`joint_names` order."""
+        if name not in self.keyframes:
+            known = ", ".join(sorted(self.keyframes)) or "none"
+            raise ModelError(f"there is no keyframe '{name}' (keyframes: {known})")
+        q = self.joint_values()
+        for limb, value in self.keyframes[name].items():
+            q[self.joint_names.index(limb)] = value
+        return q
 
     # -- validation ----------------------------------------------------------
     def _validate(self) -> None:
@@ -223,6 +244,27 @@ class Assembly:
         for limb in self.limbs:
             self._validate_limb(limb)
         self._check_acyclic()
+        self._validate_keyframes()
+
+    def _validate_keyframes(self) -> None:
+        for name, values in self.keyframes.items():
+            where = f"keyframe '{name}'"
+            if not name.strip():
+                raise ModelError("every keyframe needs a non-empty name")
+            if not isinstance(values, Mapping):
+                raise ModelError(f"{where} must map limb names to joint values")
+            for limb_name, value in values.items():
+                limb = self.limb(limb_name) if limb_name in self.index else None
+                if limb is None or not limb.movable:
+                    raise ModelError(f"{where}: '{limb_name}' is not a movable limb")
+                x = _number(value, f"{where}: limb '{limb_name}'")
+                if limb.limits is not None and not (
+                    limb.limits[0] - TOL.limit <= x <= limb.limits[1] + TOL.limit
+                ):
+                    raise ModelError(
+                        f"{where}: limb '{limb_name}' value {x:g} is outside its limits "
+                        f"[{limb.limits[0]:g}, {limb.limits[1]:g}]"
+                    )
 
     def _validate_limb(self, limb: Limb) -> None:
         where = f"limb '{limb.name}'"
@@ -241,6 +283,17 @@ class Assembly:
             if not lo - TOL.limit <= limb.value <= hi + TOL.limit:
                 raise ModelError(
                     f"{where}: value {limb.value:g} is outside its limits [{lo:g}, {hi:g}]"
+                )
+        if limb.drive is not None:
+            if not isinstance(limb.drive, Drive):
+                raise ModelError(f"{where}: drive must be a Drive")
+            if not limb.movable:
+                raise ModelError(f"{where}: drive is only for a revolute or prismatic joint")
+            if limb.drive.rotary != (limb.joint == "revolute"):
+                need = "a gear" if limb.joint == "revolute" else "a pulley, rack or screw"
+                raise ModelError(
+                    f"{where}: drive mechanism '{limb.drive.mechanism}' does not suit a "
+                    f"{limb.joint} joint (use {need})"
                 )
         if limb.parent is None:
             if limb.transform is not None:
