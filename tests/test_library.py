@@ -16,6 +16,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from app.chain import load_chain
 from app.files import FORMAT, PARTS_DIR, ROBOTS_DIR, load_assembly, load_shape
 from app.model import Assembly
 from app.pose import solve
@@ -330,3 +331,16 @@ def test_gantry_tool_point_is_the_slide_values_plus_the_home_offset():
     # home: x 0.1 + 0.1 quill offset, y 0.1, z rail 0.6 + 0.03 - 0.35 quill - 0.12 tool
     assert_close(tips[0], [0.2, 0.1, 0.16])
     assert_close(tips[1] - tips[0], [0.8, 0.6, -0.15])
+
+
+def test_puma_matches_the_shipped_book_chain():
+    """robots/puma_book.chain.json (the book's chain, entered as printed) and the
+    assembly agree on the tool transform and on the joint limits."""
+    chain = load_chain(ROBOTS_DIR / "puma_book.chain.json")
+    assert chain.joint_names == PUMA.joint_names
+    assert_close(chain.limits, PUMA.joint_limits())
+    q = np.random.default_rng(7).uniform(*PUMA.joint_limits().T, size=(20, 6))
+    gripper = PUMA.index["gripper"]
+    for row in q:
+        T = solve(PUMA, row).transforms[gripper] @ _move(x=TOOL)
+        assert_close(chain.forward(row), T)
