@@ -1,0 +1,254 @@
+"""Tools, the geometric Jacobian and how well an arm can move (book 9.4).
+
+A *tool* is a limb of an assembly and a point on it (its shape coordinates);
+the tool frame is the limb's world transform moved to that point, so its
+orientation is the limb's. A chain's own tool is its end frame (with the
+chain's ``tool`` transform).
+
+The Jacobian is the geometric one, in the world (base) frame: ``(6, J)`` with
+rows ``vx vy vz wx wy wz``, a revolute column ``[c × (p_tool − p); c]`` for the
+world hinge axis c through p, a prismatic column ``[c; 0]``; joints that do
+not carry the tool have zero columns. :class:`Kinematics` gives forward
+kinematics and Jacobians of one or several tools, batched over N
+configurations; it is what inverse kinematics and the workspace use.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from app.chain import Chain, chain_to_assembly, forward
+from app.errors import ModelError
+from app.model import Assembly
+from app.pose import compiled, pose_batch
+from app.transforms import Array
+
+#: A Jacobian whose condition number exceeds this is flagged as near a singularity.
+SINGULAR_CONDITION = 1e4
+
+
+@dataclass(frozen=True)
+class Tool:
+    """A limb (default: the last limb in file order) and a point index on its
+    shape (default: the shape's last point)."""
+
+    limb: str | None = None
+    point: int | None = None
+
+    def resolve(self, assembly: Assembly) -> tuple[int, Array]:
+        """(limb position, (3,) point in the limb's shape coordinates)."""
+        name = assembly.limbs[-1].name if self.limb is None else self.limb
+        i = assembly.index.get(name)
+        if i is None:
+            raise ModelError(f"tool: there is no limb '{name}'")
+        points = assembly.shapes[assembly.limbs[i].shape].points
+        k = len(points) - 1 if self.point is None else self.point
+        if not 0 <= k < len(points):
+            raise ModelError(
+                f"tool: point {k} is out of range for limb '{name}' ({len(points)} points)"
+            )
+        return i, points[k]
+
+    def label(self, assembly: Assembly) -> str:
+        i, _ = self.resolve(assembly)
+        points = assembly.shapes[assembly.limbs[i].shape].points
+        k = len(points) - 1 if self.point is None else self.point
+        return f"{assembly.limbs[i].name}:{k}"
+
+
+_TOOL = re.compile(r"^(.*?)(?::(-?\d+))?$")
+
+
+def parse_tool(text: str) -> Tool:
+    """``LIMB`` or ``LIMB:POINT`` (POINT a 0-based index into the limb's shape)."""
+    m = _TOOL.match(text.strip())
+    if not m or not m.group(1):
+        raise ModelError(f"tool {text!r} must be written LIMB or LIMB:POINT")
+    return Tool(m.group(1), None if m.group(2) is None else int(m.group(2)))
+
+
+ToolSpec = Tool | str | None
+
+
+def _as_tool(spec: ToolSpec) -> Tool:
+    if spec is None:
+        return Tool()
+    return parse_tool(spec) if isinstance(spec, str) else spec
+
+
+def geometric_jacobian(
+    axes: Array, points: Array, prismatic: NDArray[np.bool_], tool_point: Array
+) -> Array:
+    """Columns from world joint axes.
+
+    axes, points : (N, J, 3) unit hinge axis c and a point p on it
+    prismatic : (J,) bool; tool_point : (N, 3)
+    returns (N, 6, J): revolute ``[c × (p_tool − p); c]``, prismatic ``[c; 0]``.
+    """
+    arm = tool_point[:, None, :] - points
+    linear = np.where(prismatic[:, None], axes, np.cross(axes, arm))
+    angular = np.where(prismatic[:, None], 0.0, axes)
+    return np.concatenate([linear, angular], axis=-1).transpose(0, 2, 1)
+
+
+@dataclass(frozen=True, eq=False)
+class Kinematics:
+    """Forward kinematics and Jacobians of K tools of a chain or an assembly.
+
+    joint_names : the joint vector q (the chain's variables, or
+    ``Assembly.joint_names``); prismatic : (J,) bool; limits : (J, 2), +-inf
+    where there are none; tools : K labels (``LIMB:POINT``, or ``"end"`` for a
+    chain's own tool).
+    """
+
+    model: Chain | Assembly
+    joint_names: tuple[str, ...]
+    prismatic: NDArray[np.bool_]
+    limits: Array
+    tools: tuple[str, ...]
+    _limbs: NDArray[np.int64] | None = None  # (K,) tool limbs (assemblies)
+    _points: Array | None = None  # (K, 3) tool points, limb coordinates
+    _carries: NDArray[np.bool_] | None = None  # (K, J) joint j moves tool k
+
+    @property
+    def dof(self) -> int:
+        return len(self.joint_names)
+
+    def check_q(self, q: ArrayLike) -> Array:
+        q = np.asarray(q, dtype=np.float64)
+        if q.shape[-1:] != (self.dof,) or q.ndim > 2:
+            raise ModelError(
+                f"expected {self.dof} joint values ({', '.join(self.joint_names)}), "
+                f"got shape {q.shape}"
+            )
+        if not np.all(np.isfinite(q)):
+            raise ModelError("joint values must be finite numbers")
+        return q
+
+    def forward(self, q: ArrayLike) -> Array:
+        """Tool frames in the world: q (N, J) -> (N, K, 4, 4)."""
+        q = np.atleast_2d(self.check_q(q))
+        if isinstance(self.model, Chain):
+            return forward(self.model, q)[0][:, None]
+        return self._tool_frames(pose_batch(self.model, q))
+
+    def _tool_frames(self, limbs: Array) -> Array:
+        T = limbs[:, self._limbs].copy()
+        T[..., :3, 3] += np.einsum("nkij,kj->nki", T[..., :3, :3], self._points)
+        return T
+
+    def forward_jacobian(self, q: ArrayLike) -> tuple[Array, Array]:
+        """Tool frames (N, K, 4, 4) and their Jacobians (N, K, 6, J) at q (N, J)."""
+        q = np.atleast_2d(self.check_q(q))
+        if isinstance(self.model, Chain):
+            T, axes, points = forward(self.model, q, with_axes=True)
+            return T[:, None], geometric_jacobian(axes, points, self.prismatic, T[:, :3, 3])[
+                :, None
+            ]
+        c = compiled(self.model)
+        limbs = pose_batch(self.model, q)
+        T = self._tool_frames(limbs)
+        # World hinge: P0 and v are in the parent's shape coordinates.
+        Tp = limbs[:, c.parent[c.joint_limb]]
+        axes = np.einsum("njab,jb->nja", Tp[..., :3, :3], c.hinge_dir)
+        points = np.einsum("njab,jb->nja", Tp[..., :3, :3], c.hinge_point) + Tp[..., :3, 3]
+        jac = np.stack(
+            [
+                geometric_jacobian(axes, points, self.prismatic, T[:, k, :3, 3]) * carries
+                for k, carries in enumerate(self._carries)
+            ],
+            axis=1,
+        )
+        return T, jac
+
+
+def kinematics(model: Chain | Assembly, tools: ToolSpec | Sequence[ToolSpec] = None) -> Kinematics:
+    """The :class:`Kinematics` of a chain's end (``tools`` None) or of tools on
+    an assembly (a chain given tools is opened as its assembly first)."""
+    if isinstance(model, Chain):
+        if tools is None:
+            return Kinematics(model, model.joint_names, model.prismatic, model.limits, ("end",))
+        model = chain_to_assembly(model)
+    if not isinstance(model, Assembly):
+        raise ModelError("kinematics needs a chain or an assembly")
+    specs = [tools] if tools is None or isinstance(tools, Tool | str) else list(tools)
+    if not specs:
+        raise ModelError("give at least one tool")
+    resolved = [_as_tool(s) for s in specs]
+    found = [t.resolve(model) for t in resolved]
+    c = compiled(model)
+    carries = np.zeros((len(found), len(c.joint_limb)), dtype=bool)
+    for k, (limb, _) in enumerate(found):
+        i = limb
+        while i >= 0:
+            carries[k] |= c.joint_limb == i
+            i = c.parent[i]
+    return Kinematics(
+        model=model,
+        joint_names=model.joint_names,
+        prismatic=c.kind == 1,
+        limits=model.joint_limits(),
+        tools=tuple(t.label(model) for t in resolved),
+        _limbs=np.array([f[0] for f in found], dtype=np.int64),
+        _points=np.array([f[1] for f in found], dtype=np.float64).reshape(-1, 3),
+        _carries=carries,
+    )
+
+
+def jacobian(model: Chain | Assembly, q: ArrayLike, tool: ToolSpec = None) -> Array:
+    """The geometric Jacobian of one tool: q (J,) -> (6, J), or (N, J) -> (N, 6, J)."""
+    kin = kinematics(model, tool)
+    q = kin.check_q(q)
+    jac = kin.forward_jacobian(q)[1][:, 0]
+    return jac[0] if q.ndim == 1 else jac
+
+
+@dataclass(frozen=True)
+class Dexterity:
+    """How well the tool can move at a configuration (arrays of shape (...)).
+
+    manipulability : Yoshikawa's sqrt(det(J J^T)) (the product of the singular
+    values when J has fewer columns than rows); condition : largest over
+    smallest singular value (inf at a singularity); singular : condition above
+    the threshold.
+    """
+
+    manipulability: Array
+    condition: Array
+    singular: NDArray[np.bool_]
+
+
+def dexterity_of(jac: ArrayLike, *, threshold: float = SINGULAR_CONDITION) -> Dexterity:
+    """Measures of Jacobians (..., m, J)."""
+    s = np.linalg.svd(np.asarray(jac, dtype=np.float64), compute_uv=False)
+    with np.errstate(divide="ignore"):
+        condition = np.where(s[..., -1] > 0, s[..., 0] / s[..., -1], np.inf)
+    return Dexterity(np.prod(s, axis=-1), condition, condition > threshold)
+
+
+def dexterity(
+    model: Chain | Assembly,
+    q: ArrayLike,
+    tool: ToolSpec = None,
+    *,
+    position_only: bool = False,
+    threshold: float = SINGULAR_CONDITION,
+) -> Dexterity:
+    """Manipulability, condition number and singularity flag at q (J,) or (N, J).
+
+    ``position_only`` uses the three linear rows (the tool point alone).
+    """
+    jac = jacobian(model, q, tool)
+    return dexterity_of(jac[..., :3, :] if position_only else jac, threshold=threshold)
+
+
+def manipulability(
+    model: Chain | Assembly, q: ArrayLike, tool: ToolSpec = None, *, position_only: bool = False
+) -> Array:
+    """Yoshikawa's manipulability sqrt(det(J J^T)) at q (J,) -> () or (N, J) -> (N,)."""
+    return dexterity(model, q, tool, position_only=position_only).manipulability
