@@ -11,10 +11,10 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from app.cli import engine
+from app.cli import engine, serve
 from app.errors import ModelError
 
-COMMAND_MODULES = [engine]
+COMMAND_MODULES = [engine, serve]
 
 
 def build_parser() -> argparse.ArgumentParser:

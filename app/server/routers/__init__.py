@@ -1,0 +1,1 @@
+"""One APIRouter per concern; app.server.main includes them all."""

@@ -1,0 +1,106 @@
+"""What the page draws: the posed robot as plain JSON, one message per change.
+
+A *geometry* message part (sent when the structure changes) lists each
+limb's colour, its slice of the point array and every line as a pair of
+global point indices; a *pose* part (sent on every change) carries the
+world points ``(P, 3)`` flattened, in limb file order and each limb's
+shape-point order (app.pose.world_points). The page projects them itself
+with the conventions of docs/conventions.md ("Projections").
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from app.files import assembly_to_dict
+from app.model import Assembly
+from app.pose import compiled, limb_transforms, world_points
+from app.render import PALETTE
+from app.server.state import Change
+
+
+def assembly_json(assembly: Assembly) -> dict:
+    """The assembly's file form, with every shape the session holds (used or not)."""
+    return {
+        **assembly_to_dict(assembly),
+        "shapes": {k: shape.to_dict() for k, shape in assembly.shapes.items()},
+    }
+
+
+def limb_colors(assembly: Assembly) -> list[str]:
+    """Each limb's colour: its shape's, or the renderer's palette by position."""
+    return [
+        assembly.shapes[limb.shape].color or PALETTE[i % len(PALETTE)]
+        for i, limb in enumerate(assembly.limbs)
+    ]
+
+
+def geometry(assembly: Assembly) -> dict:
+    """Limb names, colours, point offsets (L + 1,) and lines (K, 2) of global point indices."""
+    c = compiled(assembly)
+    lines = [
+        assembly.shapes[limb.shape].lines + c.offsets[i] for i, limb in enumerate(assembly.limbs)
+    ]
+    joined = np.concatenate(lines) if lines else np.zeros((0, 2), dtype=np.int64)
+    return {
+        "limbs": [limb.name for limb in assembly.limbs],
+        "colors": limb_colors(assembly),
+        "offsets": c.offsets.tolist(),
+        "lines": joined.tolist(),
+        "joints": joint_ranges(assembly),
+    }
+
+
+def posed_points(change: Change) -> np.ndarray:
+    """World points (P, 3) of the changed assembly, posed through its layout's cached data."""
+    layout = change.layout
+    T = limb_transforms(layout, change.assembly.joint_values())
+    return world_points(layout, T)
+
+
+def message(change: Change, *, full: bool) -> str:
+    """The JSON text of one live message; ``full`` adds the assembly and its geometry."""
+    a = change.assembly
+    out: dict = {
+        "type": "state",
+        "revision": change.revision,
+        "structure": change.structure,
+        "origin": change.origin,
+        "file": change.file,
+        "dirty": change.dirty,
+        "can_undo": change.can_undo,
+        "can_redo": change.can_redo,
+        "values": dict(zip(a.joint_names, a.joint_values().tolist(), strict=True)),
+        "points": np.round(posed_points(change), 6).ravel().tolist(),
+    }
+    if full:
+        out["assembly"] = assembly_json(a)
+        out["geometry"] = geometry(a)
+    return json.dumps(out, separators=(",", ":"))
+
+
+#: Slider range of a joint without limits: a full turn, or a metre each way.
+FREE_RANGE = {"revolute": np.pi, "prismatic": 1.0}
+
+
+def joint_ranges(assembly: Assembly) -> list[dict]:
+    """Each movable joint's slider: name, kind, value and range (radians or metres).
+
+    The range is the joint's limits, or FREE_RANGE each way, widened to hold
+    the current value; the page and viser's GUI both use it.
+    """
+    out = []
+    for name in assembly.joint_names:
+        limb = assembly.limb(name)
+        free = FREE_RANGE[limb.joint]
+        lo, hi = limb.limits if limb.limits is not None else (-free, free)
+        out.append({
+            "name": name,
+            "kind": limb.joint,
+            "value": limb.value,
+            "min": min(lo, limb.value),
+            "max": max(hi, limb.value),
+        })
+    return out

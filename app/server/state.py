@@ -1,0 +1,252 @@
+"""The edit session: the one assembly being edited, its undo history and its listeners.
+
+Every change, from the page, the API or viser's GUI, goes through
+:meth:`EditSession.commit` (or one of the edits built on it). Under one lock
+it checks the size limits, swaps in the new (immutable, already validated)
+assembly, pushes the old one on the undo stack and calls every listener with
+a :class:`Change`, in order; a refused edit raises ModelError before anything
+is touched. Listeners (the websocket hub, the viser viewer, later a
+kinematics panel) run under the lock, so every one of them sees the changes
+in the same order; they must be quick and must not call back into the
+session from the same thread.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections import deque
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+
+from app.errors import ModelError
+from app.model import Assembly
+
+#: Limits on what one session may hold (a request past them is refused).
+MAX_LIMBS = 5000
+MAX_SHAPES = 5000
+MAX_SHAPE_POINTS = 10_000
+MAX_SHAPE_LINES = 20_000
+MAX_TOTAL_POINTS = 200_000
+#: Undo steps kept; the oldest are dropped past this.
+MAX_UNDO = 200
+#: Slider moves of one gesture closer than this (seconds) make one undo step.
+COALESCE_SECONDS = 1.5
+
+
+def check_size(assembly: Assembly) -> None:
+    """Refuse an assembly past the session's size limits (ModelError)."""
+    if len(assembly.limbs) > MAX_LIMBS:
+        raise ModelError(
+            f"the assembly has {len(assembly.limbs)} limbs, over the limit of {MAX_LIMBS}"
+        )
+    if len(assembly.shapes) > MAX_SHAPES:
+        raise ModelError(
+            f"the assembly has {len(assembly.shapes)} shapes, over the limit of {MAX_SHAPES}"
+        )
+    for name, shape in assembly.shapes.items():
+        if len(shape.points) > MAX_SHAPE_POINTS:
+            raise ModelError(
+                f"shape '{name}' has {len(shape.points)} points, "
+                f"over the limit of {MAX_SHAPE_POINTS}"
+            )
+        if len(shape.lines) > MAX_SHAPE_LINES:
+            raise ModelError(
+                f"shape '{name}' has {len(shape.lines)} lines, over the limit of {MAX_SHAPE_LINES}"
+            )
+    total = sum(len(assembly.shapes[limb.shape].points) for limb in assembly.limbs)
+    if total > MAX_TOTAL_POINTS:
+        raise ModelError(
+            f"the assembly has {total} points in all, over the limit of {MAX_TOTAL_POINTS}"
+        )
+
+
+def structure_key(assembly: Assembly) -> tuple:
+    """Everything but the joint values: equal keys mean only sliders moved."""
+    limbs = tuple(
+        (lb.name, lb.shape, lb.parent, lb.parent_points, lb.points, lb.joint, lb.datum,
+         lb.limits, lb.transform)
+        for lb in assembly.limbs
+    )
+    shapes = tuple((k, id(v)) for k, v in assembly.shapes.items())
+    return (assembly.name, limbs, shapes)
+
+
+@dataclass(frozen=True)
+class Change:
+    """One accepted change, as listeners see it.
+
+    ``revision`` counts every change; ``structure`` counts the changes that
+    did more than move joints (a listener rebuilds on those), and
+    ``layout`` is the first assembly of the current structure: posing it at
+    the new joint values reuses its cached precomputation.
+    """
+
+    assembly: Assembly
+    previous: Assembly | None
+    revision: int
+    structure: int
+    structural: bool
+    layout: Assembly
+    origin: str
+    file: str | None
+    dirty: bool
+    can_undo: bool
+    can_redo: bool
+
+
+Listener = Callable[[Change], None]
+
+
+class EditSession:
+    """The assembly being edited, guarded by a lock, with bounded undo and redo.
+
+    ``file`` is the robots/ name it was opened from or last saved as (None
+    for a new robot); ``dirty`` is true when it differs from that file.
+    """
+
+    def __init__(self, assembly: Assembly, *, file: str | None = None) -> None:
+        check_size(assembly)
+        self._lock = threading.RLock()
+        self._assembly = assembly
+        self._saved: Assembly | None = assembly if file is not None else None
+        self._file = file
+        self._undo: deque[Assembly] = deque(maxlen=MAX_UNDO)
+        self._redo: list[Assembly] = []
+        self._listeners: list[Listener] = []
+        self._revision = 0
+        self._structure = 0
+        self._structure_key = structure_key(assembly)
+        self._layout = assembly
+        self._gesture: tuple[str, float] | None = None
+
+    # -- reading --------------------------------------------------------------
+    @property
+    def lock(self) -> threading.RLock:
+        return self._lock
+
+    @property
+    def assembly(self) -> Assembly:
+        return self._assembly
+
+    @property
+    def file(self) -> str | None:
+        return self._file
+
+    def current(self) -> Change:
+        """The present state as a Change (what a newly connected listener needs)."""
+        with self._lock:
+            return self._change(None, structural=True, origin="current")
+
+    def subscribe(self, listener: Listener) -> Callable[[], None]:
+        """Call ``listener(change)`` after every accepted change; returns the unsubscribe."""
+        with self._lock:
+            self._listeners.append(listener)
+
+        def unsubscribe() -> None:
+            with self._lock:
+                if listener in self._listeners:
+                    self._listeners.remove(listener)
+
+        return unsubscribe
+
+    # -- changing -------------------------------------------------------------
+    def commit(
+        self,
+        edit: Callable[[Assembly], Assembly],
+        *,
+        origin: str = "api",
+        gesture: str | None = None,
+        file: str | type[Ellipsis] | None = ...,
+        saved: bool = False,
+        history: bool = True,
+    ) -> Change:
+        """Apply ``edit(current) -> new assembly`` atomically and tell the listeners.
+
+        ``gesture``: consecutive edits with the same gesture id, less than
+        COALESCE_SECONDS apart, make one undo step (one slider drag).
+        ``file``/``saved``: record that the result is (now) the named robots/ file.
+        ``history=False`` starts a fresh history (opening another robot).
+        """
+        with self._lock:
+            new = edit(self._assembly)
+            check_size(new)
+            old = self._assembly
+            now = time.monotonic()
+            merge = (
+                gesture is not None
+                and self._gesture is not None
+                and self._gesture[0] == gesture
+                and now - self._gesture[1] < COALESCE_SECONDS
+            )
+            if not history:
+                self._undo.clear()
+                self._redo.clear()
+            elif new is not old and not merge:
+                self._undo.append(old)
+                self._redo.clear()
+            elif merge:
+                self._redo.clear()
+            self._gesture = (gesture, now) if gesture is not None else None
+            self._assembly = new
+            if file is not ...:
+                self._file = file  # type: ignore[assignment]
+            if saved or not history:
+                self._saved = new if self._file is not None else None
+            return self._publish(old, origin)
+
+    def set_values(
+        self, values: Mapping[str, float], *, origin: str = "api", gesture: str | None = None
+    ) -> Change:
+        """Move joints by limb name (radians or metres), limits checked by the model."""
+        return self.commit(lambda a: a.with_values(values), origin=origin, gesture=gesture)
+
+    def undo(self, *, origin: str = "api") -> Change:
+        return self._step(self._undo, self._redo, "undo", origin)
+
+    def redo(self, *, origin: str = "api") -> Change:
+        return self._step(self._redo, self._undo, "redo", origin)
+
+    def mark_saved(self, file: str) -> Change:
+        """Record that the current assembly was written to robots/``file``."""
+        return self.commit(lambda a: a, file=file, saved=True, origin="save")
+
+    # -- internals ------------------------------------------------------------
+    def _step(self, source: deque | list, target: deque | list, what: str, origin: str) -> Change:
+        with self._lock:
+            if not source:
+                raise ModelError(f"there is nothing to {what}")
+            old = self._assembly
+            target.append(old)
+            self._assembly = source.pop()
+            self._gesture = None
+            return self._publish(old, origin)
+
+    def _publish(self, old: Assembly, origin: str) -> Change:
+        key = structure_key(self._assembly)
+        structural = key != self._structure_key
+        self._revision += 1
+        if structural:
+            self._structure += 1
+            self._structure_key = key
+            self._layout = self._assembly
+        change = self._change(old, structural=structural, origin=origin)
+        for listener in list(self._listeners):
+            listener(change)
+        return change
+
+    def _change(self, old: Assembly | None, *, structural: bool, origin: str) -> Change:
+        return Change(
+            assembly=self._assembly,
+            previous=old,
+            revision=self._revision,
+            structure=self._structure,
+            structural=structural,
+            layout=self._layout,
+            origin=origin,
+            file=self._file,
+            dirty=self._assembly is not self._saved,
+            can_undo=bool(self._undo),
+            can_redo=bool(self._redo),
+        )
+

@@ -1,0 +1,230 @@
+"""The 3D view: viser in the same process, driven by the edit session.
+
+The robot is a viser scene tree the way it is a limb tree: limb ``arm`` hung
+on ``base`` is the frame ``/robot/base/arm``, posed relative to its parent
+by its local transform ``J · A`` (app.pose), with its shape's lines and
+points as children in shape coordinates. Moving a joint therefore pushes
+one frame pose per changed limb; a change of structure rebuilds the tree.
+viser's GUI has a slider per movable joint (degrees for revolute, metres
+for prismatic, limits respected) and undo/redo buttons; they go through the
+session like every other edit. Poses cross to viser as ``wxyz`` + position.
+
+Extension points: :attr:`Viewer.server` is the ViserServer;
+:meth:`Viewer.node_name` gives the scene path of a limb, so a transform
+control or a marker can be parented to it; :attr:`Viewer.gui_folder`
+holds the joint sliders.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import re
+from collections.abc import Callable
+
+import numpy as np
+import viser
+import viser.transforms as vtf
+
+from app.errors import ModelError
+from app.model import Assembly
+from app.pose import compiled, joint_transforms
+from app.server.scene import joint_ranges, limb_colors
+from app.server.state import Change, EditSession
+
+ROOT = "/robot"
+_UNSAFE = re.compile(r"[^A-Za-z0-9_\-]")
+
+
+def local_transforms(layout: Assembly, q: np.ndarray) -> np.ndarray:
+    """(L, 4, 4) each limb's transform relative to its parent (a root's: to the world).
+
+    ``layout`` supplies the cached hinge data, ``q`` (J,) the joint values.
+    """
+    c = compiled(layout)
+    local = c.attach.copy()
+    if len(c.joint_limb):
+        local[c.joint_limb] = joint_transforms(c, q - c.datum) @ c.attach[c.joint_limb]
+    return local
+
+
+def node_names(assembly: Assembly) -> list[str]:
+    """Scene path of every limb, file order: ``/robot/<root>/.../<limb>`` (names made safe)."""
+    names: list[str] = [""] * len(assembly.limbs)
+    used: set[str] = set()
+    for i in assembly.order:
+        limb = assembly.limbs[i]
+        base = ROOT if limb.parent is None else names[assembly.index[limb.parent]]
+        segment = _UNSAFE.sub("_", limb.name) or "limb"
+        path = f"{base}/{segment}"
+        if path in used:
+            path = f"{base}/{segment}_{i}"
+        used.add(path)
+        names[i] = path
+    return names
+
+
+def _rgb(color: str) -> tuple[int, int, int]:
+    return tuple(int(color[k : k + 2], 16) for k in (1, 3, 5))  # type: ignore[return-value]
+
+
+class Viewer:
+    """viser bound to ``session``: call :meth:`close` to stop it."""
+
+    def __init__(self, session: EditSession, *, host: str = "127.0.0.1", port: int = 0) -> None:
+        self.session = session
+        # viser prints its own (internal) address; the user opens the app's, so keep it quiet.
+        with contextlib.redirect_stdout(io.StringIO()):
+            self.server = viser.ViserServer(
+                host=host, port=port, label="Robot Builder", verbose=False
+            )
+        self.server.gui.configure_theme(show_share_button=False, control_width="medium")
+        scene = self.server.scene
+        scene.set_up_direction("+z")
+        scene.world_axes.visible = True  # x red, y green, z blue
+        scene.add_grid("/grid", 4.0, 4.0, cell_size=0.1, section_size=0.5)
+        self.server.initial_camera.position = (2.2, -3.2, 1.8)
+        self.server.initial_camera.look_at = (0.0, 0.0, 0.4)
+        self._frames: list = []
+        self._names: list[str] = []
+        self._local = np.zeros((0, 4, 4))
+        self._sliders: dict[str, tuple[object, bool]] = {}
+        self.gui_folder = None
+        self._add_history_buttons()
+        self._unsubscribe = session.subscribe(self._on_change)
+        with session.lock:
+            self._rebuild(session.current())
+
+    @property
+    def port(self) -> int:
+        """The port viser actually bound (it moves on silently when one is taken)."""
+        return self.server.get_port()
+
+    def node_name(self, limb: str) -> str:
+        """The scene path of limb ``limb`` (for children added by other modules)."""
+        return self._names[self.session.assembly.index[limb]]
+
+    def close(self) -> None:
+        self._unsubscribe()
+        self.server.stop()
+
+    # -- session -> viser -----------------------------------------------------
+    def _on_change(self, change: Change) -> None:
+        if change.structural:
+            self._rebuild(change)
+        else:
+            self._move(change)
+
+    def _rebuild(self, change: Change) -> None:
+        a = change.assembly
+        local = local_transforms(change.layout, a.joint_values())
+        colors = limb_colors(a)
+        names = node_names(a)
+        scene = self.server.scene
+        with self.server.atomic():
+            if self._frames:
+                self._root.remove()
+            self._root = scene.add_frame(ROOT, show_axes=False)
+            frames = []
+            for i in a.order:
+                limb = a.limbs[i]
+                frame = scene.add_frame(
+                    names[i], show_axes=False, **self._pose(local[i])
+                )
+                shape = a.shapes[limb.shape]
+                rgb = _rgb(colors[i])
+                if len(shape.lines):
+                    scene.add_line_segments(
+                        f"{names[i]}/lines",
+                        shape.points[shape.lines].astype(np.float32),
+                        rgb,
+                        thickness=3.0,
+                        thickness_units="screen",
+                    )
+                if len(shape.points):
+                    scene.add_point_cloud(
+                        f"{names[i]}/points",
+                        shape.points.astype(np.float32),
+                        rgb,
+                        point_size=0.02,
+                        point_shape="circle",
+                    )
+                frames.append((i, frame))
+            self._frames = [f for _, f in sorted(frames, key=lambda x: x[0])]
+            self._names = names
+            self._local = local
+            self._rebuild_sliders(a)
+
+    def _move(self, change: Change) -> None:
+        a = change.assembly
+        local = local_transforms(change.layout, a.joint_values())
+        moved = np.flatnonzero(np.any(local != self._local, axis=(1, 2)))
+        if len(moved):
+            wxyz = vtf.SO3.from_matrix(local[moved, :3, :3]).wxyz
+            with self.server.atomic():
+                for k, i in enumerate(moved):
+                    self._frames[i].wxyz = wxyz[k]
+                    self._frames[i].position = local[i, :3, 3]
+        self._local = local
+        for name, value in zip(a.joint_names, a.joint_values(), strict=True):
+            handle, degrees = self._sliders[name]
+            shown = float(np.degrees(value)) if degrees else float(value)
+            if abs(handle.value - shown) > 1e-9:
+                handle.value = shown
+
+    @staticmethod
+    def _pose(T: np.ndarray) -> dict:
+        return {"wxyz": vtf.SO3.from_matrix(T[:3, :3]).wxyz, "position": T[:3, 3]}
+
+    # -- viser GUI -> session -------------------------------------------------
+    def _rebuild_sliders(self, a: Assembly) -> None:
+        if self.gui_folder is not None:
+            self.gui_folder.remove()
+        self._sliders = {}
+        self.gui_folder = self.server.gui.add_folder("Joints")
+        with self.gui_folder:
+            for joint in joint_ranges(a):
+                degrees = joint["kind"] == "revolute"
+                scale = (lambda x: float(np.degrees(x))) if degrees else float
+                handle = self.server.gui.add_slider(
+                    joint["name"] + (" (°)" if degrees else " (m)"),
+                    min=scale(joint["min"]),
+                    max=scale(joint["max"]),
+                    step=0.1 if degrees else 0.001,
+                    initial_value=scale(joint["value"]),
+                )
+                handle.on_update(self._slider_callback(joint["name"], degrees))
+                self._sliders[joint["name"]] = (handle, degrees)
+
+    def _slider_callback(self, name: str, degrees: bool) -> Callable[[viser.GuiEvent], None]:
+        def moved(event: viser.GuiEvent) -> None:
+            if event.client is None:  # set by the server itself
+                return
+            value = float(event.target.value)
+            try:
+                self.session.set_values(
+                    {name: np.radians(value) if degrees else value},
+                    origin="viser",
+                    gesture=f"viser:{name}",
+                )
+            except ModelError as e:
+                event.client.add_notification("Refused", str(e), auto_close_seconds=4.0)
+
+        return moved
+
+    def _add_history_buttons(self) -> None:
+        undo = self.server.gui.add_button("Undo")
+        redo = self.server.gui.add_button("Redo")
+        for button, step in ((undo, self.session.undo), (redo, self.session.redo)):
+            button.on_click(self._history_callback(step))
+
+    @staticmethod
+    def _history_callback(step: Callable[..., Change]) -> Callable[[viser.GuiEvent], None]:
+        def clicked(event: viser.GuiEvent) -> None:
+            try:
+                step(origin="viser")
+            except ModelError as e:
+                if event.client is not None:
+                    event.client.add_notification("Nothing done", str(e), auto_close_seconds=3.0)
+
+        return clicked

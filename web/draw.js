@@ -1,0 +1,142 @@
+// Canvas drawing of projected points and lines (web/projection.js), and point picking.
+// Screen x grows to the right, screen y upward in the plot (rows flipped when drawn),
+// as on the server's pictures. Axes are drawn x red, y green, z blue.
+
+import { project } from "./projection.js";
+
+export const AXIS_COLORS = ["#e53935", "#43a047", "#1e88e5"];
+
+/** A fit {scale, cx, cy} putting every visible point of xy inside a w x h canvas. */
+export function fitTo(xy, visible, w, h) {
+  let lo = [Infinity, Infinity], hi = [-Infinity, -Infinity];
+  for (let i = 0; i < visible.length; i++) {
+    if (!visible[i]) continue;
+    for (let k = 0; k < 2; k++) {
+      lo[k] = Math.min(lo[k], xy[2 * i + k]);
+      hi[k] = Math.max(hi[k], xy[2 * i + k]);
+    }
+  }
+  if (!isFinite(lo[0])) { lo = [-1, -1]; hi = [1, 1]; }
+  const sx = Math.max(hi[0] - lo[0], 1e-9), sy = Math.max(hi[1] - lo[1], 1e-9);
+  return { scale: 0.86 * Math.min(w / sx, h / sy), cx: (lo[0] + hi[0]) / 2, cy: (lo[1] + hi[1]) / 2 };
+}
+
+function toScreen(fit, w, h, u, v) {
+  return [w / 2 + (u - fit.cx) * fit.scale, h / 2 - (v - fit.cy) * fit.scale];
+}
+
+/** The world axes' end points (flat, 4 points: origin, x, y, z ends) for a robot of this extent. */
+export function axisPoints(extent) {
+  const a = 0.15 * (extent || 1);
+  return [0, 0, 0, a, 0, 0, 0, a, 0, 0, 0, a];
+}
+
+/** Largest side of the box around flat points (metres). */
+export function extentOf(points) {
+  if (points.length < 3) return 1;
+  const lo = [Infinity, Infinity, Infinity], hi = [-Infinity, -Infinity, -Infinity];
+  for (let i = 0; i < points.length; i += 3) {
+    for (let k = 0; k < 3; k++) {
+      lo[k] = Math.min(lo[k], points[i + k]);
+      hi[k] = Math.max(hi[k], points[i + k]);
+    }
+  }
+  return Math.max(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]) || 1;
+}
+
+/**
+ * Draw a wire picture on canvas.
+ * scene: {points: flat world points, lines: flat index pairs, lineColors: [colour per line],
+ *         pointColors: [colour per point], labels: bool, marks: {index: colour}}
+ * fit: reuse a previous fit (keeps the scale still while joints move), or null to fit anew.
+ * Returns {fit, screen: Float64Array(2N) of screen positions (NaN if behind the eye)}.
+ */
+export function drawWire(canvas, scene, view, fit = null) {
+  const ctx = canvas.getContext("2d");
+  const w = canvas.width, h = canvas.height;
+  const pts = scene.points;
+  const n = pts.length / 3;
+  const axes = axisPoints(scene.extent ?? extentOf(pts));
+  const all = new Float64Array(pts.length + axes.length);
+  all.set(pts); all.set(axes, pts.length);
+  const { xy, visible } = project(all, view);
+  if (!fit) fit = fitTo(xy, visible, w, h);
+  const screen = new Float64Array(2 * (n + 4));
+  for (let i = 0; i < n + 4; i++) {
+    const [sx, sy] = visible[i] ? toScreen(fit, w, h, xy[2 * i], xy[2 * i + 1]) : [NaN, NaN];
+    screen[2 * i] = sx; screen[2 * i + 1] = sy;
+  }
+  ctx.clearRect(0, 0, w, h);
+  ctx.fillStyle = "#ffffff"; ctx.fillRect(0, 0, w, h);
+  ctx.lineCap = "round";
+  const segment = (a, b, colour, width) => {
+    if (!visible[a] || !visible[b]) return; // a line with an end behind the eye is dropped
+    ctx.strokeStyle = colour; ctx.lineWidth = width;
+    ctx.beginPath(); ctx.moveTo(screen[2 * a], screen[2 * a + 1]);
+    ctx.lineTo(screen[2 * b], screen[2 * b + 1]); ctx.stroke();
+  };
+  for (let k = 0; k < 3; k++) segment(n, n + 1 + k, AXIS_COLORS[k], 2);
+  const lines = scene.lines;
+  for (let k = 0; k < lines.length / 2; k++) {
+    segment(lines[2 * k], lines[2 * k + 1], scene.lineColors[k] || "#4a90d9", 2);
+  }
+  for (let i = 0; i < n; i++) {
+    if (!visible[i]) continue;
+    const mark = scene.marks && scene.marks[i];
+    ctx.fillStyle = scene.pointColors[i] || "#4a90d9";
+    ctx.beginPath(); ctx.arc(screen[2 * i], screen[2 * i + 1], mark ? 5 : 3, 0, 2 * Math.PI); ctx.fill();
+    if (mark) {
+      ctx.strokeStyle = mark; ctx.lineWidth = 2;
+      ctx.beginPath(); ctx.arc(screen[2 * i], screen[2 * i + 1], 8, 0, 2 * Math.PI); ctx.stroke();
+    }
+    if (scene.labels) {
+      ctx.fillStyle = "#333"; ctx.font = "11px sans-serif";
+      ctx.fillText(String(i), screen[2 * i] + 5, screen[2 * i + 1] - 5);
+    }
+  }
+  return { fit, screen: screen.subarray(0, 2 * n) };
+}
+
+/** The index of the drawn point nearest canvas position (x, y), within radius px, or -1. */
+export function pick(screen, x, y, radius = 10) {
+  let best = -1, bestD = radius * radius;
+  for (let i = 0; i < screen.length / 2; i++) {
+    const dx = screen[2 * i] - x, dy = screen[2 * i + 1] - y;
+    const d = dx * dx + dy * dy;
+    if (d <= bestD) { best = i; bestD = d; }
+  }
+  return best;
+}
+
+/** Canvas pixel coordinates of a mouse event (the canvas may be scaled by CSS). */
+export function canvasPoint(canvas, event) {
+  const r = canvas.getBoundingClientRect();
+  return [(event.clientX - r.left) * canvas.width / r.width, (event.clientY - r.top) * canvas.height / r.height];
+}
+
+/** Make dragging on canvas turn view (azimuth, elevation) and the wheel change its distance. */
+export function orbit(canvas, getView, setView) {
+  let last = null, moved = false;
+  canvas.addEventListener("pointerdown", (e) => { last = [e.clientX, e.clientY]; moved = false; });
+  window.addEventListener("pointerup", () => { last = null; });
+  canvas.addEventListener("pointermove", (e) => {
+    if (!last || !(e.buttons & 1)) return;
+    const dx = e.clientX - last[0], dy = e.clientY - last[1];
+    if (Math.abs(dx) + Math.abs(dy) < 2 && !moved) return;
+    moved = true;
+    last = [e.clientX, e.clientY];
+    const v = getView();
+    const deg = Math.PI / 180;
+    const elevation = Math.max(-90 * deg, Math.min(90 * deg, v.elevation + dy * 0.5 * deg));
+    let azimuth = v.azimuth + dx * 0.5 * deg;
+    azimuth = Math.atan2(Math.sin(azimuth), Math.cos(azimuth));
+    setView({ ...v, azimuth, elevation });
+  });
+  canvas.addEventListener("wheel", (e) => {
+    e.preventDefault();
+    const v = getView();
+    const distance = Math.max(0.5, Math.min(20, v.distance * Math.pow(1.1, Math.sign(e.deltaY))));
+    setView({ ...v, distance });
+  }, { passive: false });
+  return { wasDrag: () => moved };
+}
