@@ -327,10 +327,10 @@ def test_gantry_each_slide_moves_exactly_along_its_axis(q, other, slide):
 
 
 def test_gantry_tool_point_is_the_slide_values_plus_the_home_offset():
-    tips = [limb_points(GANTRY, q, "gripper")[GRIPPER_TIP] for q in ([0, 0, 0], [0.8, 0.6, -0.15])]
+    tips = [limb_points(GANTRY, q, "gripper")[GRIPPER_TIP] for q in ([0, 0, 0], [0.7, 0.6, -0.15])]
     # home: x 0.1 + 0.1 quill offset, y 0.1, z rail 0.6 + 0.03 - 0.35 quill - 0.12 tool
     assert_close(tips[0], [0.2, 0.1, 0.16])
-    assert_close(tips[1] - tips[0], [0.8, 0.6, -0.15])
+    assert_close(tips[1] - tips[0], [0.7, 0.6, -0.15])
 
 
 def test_puma_matches_the_shipped_book_chain():
@@ -344,3 +344,15 @@ def test_puma_matches_the_shipped_book_chain():
     for row in q:
         T = solve(PUMA, row).transforms[gripper] @ _move(x=TOOL)
         assert_close(chain.forward(row), T)
+
+
+def test_gantry_carriage_and_tool_stay_inside_the_frame_at_every_corner_of_travel():
+    limits = GANTRY.joint_limits()
+    corners = np.array(np.meshgrid(*limits, indexing="ij")).reshape(3, -1).T
+    for q in corners:
+        pose = solve(GANTRY, q)
+        for limb in ("carriage", "quill", "gripper"):
+            p = pose.points_of(GANTRY.index[limb])
+            assert p[:, 0].min() >= 0 and p[:, 0].max() <= 1.0, (limb, q)
+            assert p[:, 1].min() >= 0 and p[:, 1].max() <= 0.8, (limb, q)
+            assert p[:, 2].min() >= 0, (limb, q)
