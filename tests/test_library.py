@@ -9,6 +9,7 @@ engine's own formulas.
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -356,3 +357,71 @@ def test_gantry_carriage_and_tool_stay_inside_the_frame_at_every_corner_of_trave
             assert p[:, 0].min() >= 0 and p[:, 0].max() <= 1.0, (limb, q)
             assert p[:, 1].min() >= 0 and p[:, 1].max() <= 0.8, (limb, q)
             assert p[:, 2].min() >= 0, (limb, q)
+
+
+def documented_hinges() -> list[tuple[str, str, int, int]]:
+    """(part, label, primary, secondary) for every row of docs/library.md's hinge tables."""
+    text = (PARTS_DIR.parent / "docs" / "library.md").read_text(encoding="utf-8")
+    rows, part = [], None
+    for line in text.splitlines():
+        heading = re.match(r"### `(\w+)` \(", line)
+        if heading:
+            part = heading.group(1)
+        row = re.match(r"\| (.+) \| \[(\d+), (\d+)\] \|$", line)
+        if row and part:
+            rows.append((part, row.group(1), int(row.group(2)), int(row.group(3))))
+    return rows
+
+
+def test_docs_list_a_hinge_for_every_part():
+    assert {part for part, *_ in documented_hinges()} == {p.stem for p in PART_FILES}
+
+
+@pytest.mark.parametrize(
+    ("part", "label", "i", "j"),
+    [pytest.param(*row, id=f"{row[0]}-{row[2]}-{row[3]}") for row in documented_hinges()],
+)
+def test_documented_hinge_runs_along_the_axis_its_label_names(part, label, i, j):
+    ((sign, axis),) = re.findall(r"([+-])([xyz])\b", label)
+    expected = np.zeros(3)
+    expected["xyz".index(axis)] = 1.0 if sign == "+" else -1.0
+    points = load_shape(PARTS_DIR / f"{part}.json").points
+    d = points[j] - points[i]
+    assert_close(d / np.linalg.norm(d), expected, what=f"{part} {label}")
+
+
+def documented_joints() -> list[tuple[str, list[str]]]:
+    """(robot, cells) for every row of docs/library.md's joint tables."""
+    text = (PARTS_DIR.parent / "docs" / "library.md").read_text(encoding="utf-8")
+    rows, name = [], None
+    for line in text.splitlines():
+        heading = re.match(r"### `robots/(\w+)\.json`", line)
+        if heading:
+            name = heading.group(1)
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        if name and len(cells) == 7 and cells[2] in ("revolute", "prismatic", "fixed"):
+            rows.append((name, cells))
+    return rows
+
+
+def test_docs_list_every_joint_of_every_library_robot():
+    for name in LIBRARY_ROBOTS:
+        documented = [cells[0] for robot_name, cells in documented_joints() if robot_name == name]
+        assert documented == [lb.name for lb in robot(name).limbs if lb.parent is not None]
+
+
+@pytest.mark.parametrize(
+    ("name", "cells"), [pytest.param(n, c, id=f"{n}-{c[0]}") for n, c in documented_joints()]
+)
+def test_documented_joint_matches_the_file(name, cells):
+    limb = robot(name).limb(cells[0])
+    assert [cells[1], cells[2]] == [limb.shape, limb.joint]
+    hinge = re.fullmatch(r"(\w+) \[(\d+), (\d+)\] -> \[(\d+), (\d+)\]", cells[3])
+    assert hinge.group(1) == limb.parent
+    assert [int(g) for g in hinge.groups()[1:]] == [*limb.parent_points, *limb.points]
+    if limb.joint != "fixed":
+        lo, hi = (float(x) for x in re.fullmatch(r"\[(.+), (.+)\]", cells[5]).groups())
+        assert_close([lo, hi], limb.limits)
+        value = re.fullmatch(r"([-\d.e]+)(?: \(([-\d.e]+)\))?", cells[6])
+        assert_close(float(value.group(1)), limb.value, atol=5e-4)
+        assert_close(float(value.group(2) or 0.0), limb.datum, atol=5e-4)
