@@ -123,6 +123,13 @@ def ratio_table(
     return out
 
 
+def default_jerk(speed: ArrayLike, acceleration: ArrayLike) -> Array:
+    """The jerk limit used when none is given: ``4 a² / v``, so that each
+    acceleration ramp takes a quarter of the time to reach full speed."""
+    a = np.asarray(acceleration, dtype=np.float64)
+    return 4 * a**2 / np.asarray(speed, dtype=np.float64)
+
+
 def effective_pulley(kind: str, ratio: float, radius: float | None, lead: float | None) -> float:
     """r for a mechanism (see the module table): m/rad, or rad/rad for ``gear``."""
     if kind == "gear":
@@ -271,8 +278,7 @@ class Drive:
 
     @property
     def jerk_limit(self) -> float:
-        """max_jerk, or by default ``4 a² / v`` (each acceleration ramp takes a
-        quarter of the time to reach full speed)."""
+        """max_jerk, or by default :func:`default_jerk`."""
         if self.max_jerk is not None:
             return self.max_jerk
-        return 4 * self.acceleration_limit**2 / self.speed_limit
+        return float(default_jerk(self.speed_limit, self.acceleration_limit))

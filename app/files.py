@@ -228,8 +228,12 @@ def load_shape(path: Path | str) -> Shape:
 
 def write_json_atomic(path: Path | str, data: object) -> None:
     """Write ``data`` as JSON: temporary file, fsync, rename; the old file stays whole."""
+    write_text_atomic(path, json.dumps(data, indent=2) + "\n")
+
+
+def write_text_atomic(path: Path | str, text: str) -> None:
+    """Write ``text`` (UTF-8): temporary file, fsync, rename; the old file stays whole."""
     path = Path(path)
-    text = json.dumps(data, indent=2) + "\n"
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as f:
