@@ -26,12 +26,14 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from app.errors import ModelError
+from app.files import read_json
 from app.model import Assembly, Limb, Shape
 from app.pose import attach_rotation, compiled
 from app.rotations import rotation_vector
@@ -85,6 +87,21 @@ class Chain:
         lim = np.array(limits, dtype=np.float64).reshape(self.dof, 2)
         return Chain(
             self.name, self.joint_names, self.constants, self.axis, self.prismatic, self.offset, lim
+        )
+
+    @cached_property
+    def plan(self) -> tuple[tuple[int, int, int, bool, Array | None], ...]:
+        """Per joint: (axis k, the two columns a turn about k mixes, a slide?,
+        the following constant transposed or None when it is the identity)."""
+        return tuple(
+            (
+                int(k),
+                int((k + 1) % 3),
+                int((k + 2) % 3),
+                bool(p),
+                None if np.array_equal(F, np.eye(4)) else np.ascontiguousarray(F.T),
+            )
+            for k, p, F in zip(self.axis, self.prismatic, self.constants[1:], strict=True)
         )
 
     def forward(self, q: ArrayLike) -> Array:
@@ -250,8 +267,6 @@ def _compile(name: str, steps: list[Step], joints: list[dict], base: Array, tool
 
 def load_chain(path: Path | str) -> Chain:
     """Load and check a chain file; errors name the file."""
-    from app.files import read_json  # app.files opens chain files through this module
-
     try:
         return chain_from_dict(read_json(path))
     except ModelError as e:
@@ -259,11 +274,12 @@ def load_chain(path: Path | str) -> Chain:
 
 
 # -- forward kinematics --------------------------------------------------------
-def _check_q(chain: Chain, q: ArrayLike) -> Array:
+def check_joint_values(q: ArrayLike, names: tuple[str, ...]) -> Array:
+    """q as (J,) or (N, J) float64 for the joints ``names``, or a ModelError."""
     q = np.asarray(q, dtype=np.float64)
-    if q.shape[-1:] != (chain.dof,) or q.ndim > 2:
+    if q.shape[-1:] != (len(names),) or q.ndim > 2:
         raise ModelError(
-            f"expected {chain.dof} joint values ({', '.join(chain.joint_names)}), got shape {q.shape}"
+            f"expected {len(names)} joint values ({', '.join(names)}), got shape {q.shape}"
         )
     if not np.all(np.isfinite(q)):
         raise ModelError("joint values must be finite numbers")
@@ -281,27 +297,23 @@ def _forward_block(chain: Chain, q: Array, axes: Array | None, points: Array | N
     n = len(q)
     C = np.empty((4, 3, n))
     C[:] = chain.constants[0, :3, :].T[:, :, None]
-    identity = np.eye(4)
-    for j in range(chain.dof):
-        k = chain.axis[j]
+    v = (q + chain.offset).T  # (J, n)
+    cos, sin = np.cos(v), np.sin(v)
+    for j, (k, i1, i2, slide, FT) in enumerate(chain.plan):
         if axes is not None:
             axes[j] = C[k]
             points[j] = C[3]
-        v = q[:, j] + chain.offset[j]
-        if chain.prismatic[j]:
-            C[3] += v * C[k]
+        if slide:
+            C[3] += v[j] * C[k]
         else:
-            i1, i2 = (k + 1) % 3, (k + 2) % 3
-            c, s = np.cos(v), np.sin(v)
             a, b = C[i1].copy(), C[i2]
-            C[i1] *= c
-            C[i1] += s * b
-            b *= c
-            b -= s * a
-        F = chain.constants[j + 1]
-        if not np.array_equal(F, identity):
+            C[i1] *= cos[j]
+            C[i1] += sin[j] * b
+            b *= cos[j]
+            b -= sin[j] * a
+        if FT is not None:
             # Column c of M · F is sum_k F[k, c] · M[:, k] (M's own bottom row is 0 0 0 1).
-            C = (F.T @ C.reshape(4, 3 * n)).reshape(4, 3, n)
+            C = (FT @ C.reshape(4, 3 * n)).reshape(4, 3, n)
     return C
 
 
@@ -313,7 +325,7 @@ def forward(chain: Chain, q: ArrayLike, *, with_axes: bool = False) -> tuple[Arr
     with ``with_axes`` also each joint's world axis and origin, (N, J, 3) each
     (or (J, 3) for one configuration): the geometric Jacobian's ingredients.
     """
-    q = _check_q(chain, q)
+    q = check_joint_values(q, chain.joint_names)
     single = q.ndim == 1
     q = np.atleast_2d(q)
     N, J = len(q), chain.dof

@@ -119,6 +119,10 @@ def assembly_from_dict(data: object, *, library: Path | None = PARTS_DIR) -> Ass
     if not isinstance(data, Mapping):
         raise ModelError("an assembly file must hold a JSON object")
     fmt = data.get("format", FORMAT)
+    if fmt == "robot-builder.chain":  # a chain file opens as its stick-figure assembly
+        from app.chain import chain_from_dict, chain_to_assembly  # app.chain imports this module
+
+        return chain_to_assembly(chain_from_dict(data))
     if fmt != FORMAT:
         raise ModelError(f"format must be '{FORMAT}', not {fmt!r}")
     if data.get("version", VERSION) != VERSION:

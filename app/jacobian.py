@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from app.chain import Chain, chain_to_assembly, forward
+from app.chain import Chain, chain_to_assembly, check_joint_values, forward
 from app.errors import ModelError
 from app.model import Assembly
 from app.pose import compiled, pose_batch
@@ -120,15 +120,8 @@ class Kinematics:
         return len(self.joint_names)
 
     def check_q(self, q: ArrayLike) -> Array:
-        q = np.asarray(q, dtype=np.float64)
-        if q.shape[-1:] != (self.dof,) or q.ndim > 2:
-            raise ModelError(
-                f"expected {self.dof} joint values ({', '.join(self.joint_names)}), "
-                f"got shape {q.shape}"
-            )
-        if not np.all(np.isfinite(q)):
-            raise ModelError("joint values must be finite numbers")
-        return q
+        """q as (J,) or (N, J) float64, or a ModelError naming the joints."""
+        return check_joint_values(q, self.joint_names)
 
     def forward(self, q: ArrayLike) -> Array:
         """Tool frames in the world: q (N, J) -> (N, K, 4, 4)."""

@@ -48,12 +48,25 @@ def quaternion_from_matrix(rotation: ArrayLike) -> Array:
 
 
 def rotation_vector(rotation: ArrayLike) -> Array:
-    """Axis times angle of rotations (..., 3, 3) -> (..., 3); angle in [0, pi]."""
-    q = quaternion_from_matrix(rotation)
-    s = np.linalg.norm(q[..., 1:], axis=-1)
-    angle = 2 * np.arctan2(s, q[..., 0])
-    scale = np.where(s > 0, angle / np.where(s > 0, s, 1.0), 2.0)
-    return q[..., 1:] * scale[..., None]
+    """Axis times angle of rotations (..., 3, 3) -> (..., 3); angle in [0, pi].
+
+    From the skew part ``(R - Rᵀ)/2 = sin(t) [n]x`` while the angle is below
+    pi/2 + 1 (accurate there), through the quaternion beyond.
+    """
+    R = np.asarray(rotation, dtype=np.float64)
+    v = 0.5 * np.stack(
+        [R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]], -1
+    )
+    s = np.linalg.norm(v, axis=-1)
+    c = 0.5 * (R[..., 0, 0] + R[..., 1, 1] + R[..., 2, 2] - 1.0)
+    angle = np.arctan2(s, c)
+    out = v * np.where(s > 0, angle / np.where(s > 0, s, 1.0), 1.0)[..., None]
+    far = c < -0.5
+    if np.any(far):
+        q = quaternion_from_matrix(R[far])
+        qs = np.linalg.norm(q[..., 1:], axis=-1)
+        out[far] = q[..., 1:] * (2 * np.arctan2(qs, q[..., 0]) / qs)[..., None]
+    return out
 
 
 def rotation_angle(rotation: ArrayLike) -> Array:

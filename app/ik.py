@@ -1,0 +1,565 @@
+"""Inverse kinematics of chains and assemblies (book 9.3.3 and 9.4).
+
+Two methods, both batched over N problems solved together:
+
+- ``"lm"``: damped least squares (Levenberg–Marquardt). Each step solves
+  ``(JᵀJ + λI) δq = Jᵀe``; a step that lowers the error is kept and λ shrinks,
+  one that does not is refused and λ grows. Joint limits are kept by clipping
+  every step into them. A problem that stops improving (λ huge, or the error
+  no longer falling) restarts from new random joint values within limits.
+- ``"approx"``: the book's successive approximation (9.4): every axis is nudged
+  by the sign its Jacobian column gives (no nudge where the column is
+  indifferent); an improving nudge is kept, and when nothing improves the
+  nudge is halved.
+
+The error e stacks, for each tool, the position error ``p_target − p``
+(metres) and, for a full pose, the rotation vector of ``R_target · Rᵀ``
+(radians, world frame). An answer is reported as a success only after it is
+checked by forward kinematics: every tool within ``TOL.ik_position`` metres
+and ``TOL.ik_orientation`` radians. Otherwise ``success`` is false and the
+closest configuration found is returned with how far off it is.
+
+For a redundant arm a secondary :class:`Aim` (keep joints near values: the
+current pose, or one axis near zero) is pursued in the null space of the
+Jacobian once the target is reached. Several tools (the feet of a hexapod)
+are solved at once by stacking their errors and Jacobians.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from app.chain import Chain
+from app.errors import ModelError
+from app.jacobian import (
+    SINGULAR_CONDITION,
+    Kinematics,
+    ToolSpec,
+    dexterity_of,
+    kinematics,
+)
+from app.model import Assembly
+from app.rotations import rotation_vector
+from app.tolerances import TOL
+from app.transforms import Array, check_transform
+
+METHODS = ("lm", "approx")
+#: Random restarts allowed per problem before giving up.
+RESTARTS = 100
+#: At most this many random starts of one problem run side by side, and about
+#: this many starts in all once few problems are left.
+FAN, FAN_BUDGET = 8, 64
+#: LM iterations per start, and successive-approximation iterations per start.
+LM_ITERATIONS = 30
+APPROX_ITERATIONS = 4000
+#: Iterations stop once the error is this fraction of the success tolerance.
+_AIM_BELOW = 1e-2
+#: Where a joint has no limits, random starts are drawn from +-pi rad or +-1 m.
+_FREE_SPAN = {False: np.pi, True: 1.0}
+#: Two solutions are the same when no joint differs by more than this.
+SAME_SOLUTION = 1e-4
+
+
+@dataclass(frozen=True)
+class Aim:
+    """A secondary aim for redundant arms: minimise ``½ Σ w (q − values)²``
+    in the null space of the task. values, weights : (J,)."""
+
+    values: Array
+    weights: Array
+
+
+def stay_near(q: ArrayLike) -> Aim:
+    """Keep every joint as near as possible to ``q`` (e.g. the current pose)."""
+    q = np.asarray(q, dtype=np.float64)
+    return Aim(q, np.ones_like(q))
+
+
+def keep_joint(model: Chain | Assembly, joint: str, value: float = 0.0) -> Aim:
+    """Keep one joint (by name) near ``value`` while the others do the task."""
+    names = kinematics(model).joint_names if isinstance(model, Chain) else model.joint_names
+    if joint not in names:
+        raise ModelError(f"aim: there is no joint '{joint}' (joints: {', '.join(names)})")
+    w = np.array([n == joint for n in names], dtype=np.float64)
+    return Aim(w * value, w)
+
+
+@dataclass(frozen=True)
+class IKResult:
+    """One inverse-kinematics answer, checked by forward kinematics.
+
+    q : (J,) the solution, or the closest configuration found when
+    ``success`` is false; position_error (m) and orientation_error (rad, None
+    for a position-only target) are the worst over the tools; manipulability
+    and singular describe the Jacobian at q; solutions : every distinct
+    solution found (when asked for all), nearest the seed first.
+    """
+
+    success: bool
+    q: Array
+    joint_names: tuple[str, ...]
+    position_error: float
+    orientation_error: float | None
+    iterations: int
+    restarts: int
+    manipulability: float
+    singular: bool
+    solutions: tuple[Array, ...] = field(default=())
+
+    def to_dict(self) -> dict:
+        return {
+            "success": self.success,
+            "q": self.q.tolist(),
+            "joint_names": list(self.joint_names),
+            "position_error": self.position_error,
+            "orientation_error": self.orientation_error,
+            "iterations": self.iterations,
+            "restarts": self.restarts,
+            "manipulability": self.manipulability,
+            "singular": self.singular,
+            "solutions": [s.tolist() for s in self.solutions],
+        }
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    """N problems: success (N,), q (N, J), position_error (N,),
+    orientation_error (N,) or None, iterations (N,), restarts (N,)."""
+
+    success: NDArray[np.bool_]
+    q: Array
+    position_error: Array
+    orientation_error: Array | None
+    iterations: NDArray[np.int64]
+    restarts: NDArray[np.int64]
+
+
+# -- targets and errors -----------------------------------------------------------
+@dataclass(frozen=True)
+class _Goal:
+    p: Array  # (N, K, 3)
+    R: Array | None  # (N, K, 3, 3), None for position only
+
+    def take(self, rows: NDArray[np.int64]) -> _Goal:
+        return _Goal(self.p[rows], None if self.R is None else self.R[rows])
+
+    def repeat(self, n: int) -> _Goal:
+        return _Goal(
+            np.repeat(self.p, n, axis=0), None if self.R is None else np.repeat(self.R, n, axis=0)
+        )
+
+
+def _goal(target: ArrayLike, tools: int, batched: bool) -> _Goal:
+    """Targets: (K, 4, 4) poses or (K, 3) positions (K = 1 may be left out),
+    with a leading N when ``batched``."""
+    try:
+        t = np.asarray(target, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ModelError("target must be a 4x4 pose or an [x, y, z] position") from None
+    pose = t.shape[-2:] == (4, 4)
+    core = 2 if pose else 1
+    if not pose and t.shape[-1:] != (3,):
+        raise ModelError(f"target must be a 4x4 pose or an [x, y, z] position, not shape {t.shape}")
+    lead = t.shape[:-core]
+    want = (1 if batched else 0) + (1 if tools > 1 else 0)
+    if len(lead) == want + 1 and lead[-1] == tools:
+        pass
+    elif len(lead) == want and tools == 1:
+        t = t.reshape(*lead, 1, *t.shape[-core:])
+    else:
+        raise ModelError(f"expected a target for each of the {tools} tools, got shape {t.shape}")
+    if not batched:
+        t = t[None]
+    if not np.all(np.isfinite(t)):
+        raise ModelError("target has a non-finite number")
+    if not pose:
+        return _Goal(t, None)
+    for T in t.reshape(-1, 4, 4):
+        check_transform(T, "target pose")
+    return _Goal(t[..., :3, 3].copy(), t[..., :3, :3].copy())
+
+
+def _errors(T: Array, goal: _Goal) -> tuple[Array, Array, Array]:
+    """Stacked error e (n, K*6 or K*3) and the worst position and orientation errors (n,)."""
+    ep = goal.p - T[..., :3, 3]
+    pos = np.linalg.norm(ep, axis=-1).max(axis=-1)
+    if goal.R is None:
+        return ep.reshape(len(T), -1), pos, np.zeros(len(T))
+    eo = rotation_vector(goal.R @ np.swapaxes(T[..., :3, :3], -1, -2))
+    ori = np.linalg.norm(eo, axis=-1).max(axis=-1)
+    return np.concatenate([ep, eo], axis=-1).reshape(len(T), -1), pos, ori
+
+
+def _rows(jac: Array, goal: _Goal) -> Array:
+    """Stacked Jacobian (n, K*6 or K*3, J) matching :func:`_errors`."""
+    if goal.R is None:
+        jac = jac[:, :, :3]
+    return jac.reshape(len(jac), -1, jac.shape[-1])
+
+
+def _reached(pos: Array, ori: Array, scale: float = 1.0) -> NDArray[np.bool_]:
+    return (pos <= TOL.ik_position * scale) & (ori <= TOL.ik_orientation * scale)
+
+
+# -- joint space -------------------------------------------------------------------
+def _periodic(kin: Kinematics) -> NDArray[np.bool_]:
+    """Revolute joints that can make a full turn: q and q + 2 pi are the same pose."""
+    span = kin.limits[:, 1] - kin.limits[:, 0]
+    return ~kin.prismatic & (span >= 2 * np.pi - 1e-9)
+
+
+def _project(kin: Kinematics, q: Array) -> Array:
+    """Clip into the limits; joints without limits (revolute) wrap into [-pi, pi)."""
+    free = ~kin.prismatic & np.all(~np.isfinite(kin.limits), axis=1)
+    q = np.where(free, (q + np.pi) % (2 * np.pi) - np.pi, q)
+    return np.clip(q, kin.limits[:, 0], kin.limits[:, 1])
+
+
+def random_q(kin: Kinematics, n: int, rng: np.random.Generator) -> Array:
+    """n configurations drawn uniformly within the limits: (n, J).
+
+    A joint without limits is drawn from +-pi (revolute) or +-1 m (prismatic);
+    one with a single limit from a span of that size beside it.
+    """
+    reach = np.where(kin.prismatic, _FREE_SPAN[True], _FREE_SPAN[False])
+    lo, hi = kin.limits[:, 0], kin.limits[:, 1]
+    low = np.where(np.isfinite(lo), lo, np.where(np.isfinite(hi), hi - 2 * reach, -reach))
+    high = np.where(np.isfinite(hi), hi, low + 2 * reach)
+    return rng.uniform(low, high, size=(n, kin.dof))
+
+
+def distinct(kin: Kinematics, solutions: Array, tol: float = SAME_SOLUTION) -> Array:
+    """Drop repeated solutions (n, J): joints that can make a full turn are
+    compared modulo 2 pi. Keeps the first of each group, in order."""
+    if not len(solutions):
+        return solutions
+    d = solutions[:, None, :] - solutions[None, :, :]
+    periodic = _periodic(kin)
+    d = np.where(periodic, (d + np.pi) % (2 * np.pi) - np.pi, d)
+    same = np.abs(d).max(axis=-1) <= tol
+    keep = np.ones(len(solutions), dtype=bool)
+    for i in range(len(solutions)):  # over solutions (a handful), not points
+        if keep[i]:
+            keep[i + 1 :] &= ~same[i, i + 1 :]
+    return solutions[keep]
+
+
+# -- the two methods ----------------------------------------------------------------
+def _lm(kin: Kinematics, goal: _Goal, q: Array, max_iter: int) -> tuple[Array, Array, Array]:
+    """Damped least squares on n problems from q (n, J): (q, cost, iterations).
+
+    A problem leaves the active set once reached (to 1 % of the tolerance) or
+    stuck (damping above 1e6, or a kept step that lowers the cost by less than
+    one part in a million).
+    """
+    q = _project(kin, q)
+    T, jac = kin.forward_jacobian(q)
+    e, pos, ori = _errors(T, goal)
+    jac = _rows(jac, goal)
+    cost = np.einsum("ni,ni->n", e, e)
+    lam = np.full(len(q), 1e-3)
+    iters = np.zeros(len(q), dtype=np.int64)
+    active = ~_reached(pos, ori, _AIM_BELOW)
+    eye = np.eye(kin.dof)
+    for _ in range(max_iter):
+        idx = np.flatnonzero(active)
+        if not idx.size:
+            break
+        Jt = np.swapaxes(jac[idx], -1, -2)
+        A = Jt @ jac[idx] + lam[idx, None, None] * eye
+        step = np.linalg.solve(A, np.einsum("nji,ni->nj", Jt, e[idx])[..., None])[..., 0]
+        qn = _project(kin, q[idx] + step)
+        Tn, jn = kin.forward_jacobian(qn)
+        en, pn, on = _errors(Tn, goal.take(idx))
+        cn = np.einsum("ni,ni->n", en, en)
+        better = cn < cost[idx]
+        gain = cost[idx] - cn
+        kept = idx[better]
+        q[kept], e[kept], jac[kept] = qn[better], en[better], _rows(jn, goal.take(idx))[better]
+        pos[kept], ori[kept] = pn[better], on[better]
+        stalled = better & (gain < 1e-6 * cost[idx])
+        cost[kept] = cn[better]
+        lam[idx] = np.where(better, np.maximum(lam[idx] * 0.3, 1e-9), lam[idx] * 5.0)
+        iters[idx] += 1
+        done = _reached(pos[idx], ori[idx], _AIM_BELOW) | (lam[idx] > 1e6) | stalled
+        active[idx] = ~done
+    return q, cost, iters
+
+
+def _approx(kin: Kinematics, goal: _Goal, q: Array, max_iter: int) -> tuple[Array, Array, Array]:
+    """The book's successive approximation on n problems: (q, cost, iterations).
+
+    Nudges start at 0.1 (rad or m) and halve when a nudge does not lower the
+    error; a problem stops once reached or when the nudge is below 1e-14.
+    """
+    q = _project(kin, q)
+    T, jac = kin.forward_jacobian(q)
+    e, pos, ori = _errors(T, goal)
+    jac = _rows(jac, goal)
+    cost = np.einsum("ni,ni->n", e, e)
+    nudge = np.full(len(q), 0.1)
+    iters = np.zeros(len(q), dtype=np.int64)
+    active = ~_reached(pos, ori, _AIM_BELOW)
+    for _ in range(max_iter):
+        idx = np.flatnonzero(active)
+        if not idx.size:
+            break
+        slope = np.einsum("nij,ni->nj", jac[idx], e[idx])  # d(cost)/dq = -2 slope
+        sign = np.where(
+            np.abs(slope) > 1e-12 * np.abs(slope).max(axis=1, keepdims=True), np.sign(slope), 0.0
+        )
+        qn = _project(kin, q[idx] + nudge[idx, None] * sign)
+        Tn, jn = kin.forward_jacobian(qn)
+        en, pn, on = _errors(Tn, goal.take(idx))
+        cn = np.einsum("ni,ni->n", en, en)
+        better = cn < cost[idx]
+        kept = idx[better]
+        q[kept], e[kept], jac[kept] = qn[better], en[better], _rows(jn, goal.take(idx))[better]
+        pos[kept], ori[kept], cost[kept] = pn[better], on[better], cn[better]
+        nudge[idx] = np.where(better, nudge[idx], nudge[idx] / 2)
+        iters[idx] += 1
+        active[idx] = ~(_reached(pos[idx], ori[idx], _AIM_BELOW) | (nudge[idx] < 1e-14))
+    return q, cost, iters
+
+
+def _null_space(kin: Kinematics, goal: _Goal, q: Array, aim: Aim, iterations: int = 200) -> Array:
+    """Pursue ``aim`` in the task's null space, keeping the task (n problems).
+
+    Each step is the least-squares task correction ``J⁺e`` plus the null-space
+    move ``Z z`` that minimises the aim at the corrected point (Z spans the
+    null space of J), its length capped at 0.2; stops when the step is below 1e-12.
+    """
+    W = aim.weights
+    active = np.ones(len(q), dtype=bool)
+    for _ in range(iterations):
+        idx = np.flatnonzero(active)
+        if not idx.size:
+            break
+        T, jac = kin.forward_jacobian(q[idx])
+        e = _errors(T, goal.take(idx))[0]
+        jac = _rows(jac, goal.take(idx))
+        U, s, Vh = np.linalg.svd(jac, full_matrices=True)
+        rank = s > 1e-9 * s[:, :1]
+        inv = np.where(rank, 1.0 / np.where(rank, s, 1.0), 0.0)
+        r = s.shape[1]
+        task = np.einsum("nkj,nk->nj", Vh[:, :r], inv * np.einsum("nmk,nm->nk", U[..., :r], e))
+        null = np.ones((len(idx), kin.dof), dtype=bool)
+        null[:, :r] = ~rank
+        Z = np.swapaxes(Vh, -1, -2) * null[:, None, :]  # (n, J, J), null-space columns
+        ZW = np.swapaxes(Z, -1, -2) * W
+        gap = q[idx] + task - aim.values
+        z = -np.einsum("nij,nj->ni", np.linalg.pinv(ZW @ Z), np.einsum("nij,nj->ni", ZW, gap))
+        move = np.einsum("nij,nj->ni", Z, z)
+        size = np.linalg.norm(move, axis=1, keepdims=True)
+        move *= np.minimum(1.0, 0.2 / np.maximum(size, 1e-300))
+        step = task + move
+        q[idx] = _project(kin, q[idx] + step)
+        active[idx] = np.linalg.norm(step, axis=1) > 1e-12
+    return q
+
+
+# -- driver ------------------------------------------------------------------------
+_ENGINES = {"lm": (_lm, LM_ITERATIONS), "approx": (_approx, APPROX_ITERATIONS)}
+
+
+def _solve(
+    kin: Kinematics,
+    goal: _Goal,
+    q0: Array,
+    *,
+    method: str,
+    restarts: int,
+    rng: np.random.Generator,
+) -> tuple[Array, NDArray[np.int64], NDArray[np.int64]]:
+    """Run ``method`` on every problem from q0 (n, J), then restart the
+    unfinished ones from random joint values until each has had ``restarts``
+    fresh starts: (best q, iterations, restarts used).
+
+    Restarts run side by side: while few problems remain, each gets up to
+    ``FAN`` random starts at once (one batched solve), so a single hard target
+    costs about one start's time, not several.
+    """
+    if method not in _ENGINES:
+        raise ModelError(f"method must be one of {', '.join(METHODS)}, not {method!r}")
+    engine, max_iter = _ENGINES[method]
+    n = len(q0)
+    best_q, best_cost = q0.copy(), np.full(n, np.inf)
+    iterations = np.zeros(n, dtype=np.int64)
+    used = np.zeros(n, dtype=np.int64)
+    pending = np.arange(n)
+    starts = q0
+    fan = 1
+    while True:
+        rows = np.repeat(pending, fan)
+        qr, cost, it = engine(kin, goal.take(rows), starts, max_iter)
+        pick = np.argmin(cost.reshape(-1, fan), axis=1) + np.arange(len(pending)) * fan
+        better = cost[pick] < best_cost[pending]
+        best_q[pending[better]], best_cost[pending[better]] = qr[pick][better], cost[pick][better]
+        iterations[pending] += it.reshape(-1, fan).max(axis=1)
+        _, pos, ori = _errors(kin.forward(best_q[pending]), goal.take(pending))
+        pending = pending[~_reached(pos, ori, _AIM_BELOW) & (used[pending] < restarts)]
+        if not pending.size:
+            break
+        fan = int(np.clip(FAN_BUDGET // len(pending), 1, FAN))
+        fan = int(min(fan, restarts - used[pending].max()))
+        used[pending] += fan
+        starts = random_q(kin, len(pending) * fan, rng)
+    return best_q, iterations, used
+
+
+def _check(kin: Kinematics, goal: _Goal, q: Array) -> tuple[NDArray[np.bool_], Array, Array]:
+    """The verdict of forward kinematics at q (n, J): success, position and orientation errors."""
+    _, pos, ori = _errors(kin.forward(q), goal)
+    return _reached(pos, ori), pos, ori
+
+
+def _kinematics(
+    model: Chain | Assembly | Kinematics, tool: ToolSpec | Sequence[ToolSpec]
+) -> Kinematics:
+    return model if isinstance(model, Kinematics) else kinematics(model, tool)
+
+
+def _seed(kin: Kinematics, seed: ArrayLike | None) -> Array:
+    if seed is not None:
+        return _project(kin, kin.check_q(seed).reshape(-1))
+    if isinstance(kin.model, Assembly):
+        return _project(kin, kin.model.joint_values())
+    return _project(kin, np.zeros(kin.dof))
+
+
+def _result(
+    kin: Kinematics,
+    goal: _Goal,
+    q: Array,
+    iterations: int,
+    restarts: int,
+    solutions: tuple[Array, ...] = (),
+) -> IKResult:
+    ok, pos, ori = _check(kin, goal, q[None])
+    jac = _rows(kin.forward_jacobian(q[None])[1], goal)
+    dex = dexterity_of(jac, threshold=SINGULAR_CONDITION)
+    return IKResult(
+        success=bool(ok[0]),
+        q=q,
+        joint_names=kin.joint_names,
+        position_error=float(pos[0]),
+        orientation_error=None if goal.R is None else float(ori[0]),
+        iterations=int(iterations),
+        restarts=int(restarts),
+        manipulability=float(dex.manipulability[0]),
+        singular=bool(dex.singular[0]),
+        solutions=solutions,
+    )
+
+
+def solve_ik(
+    model: Chain | Assembly | Kinematics,
+    target: ArrayLike,
+    tool: ToolSpec | Sequence[ToolSpec] = None,
+    *,
+    seed: ArrayLike | None = None,
+    method: str = "lm",
+    aim: Aim | None = None,
+    restarts: int = RESTARTS,
+    rng: np.random.Generator | int | None = 0,
+) -> IKResult:
+    """Joint values that put the tool(s) on ``target``, checked by forward kinematics.
+
+    target : (4, 4) pose or (3,) position (position only), or (K, 4, 4) /
+    (K, 3) for K tools. seed : (J,) where to start (default: the assembly's
+    own values, or zeros for a chain). aim : a null-space aim for redundant
+    arms. Fast enough to follow a dragged handle: from a nearby seed LM
+    converges in a few iterations.
+    """
+    kin = _kinematics(model, tool)
+    goal = _goal(target, len(kin.tools), batched=False)
+    start = _seed(kin, seed)
+    rng = np.random.default_rng(rng)
+    q, it, used = _solve(kin, goal, start[None], method=method, restarts=restarts, rng=rng)
+    if aim is not None:
+        q = _polish(kin, goal, q, aim)
+    return _result(kin, goal, q[0], it[0], used[0])
+
+
+def _polish(kin: Kinematics, goal: _Goal, q: Array, aim: Aim) -> Array:
+    """Null-space pursuit of ``aim`` for the reached problems, then an LM finish."""
+    values = np.broadcast_to(np.asarray(aim.values, dtype=np.float64), (kin.dof,))
+    weights = np.broadcast_to(np.asarray(aim.weights, dtype=np.float64), (kin.dof,))
+    if not (np.all(np.isfinite(values)) and np.all(np.isfinite(weights)) and np.all(weights >= 0)):
+        raise ModelError("aim: values must be finite and weights finite and not negative")
+    ok = _check(kin, goal, q)[0]
+    rows = np.flatnonzero(ok)
+    if rows.size:
+        moved = _null_space(kin, goal.take(rows), q[rows].copy(), Aim(values, weights))
+        finished = _lm(kin, goal.take(rows), moved, LM_ITERATIONS)[0]
+        good = _check(kin, goal.take(rows), finished)[0]
+        q[rows[good]] = finished[good]
+    return q
+
+
+def solve_ik_batch(
+    model: Chain | Assembly | Kinematics,
+    targets: ArrayLike,
+    tool: ToolSpec | Sequence[ToolSpec] = None,
+    *,
+    seeds: ArrayLike | None = None,
+    method: str = "lm",
+    aim: Aim | None = None,
+    restarts: int = RESTARTS,
+    rng: np.random.Generator | int | None = 0,
+) -> BatchResult:
+    """Many targets solved together, vectorised over the N problems.
+
+    targets : (N, 4, 4) / (N, 3), or (N, K, 4, 4) / (N, K, 3) for K tools;
+    seeds : (N, J) or (J,) (default as :func:`solve_ik`).
+    """
+    kin = _kinematics(model, tool)
+    goal = _goal(targets, len(kin.tools), batched=True)
+    n = len(goal.p)
+    if seeds is None:
+        start = np.tile(_seed(kin, None), (n, 1))
+    else:
+        s = kin.check_q(seeds)
+        start = _project(kin, np.broadcast_to(s, (n, kin.dof)).copy())
+    rng = np.random.default_rng(rng)
+    q, it, used = _solve(kin, goal, start, method=method, restarts=restarts, rng=rng)
+    if aim is not None:
+        q = _polish(kin, goal, q, aim)
+    ok, pos, ori = _check(kin, goal, q)
+    return BatchResult(ok, q, pos, None if goal.R is None else ori, it, used)
+
+
+def all_solutions(
+    model: Chain | Assembly | Kinematics,
+    target: ArrayLike,
+    tool: ToolSpec | Sequence[ToolSpec] = None,
+    *,
+    seed: ArrayLike | None = None,
+    starts: int = 256,
+    rng: np.random.Generator | int | None = 0,
+) -> IKResult:
+    """Every distinct solution reached from ``starts`` random starts (and the seed).
+
+    The solutions (elbow up and down, lefty and righty, wrist flips...) are
+    each checked by forward kinematics and told apart modulo 2 pi for joints
+    that can make a full turn; ``q`` is the one nearest the seed.
+    """
+    kin = _kinematics(model, tool)
+    goal = _goal(target, len(kin.tools), batched=False)
+    first = _seed(kin, seed)
+    rng = np.random.default_rng(rng)
+    q0 = np.vstack([first[None], random_q(kin, max(0, starts), rng)])
+    q, it, _ = _solve(kin, goal.repeat(len(q0)), q0, method="lm", restarts=0, rng=rng)
+    ok = _check(kin, goal.repeat(len(q0)), q)[0]
+    found = distinct(kin, q[ok])
+    if not len(found):
+        best = _solve(kin, goal, first[None], method="lm", restarts=RESTARTS, rng=rng)[0][0]
+        return _result(kin, goal, best, int(it.sum()), len(q0))
+    gap = found - first
+    gap = np.where(_periodic(kin), (gap + np.pi) % (2 * np.pi) - np.pi, gap)
+    found = found[np.argsort(np.linalg.norm(gap, axis=1), kind="stable")]
+    return _result(kin, goal, found[0], int(it.sum()), len(q0) - 1, tuple(found))
