@@ -5,7 +5,7 @@ the :class:`~app.server.state.EditSession`, the 3D view the
 :class:`~app.server.viewer.Viewer` (optional, for API tests without viser).
 Every refused request answers ``{"detail": sentence}``: 400 for a ModelError,
 404 for a missing file, 413 for a body over MAX_BODY, 422 for a malformed
-request.
+request, 500 when the disk refuses a save (the old file stays whole).
 """
 
 from __future__ import annotations
@@ -83,6 +83,8 @@ def _replay(events: list[dict], then: Receive | None = None) -> Receive:
 
 
 def _sentence(error: dict) -> str:
+    if error.get("type") == "json_invalid":
+        return "the request body is not valid JSON"
     where = ".".join(str(part) for part in error.get("loc", ())[1:]) or "request"
     return f"{where}: {error.get('msg', 'is not valid')}"
 
@@ -116,6 +118,13 @@ def create_app(
     @app.exception_handler(ModelError)
     async def model_error(_: Request, e: ModelError) -> JSONResponse:
         return JSONResponse({"detail": str(e)}, status_code=400)
+
+    @app.exception_handler(OSError)
+    async def disk_error(_: Request, e: OSError) -> JSONResponse:
+        # A save that failed part way: the old file is whole (atomic writes), the edit kept.
+        where = f" ({e.filename})" if e.filename else ""
+        reason = e.strerror or str(e) or type(e).__name__
+        return JSONResponse({"detail": f"the file could not be written{where}: {reason}"}, 500)
 
     @app.exception_handler(RequestValidationError)
     async def bad_request(_: Request, e: RequestValidationError) -> JSONResponse:

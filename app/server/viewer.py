@@ -28,23 +28,26 @@ import viser.transforms as vtf
 
 from app.errors import ModelError
 from app.model import Assembly
-from app.pose import compiled, joint_transforms
+from app.pose import limb_transforms
 from app.server.scene import joint_ranges, limb_colors
 from app.server.state import Change, EditSession
+from app.transforms import invert
 
 ROOT = "/robot"
+#: A frame moves (and its pose is pushed to viser) when its local transform changes by more.
+MOVED = 1e-12
 _UNSAFE = re.compile(r"[^A-Za-z0-9_\-]")
 
 
 def local_transforms(layout: Assembly, q: np.ndarray) -> np.ndarray:
-    """(L, 4, 4) each limb's transform relative to its parent (a root's: to the world).
-
-    ``layout`` supplies the cached hinge data, ``q`` (J,) the joint values.
-    """
-    c = compiled(layout)
-    local = c.attach.copy()
-    if len(c.joint_limb):
-        local[c.joint_limb] = joint_transforms(c, q - c.datum) @ c.attach[c.joint_limb]
+    """(L, 4, 4) each limb's transform relative to its parent (a root's: to the world),
+    ``inv(T_parent) · T_limb``; ``layout`` supplies the cached hinge data, ``q`` (J,)
+    the joint values."""
+    T = limb_transforms(layout, q)
+    parent = layout.parent_index
+    local = T.copy()
+    child = parent >= 0
+    local[child] = invert(T[parent[child]]) @ T[child]
     return local
 
 
@@ -158,7 +161,7 @@ class Viewer:
     def _move(self, change: Change) -> None:
         a = change.assembly
         local = local_transforms(change.layout, a.joint_values())
-        moved = np.flatnonzero(np.any(local != self._local, axis=(1, 2)))
+        moved = np.flatnonzero(np.any(np.abs(local - self._local) > MOVED, axis=(1, 2)))
         if len(moved):
             wxyz = vtf.SO3.from_matrix(local[moved, :3, :3]).wxyz
             with self.server.atomic():

@@ -1,0 +1,101 @@
+"""The viser side of the builder: the scene tree follows the session, its GUI sliders go
+through the session, and its page and websocket are reachable through the app's port.
+
+Expected poses are derived by hand for tests/data/arm.json: the shoulder turns by t
+about +y through (0, 0, 0.5), so its frame (relative to the base) sits at (0, 0, 0.5)
+with the quaternion (cos t/2, 0, sin t/2, 0).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+import viser
+from fastapi.testclient import TestClient
+
+from app.files import load_assembly
+from app.server.main import create_app
+from app.server.state import EditSession
+from app.server.viewer import Viewer, node_names
+from tests.helpers import assert_close
+
+ARM = Path(__file__).parent / "data" / "arm.json"
+
+
+@pytest.fixture(scope="module")
+def setup():
+    session = EditSession(load_assembly(ARM), file="arm")
+    viewer = Viewer(session, port=0)
+    yield SimpleNamespace(session=session, viewer=viewer)
+    viewer.close()
+
+
+def frame(setup, limb: str):
+    return setup.viewer.server.scene._handle_from_node_name[setup.viewer.node_name(limb)]
+
+
+def same_rotation(wxyz, expected) -> None:
+    """Quaternions q and -q are the same rotation."""
+    wxyz, expected = np.asarray(wxyz), np.asarray(expected)
+    sign = 1.0 if np.dot(wxyz, expected) >= 0 else -1.0
+    assert_close(sign * wxyz, expected, atol=1e-9)
+
+
+def test_scene_tree_is_the_limb_tree(setup):
+    assert node_names(setup.session.assembly) == [
+        "/robot/base", "/robot/base/shoulder", "/robot/base/shoulder/elbow"]
+    names = setup.viewer.server.scene._handle_from_node_name
+    for path in ("/robot/base/shoulder/lines", "/robot/base/shoulder/elbow/points"):
+        assert path in names
+
+
+def test_a_joint_move_pushes_the_frame_pose_and_the_gui_slider(setup):
+    elbow_before = np.array(frame(setup, "elbow").wxyz)
+    for t in (0.7, -1.2):
+        setup.session.set_values({"shoulder": t})
+        f = frame(setup, "shoulder")
+        same_rotation(f.wxyz, [math.cos(t / 2), 0, math.sin(t / 2), 0])
+        assert_close(f.position, [0, 0, 0.5])
+        slider, degrees = setup.viewer._sliders["shoulder"]
+        assert degrees and slider.value == pytest.approx(math.degrees(t))
+    # The elbow hangs on the shoulder: its pose relative to it did not change.
+    assert_close(frame(setup, "elbow").wxyz, elbow_before)
+
+
+def test_viser_gui_slider_goes_through_the_session(setup):
+    moved = setup.viewer._slider_callback("elbow", True)
+    notes = []
+    client = SimpleNamespace(add_notification=lambda *a, **k: notes.append(a))
+    moved(SimpleNamespace(client=client, target=SimpleNamespace(value=45.0)))
+    assert setup.session.assembly.limb("elbow").value == pytest.approx(math.radians(45))
+    moved(SimpleNamespace(client=client, target=SimpleNamespace(value=170.0)))  # over 2.5 rad
+    assert setup.session.assembly.limb("elbow").value == pytest.approx(math.radians(45))
+    assert notes and "outside its limits" in notes[-1][1]
+
+
+def test_a_structure_change_rebuilds_the_tree_and_sliders(setup):
+    from app import edits
+    from app.model import Limb
+
+    setup.session.commit(lambda a: edits.add_limb(a, Limb(
+        name="hand", shape="bar", parent="elbow", parent_points=(2, 3), points=(0, 1))))
+    assert setup.viewer.node_name("hand") == "/robot/base/shoulder/elbow/hand"
+    assert "hand" in setup.viewer._sliders
+    setup.session.undo()
+    assert "hand" not in setup.viewer._sliders
+    assert "/robot/base/shoulder/elbow/hand" not in setup.viewer.server.scene._handle_from_node_name
+
+
+def test_viser_is_reachable_through_the_app_port(setup):
+    app = create_app(setup.session, viewer=setup.viewer)
+    with TestClient(app) as client:
+        page = client.get("/viser/")
+        assert page.status_code == 200 and "<html" in page.text.lower()
+        assert client.get("/viser", follow_redirects=False).status_code == 307
+        with client.websocket_connect("/viser", subprotocols=[f"viser-v{viser.__version__}"]) as ws:
+            assert ws.accepted_subprotocol == f"viser-v{viser.__version__}"
+            assert isinstance(ws.receive_bytes(), bytes)  # viser's scene, msgpack-encoded
