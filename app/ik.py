@@ -81,7 +81,7 @@ def stay_near(q: ArrayLike) -> Aim:
 
 def keep_joint(model: Chain | Assembly, joint: str, value: float = 0.0) -> Aim:
     """Keep one joint (by name) near ``value`` while the others do the task."""
-    names = kinematics(model).joint_names if isinstance(model, Chain) else model.joint_names
+    names = model.joint_names
     if joint not in names:
         raise ModelError(f"aim: there is no joint '{joint}' (joints: {', '.join(names)})")
     w = np.array([n == joint for n in names], dtype=np.float64)

@@ -11,10 +11,10 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from app.cli import engine, motion, serve
+from app.cli import engine, kinematics, motion, serve
 from app.errors import ModelError
 
-COMMAND_MODULES = [engine, serve, motion]
+COMMAND_MODULES = [engine, serve, motion, kinematics]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,210 @@
+"""Kinematics commands: ``fk``, ``ik`` and ``workspace`` (book 9.3 and 9.4).
+
+FILE is an assembly or a chain file. Without ``--tool`` a chain's tool is its
+own end frame and an assembly's the last point of its last limb; ``--tool
+LIMB[:POINT]`` picks a limb and a point index on its shape (a chain is then
+opened as its stick-figure assembly, whose limbs are named after the joints).
+Joint values are radians or metres, or ``30deg``.
+
+Exit codes: 0 done, 1 bad input (the error sentence on stderr), 2 for ``ik``
+when the target was not reached (the JSON of the closest pose is still
+printed on stdout).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from app.chain import FORMAT as CHAIN_FORMAT
+from app.chain import Chain, chain_from_dict
+from app.cli.engine import parse_quantity, parse_size
+from app.errors import ModelError
+from app.files import assembly_from_dict, read_json, write_json_atomic
+from app.ik import METHODS, all_solutions, keep_joint, solve_ik
+from app.jacobian import kinematics, parse_tool
+from app.model import Assembly
+from app.projection import VIEWS, View
+from app.workspace import workspace_png, workspace_points
+
+UNREACHED = 2
+
+
+def load_model(path: str) -> Chain | Assembly:
+    """A chain file as a :class:`Chain`, anything else as an assembly."""
+    data = read_json(path)
+    try:
+        if isinstance(data, dict) and data.get("format") == CHAIN_FORMAT:
+            return chain_from_dict(data)
+        return assembly_from_dict(data)
+    except ModelError as e:
+        raise e if e.source else e.with_source(path) from None
+
+
+def parse_values(text: str, what: str) -> list[float]:
+    """``V1,V2,...``: numbers, or angles written ``30deg``."""
+    items = [t for t in text.split(",")]
+    if not text.strip() or any(not t.strip() for t in items):
+        raise ModelError(f"{what} must be comma-separated values such as 0.1,0.2,30deg")
+    return [parse_quantity(t.strip(), what) for t in items]
+
+
+def _tools(args: argparse.Namespace) -> list | None:
+    return [parse_tool(t) for t in args.tool] if args.tool else None
+
+
+def _fk(args: argparse.Namespace) -> int:
+    kin = kinematics(load_model(args.file), _tools(args))
+    q = parse_values(args.q, "--q")
+    if len(q) != kin.dof:
+        raise ModelError(
+            f"--q has {len(q)} values but the robot has {kin.dof} joints "
+            f"({', '.join(kin.joint_names)})"
+        )
+    T = kin.forward(np.array(q))[0]
+    out = {"transform": T[0].tolist()} if len(T) == 1 else {"transforms": T.tolist()}
+    print(json.dumps(out))
+    return 0
+
+
+def _target(args: argparse.Namespace, tools: int) -> np.ndarray:
+    poses, positions = args.target_pose or [], args.target_position or []
+    if bool(poses) == bool(positions):
+        raise ModelError("give either --target-pose or --target-position (not both)")
+    if poses:
+        targets = []
+        for text in poses:
+            try:
+                targets.append(np.array(json.loads(text), dtype=np.float64))
+            except (json.JSONDecodeError, TypeError, ValueError):
+                raise ModelError(
+                    "--target-pose must be a 4x4 JSON list such as "
+                    "[[1,0,0,0.5],[0,1,0,0],[0,0,1,0.3],[0,0,0,1]]"
+                ) from None
+            if targets[-1].shape != (4, 4):
+                raise ModelError(f"--target-pose must be 4x4, not shape {targets[-1].shape}")
+    else:
+        targets = [np.array(parse_values(t, "--target-position")) for t in positions]
+        if any(t.shape != (3,) for t in targets):
+            raise ModelError("--target-position must be three values X,Y,Z (metres)")
+    if len(targets) != tools:
+        raise ModelError(f"give one target for each of the {tools} tools, not {len(targets)}")
+    return np.array(targets if tools > 1 else targets[0])
+
+
+def _ik(args: argparse.Namespace) -> int:
+    model = load_model(args.file)
+    kin = kinematics(model, _tools(args))
+    target = _target(args, len(kin.tools))
+    seed = None if args.seed is None else parse_values(args.seed, "--seed")
+    if seed is not None and len(seed) != kin.dof:
+        raise ModelError(f"--seed has {len(seed)} values but the robot has {kin.dof} joints")
+    aim = None
+    if args.keep:
+        name, sep, text = args.keep.partition("=")
+        aim = keep_joint(kin.model, name, parse_quantity(text, "--keep") if sep else 0.0)
+    if args.all:
+        result = all_solutions(kin, target, seed=seed)
+    else:
+        result = solve_ik(kin, target, seed=seed, method=args.method, aim=aim)
+    out = result.to_dict()
+    if not args.all:
+        out["solutions"] = [out["q"]] if result.success else []
+    print(json.dumps(out))
+    if not result.success:
+        off = f"{result.position_error:.3g} m"
+        if result.orientation_error is not None:
+            off += f" and {result.orientation_error:.3g} rad"
+        print(f"not reached: the closest pose found is {off} off the target", file=sys.stderr)
+        return UNREACHED
+    return 0
+
+
+class _Bar:
+    """A progress bar on stderr."""
+
+    def __call__(self, done: int, total: int) -> None:
+        filled = int(30 * done / total)
+        sys.stderr.write(f"\rworkspace [{'#' * filled}{'.' * (30 - filled)}] {done}/{total}")
+        if done == total:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+
+def _workspace(args: argparse.Namespace) -> int:
+    model = load_model(args.file)
+    out = Path(args.out)
+    if out.suffix.lower() not in (".png", ".json"):
+        raise ModelError(f"--out {args.out!r} must end in .png or .json")
+    size = parse_size(args.size)
+    ws = workspace_points(
+        model, args.samples, parse_tool(args.tool) if args.tool else None, progress=_Bar()
+    )
+    if out.suffix.lower() == ".json":
+        write_json_atomic(out, ws.to_dict())
+    else:
+        view = View(
+            args.view, azimuth=np.radians(args.azimuth), elevation=np.radians(args.elevation)
+        )
+        workspace_png(ws, out, view=view, size=size)
+    m = ws.manipulability
+    print(f"wrote {out}: {len(m)} tool points, manipulability {m.min():.3g} to {m.max():.3g}")
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    tool_help = "the tool: LIMB or LIMB:POINT (point index on the limb's shape)"
+    p = sub.add_parser(
+        "fk",
+        help="forward kinematics: the tool's 4x4 world transform",
+        description='Print {"transform": 4x4} of the tool at joint values --q.',
+    )
+    p.add_argument("file")
+    p.add_argument("--q", required=True, help="joint values V1,V2,... (rad or m, or 30deg)")
+    p.add_argument("--tool", action="append", help=tool_help + "; repeat for several tools")
+    p.set_defaults(run=_fk)
+
+    p = sub.add_parser(
+        "ik",
+        help="inverse kinematics: joint values that put the tool on a target",
+        description='Print {"success", "q", "position_error", "orientation_error", '
+        '"solutions", ...}; exit 0 when reached, 2 when not (closest pose printed), '
+        "1 on bad input.",
+    )
+    p.add_argument("file")
+    p.add_argument("--target-pose", action="append", help="4x4 JSON pose of the tool; repeatable")
+    p.add_argument("--target-position", action="append", help="X,Y,Z in metres; repeatable")
+    p.add_argument("--tool", action="append", help=tool_help + "; one per target")
+    p.add_argument("--seed", help="starting joint values V1,V2,...")
+    p.add_argument("--all", action="store_true", help="every distinct solution")
+    p.add_argument(
+        "--method",
+        choices=METHODS,
+        default="lm",
+        help="lm (damped least squares) or approx (the book's successive approximation)",
+    )
+    p.add_argument(
+        "--keep",
+        metavar="JOINT[=VALUE]",
+        help="redundant arms: keep this joint near VALUE (default 0) in the null space",
+    )
+    p.set_defaults(run=_ik)
+
+    p = sub.add_parser(
+        "workspace",
+        help="the cloud of reachable tool points, coloured by manipulability",
+        description="Sample joint values within limits; write a PNG picture or JSON points.",
+    )
+    p.add_argument("file")
+    p.add_argument("--samples", type=int, required=True, help="number of sampled configurations")
+    p.add_argument("--out", required=True, help="FILE.png or FILE.json")
+    p.add_argument("--tool", help=tool_help)
+    p.add_argument("--view", choices=VIEWS, default="front")
+    p.add_argument("--azimuth", type=float, default=0.0, help="turn of the view about z, degrees")
+    p.add_argument("--elevation", type=float, default=0.0, help="turn of the view about x, degrees")
+    p.add_argument("--size", default="800x600", help="WIDTHxHEIGHT in pixels (default 800x600)")
+    p.set_defaults(run=_workspace)
