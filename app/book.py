@@ -10,32 +10,34 @@ the two agree, and ``bench/pose.py`` measures the difference.
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from app.model import Assembly
 from app.pose import compiled
 from app.transforms import Array, rotation_about_line, translation
 
 
-def subtrees(assembly: Assembly) -> list[list[int]]:
+def subtrees(assembly: Assembly) -> list[NDArray[np.int64]]:
     """For each limb, itself and all its descendants (limb positions)."""
     children: list[list[int]] = [[] for _ in assembly.limbs]
     for i, p in enumerate(assembly.parent_index.tolist()):
         if p >= 0:
             children[p].append(i)
-    out: list[list[int]] = []
+    out: list[NDArray[np.int64]] = []
     for i in range(len(assembly.limbs)):
         stack, seen = [i], []
         while stack:
             k = stack.pop()
             seen.append(k)
             stack.extend(children[k])
-        out.append(seen)
+        out.append(np.array(seen, dtype=np.int64))
     return out
 
 
 def book_limb_transforms(
-    assembly: Assembly, q: ArrayLike | None = None, subtree: list[list[int]] | None = None
+    assembly: Assembly,
+    q: ArrayLike | None = None,
+    subtree: list[NDArray[np.int64]] | None = None,
 ) -> Array:
     """World transforms (L, 4, 4) by the book's hinge-by-hinge procedure."""
     c = compiled(assembly)
@@ -55,6 +57,5 @@ def book_limb_transforms(
         axis = Tp[:3, :3] @ c.hinge_dir[k]
         d = q[k] - c.datum[k]
         G = rotation_about_line(p0, axis, d) if c.kind[k] == 0 else translation(d * axis)
-        for j in subtree[i]:
-            T[j] = G @ T[j]
+        T[subtree[i]] = G @ T[subtree[i]]  # the owner and everything attached to it
     return T

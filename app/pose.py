@@ -65,6 +65,8 @@ class Compiled:
     joint_limb : (J,) limb of each joint; kind : (J,) 0 revolute, 1 prismatic
     datum : (J,); parent : (L,) -1 for roots
     point_owner : (P,) limb of each shape point; local_points : (P, 3); offsets : (L + 1,)
+    levels : the non-root limbs grouped by depth; doubling_sizes : limbs still
+    unfinished at each pointer-doubling pass (for choosing the cheaper way)
     """
 
     attach: Array
@@ -77,6 +79,8 @@ class Compiled:
     point_owner: NDArray[np.int64]
     local_points: Array
     offsets: NDArray[np.int64]
+    levels: tuple[NDArray[np.int64], ...]
+    doubling_sizes: tuple[int, ...]
 
 
 _CACHE: weakref.WeakKeyDictionary[Assembly, Compiled] = weakref.WeakKeyDictionary()
@@ -109,6 +113,7 @@ def _compile(assembly: Assembly) -> Compiled:
         dtype=np.int64,
     )
     datum = np.array([assembly.limbs[i].datum for i in joints], dtype=np.float64)
+    depth_max = int(assembly.depth.max()) if L else 0
     shape_points = [assembly.shapes[limb.shape].points for limb in assembly.limbs]
     counts = np.array([len(p) for p in shape_points], dtype=np.int64)
     return Compiled(
@@ -122,7 +127,19 @@ def _compile(assembly: Assembly) -> Compiled:
         point_owner=np.repeat(np.arange(L), counts),
         local_points=np.concatenate(shape_points) if L else np.zeros((0, 3)),
         offsets=np.concatenate([[0], np.cumsum(counts)]),
+        levels=tuple(np.flatnonzero(assembly.depth == k) for k in range(1, depth_max + 1)),
+        doubling_sizes=_doubling_sizes(assembly.parent_index),
     )
+
+
+def _doubling_sizes(parent: NDArray[np.int64]) -> tuple[int, ...]:
+    anc, sizes = parent.copy(), []
+    active = np.flatnonzero(anc >= 0)
+    while active.size:
+        sizes.append(int(active.size))
+        anc[active] = anc[anc[active]]
+        active = active[anc[active] >= 0]
+    return tuple(sizes)
 
 
 def compiled(assembly: Assembly) -> Compiled:
@@ -131,24 +148,43 @@ def compiled(assembly: Assembly) -> Compiled:
 
 
 def joint_transforms(c: Compiled, d: Array) -> Array:
-    """J for every joint: ``d`` (..., J) joint moves (value - datum) -> (..., J, 4, 4)."""
-    R = rotation_about_axis(c.hinge_dir, np.where(c.kind == _REVOLUTE, d, 0.0))
-    shift = np.where((c.kind == _PRISMATIC)[:, None], d[..., None] * c.hinge_dir, 0.0)
-    p0 = c.hinge_point
+    """J for every joint: ``d`` (J, n) joint moves (value - datum) -> (J, n, 4, 4)."""
+    revolute = (c.kind == _REVOLUTE)[:, None]
+    axis = c.hinge_dir[:, None, :]
+    R = rotation_about_axis(axis, np.where(revolute, d, 0.0))
+    shift = np.where(revolute[..., None], 0.0, d[..., None] * axis)
+    p0 = c.hinge_point[:, None, :]
     return transform_from(R, p0 - np.einsum("...ij,...j->...i", R, p0) + shift)
 
 
-def compose_tree(local: Array, parent: NDArray[np.int64]) -> Array:
+#: Cost model for choosing how to compose the tree: seconds per numpy call
+#: and per 4x4 product (measured on the 2-core CI machine; only ratios matter).
+_CALL_COST, _PRODUCT_COST = 15e-6, 0.12e-6
+
+
+def compose_tree(local: Array, c: Compiled, method: str | None = None) -> Array:
     """World transforms from local ones: ``T_i = T_parent(i) · local_i``.
 
-    local : (..., L, 4, 4); parent : (L,) with -1 for roots. Pointer doubling:
-    ceil(log2(depth)) passes, each vectorised over limbs and batch.
+    local : (L, n, 4, 4), limbs first so each gather copies whole blocks.
+    Two exact ways, the cheaper one chosen by a cost model: level by level
+    (one vectorised step per tree depth: the fewest products, best for big
+    batches), or pointer doubling (every pass multiplies each unfinished limb
+    by its current ancestor's product and jumps two steps up, so depth D takes
+    ceil(log2 D) passes: the fewest numpy calls, best for one deep pose).
+    ``method`` forces ``"levels"`` or ``"doubling"``.
     """
+    n = local.shape[1]
+    by_level = len(c.levels) * _CALL_COST + sum(map(len, c.levels)) * n * _PRODUCT_COST
+    doubling = sum(_CALL_COST + k * n * _PRODUCT_COST for k in c.doubling_sizes)
     M = np.array(local, dtype=np.float64, copy=True)
-    anc = parent.copy()
+    if method == "levels" or (method is None and by_level <= doubling):
+        for idx in c.levels:
+            M[idx] = M[c.parent[idx]] @ M[idx]
+        return M
+    anc = c.parent.copy()
     active = np.flatnonzero(anc >= 0)
     while active.size:
-        M[..., active, :, :] = M[..., anc[active], :, :] @ M[..., active, :, :]
+        M[active] = M[anc[active]] @ M[active]
         anc[active] = anc[anc[active]]
         active = active[anc[active] >= 0]
     return M
@@ -167,11 +203,14 @@ def _check_q(assembly: Assembly, q: Array) -> Array:
 
 
 def _pose_q(assembly: Assembly, q: Array) -> Array:
+    """q (n, J) -> world transforms (L, n, 4, 4), limbs first."""
     c = _compiled(assembly)
-    local = np.broadcast_to(c.attach, q.shape[:-1] + c.attach.shape).copy()
+    local = np.empty((len(c.attach), len(q), 4, 4))
+    local[...] = c.attach[:, None]
     if len(c.joint_limb):
-        local[..., c.joint_limb, :, :] = joint_transforms(c, q - c.datum) @ c.attach[c.joint_limb]
-    return compose_tree(local, c.parent)
+        J = joint_transforms(c, (q - c.datum).T)  # (J, n, 4, 4)
+        local[c.joint_limb] = J @ c.attach[c.joint_limb, None]
+    return compose_tree(local, c)
 
 
 def limb_transforms(assembly: Assembly, q: ArrayLike | None = None) -> Array:
@@ -181,10 +220,11 @@ def limb_transforms(assembly: Assembly, q: ArrayLike | None = None) -> Array:
     assembly's own values.
     """
     q = assembly.joint_values() if q is None else np.asarray(q, dtype=np.float64)
-    return _pose_q(assembly, _check_q(assembly, q))
+    return _pose_q(assembly, _check_q(assembly, q)[None])[:, 0]
 
 
-DEFAULT_CHUNK_BYTES = 256 * 2**20
+#: Working memory of one chunk of a batch: small enough to stay in cache.
+DEFAULT_CHUNK_BYTES = 8 * 2**20
 
 
 def iter_pose_batch(
@@ -199,7 +239,7 @@ def iter_pose_batch(
     step = max(1, chunk_bytes // per_set)
     for start in range(0, len(q), step):
         rows = slice(start, min(start + step, len(q)))
-        yield rows, _pose_q(assembly, q[rows])
+        yield rows, np.moveaxis(_pose_q(assembly, q[rows]), 0, 1)
 
 
 def pose_batch(

@@ -12,6 +12,7 @@ from app.pose import (
     attach_rotation,
     attach_transform,
     compiled,
+    compose_tree,
     iter_pose_batch,
     limb_transforms,
     pose_batch,
@@ -28,9 +29,17 @@ SPEC_EXAMPLE = {
     "shapes": {"bar": {"points": [[0, 0, 0], [0, 0, 1], [1, 0, 0]], "lines": [[0, 1], [0, 2]]}},
     "limbs": [
         {"name": "base", "shape": "bar"},
-        {"name": "arm", "shape": "bar", "parent": "base", "parent_points": [1, 2],
-         "points": [0, 1], "joint": "revolute", "value": 0.5, "datum": 0.0,
-         "limits": [-3.14, 3.14]},
+        {
+            "name": "arm",
+            "shape": "bar",
+            "parent": "base",
+            "parent_points": [1, 2],
+            "points": [0, 1],
+            "joint": "revolute",
+            "value": 0.5,
+            "datum": 0.0,
+            "limits": [-3.14, 3.14],
+        },
     ],
 }
 
@@ -57,11 +66,13 @@ def quat_align(u, v):
     w, xyz = 1 + u @ v, np.cross(u, v)
     q = np.r_[w, xyz] / np.linalg.norm(np.r_[w, xyz])
     w, x, y, z = q
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-    ])
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
 
 
 @given(st.tuples(*[st.floats(-1, 1)] * 6))
@@ -175,6 +186,18 @@ def test_agrees_with_the_books_hinge_by_hinge_procedure(a):
 
 @SETTINGS
 @given(assemblies())
+def test_level_by_level_and_pointer_doubling_agree(a):
+    c = compiled(a)
+    T = pose_batch(a, joint_vectors(a, 4, 2))
+    local = np.linalg.solve(T[:, c.parent.clip(0)], T)  # recover the local transforms
+    local[:, c.parent < 0] = T[:, c.parent < 0]
+    local = np.moveaxis(local, 0, 1)
+    for method in ("levels", "doubling"):
+        assert_close(np.moveaxis(compose_tree(local, c, method), 0, 1), T, atol=1e-9)
+
+
+@SETTINGS
+@given(assemblies())
 def test_batch_equals_one_at_a_time_and_chunks_do_not_matter(a):
     Q = joint_vectors(a, 17, 11)
     batch = pose_batch(a, Q)
@@ -182,7 +205,7 @@ def test_batch_equals_one_at_a_time_and_chunks_do_not_matter(a):
     for q, T in zip(Q, batch, strict=True):
         assert_close(T, limb_transforms(a, q), atol=1e-12)
     tiny = pose_batch(a, Q, chunk_bytes=1)  # one set per chunk
-    assert_close(tiny, batch, atol=0)
+    assert_close(tiny, batch, atol=1e-12)  # chunk size may change the way, not the pose
     rows = [r for r, _ in iter_pose_batch(a, Q, chunk_bytes=len(a.limbs) * 128 * 3 * 5)]
     assert rows[0] == slice(0, 5) and rows[-1].stop == 17
 
@@ -190,12 +213,23 @@ def test_batch_equals_one_at_a_time_and_chunks_do_not_matter(a):
 def test_many_slider_changes_end_where_a_fresh_solve_does():
     """100,000 random slider changes, redrawn as they go: no error builds up."""
     rng = np.random.default_rng(5)
-    shapes = {"bar": Shape.create("bar", [[0, 0, 0], [0, 0, 0.3], [0.3, 0, 0.3], [0, 0.2, 0]],
-                                  [[0, 1], [1, 2], [0, 3]])}
+    shapes = {
+        "bar": Shape.create(
+            "bar", [[0, 0, 0], [0, 0, 0.3], [0.3, 0, 0.3], [0, 0.2, 0]], [[0, 1], [1, 2], [0, 3]]
+        )
+    }
     limbs = [Limb("base", "bar")]
     for i in range(1, 12):
-        limbs.append(Limb(f"j{i}", "bar", limbs[-1].name, (1, 2), (0, 1),
-                          "prismatic" if i % 5 == 0 else "revolute"))
+        limbs.append(
+            Limb(
+                f"j{i}",
+                "bar",
+                limbs[-1].name,
+                (1, 2),
+                (0, 1),
+                "prismatic" if i % 5 == 0 else "revolute",
+            )
+        )
     a = Assembly.create("chain", shapes, limbs)
     names = a.joint_names
     for step in range(100_000):
@@ -203,10 +237,14 @@ def test_many_slider_changes_end_where_a_fresh_solve_does():
         a = a.with_values({names[k]: float(rng.uniform(-3, 3))})
         if step % 2000 == 0:
             solve(a)  # the redraw a slider drag makes
-    fresh = Assembly.create("chain", shapes, [
-        Limb(lb.name, lb.shape, lb.parent, lb.parent_points, lb.points, lb.joint, lb.value)
-        for lb in a.limbs
-    ])
+    fresh = Assembly.create(
+        "chain",
+        shapes,
+        [
+            Limb(lb.name, lb.shape, lb.parent, lb.parent_points, lb.points, lb.joint, lb.value)
+            for lb in a.limbs
+        ],
+    )
     assert_close(solve(a).transforms, solve(fresh).transforms, atol=0)
     # ...and the book's incremental way agrees with it to rounding
     assert_close(solve(a).transforms, book_limb_transforms(fresh), atol=1e-9)
@@ -216,10 +254,15 @@ def test_several_roots_and_root_transforms():
     T = np.eye(4)
     T[:3, 3] = [1, 2, 3]
     shapes = {"bar": Shape.create("bar", [[0, 0, 0], [0, 0, 1]], [[0, 1]])}
-    a = Assembly.create("two roots", shapes, [
-        Limb("a", "bar"), Limb("b", "bar", transform=tuple(map(tuple, T))),
-        Limb("c", "bar", "b", (0, 1), (0, 1), "prismatic", 0.5),
-    ])
+    a = Assembly.create(
+        "two roots",
+        shapes,
+        [
+            Limb("a", "bar"),
+            Limb("b", "bar", transform=tuple(map(tuple, T))),
+            Limb("c", "bar", "b", (0, 1), (0, 1), "prismatic", 0.5),
+        ],
+    )
     pose = solve(a)
     assert_close(pose.points_of(1), [[1, 2, 3], [1, 2, 4]])
     assert_close(pose.points_of(2), [[1, 2, 3.5], [1, 2, 4.5]])
