@@ -60,6 +60,8 @@ APPROX_ITERATIONS = 4000
 _AIM_BELOW = 1e-2
 #: Where a joint has no limits, random starts are drawn from +-pi rad or +-1 m.
 _FREE_SPAN = {False: np.pi, True: 1.0}
+#: Successive approximation: a nudge that improves grows by this factor (up to 0.1).
+GROW = 1.25
 #: Two solutions are the same when no joint differs by more than this.
 SAME_SOLUTION = 1e-4
 
@@ -320,7 +322,7 @@ def _approx(kin: Kinematics, goal: _Goal, q: Array, max_iter: int) -> tuple[Arra
         kept = idx[better]
         q[kept], e[kept], jac[kept] = qn[better], en[better], _rows(jn, goal.take(idx))[better]
         pos[kept], ori[kept], cost[kept] = pn[better], on[better], cn[better]
-        nudge[idx] = np.where(better, nudge[idx], nudge[idx] / 2)
+        nudge[idx] = np.where(better, np.minimum(nudge[idx] * GROW, 0.1), nudge[idx] / 2)
         iters[idx] += 1
         active[idx] = ~(_reached(pos[idx], ori[idx], _AIM_BELOW) | (nudge[idx] < 1e-14))
     return q, cost, iters
