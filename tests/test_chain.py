@@ -4,6 +4,7 @@ matrices, and chain <-> assembly conversions on library robots and random trees.
 
 import json
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -254,7 +255,7 @@ def test_dict_round_trip_keeps_the_motion():
 )
 def test_bad_dh_chains_are_refused_with_a_sentence(change, message):
     data = {"format": FORMAT, "version": 1, "convention": "dh", "links": [{"d": 0.5}], **change}
-    with pytest.raises(ModelError, match=message.replace("[", r"\[").replace("]", r"\]")):
+    with pytest.raises(ModelError, match=re.escape(message)):
         chain_from_dict(data)
 
 
@@ -290,7 +291,7 @@ def test_bad_joint_values_are_refused():
 def test_load_chain_names_the_file(tmp_path):
     path = tmp_path / "bad.chain.json"
     path.write_text(json.dumps({"format": FORMAT, "convention": "dh", "links": "no"}))
-    with pytest.raises(ModelError, match="bad.chain.json: links must be"):
+    with pytest.raises(ModelError, match=r"bad\.chain\.json: links must be"):
         load_chain(path)
-    with pytest.raises(ModelError, match="bad.chain.json: links must be"):
+    with pytest.raises(ModelError, match=r"bad\.chain\.json: links must be"):
         load_assembly(path)
