@@ -1,112 +1,68 @@
 """Straight-line moves of the tool, as fast as the axes allow.
 
-The tool is a point fixed in one limb (by default the last limb in file order,
-at the point of its shape farthest from its hinge: the tip). A linear move
-takes the tool point from where it is at pose q0 to where it is at q1 along
-the straight line between them, the tool's orientation turning evenly about
-one axis (slerp) when it is tracked. Orientation is tracked when the robot
-has six or more joints; with fewer, only the position is, and the spare axes
-move evenly from q0 towards q1 (a null-space pull), so the move ends at q1.
+The tool is a point on a limb (:class:`app.jacobian.Tool`; by default the last
+limb's last point). A linear move takes the tool point from where it is at
+pose q0 to where it is at q1 along the straight line between them, the
+tool's orientation turning evenly about one axis (slerp) when it is tracked.
+Orientation is tracked when the robot has six or more joints; with fewer,
+only the position is, and the spare axes move evenly from q0 towards q1 (a
+null-space pull), so the move ends at q1.
 
-1. Path. The line is cut into M steps of s in [0, 1]; q(s) is found step by
-   step by Newton's method on the tool error, from the previous answer, so the
-   arm keeps its configuration. A step that cannot reach the line, lands on
-   a different configuration (a jump), leaves the joint limits, or comes
-   where the Jacobian loses rank (a singularity: condition number above
-   :data:`MAX_CONDITION`) refuses the move, saying where.
+1. Path. q(s) for s in [0, 1] is followed step by step by Newton's method on
+   the tool error (pseudo-inverse of the geometric Jacobian of
+   :mod:`app.jacobian`), from the previous answer, so the arm keeps its
+   configuration. Steps halve wherever a joint would move more than
+   MAX_JOINT_STEP. A line that leaves reach or the joint limits, needs a jump
+   of the joints, or meets a singularity (condition number above
+   ``SINGULAR_CONDITION`` over the rank a regular pose has) is refused, and
+   the message says where.
 2. Speed. With ``x = (ds/dt)²`` and ``u = d²s/dt²``, axis i moves at
    ``q_i' sqrt(x)`` and accelerates at ``q_i' u + q_i'' x`` (' is d/ds), so
    its limits bound x and, for each x, u. The fastest x(s) under these bounds
    is found by a forward pass at the greatest u and a backward pass at the
-   least (the classical phase-plane method). Near a singularity q' grows and
-   the tool slows down, as it must. With ``profile="scurve"`` the speed is
-   instead one jerk-limited rest-to-rest profile in s whose constant limits
-   keep every axis within its speed, acceleration and jerk all along.
-3. Samples. Times every ``dt``; at each, s(t), then q(s) refined onto the
-   line by Newton in one batch, velocities ``q' ds/dt`` and accelerations.
-
-The kinematics are a small interface (:class:`Kinematics`: batched tool
-frames and Jacobians), here built from :mod:`app.pose` with central
-differences, so any model that poses can move in straight lines.
+   least (the phase-plane method), aiming at MARGIN of each limit to leave
+   room for the discretisation. Near a singularity q' grows and the tool
+   slows down, as it must. With ``profile="scurve"`` the speed is instead one
+   jerk-limited rest-to-rest profile in s with constant limits that keep
+   every axis within its speed, acceleration and jerk all along: smooth, but
+   slower than the phase-plane speed.
+3. Samples. Times every ``dt``; at each, s(t), then q(s) put onto the line by
+   Newton in one batch, velocities ``q' ds/dt`` and accelerations
+   ``q' d²s/dt² + q'' (ds/dt)²``; the limiting axis of a sample is the one
+   using the largest share of its speed or acceleration limit.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
-from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from app.errors import ModelError
+from app.jacobian import SINGULAR_CONDITION, Kinematics, ToolSpec, kinematics
 from app.model import Assembly
 from app.plan import DT, Plan, check_profile, sample_times
-from app.pose import pose_batch
 from app.rotations import rotation_vector
 from app.tolerances import TOL
 from app.trajectory import LIMIT_KINDS, Profile, rest_to_rest
 from app.transforms import Array, rotation_about_axis, transform_from
 
-#: Jacobian condition number above which a path point counts as singular.
-MAX_CONDITION = 1e4
 #: Path steps: at least this many, and fine enough for the chord to stay small.
-MIN_STEPS = 200
-STEP_LENGTH = 0.002  # metres of tool travel per path step, at most
+MIN_STEPS = 100
+STEP_LENGTH = 0.005  # metres of tool travel per path step, at most
 STEP_ANGLE = 0.01  # radians of tool turn per path step, at most
+MAX_JOINT_STEP = 0.02  # radians or metres of any joint per path step, at most
+MIN_DS = 1e-7  # the finest path step
 #: Share of each limit the planner aims at, leaving room for the discretisation.
 MARGIN = 0.98
-_FD_STEP = 1e-6
 _NEWTON_ITERATIONS = 30
 
 
-@dataclass(frozen=True)
-class Kinematics:
-    """Batched tool kinematics: ``frame(q (N, J)) -> (N, 4, 4)`` world tool
-    frames (origin at the tool point), ``jacobian(q) -> (N, 6, J)`` rows
-    (v; ω) in world coordinates, and ``limits`` (J, 2)."""
-
-    frame: Callable[[Array], Array]
-    jacobian: Callable[[Array], Array]
-    limits: Array
-
-
-def default_tool(assembly: Assembly) -> tuple[str, Array]:
-    """The last limb in file order, and its shape's point farthest from its hinge."""
-    limb = assembly.limbs[-1]
-    pts = assembly.shapes[limb.shape].points
-    hinge = pts[limb.points[0]] if limb.points is not None else np.zeros(3)
-    return limb.name, pts[int(np.argmax(np.linalg.norm(pts - hinge, axis=1)))]
-
-
-def pose_kinematics(
-    assembly: Assembly, tool_limb: str | None = None, tool_point: ArrayLike | None = None
-) -> Kinematics:
-    """:class:`Kinematics` of a tool point on a limb, from batched posing."""
-    name, point = default_tool(assembly)
-    name = tool_limb or name
-    if tool_point is not None:
-        point = np.asarray(tool_point, dtype=np.float64)
-        if point.shape != (3,) or not np.all(np.isfinite(point)):
-            raise ModelError("the tool point must be three finite coordinates [x, y, z]")
-    index = assembly.index.get(name)
-    if index is None:
-        raise ModelError(f"the tool limb '{name}' is not a limb of the assembly")
-    offset = transform_from(np.eye(3), point)
-
-    def frame(q: Array) -> Array:
-        return pose_batch(assembly, q)[:, index] @ offset
-
-    def jacobian(q: Array) -> Array:
-        n, J = q.shape
-        steps = np.concatenate([np.eye(J), -np.eye(J)]) * _FD_STEP
-        T = frame((q[:, None, :] + steps).reshape(-1, J)).reshape(n, 2, J, 4, 4)
-        plus, minus = T[:, 0], T[:, 1]
-        v = (plus[..., :3, 3] - minus[..., :3, 3]) / (2 * _FD_STEP)
-        w = rotation_vector(plus[..., :3, :3] @ np.swapaxes(minus[..., :3, :3], -1, -2))
-        return np.concatenate([v, w / (2 * _FD_STEP)], axis=-1).swapaxes(1, 2)
-
-    return Kinematics(frame, jacobian, assembly.joint_limits())
+def _evaluate(kin: Kinematics, q: Array) -> tuple[Array, Array]:
+    """The one tool's frames (N, 4, 4) and Jacobians (N, 6, J) at q (N, J)."""
+    T, jac = kin.forward_jacobian(q)
+    return T[:, 0], jac[:, 0]
 
 
 def _targets(T0: Array, T1: Array, s: Array) -> Array:
@@ -120,28 +76,30 @@ def _targets(T0: Array, T1: Array, s: Array) -> Array:
 
 def _error(target: Array, current: Array, rows: Array) -> Array:
     """Task error (N, len(rows)): position, then rotation vector, world frame."""
-    e = np.concatenate([
-        target[:, :3, 3] - current[:, :3, 3],
-        rotation_vector(target[:, :3, :3] @ np.swapaxes(current[:, :3, :3], -1, -2)),
-    ], axis=-1)
-    return e[:, rows]
+    e = target[:, :3, 3] - current[:, :3, 3]
+    if len(rows) == 3:
+        return e
+    turn = rotation_vector(target[:, :3, :3] @ np.swapaxes(current[:, :3, :3], -1, -2))
+    return np.concatenate([e, turn], axis=-1)
 
 
 def _newton(kin: Kinematics, target: Array, q: Array, q_ref: Array, rows: Array):
     """Batched Newton steps toward ``target`` (N, 4, 4) from q (N, J), the spare
-    axes pulled toward ``q_ref``. Returns q, the error norms and the condition."""
-    for _ in range(_NEWTON_ITERATIONS):
-        e = _error(target, kin.frame(q), rows)
-        if np.abs(e).max() < 1e-13:
+    axes pulled toward ``q_ref``. Returns q, the errors (N, rows) and the
+    condition number over the ``min(J, rows)`` largest singular values (a
+    planar arm never moves out of its plane; only a drop below that rank is
+    a singularity)."""
+    for k in range(_NEWTON_ITERATIONS + 1):
+        T, Jac = _evaluate(kin, q)
+        e, Jt = _error(target, T, rows), Jac[:, rows]
+        if np.abs(e).max() < 1e-13 or k == _NEWTON_ITERATIONS:
             break
-        Jt = kin.jacobian(q)[:, rows]
         pinv = np.linalg.pinv(Jt)
         null = np.eye(q.shape[1]) - pinv @ Jt
-        dq = np.einsum("nij,nj->ni", pinv, e) + np.einsum("nij,nj->ni", null, q_ref - q)
-        q = q + dq
-    e = _error(target, kin.frame(q), rows)
-    sv = np.linalg.svd(kin.jacobian(q)[:, rows], compute_uv=False)
-    return q, e, sv[:, 0] / np.maximum(sv[:, -1], 1e-300)
+        q = q + np.einsum("nij,nj->ni", pinv, e) + np.einsum("nij,nj->ni", null, q_ref - q)
+    sv = np.linalg.svd(Jt, compute_uv=False)
+    rank = min(q.shape[1], len(rows))  # the rank a non-singular pose has
+    return q, e, sv[:, 0] / np.maximum(sv[:, rank - 1], 1e-300)
 
 
 def _where(s: float, T: Array) -> str:
@@ -149,56 +107,65 @@ def _where(s: float, T: Array) -> str:
     return f"at {100 * s:.0f}% of the line (tool at [{x:.4g}, {y:.4g}, {z:.4g}] m)"
 
 
-def solve_path(
-    kin: Kinematics, q0: Array, q1: Array, *, orientation: bool, steps: int | None = None
-) -> tuple[Array, Array, Array]:
-    """Grid s (M+1,), joint path q (M+1, J) and tool frames (M+1, 4, 4) of the line.
+def solve_path(kin: Kinematics, q0: Array, q1: Array, *, orientation: bool
+               ) -> tuple[Array, Array]:
+    """Grid s (M+1,) and joint path q (M+1, J) along the line.
 
-    Refuses (ModelError) a line that leaves reach or limits, jumps, or passes
-    through a singularity.
+    Steps of s start at the smaller of 1 / MIN_STEPS, STEP_LENGTH and
+    STEP_ANGLE of travel, and halve wherever a step would move a joint more
+    than MAX_JOINT_STEP or Newton does not land on the line; a step that is
+    still bad at MIN_DS is a jump. Refuses (ModelError) a line that leaves
+    reach or limits, jumps, passes through a singularity, or ends in another
+    configuration than ``q1``.
     """
-    T0, T1 = kin.frame(np.stack([q0, q1]))
+    T0, T1 = _evaluate(kin, np.stack([q0, q1]))[0]
     rows = np.arange(6) if orientation else np.arange(3)
     length = float(np.linalg.norm(T1[:3, 3] - T0[:3, 3]))
     turn = float(np.linalg.norm(rotation_vector(T1[:3, :3] @ T0[:3, :3].T))) if orientation else 0
-    M = steps or max(MIN_STEPS, math.ceil(length / STEP_LENGTH), math.ceil(turn / STEP_ANGLE))
-    s = np.linspace(0.0, 1.0, M + 1)
-    targets = _targets(T0, T1, s)
-    q = np.empty((M + 1, len(q0)))
-    q[0] = q0
+    h_max = 1 / max(MIN_STEPS, math.ceil(length / STEP_LENGTH), math.ceil(turn / STEP_ANGLE))
     lo, hi = kin.limits.T
-    for k in range(1, M + 1):
-        ref = q0 + s[k] * (q1 - q0)
-        guess = q[k - 1] + (q[k - 1] - q[k - 2]) if k > 1 else q[0]
-        qk, e, cond = _newton(kin, targets[k : k + 1], guess[None], ref[None], rows)
-        where = _where(s[k], targets[k])
-        if cond[0] > MAX_CONDITION:
+    s_list, q_list = [0.0], [q0]
+    h, velocity = h_max, np.zeros_like(q0)  # velocity: dq/ds of the last step
+    while s_list[-1] < 1.0:
+        left = 1.0 - s_list[-1]  # no sliver of a last step: halve the last two
+        s_next = 1.0 if left <= h else s_list[-1] + (h if left >= 2 * h else left / 2)
+        target = _targets(T0, T1, np.array([s_next]))
+        guess = q_list[-1] + velocity * (s_next - s_list[-1])
+        q, e, cond = _newton(kin, target, guess[None], (q0 + s_next * (q1 - q0))[None], rows)
+        q = q[0]
+        landed = np.linalg.norm(e[0, :3]) <= TOL.ik_position and (
+            not orientation or np.linalg.norm(e[0, 3:]) <= TOL.ik_orientation
+        )
+        small = np.abs(q - q_list[-1]).max() <= MAX_JOINT_STEP
+        where = _where(s_next, target[0])
+        if not (landed and small):
+            if h > MIN_DS:
+                h /= 2
+                continue
+            if not landed:
+                raise ModelError(f"the straight line leaves the robot's reach {where}")
+            raise ModelError(
+                f"the straight line needs a jump of the joints {where} (a singularity or a "
+                "change of arm configuration); move in joint space or choose another line"
+            )
+        if cond[0] > SINGULAR_CONDITION:
             raise ModelError(
                 f"the straight line passes through a singularity {where}: the axes would "
                 "need unbounded speed; move in joint space or choose another line"
             )
-        if np.linalg.norm(e[0, :3]) > TOL.ik_position or (
-            orientation and np.linalg.norm(e[0, 3:]) > TOL.ik_orientation
-        ):
-            raise ModelError(f"the straight line leaves the robot's reach {where}")
-        q[k] = qk[0]
-        out = np.flatnonzero((q[k] < lo - TOL.limit) | (q[k] > hi + TOL.limit))
+        out = np.flatnonzero((q < lo - TOL.limit) | (q > hi + TOL.limit))
         if len(out):
             raise ModelError(f"the straight line takes joint {out[0]} past its limits {where}")
-    dq = np.abs(np.diff(q, axis=0)).max(axis=1)
-    jump = np.flatnonzero(dq > 10 * np.median(dq) + 1e-3)
-    if len(jump):
-        raise ModelError(
-            "the straight line needs a jump of the joints "
-            f"{_where(s[jump[0] + 1], targets[jump[0] + 1])} (a singularity or a change of "
-            "arm configuration)"
-        )
-    if np.abs(q[-1] - q1).max() > 1e-6:
+        velocity = (q - q_list[-1]) / (s_next - s_list[-1])
+        s_list.append(s_next)
+        q_list.append(q)
+        h = min(2 * h, h_max)
+    if np.abs(q_list[-1] - q1).max() > 1e-6:
         raise ModelError(
             "the straight line ends in another arm configuration than the goal pose; "
             "move in joint space instead"
         )
-    return s, q, targets
+    return np.array(s_list), np.array(q_list)
 
 
 def _phase_plane(s: Array, dq: Array, ddq: Array, vmax: Array, amax: Array):
@@ -293,31 +260,31 @@ def plan_linear_move(
     profile: str = "trapezoid",
     dt: float = DT,
     orientation: bool | None = None,
-    tool_limb: str | None = None,
-    tool_point: ArrayLike | None = None,
-    kinematics: Kinematics | None = None,
+    tool: ToolSpec = None,
 ) -> Plan:
     """The tool point in a straight line from its place at ``q0`` to its place at
-    ``q1`` (both (J,)), the axes within ``limits`` (J, 3). See the module text."""
+    ``q1`` (both (J,)), the axes within ``limits`` (J, 3). ``tool`` as in
+    :mod:`app.jacobian` (default the last limb's last point). See the module text."""
     check_profile(profile)
     q0, q1 = np.asarray(q0, dtype=np.float64), np.asarray(q1, dtype=np.float64)
     lim = np.array(limits, dtype=np.float64)
-    kin = kinematics or pose_kinematics(assembly, tool_limb, tool_point)
+    kin = kinematics(assembly, tool)
     track = len(q0) >= 6 if orientation is None else orientation
     rows = np.arange(6) if track else np.arange(3)
-    s_grid, q_grid, _ = solve_path(kin, q0, q1, orientation=track)
-    dq = np.gradient(q_grid, s_grid, axis=0)
-    ddq = np.gradient(dq, s_grid, axis=0)
+    s_grid, q_grid = solve_path(kin, q0, q1, orientation=track)
+    dq = np.gradient(q_grid, s_grid, axis=0, edge_order=2)
+    ddq = np.gradient(dq, s_grid, axis=0, edge_order=2)
     vmax, amax, jmax = (lim[:, k] * MARGIN for k in range(3))
     if profile == "scurve":
-        lim_s = _constant_limits(dq, ddq, np.gradient(ddq, s_grid, axis=0), vmax, amax, jmax)
+        dddq = np.gradient(ddq, s_grid, axis=0, edge_order=2)
+        lim_s = _constant_limits(dq, ddq, dddq, vmax, amax, jmax)
         t, s, sd, sdd = _sample_profile(rest_to_rest(1.0, *lim_s), dt)
     else:
         lim[:, 2] = np.inf
         x, u = _phase_plane(s_grid, dq, ddq, vmax, amax)
         t, s, sd, sdd = _sample_phase_plane(s_grid, x, u, dt)
     ref = q0 + s[:, None] * (q1 - q0)
-    targets = _targets(*kin.frame(np.stack([q0, q1])), s)
+    targets = _targets(*_evaluate(kin, np.stack([q0, q1]))[0], s)
     q, _, _ = _newton(kin, targets, _interp(s_grid, q_grid, s), ref, rows)
     dq_t, ddq_t = _interp(s_grid, dq, s), _interp(s_grid, ddq, s)
     velocities = dq_t * sd[:, None]
@@ -334,5 +301,5 @@ def plan_linear_move(
         limit_kind=np.array(LIMIT_KINDS)[busiest % 2],
         limits=lim,
         profile=profile,
-        tool=kin.frame(q)[:, :3, 3],
+        tool=_evaluate(kin, q)[0][:, :3, 3],
     )

@@ -34,6 +34,7 @@ from app.drive import default_jerk
 from app.errors import ModelError
 from app.model import Assembly
 from app.plan import DT, Plan, Segment, check_profile, sample_times
+from app.tolerances import TOL
 from app.trajectory import LIMIT_KINDS, rest_to_rest
 from app.transforms import Array
 
@@ -92,7 +93,7 @@ def plan_joint_move(
     if profile == "trapezoid":
         lim[:, 2] = np.inf
     delta = q1 - q0
-    moving = np.flatnonzero(delta != 0)
+    moving = np.flatnonzero(np.abs(delta) > TOL.length)  # smaller moves ride along
     if not len(moving):
         zero = np.zeros((1, len(q0)))
         return Plan(tuple(joint_names), np.zeros(1), q0[None, :], zero, zero,

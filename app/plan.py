@@ -18,8 +18,9 @@ from app.errors import ModelError
 from app.trajectory import LIMIT_KINDS, PROFILES
 from app.transforms import Array
 
-#: Default sampling interval of a plan (seconds).
+#: Default sampling interval of a plan (seconds), and the most samples a plan has.
 DT = 0.01
+MAX_SAMPLES = 1_000_000
 MOTION_FORMAT = "robot-builder.motion"
 
 
@@ -132,6 +133,11 @@ def sample_times(duration: float, dt: float = DT) -> Array:
         raise ModelError(f"the sampling interval dt must be above zero, not {dt}")
     if duration <= 0:
         return np.zeros(1)
+    if duration / dt > MAX_SAMPLES:
+        raise ModelError(
+            f"the motion takes {duration:.4g} s, over {MAX_SAMPLES} samples at dt = {dt:g} s; "
+            "sample it less often (a larger dt) or allow faster axes"
+        )
     return np.linspace(0.0, duration, max(2, math.ceil(duration / dt - 1e-9) + 1))
 
 

@@ -148,7 +148,7 @@ def _move(args: argparse.Namespace) -> int:
     steps = [(args.start, kind), *parse_steps(args.via or "", kind), (args.goal, kind)]
     limits = axis_limits(assembly, speed=args.speed, acceleration=args.accel, jerk=args.jerk)
     plan = plan_motion(assembly, steps, profile=args.profile, limits=limits, dt=args.dt,
-                       tool_limb=args.tool_limb)
+                       tool=args.tool)
     if out.suffix.lower() == ".csv":
         write_text_atomic(out, plan.to_csv())
     else:
@@ -197,5 +197,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--speed", type=float, help="speed limit for joints without a drive")
     p.add_argument("--accel", type=float, help="acceleration limit for joints without a drive")
     p.add_argument("--jerk", type=float, help="jerk limit for joints without a drive")
-    p.add_argument("--tool-limb", help="limb carrying the tool point (default the last limb)")
+    p.add_argument("--tool", help="tool point of straight-line moves, LIMB or LIMB:POINT "
+                   "(default the last limb's last point)")
     p.set_defaults(run=_move)
