@@ -60,8 +60,8 @@ APPROX_ITERATIONS = 4000
 _AIM_BELOW = 1e-2
 #: Where a joint has no limits, random starts are drawn from +-pi rad or +-1 m.
 _FREE_SPAN = {False: np.pi, True: 1.0}
-#: Successive approximation: a nudge that improves grows by this factor (up to 0.1).
-GROW = 1.25
+#: Successive approximation: a nudge that keeps its sign grows by this factor (up to 0.1).
+GROW = 1.2
 #: Two solutions are the same when no joint differs by more than this.
 SAME_SOLUTION = 1e-4
 
@@ -167,12 +167,10 @@ def _goal(target: ArrayLike, tools: int, batched: bool) -> _Goal:
     if not pose and t.shape[-1:] != (3,):
         raise ModelError(f"target must be a 4x4 pose or an [x, y, z] position, not shape {t.shape}")
     lead = t.shape[:-core]
-    want = (1 if batched else 0) + (1 if tools > 1 else 0)
-    if len(lead) == want + 1 and lead[-1] == tools:
-        pass
-    elif len(lead) == want and tools == 1:
+    n_lead = 1 if batched else 0
+    if len(lead) == n_lead and tools == 1:
         t = t.reshape(*lead, 1, *t.shape[-core:])
-    else:
+    elif not (len(lead) == n_lead + 1 and lead[-1] == tools):
         raise ModelError(f"expected a target for each of the {tools} tools, got shape {t.shape}")
     if not batched:
         t = t[None]
@@ -215,10 +213,16 @@ def _periodic(kin: Kinematics) -> NDArray[np.bool_]:
 
 
 def _project(kin: Kinematics, q: Array) -> Array:
-    """Clip into the limits; joints without limits (revolute) wrap into [-pi, pi)."""
-    free = ~kin.prismatic & np.all(~np.isfinite(kin.limits), axis=1)
+    """Keep q within the limits: a joint without limits (revolute) wraps into
+    [-pi, pi); one whose limits span a full turn or more is turned by 2 pi back
+    inside when it leaves them; any other is clipped."""
+    lo, hi = kin.limits[:, 0], kin.limits[:, 1]
+    free = ~kin.prismatic & ~np.isfinite(lo) & ~np.isfinite(hi)
     q = np.where(free, (q + np.pi) % (2 * np.pi) - np.pi, q)
-    return np.clip(q, kin.limits[:, 0], kin.limits[:, 1])
+    turn = _periodic(kin) & ~free & ((q < lo) | (q > hi))
+    base = np.where(np.isfinite(lo), lo, np.where(np.isfinite(hi), hi - 2 * np.pi, 0.0))
+    q = np.where(turn, base + (q - base) % (2 * np.pi), q)
+    return np.clip(q, lo, hi)
 
 
 def random_q(kin: Kinematics, n: int, rng: np.random.Generator) -> Array:
@@ -295,15 +299,21 @@ def _lm(kin: Kinematics, goal: _Goal, q: Array, max_iter: int) -> tuple[Array, A
 def _approx(kin: Kinematics, goal: _Goal, q: Array, max_iter: int) -> tuple[Array, Array, Array]:
     """The book's successive approximation on n problems: (q, cost, iterations).
 
-    Nudges start at 0.1 (rad or m) and halve when a nudge does not lower the
-    error; a problem stops once reached or when the nudge is below 1e-14.
+    Each axis has its own nudge, 0.1 (rad or m) at first. The sign of
+    ``Jᵢ · e`` says which way axis i should go; an axis whose sign has just
+    turned over stays where it is and its nudge halves (it overshot), one that
+    keeps its sign grows its nudge by ``GROW`` (up to 0.1). The nudges are then
+    applied together and the error measured: when it has not fallen, the move is
+    refused and every nudge halves. A problem stops once reached, or when every
+    nudge is below 1e-14.
     """
     q = _project(kin, q)
     T, jac = kin.forward_jacobian(q)
     e, pos, ori = _errors(T, goal)
     jac = _rows(jac, goal)
     cost = np.einsum("ni,ni->n", e, e)
-    nudge = np.full(len(q), 0.1)
+    nudge = np.full(q.shape, 0.1)
+    last = np.zeros(q.shape)
     iters = np.zeros(len(q), dtype=np.int64)
     active = ~_reached(pos, ori, _AIM_BELOW)
     for _ in range(max_iter):
@@ -311,10 +321,16 @@ def _approx(kin: Kinematics, goal: _Goal, q: Array, max_iter: int) -> tuple[Arra
         if not idx.size:
             break
         slope = np.einsum("nij,ni->nj", jac[idx], e[idx])  # d(cost)/dq = -2 slope
-        sign = np.where(
-            np.abs(slope) > 1e-12 * np.abs(slope).max(axis=1, keepdims=True), np.sign(slope), 0.0
+        big = np.abs(slope) > 1e-12 * np.abs(slope).max(axis=1, keepdims=True)
+        sign = np.where(big, np.sign(slope), 0.0)
+        turned = sign * last[idx] < 0
+        size = np.where(
+            turned,
+            nudge[idx] / 2,
+            np.where(sign * last[idx] > 0, np.minimum(nudge[idx] * GROW, 0.1), nudge[idx]),
         )
-        qn = _project(kin, q[idx] + nudge[idx, None] * sign)
+        sign = np.where(turned, 0.0, sign)
+        qn = _project(kin, q[idx] + size * sign)
         Tn, jn = kin.forward_jacobian(qn)
         en, pn, on = _errors(Tn, goal.take(idx))
         cn = np.einsum("ni,ni->n", en, en)
@@ -322,9 +338,11 @@ def _approx(kin: Kinematics, goal: _Goal, q: Array, max_iter: int) -> tuple[Arra
         kept = idx[better]
         q[kept], e[kept], jac[kept] = qn[better], en[better], _rows(jn, goal.take(idx))[better]
         pos[kept], ori[kept], cost[kept] = pn[better], on[better], cn[better]
-        nudge[idx] = np.where(better, np.minimum(nudge[idx] * GROW, 0.1), nudge[idx] / 2)
+        nudge[idx] = np.where(better[:, None], size, nudge[idx] / 2)
+        last[idx] = np.where(better[:, None], sign, 0.0)
         iters[idx] += 1
-        active[idx] = ~(_reached(pos[idx], ori[idx], _AIM_BELOW) | (nudge[idx] < 1e-14))
+        done = _reached(pos[idx], ori[idx], _AIM_BELOW) | (nudge[idx].max(axis=1) < 1e-14)
+        active[idx] = ~done
     return q, cost, iters
 
 
@@ -394,10 +412,11 @@ def _solve(
     used = np.zeros(n, dtype=np.int64)
     pending = np.arange(n)
     starts = q0
-    fan = 1
+    fan, budget = 1, 2 * max_iter  # the given seeds get twice the iterations of a restart
     while True:
         rows = np.repeat(pending, fan)
-        qr, cost, it = engine(kin, goal.take(rows), starts, max_iter)
+        qr, cost, it = engine(kin, goal.take(rows), starts, budget)
+        budget = max_iter
         pick = np.argmin(cost.reshape(-1, fan), axis=1) + np.arange(len(pending)) * fan
         better = cost[pick] < best_cost[pending]
         best_q[pending[better]], best_cost[pending[better]] = qr[pick][better], cost[pick][better]
