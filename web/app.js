@@ -24,6 +24,11 @@ let parts = []; // ids in parts/
 const builder = {
   state: () => st, view: () => view, project, drawn: { revision: -1, time: 0 },
   latencies: [], messages: 0, setView: (v) => setView(v),
+  // canvas positions of the drawn points, for clicking them (tests, scripts)
+  screens: () => ({
+    part: partDrawn ? Array.from(partDrawn.screen) : [],
+    addParent: Array.from(parentScreen || []), addPart: Array.from(partScreen || []),
+  }),
 };
 window.builder = builder;
 

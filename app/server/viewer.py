@@ -28,7 +28,7 @@ import viser.transforms as vtf
 
 from app.errors import ModelError
 from app.model import Assembly
-from app.pose import limb_transforms
+from app.pose import limb_transforms, world_points
 from app.server.scene import joint_ranges, limb_colors
 from app.server.state import Change, EditSession
 from app.transforms import invert
@@ -86,8 +86,7 @@ class Viewer:
         scene.set_up_direction("+z")
         scene.world_axes.visible = True  # x red, y green, z blue
         scene.add_grid("/grid", 4.0, 4.0, cell_size=0.1, section_size=0.5)
-        self.server.initial_camera.position = (2.2, -3.2, 1.8)
-        self.server.initial_camera.look_at = (0.0, 0.0, 0.4)
+        self._frame_camera(session.assembly)
         self._frames: list = []
         self._names: list[str] = []
         self._local = np.zeros((0, 4, 4))
@@ -110,6 +109,14 @@ class Viewer:
     def close(self) -> None:
         self._unsubscribe()
         self.server.stop()
+
+    def _frame_camera(self, assembly: Assembly) -> None:
+        """Start the camera in front of the robot, to its right and above, seeing all of it."""
+        points = world_points(assembly, limb_transforms(assembly))
+        lo, hi = points.min(axis=0), points.max(axis=0)
+        centre, size = (lo + hi) / 2, max(float(np.max(hi - lo)), 0.2)
+        self.server.initial_camera.look_at = tuple(centre)
+        self.server.initial_camera.position = tuple(centre + size * np.array([0.9, -1.5, 0.8]))
 
     # -- session -> viser -----------------------------------------------------
     def _on_change(self, change: Change) -> None:

@@ -1,0 +1,86 @@
+"""Running the builder: viser, the app and uvicorn together, in the foreground or a thread.
+
+``Builder(assembly, ...)`` makes the session, the viewer and the app;
+:meth:`Builder.serve` blocks (the CLI), :meth:`Builder.start` runs uvicorn
+in a thread and returns once it listens (tests, benchmarks). Port 0 picks
+a free port; :attr:`Builder.url` is the one address to open.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from pathlib import Path
+
+import uvicorn
+
+from app.files import PARTS_DIR, ROBOTS_DIR
+from app.model import Assembly
+from app.server.main import create_app
+from app.server.state import EditSession
+from app.server.viewer import Viewer
+
+#: Largest websocket message uvicorn accepts (viser renders come back through the proxy).
+WS_MAX_SIZE = 64 * 2**20
+
+
+class Builder:
+    """One builder process: session, viser (on ``viser_port``, 0 = any) and the app."""
+
+    def __init__(
+        self,
+        assembly: Assembly,
+        *,
+        file: str | None = None,
+        host: str = "127.0.0.1",
+        port: int = 8000,
+        viser_port: int = 0,
+        robots: Path = ROBOTS_DIR,
+        parts: Path = PARTS_DIR,
+    ) -> None:
+        self.session = EditSession(assembly, file=file)
+        self.viewer = Viewer(self.session, host="127.0.0.1", port=viser_port)
+        self.app = create_app(self.session, viewer=self.viewer, robots=robots, parts=parts)
+        config = uvicorn.Config(
+            self.app, host=host, port=port, log_level="warning", ws_max_size=WS_MAX_SIZE
+        )
+        self.server = uvicorn.Server(config)
+        self.host = host
+        self._thread: threading.Thread | None = None
+
+    @property
+    def port(self) -> int:
+        """The port the app listens on (after start; the requested one before)."""
+        servers = getattr(self.server, "servers", None)
+        if servers and servers[0].sockets:
+            return servers[0].sockets[0].getsockname()[1]
+        return self.server.config.port
+
+    @property
+    def url(self) -> str:
+        shown = "127.0.0.1" if self.host in {"0.0.0.0", "::"} else self.host
+        return f"http://{shown}:{self.port}/"
+
+    def serve(self) -> None:
+        """Run in the foreground until interrupted, then stop viser."""
+        try:
+            self.server.run()
+        finally:
+            self.viewer.close()
+
+    def start(self, timeout: float = 20.0) -> Builder:
+        """Run uvicorn in a daemon thread; return once it accepts connections."""
+        self._thread = threading.Thread(target=self.server.run, daemon=True)
+        self._thread.start()
+        deadline = time.monotonic() + timeout
+        while not self.server.started:
+            if time.monotonic() > deadline or not self._thread.is_alive():
+                raise RuntimeError("the builder server did not start")
+            time.sleep(0.02)
+        return self
+
+    def stop(self) -> None:
+        self.server.should_exit = True
+        if self._thread is not None:
+            self._thread.join(timeout=10)
+        self.viewer.close()
