@@ -186,18 +186,26 @@ def _phase_plane(s: Array, dq: Array, ddq: Array, vmax: Array, amax: Array):
         pair = np.where(den > 0, num / den, np.inf).min(axis=(1, 2))
         flat = np.where(moving, np.inf, amax / np.abs(ddq)).min(axis=1)
     x_max = np.minimum(np.minimum(x_speed, pair), flat)
-    x_max[[0, -1]] = 0.0
+    x_max[[0, -1]] = 0.0  # at rest at both ends
     ds = np.diff(s)
 
     def u_range(k: int, x: float) -> tuple[float, float]:
         return float(np.max(alpha[k] + beta[k] * x)), float(np.min(gamma[k] + beta[k] * x))
 
+    def cap(bound: Array, slope: Array) -> float:
+        """Largest x with ``x * slope <= bound`` for every axis whose slope is positive."""
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return float(np.min(np.where(slope > 0, bound / slope, np.inf)))
+
     x = x_max.copy()
-    x[0] = 0.0
-    for k in range(len(s) - 1):  # forward: as fast as the axes allow
-        x[k + 1] = min(x[k + 1], max(x[k] + 2 * ds[k] * u_range(k, x[k])[1], 0.0))
-    for k in range(len(s) - 2, -1, -1):  # backward: brake in time
-        x[k] = min(x[k], max(x[k + 1] - 2 * ds[k] * u_range(k + 1, x[k + 1])[0], 0.0))
+    for k in range(len(s) - 1):  # forward: as fast as the axes allow, at both ends of a step
+        c = 1 / (2 * ds[k])
+        reach = max(x[k] + u_range(k, x[k])[1] / c, 0.0)
+        x[k + 1] = min(x[k + 1], reach, cap(gamma[k + 1] + c * x[k], c - beta[k + 1]))
+    for k in range(len(s) - 2, -1, -1):  # backward: brake in time, at both ends of a step
+        c = 1 / (2 * ds[k])
+        reach = max(x[k + 1] - u_range(k + 1, x[k + 1])[0] / c, 0.0)
+        x[k] = min(x[k], reach, cap(c * x[k + 1] - alpha[k], c + beta[k]))
     return x, np.diff(x) / (2 * ds)
 
 
