@@ -4,7 +4,9 @@ FILE is an assembly or a chain file. Without ``--tool`` a chain's tool is its
 own end frame and an assembly's the last point of its last limb; ``--tool
 LIMB[:POINT]`` picks a limb and a point index on its shape (a chain is then
 opened as its stick-figure assembly, whose limbs are named after the joints).
-Joint values are radians or metres, or ``30deg``.
+Joint values are radians or metres, or ``30deg``; a list that starts with a
+minus sign is written with ``=`` (``--q=-0.5,0,0``), as argparse would
+otherwise take it for an option.
 
 Exit codes: 0 done, 1 bad input (the error sentence on stderr), 2 for ``ik``
 when the target was not reached (the JSON of the closest pose is still
@@ -164,7 +166,11 @@ def register(sub: argparse._SubParsersAction) -> None:
         description='Print {"transform": 4x4} of the tool at joint values --q.',
     )
     p.add_argument("file")
-    p.add_argument("--q", required=True, help="joint values V1,V2,... (rad or m, or 30deg)")
+    p.add_argument(
+        "--q",
+        required=True,
+        help="joint values V1,V2,... (rad or m, or 30deg); --q=-0.1,... when the first is negative",
+    )
     p.add_argument("--tool", action="append", help=tool_help + "; repeat for several tools")
     p.set_defaults(run=_fk)
 
