@@ -50,9 +50,10 @@ from app.transforms import Array, check_transform
 METHODS = ("lm", "approx")
 #: Random restarts allowed per problem before giving up.
 RESTARTS = 100
-#: At most this many random starts of one problem run side by side, and about
-#: this many starts in all once few problems are left.
-FAN, FAN_BUDGET = 8, 64
+#: At most this many starts of one problem run side by side, and about this many
+#: starts in all once few problems are left; a seed's own run gets PATIENCE
+#: iterations to finish before a random start's answer is taken instead.
+FAN, FAN_BUDGET, PATIENCE = 8, 64, 12
 #: LM iterations per start, and successive-approximation iterations per start.
 LM_ITERATIONS = 30
 APPROX_ITERATIONS = 4000
@@ -206,22 +207,18 @@ def _reached(pos: Array, ori: Array, scale: float = 1.0) -> NDArray[np.bool_]:
 
 
 # -- joint space -------------------------------------------------------------------
-def _periodic(kin: Kinematics) -> NDArray[np.bool_]:
-    """Revolute joints that can make a full turn: q and q + 2 pi are the same pose."""
-    span = kin.limits[:, 1] - kin.limits[:, 0]
-    return ~kin.prismatic & (span >= 2 * np.pi - 1e-9)
-
-
 def _project(kin: Kinematics, q: Array) -> Array:
     """Keep q within the limits: a joint without limits (revolute) wraps into
     [-pi, pi); one whose limits span a full turn or more is turned by 2 pi back
     inside when it leaves them; any other is clipped."""
     lo, hi = kin.limits[:, 0], kin.limits[:, 1]
-    free = ~kin.prismatic & ~np.isfinite(lo) & ~np.isfinite(hi)
-    q = np.where(free, (q + np.pi) % (2 * np.pi) - np.pi, q)
-    turn = _periodic(kin) & ~free & ((q < lo) | (q > hi))
-    base = np.where(np.isfinite(lo), lo, np.where(np.isfinite(hi), hi - 2 * np.pi, 0.0))
-    q = np.where(turn, base + (q - base) % (2 * np.pi), q)
+    if kin.free.any():
+        q = np.where(kin.free, (q + np.pi) % (2 * np.pi) - np.pi, q)
+    turning = kin.periodic & ~kin.free
+    if turning.any():
+        turn = turning & ((q < lo) | (q > hi))
+        base = np.where(np.isfinite(lo), lo, np.where(np.isfinite(hi), hi - 2 * np.pi, 0.0))
+        q = np.where(turn, base + (q - base) % (2 * np.pi), q)
     return np.clip(q, lo, hi)
 
 
@@ -244,7 +241,7 @@ def distinct(kin: Kinematics, solutions: Array, tol: float = SAME_SOLUTION) -> A
     if not len(solutions):
         return solutions
     d = solutions[:, None, :] - solutions[None, :, :]
-    periodic = _periodic(kin)
+    periodic = kin.periodic
     d = np.where(periodic, (d + np.pi) % (2 * np.pi) - np.pi, d)
     same = np.abs(d).max(axis=-1) <= tol
     keep = np.ones(len(solutions), dtype=bool)
@@ -255,12 +252,34 @@ def distinct(kin: Kinematics, solutions: Array, tol: float = SAME_SOLUTION) -> A
 
 
 # -- the two methods ----------------------------------------------------------------
-def _lm(kin: Kinematics, goal: _Goal, q: Array, max_iter: int) -> tuple[Array, Array, Array]:
-    """Damped least squares on n problems from q (n, J): (q, cost, iterations).
+def _stop_groups(
+    active: NDArray[np.bool_],
+    reached: NDArray[np.bool_],
+    iters: NDArray[np.int64],
+    fan: int,
+    lead: bool,
+) -> None:
+    """Runs come in groups of ``fan`` starts of one problem; a group stops once
+    one of its runs has reached the target, except that a leading run (the
+    caller's seed, first in its group) is given ``PATIENCE`` iterations to
+    finish first, so that a near seed's own answer is kept."""
+    if fan == 1:
+        return
+    act, got, it = active.reshape(-1, fan), reached.reshape(-1, fan), iters.reshape(-1, fan)
+    stop = got.any(axis=1)
+    if lead:
+        stop &= got[:, 0] | ~act[:, 0] | (it[:, 0] >= PATIENCE)
+    act[stop] = False
 
-    A problem leaves the active set once reached (to 1 % of the tolerance) or
+
+def _lm(
+    kin: Kinematics, goal: _Goal, q: Array, max_iter: int, fan: int = 1, lead: bool = False
+) -> tuple[Array, Array, Array]:
+    """Damped least squares on n runs from q (n, J): (q, cost, iterations).
+
+    A run leaves the active set once reached (to 1 % of the tolerance) or
     stuck (damping above 1e6, or a kept step that lowers the cost by less than
-    one part in a million).
+    one part in a million); groups of ``fan`` runs stop as :func:`_stop_groups` says.
     """
     q = _project(kin, q)
     T, jac = kin.forward_jacobian(q)
@@ -291,12 +310,15 @@ def _lm(kin: Kinematics, goal: _Goal, q: Array, max_iter: int) -> tuple[Array, A
         cost[kept] = cn[better]
         lam[idx] = np.where(better, np.maximum(lam[idx] * 0.3, 1e-9), lam[idx] * 5.0)
         iters[idx] += 1
-        done = _reached(pos[idx], ori[idx], _AIM_BELOW) | (lam[idx] > 1e6) | stalled
-        active[idx] = ~done
+        got = _reached(pos[idx], ori[idx], _AIM_BELOW)
+        active[idx] = ~(got | (lam[idx] > 1e6) | stalled)
+        _stop_groups(active, _reached(pos, ori, _AIM_BELOW), iters, fan, lead)
     return q, cost, iters
 
 
-def _approx(kin: Kinematics, goal: _Goal, q: Array, max_iter: int) -> tuple[Array, Array, Array]:
+def _approx(
+    kin: Kinematics, goal: _Goal, q: Array, max_iter: int, fan: int = 1, lead: bool = False
+) -> tuple[Array, Array, Array]:
     """The book's successive approximation on n problems: (q, cost, iterations).
 
     Each axis has its own nudge, 0.1 (rad or m) at first. The sign of
@@ -343,6 +365,7 @@ def _approx(kin: Kinematics, goal: _Goal, q: Array, max_iter: int) -> tuple[Arra
         iters[idx] += 1
         done = _reached(pos[idx], ori[idx], _AIM_BELOW) | (nudge[idx].max(axis=1) < 1e-14)
         active[idx] = ~done
+        _stop_groups(active, _reached(pos, ori, _AIM_BELOW), iters, fan, lead)
     return q, cost, iters
 
 
@@ -395,13 +418,14 @@ def _solve(
     restarts: int,
     rng: np.random.Generator,
 ) -> tuple[Array, NDArray[np.int64], NDArray[np.int64]]:
-    """Run ``method`` on every problem from q0 (n, J), then restart the
+    """Run ``method`` on every problem from q0 (n, J), restarting the
     unfinished ones from random joint values until each has had ``restarts``
     fresh starts: (best q, iterations, restarts used).
 
-    Restarts run side by side: while few problems remain, each gets up to
-    ``FAN`` random starts at once (one batched solve), so a single hard target
-    costs about one start's time, not several.
+    Starts run side by side: while few problems are left, each gets up to
+    ``FAN`` starts at once in one batched solve (the first round: its seed and
+    random ones; the seed's answer is kept when it reaches the target), so a
+    hard target costs about one start's time, not several.
     """
     if method not in _ENGINES:
         raise ModelError(f"method must be one of {', '.join(METHODS)}, not {method!r}")
@@ -411,24 +435,29 @@ def _solve(
     iterations = np.zeros(n, dtype=np.int64)
     used = np.zeros(n, dtype=np.int64)
     pending = np.arange(n)
-    starts = q0
-    fan, budget = 1, 2 * max_iter  # the given seeds get twice the iterations of a restart
+    lead, budget = True, 2 * max_iter  # a seed gets twice the iterations of a restart
     while True:
-        rows = np.repeat(pending, fan)
-        qr, cost, it = engine(kin, goal.take(rows), starts, budget)
-        budget = max_iter
-        pick = np.argmin(cost.reshape(-1, fan), axis=1) + np.arange(len(pending)) * fan
+        fan = int(
+            min(np.clip(FAN_BUDGET // len(pending), 1, FAN), lead + restarts - used[pending].max())
+        )
+        starts = random_q(kin, len(pending) * fan, rng)
+        if lead:
+            starts.reshape(len(pending), fan, -1)[:, 0] = q0[pending]
+        used[pending] += fan - lead
+        qr, cost, it = engine(kin, goal.take(np.repeat(pending, fan)), starts, budget, fan, lead)
+        _, pos, ori = _errors(kin.forward(qr), goal.take(np.repeat(pending, fan)))
+        got = _reached(pos, ori, _AIM_BELOW).reshape(-1, fan)
+        pick = np.argmin(cost.reshape(-1, fan), axis=1)
+        if lead:
+            pick = np.where(got[:, 0], 0, pick)
+        pick += np.arange(len(pending)) * fan
         better = cost[pick] < best_cost[pending]
         best_q[pending[better]], best_cost[pending[better]] = qr[pick][better], cost[pick][better]
         iterations[pending] += it.reshape(-1, fan).max(axis=1)
-        _, pos, ori = _errors(kin.forward(best_q[pending]), goal.take(pending))
-        pending = pending[~_reached(pos, ori, _AIM_BELOW) & (used[pending] < restarts)]
+        pending = pending[~got.any(axis=1) & (used[pending] < restarts)]
         if not pending.size:
             break
-        fan = int(np.clip(FAN_BUDGET // len(pending), 1, FAN))
-        fan = int(min(fan, restarts - used[pending].max()))
-        used[pending] += fan
-        starts = random_q(kin, len(pending) * fan, rng)
+        lead, budget = False, max_iter
     return best_q, iterations, used
 
 
@@ -581,6 +610,6 @@ def all_solutions(
         best = _solve(kin, goal, first[None], method="lm", restarts=RESTARTS, rng=rng)[0][0]
         return _result(kin, goal, best, int(it.sum()), len(q0))
     gap = found - first
-    gap = np.where(_periodic(kin), (gap + np.pi) % (2 * np.pi) - np.pi, gap)
+    gap = np.where(kin.periodic, (gap + np.pi) % (2 * np.pi) - np.pi, gap)
     found = found[np.argsort(np.linalg.norm(gap, axis=1), kind="stable")]
     return _result(kin, goal, found[0], int(it.sum()), len(q0) - 1, tuple(found))

@@ -18,6 +18,7 @@ from __future__ import annotations
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -90,10 +91,17 @@ def geometric_jacobian(
     prismatic : (J,) bool; tool_point : (N, 3)
     returns (N, 6, J): revolute ``[c × (p_tool − p); c]``, prismatic ``[c; 0]``.
     """
-    arm = tool_point[:, None, :] - points
-    linear = np.where(prismatic[:, None], axes, np.cross(axes, arm))
-    angular = np.where(prismatic[:, None], 0.0, axes)
-    return np.concatenate([linear, angular], axis=-1).transpose(0, 2, 1)
+    r = tool_point[:, None, :] - points
+    a = axes
+    out = np.empty((len(axes), 6, axes.shape[1]))
+    out[:, 0] = a[..., 1] * r[..., 2] - a[..., 2] * r[..., 1]
+    out[:, 1] = a[..., 2] * r[..., 0] - a[..., 0] * r[..., 2]
+    out[:, 2] = a[..., 0] * r[..., 1] - a[..., 1] * r[..., 0]
+    out[:, 3:] = np.swapaxes(a, 1, 2)
+    if prismatic.any():
+        out[:, :3, prismatic] = out[:, 3:, prismatic]
+        out[:, 3:, prismatic] = 0.0
+    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -118,6 +126,18 @@ class Kinematics:
     @property
     def dof(self) -> int:
         return len(self.joint_names)
+
+    @cached_property
+    def free(self) -> NDArray[np.bool_]:
+        """(J,) revolute joints without limits."""
+        return ~self.prismatic & np.all(~np.isfinite(self.limits), axis=1)
+
+    @cached_property
+    def periodic(self) -> NDArray[np.bool_]:
+        """(J,) revolute joints that can make a full turn (no limits, or limits
+        at least 2 pi apart): q and q + 2 pi put every limb in the same place."""
+        span = self.limits[:, 1] - self.limits[:, 0]
+        return ~self.prismatic & (span >= 2 * np.pi - 1e-9)
 
     def check_q(self, q: ArrayLike) -> Array:
         """q as (J,) or (N, J) float64, or a ModelError naming the joints."""

@@ -93,7 +93,7 @@ def test_single_solve_follows_a_dragged_target():
     target = tool_pose(puma, q0)[0]
     target[:3, 3] += [0.01, -0.005, 0.008]
     result = solve_ik(puma, target, seed=q0)
-    assert result.success and result.restarts == 0 and result.iterations <= 10
+    assert result.success and result.iterations <= 10
     assert np.abs(result.q - q0).max() < 0.1
     assert_reached(puma, result.q, target)
 

@@ -1,0 +1,367 @@
+"""Kinematics speed and IK success: ours beside the Robotics Toolbox, Pinocchio and IKPy.
+
+    .venv/bin/pip install -e '.[bench]'          # roboticstoolbox-python, pin, ikpy
+    .venv/bin/python bench/kinematics.py          # 200 IK targets per arm
+    .venv/bin/python bench/kinematics.py --quick  # 40 targets, fewer FK configurations
+
+Two arms: the Puma 560 (robots/puma560.chain.json, standard D-H) and the
+seven-axis Franka Panda (robots/panda.chain.json, modified D-H). Every peer is
+given the same arm: the toolbox's own D-H models (Puma560, Panda without its
+gripper), and Pinocchio and IKPy models built from our compiled chain; before
+timing, each peer's forward kinematics is checked against ours (1e-9).
+
+Printed per arm: forward kinematics per call (µs) and batched (configurations a
+second; the peers without a batch call are looped), the Jacobian per call, and
+inverse kinematics over random reachable targets within limits (random q, posed
+by our FK): the share solved and the median time per solve. Every answer of
+every solver is checked the same strict way, by our FK: position within
+TOL.ik_position, orientation within TOL.ik_orientation, and every joint within
+its limits; a peer's own success flag is never used. A missing package is
+reported and its rows left out.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from app.chain import Chain, load_chain
+from app.files import ROBOTS_DIR
+from app.ik import random_q, solve_ik, solve_ik_batch
+from app.jacobian import jacobian, kinematics
+from app.rotations import rotation_angle
+from app.tolerances import TOL
+from app.transforms import elementary
+
+Solver = Callable[[np.ndarray, np.ndarray], np.ndarray]
+
+
+def best_of(fn: Callable[[], object], repeat: int = 5) -> float:
+    times = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t)
+    return min(times)
+
+
+def per_call(fn: Callable[[np.ndarray], object], qs: np.ndarray) -> float:
+    """Seconds per call, best of 5 passes over qs."""
+    return best_of(lambda: [fn(q) for q in qs]) / len(qs)
+
+
+def check(chain: Chain, q: np.ndarray, target: np.ndarray) -> bool:
+    """The one strict verdict for every solver: our FK, our tolerances, the limits."""
+    q = np.asarray(q, dtype=np.float64)
+    if q.shape != (chain.dof,) or not np.all(np.isfinite(q)):
+        return False
+    lo, hi = chain.limits[:, 0], chain.limits[:, 1]
+    if np.any(q < lo - 1e-9) or np.any(q > hi + 1e-9):
+        return False
+    T = chain.forward(q)
+    return bool(
+        np.linalg.norm(T[:3, 3] - target[:3, 3]) <= TOL.ik_position
+        and rotation_angle(T[:3, :3].T @ target[:3, :3]) <= TOL.ik_orientation
+    )
+
+
+# -- the peers -------------------------------------------------------------------------
+class Peer:
+    name = ""
+
+    def fk(self, q: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+    def fk_batch(self, qs: np.ndarray) -> object:
+        return [self.fk(q) for q in qs]
+
+    jac: Callable[[np.ndarray], np.ndarray] | None = None
+    solvers: dict[str, Solver]
+
+
+class Ours(Peer):
+    name = "ours"
+
+    def __init__(self, chain: Chain) -> None:
+        self.chain = chain
+        kin = kinematics(chain)
+        self.fk = chain.forward
+        self.fk_batch = chain.forward
+        self.jac = lambda q: jacobian(chain, q)
+        self.solvers = {"ours LM": lambda T, q0: solve_ik(kin, T, seed=q0).q}
+
+
+class Toolbox(Peer):
+    name = "roboticstoolbox"
+
+    def __init__(self, robot) -> None:
+        import roboticstoolbox as rtb
+
+        self.rtb = rtb
+        self.ets = robot.ets()
+        self.fk = self.ets.eval
+        self.fk_batch = self.ets.fkine
+        self.jac = self.ets.jacob0
+        self.solvers = {
+            "rtb ik_LM (tol 1e-6)": lambda T, q0: self.ets.ik_LM(T, q0=q0).q,
+            "rtb ik_LM (tol 1e-14)": lambda T, q0: self.ets.ik_LM(T, q0=q0, tol=1e-14).q,
+        }
+
+
+class Pinocchio(Peer):
+    """Built joint by joint from our compiled chain (its F's as joint placements)."""
+
+    name = "pinocchio"
+
+    def __init__(self, chain: Chain) -> None:
+        import pinocchio as pin
+
+        self.pin = pin
+        model = pin.Model()
+        parent = 0
+        joint_models = {
+            (0, False): pin.JointModelRX,
+            (1, False): pin.JointModelRY,
+            (2, False): pin.JointModelRZ,
+            (0, True): pin.JointModelPX,
+            (1, True): pin.JointModelPY,
+            (2, True): pin.JointModelPZ,
+        }
+        for j in range(chain.dof):
+            kind = ("t" if chain.prismatic[j] else "r") + "xyz"[chain.axis[j]]
+            F = chain.constants[j] @ elementary(kind, chain.offset[j])  # the offset, fixed
+            parent = model.addJoint(
+                parent,
+                joint_models[int(chain.axis[j]), bool(chain.prismatic[j])](),
+                pin.SE3(F[:3, :3], F[:3, 3]),
+                f"j{j + 1}",
+            )
+        tool = chain.constants[-1]
+        self.frame = model.addFrame(
+            pin.Frame("tool", parent, pin.SE3(tool[:3, :3], tool[:3, 3]), pin.FrameType.OP_FRAME)
+        )
+        model.lowerPositionLimit = chain.limits[:, 0].copy()
+        model.upperPositionLimit = chain.limits[:, 1].copy()
+        self.model, self.data = model, model.createData()
+        self.solvers = {"pinocchio CLIK (docs example)": self.clik}
+
+    def fk(self, q: np.ndarray) -> np.ndarray:
+        self.pin.framesForwardKinematics(self.model, self.data, q)
+        return self.data.oMf[self.frame].homogeneous
+
+    def jac(self, q: np.ndarray) -> np.ndarray:
+        return self.pin.computeFrameJacobian(
+            self.model, self.data, q, self.frame, self.pin.LOCAL_WORLD_ALIGNED
+        )
+
+    def clik(self, T: np.ndarray, q0: np.ndarray) -> np.ndarray:
+        """Pinocchio's documented inverse-kinematics example (damped pseudo-inverse
+        on the log6 error, step 0.1, 1000 iterations), with eps tightened to 1e-10."""
+        pin = self.pin
+        goal = pin.SE3(T[:3, :3], T[:3, 3])
+        q = q0.copy()
+        for _ in range(1000):
+            pin.framesForwardKinematics(self.model, self.data, q)
+            iMd = self.data.oMf[self.frame].actInv(goal)
+            err = pin.log(iMd).vector
+            if np.linalg.norm(err) < 1e-10:
+                break
+            J = pin.computeFrameJacobian(self.model, self.data, q, self.frame, pin.LOCAL)
+            J = -pin.Jlog6(iMd.inverse()) @ J
+            v = -J.T @ np.linalg.solve(J @ J.T + 1e-12 * np.eye(6), err)
+            q = pin.integrate(self.model, q, v * 0.1)
+        return q
+
+
+def _rpy(R: np.ndarray) -> np.ndarray:
+    """IKPy's extrinsic roll, pitch, yaw: R = Rz(yaw) Ry(pitch) Rx(roll)."""
+    return np.array(
+        [
+            math.atan2(R[2, 1], R[2, 2]),
+            -math.asin(max(-1.0, min(1.0, R[2, 0]))),
+            math.atan2(R[1, 0], R[0, 0]),
+        ]
+    )
+
+
+class IKPy(Peer):
+    """Built link by link from our compiled chain."""
+
+    name = "ikpy"
+
+    def __init__(self, chain: Chain) -> None:
+        from ikpy.chain import Chain as IKChain
+        from ikpy.link import OriginLink, URDFLink
+
+        links = [OriginLink()]
+        for j in range(chain.dof):
+            F = chain.constants[j]
+            axis = np.eye(3)[chain.axis[j]]
+            kind = "prismatic" if chain.prismatic[j] else "revolute"
+            links.append(
+                URDFLink(
+                    f"j{j + 1}",
+                    F[:3, 3],
+                    _rpy(F[:3, :3]),
+                    rotation=None if chain.prismatic[j] else axis,
+                    translation=axis if chain.prismatic[j] else None,
+                    bounds=tuple(chain.limits[j]),
+                    joint_type=kind,
+                )
+            )
+        tool = chain.constants[-1]
+        links.append(URDFLink("tool", tool[:3, 3], _rpy(tool[:3, :3]), joint_type="fixed"))
+        self.chain = IKChain(links, active_links_mask=[False] + [True] * chain.dof + [False])
+        self.dof = chain.dof
+        self.solvers = {"ikpy (scipy, orientation all)": self.ik}
+
+    def full(self, q: np.ndarray) -> list:
+        return [0.0, *q, 0.0]
+
+    def fk(self, q: np.ndarray) -> np.ndarray:
+        return self.chain.forward_kinematics(self.full(q))
+
+    def ik(self, T: np.ndarray, q0: np.ndarray) -> np.ndarray:
+        out = self.chain.inverse_kinematics(
+            T[:3, 3], T[:3, :3], orientation_mode="all", initial_position=self.full(q0)
+        )
+        return np.asarray(out[1:-1])
+
+
+def peers(name: str, chain: Chain) -> list[Peer]:
+    out: list[Peer] = [Ours(chain)]
+    try:
+        import roboticstoolbox as rtb
+        from spatialmath import SE3
+
+        if name == "puma560":
+            out.append(Toolbox(rtb.models.DH.Puma560()))
+        else:
+            panda = rtb.models.DH.Panda()
+            panda.tool = SE3()
+            out.append(Toolbox(panda))
+    except ImportError as e:
+        print(f"(roboticstoolbox-python not available: {e})")
+    for cls, package in ((Pinocchio, "pin"), (IKPy, "ikpy")):
+        try:
+            out.append(cls(chain))
+        except ImportError as e:
+            print(f"({package} not available: {e})")
+    return out
+
+
+# -- the run ---------------------------------------------------------------------------
+def table(rows: list[list[str]]) -> str:
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+    lines = [
+        "  ".join(
+            c.ljust(w) if i == 0 else c.rjust(w)
+            for i, (c, w) in enumerate(zip(r, widths, strict=True))
+        )
+        for r in rows
+    ]
+    lines.insert(1, "  ".join("-" * w for w in widths))
+    return "\n".join(lines)
+
+
+def run_arm(name: str, targets: int, batch: int, rng: np.random.Generator) -> None:
+    chain = load_chain(ROBOTS_DIR / f"{name}.chain.json")
+    kin = kinematics(chain)
+    arms = peers(name, chain)
+    qs = random_q(kin, 200, rng)
+    for peer in arms[1:]:  # the same arm for everyone
+        worst = max(np.abs(np.asarray(peer.fk(q)) - chain.forward(q)).max() for q in qs[:20])
+        assert worst < 1e-9, f"{peer.name} does not model the same arm ({worst:g})"
+    print(f"\n== {chain.name}: {chain.dof} axes ==")
+    big = random_q(kin, batch, rng)
+    ours_fk = per_call(arms[0].fk, qs)
+    ours_batch = batch / best_of(lambda: arms[0].fk_batch(big), 3)
+    ours_jac = per_call(arms[0].jac, qs)
+    rows = [
+        [
+            "",
+            "FK per call (µs)",
+            "ratio",
+            "FK batched (configs/s)",
+            "ratio",
+            "Jacobian per call (µs)",
+            "ratio",
+        ]
+    ]
+    for peer in arms:
+        fk = ours_fk if peer is arms[0] else per_call(peer.fk, qs)
+        n = batch if peer is arms[0] else min(batch, 20000)
+        sub = big[:n]
+        rate = (
+            ours_batch if peer is arms[0] else n / best_of(lambda p=peer, s=sub: p.fk_batch(s), 3)
+        )
+        jac = ours_jac if peer is arms[0] else (per_call(peer.jac, qs) if peer.jac else None)
+        rows.append(
+            [
+                peer.name,
+                f"{fk * 1e6:.1f}",
+                f"{fk / ours_fk:.2f}",
+                f"{rate:,.0f}",
+                f"{rate / ours_batch:.3f}",
+                "—" if jac is None else f"{jac * 1e6:.1f}",
+                "—" if jac is None else f"{jac / ours_jac:.2f}",
+            ]
+        )
+    print(table(rows))
+
+    goal_q = random_q(kin, targets, rng)
+    goals = chain.forward(goal_q)
+    q0 = np.clip(np.zeros(chain.dof), chain.limits[:, 0], chain.limits[:, 1])
+    rows = [["IK solver", "solved (our check)", "median ms", "ratio", "max ms"]]
+    results = []
+    for peer in arms:
+        for label, solve in peer.solvers.items():
+            times, ok = [], 0
+            for T in goals:
+                t = time.perf_counter()
+                q = solve(T, q0.copy())
+                times.append(time.perf_counter() - t)
+                ok += check(chain, q, T)
+            results.append((label, ok, float(np.median(times)), float(np.max(times))))
+    t = time.perf_counter()
+    batch_result = solve_ik_batch(kin, goals, seeds=q0)
+    elapsed = time.perf_counter() - t
+    ok = sum(check(chain, q, T) for q, T in zip(batch_result.q, goals, strict=True))
+    results.insert(
+        1, (f"ours LM batched ({targets} at once, per target)", ok, elapsed / targets, elapsed)
+    )
+    ours_median = results[0][2]
+    for label, ok, med, worst in results:
+        rows.append(
+            [
+                label,
+                f"{ok}/{targets} ({100 * ok / targets:.1f}%)",
+                f"{med * 1e3:.2f}",
+                f"{med / ours_median:.2f}",
+                f"{worst * 1e3:.1f}",
+            ]
+        )
+    print(table(rows))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="40 IK targets, 200,000 FK configs")
+    args = parser.parse_args()
+    targets, batch = (40, 200_000) if args.quick else (200, 1_000_000)
+    rng = np.random.default_rng(2026)
+    print(
+        f"IK targets per arm: {targets}; batched FK over {batch:,} configurations; "
+        f"success = our FK within {TOL.ik_position:g} m and {TOL.ik_orientation:g} rad, "
+        "within limits"
+    )
+    for name in ("puma560", "panda"):
+        run_arm(name, targets, batch, rng)
+
+
+if __name__ == "__main__":
+    main()
