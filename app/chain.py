@@ -104,6 +104,22 @@ class Chain:
             for k, p, F in zip(self.axis, self.prismatic, self.constants[1:], strict=True)
         )
 
+    @cached_property
+    def generators(self) -> tuple[Array, Array]:
+        """(J, 4, 4) twice: each joint's move is ``I + a·A + b·B`` with, for a
+        turn by t about axis k, A = [e_k]x, B = [e_k]x² (Rodrigues, a = sin t,
+        b = 1 - cos t), and for a slide by d, A = e_k in the last column (a = d, b = 0)."""
+        A = np.zeros((self.dof, 4, 4))
+        B = np.zeros((self.dof, 4, 4))
+        for j, (k, slide) in enumerate(zip(self.axis, self.prismatic, strict=True)):
+            if slide:
+                A[j, k, 3] = 1.0
+                continue
+            i1, i2 = (k + 1) % 3, (k + 2) % 3
+            A[j, i2, i1], A[j, i1, i2] = 1.0, -1.0
+            B[j, :3, :3] = A[j, :3, :3] @ A[j, :3, :3]
+        return A, B
+
     def forward(self, q: ArrayLike) -> Array:
         """Tool transform: q (J,) -> (4, 4), or q (N, J) -> (N, 4, 4)."""
         return forward(self, q)[0]
@@ -317,6 +333,32 @@ def _forward_block(chain: Chain, q: Array, axes: Array | None, points: Array | N
     return C
 
 
+#: Up to this many configurations, forward kinematics multiplies 4x4 matrices
+#: (few numpy calls: quickest for one configuration or a handful); beyond, it
+#: works column by column over the whole block (quickest per configuration).
+SMALL_BATCH = 32
+
+
+def _forward_small(chain: Chain, q: Array, with_axes: bool) -> tuple[Array, ...]:
+    """q (n, J) -> T (n, 4, 4) (and axes, points (n, J, 3)) by 4x4 products:
+    every joint's move built at once, then ``T = F0 · (V1 F1) · (V2 F2) ...``."""
+    v = q + chain.offset
+    A, B = chain.generators
+    a = np.where(chain.prismatic, v, np.sin(v))[..., None, None]
+    b = np.where(chain.prismatic, 0.0, 1.0 - np.cos(v))[..., None, None]
+    steps = (np.eye(4) + a * A + b * B) @ chain.constants[1:]  # (n, J, 4, 4)
+    T = np.broadcast_to(chain.constants[0], (len(q), 4, 4))
+    before = np.empty((len(q), chain.dof, 4, 4)) if with_axes else None
+    for j in range(chain.dof):
+        if with_axes:
+            before[:, j] = T
+        T = T @ steps[:, j]
+    if not with_axes:
+        return (T,)
+    axes = before[:, np.arange(chain.dof), :3, chain.axis]  # (J, n, 3): column k of each
+    return T, axes.transpose(1, 0, 2), before[:, :, :3, 3]
+
+
 def forward(chain: Chain, q: ArrayLike, *, with_axes: bool = False) -> tuple[Array, ...]:
     """Batched forward kinematics of ``chain``.
 
@@ -328,6 +370,9 @@ def forward(chain: Chain, q: ArrayLike, *, with_axes: bool = False) -> tuple[Arr
     q = check_joint_values(q, chain.joint_names)
     single = q.ndim == 1
     q = np.atleast_2d(q)
+    if len(q) <= SMALL_BATCH:
+        out = _forward_small(chain, q, with_axes)
+        return tuple(x[0] for x in out) if single else out
     N, J = len(q), chain.dof
     T = np.zeros((N, 4, 4))
     T[:, 3, 3] = 1.0
@@ -343,8 +388,7 @@ def forward(chain: Chain, q: ArrayLike, *, with_axes: bool = False) -> tuple[Arr
         if with_axes:
             axes[rows] = ax.transpose(2, 0, 1)
             points[rows] = pt.transpose(2, 0, 1)
-    out = (T, axes, points) if with_axes else (T,)
-    return tuple(x[0] for x in out) if single else out
+    return (T, axes, points) if with_axes else (T,)
 
 
 # -- chain -> ets file ---------------------------------------------------------

@@ -49,7 +49,7 @@ from app.transforms import Array, check_transform
 
 METHODS = ("lm", "approx")
 #: Random restarts allowed per problem before giving up.
-RESTARTS = 100
+RESTARTS = 200
 #: At most this many starts of one problem run side by side, and about this many
 #: starts in all once few problems are left; a seed's own run gets PATIENCE
 #: iterations to finish before a random start's answer is taken instead.

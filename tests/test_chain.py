@@ -295,3 +295,16 @@ def test_load_chain_names_the_file(tmp_path):
         load_chain(path)
     with pytest.raises(ModelError, match=r"bad\.chain\.json: links must be"):
         load_assembly(path)
+
+
+@pytest.mark.parametrize("name", ["puma560.chain.json", "panda.chain.json", "puma_book.chain.json"])
+def test_small_and_large_batches_agree(name):
+    """A handful of configurations go through 4x4 products, a large batch column by
+    column (app.chain.SMALL_BATCH): the same poses, joint axes and origins."""
+    chain = load_chain(ROBOTS_DIR / name)
+    q = np.random.default_rng(5).uniform(-3, 3, (300, chain.dof))
+    big = forward(chain, q, with_axes=True)
+    for k in range(0, 300, 37):
+        one = forward(chain, q[k], with_axes=True)
+        for a, b in zip(big, one, strict=True):
+            assert_close(a[k], b, atol=1e-14)
