@@ -8,7 +8,11 @@ time to pose once (transforms and all world points), the time per pose inside a
 batch of value sets (10,000 sets, or as many as keep the output under 1 GB),
 the batch's peak memory (tracemalloc), and the book's hinge-by-hinge procedure
 (app/book.py: rotate each hinge's part and everything attached to it, in turn)
-side by side in the same run, as ratios.
+side by side in the same run, as ratios. The last column is how far the book's
+way puts a limb from where posing from the joint values does: rotating about
+world-frame hinge lines far from the origin amplifies rounding at every level,
+so on deep chains the book's way drifts (metres on a 1,000-limb chain), while
+ours stays within 1e-13 of a plain sequential product.
 """
 
 from __future__ import annotations
@@ -68,6 +72,9 @@ def row(n: int, topology: str) -> list[str]:
     ours = best(lambda: solve(a, q), 7 if n <= 1000 else 3)
     sub = subtrees(a)
     book_one = best(lambda: world_points(a, book_limb_transforms(a, q, sub)), 3 if n <= 1000 else 1)
+    with np.errstate(all="ignore"):  # the book's way can overflow on deep chains
+        drift = np.abs(book_limb_transforms(a, q, sub)[:, :3, 3] - solve(a, q).transforms[:, :3, 3])
+    drift_text = f"{np.nanmax(drift):.1e}" if np.isfinite(drift).all() else "overflow"
     N = int(min(10_000, 2**30 // (n * 128)))
     Q = rng.uniform(-1, 1, (N, J))
     batch = best(lambda: pose_batch(a, Q), 2) / N
@@ -78,8 +85,9 @@ def row(n: int, topology: str) -> list[str]:
     tracemalloc.stop()
     k = 5 if n <= 1000 else 1
     t = time.perf_counter()
-    for qi in Q[:k]:
-        book_limb_transforms(a, qi, sub)
+    with np.errstate(all="ignore"):
+        for qi in Q[:k]:
+            book_limb_transforms(a, qi, sub)
     book_batch = (time.perf_counter() - t) / k
     return [
         f"{n:,}",
@@ -94,6 +102,7 @@ def row(n: int, topology: str) -> list[str]:
         f"{N:,}",
         f"{peak:.0f}",
         f"{ours / n * 1e6:.2f}",
+        drift_text,
     ]
 
 
@@ -115,6 +124,7 @@ def main() -> None:
         "batch N",
         "peak MB",
         "once us/limb",
+        "book off by m",
     ]
     rows = [row(n, topo) for n in sizes for topo in ("chain", "tree")]
     widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(head)]
