@@ -224,7 +224,7 @@ def limb_transforms(assembly: Assembly, q: ArrayLike | None = None) -> Array:
 
 
 #: Working memory of one chunk of a batch: small enough to stay in cache.
-DEFAULT_CHUNK_BYTES = 8 * 2**20
+DEFAULT_CHUNK_BYTES = 32 * 2**20
 
 
 def iter_pose_batch(
