@@ -280,6 +280,8 @@ def plan_linear_move(
     track = len(q0) >= 6 if orientation is None else orientation
     rows = np.arange(6) if track else np.arange(3)
     s_grid, q_grid = solve_path(kin, q0, q1, orientation=track)
+    if np.abs(q_grid - q0).max() <= TOL.length:  # nothing moves
+        return Plan.at_rest(assembly.joint_names, q0, lim, profile)
     dq = np.gradient(q_grid, s_grid, axis=0, edge_order=2)
     ddq = np.gradient(dq, s_grid, axis=0, edge_order=2)
     vmax, amax, jmax = (lim[:, k] * MARGIN for k in range(3))

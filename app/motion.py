@@ -95,9 +95,7 @@ def plan_joint_move(
     delta = q1 - q0
     moving = np.flatnonzero(np.abs(delta) > TOL.length)  # smaller moves ride along
     if not len(moving):
-        zero = np.zeros((1, len(q0)))
-        return Plan(tuple(joint_names), np.zeros(1), q0[None, :], zero, zero,
-                    np.array([-1]), np.array([""]), lim, profile)
+        return Plan.at_rest(joint_names, q0, lim, profile)
     # Limits on s: limit_i / |Δq_i|; the smallest, and its axis, for each kind.
     ratio = lim[moving] / np.abs(delta[moving, None])
     who = moving[np.argmin(ratio, axis=0)]

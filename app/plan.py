@@ -9,10 +9,11 @@ from __future__ import annotations
 import csv
 import io
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from app.errors import ModelError
 from app.trajectory import LIMIT_KINDS, PROFILES
@@ -55,6 +56,25 @@ class Plan:
     profile: str
     segments: tuple[Segment, ...] = ()
     tool: Array | None = field(default=None)
+
+    @classmethod
+    def at_rest(
+        cls, joint_names: Sequence[str], q: ArrayLike, limits: ArrayLike, profile: str
+    ) -> Plan:
+        """A motion that stays at ``q`` (J,): one sample at time 0."""
+        q = np.asarray(q, dtype=np.float64)[None, :]
+        zero = np.zeros_like(q)
+        return cls(
+            tuple(joint_names),
+            np.zeros(1),
+            q,
+            zero,
+            zero,
+            np.array([-1]),
+            np.array([""]),
+            np.asarray(limits, dtype=np.float64),
+            profile,
+        )
 
     @property
     def duration(self) -> float:

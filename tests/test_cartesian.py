@@ -177,6 +177,11 @@ def test_scara_line_ends_at_its_keyframe_with_the_wrist_turned():
     assert d.max() < 1e-9
 
 
+def test_a_line_of_no_length_is_a_plan_at_rest():
+    plan = plan_move(planar_arm(), "a", "a", linear=True)
+    assert plan.duration == 0 and plan.limiting_names() == [None]
+
+
 def test_a_tool_on_an_unknown_limb_is_refused():
     arm = planar_arm()
     with pytest.raises(ModelError, match="no limb 'hand'"):

@@ -16,11 +16,13 @@ from hypothesis import strategies as st
 
 from app.errors import ModelError
 from app.motion import axis_limits, plan_joint_move, plan_motion, plan_move
+from app.tolerances import TOL as TOLERANCES
 from app.trajectory import rest_to_rest
 from tests.helpers import assert_close
 from tests.motion_robots import planar_arm
 
 TOL = 1e-9
+TOL_LENGTH = TOLERANCES.length
 
 
 def trapezoid_time(d: float, v: float, a: float) -> float:
@@ -90,7 +92,7 @@ def test_every_joint_move_keeps_every_limit_and_all_axes_arrive_together(move, p
 def test_trapezoid_duration_is_the_fastest_for_the_tightest_axis_limits(move):
     q0, q1, lim = move
     delta = np.abs(q1 - q0)
-    moving = delta > 0
+    moving = delta > TOL_LENGTH  # shorter moves ride along and limit nothing
     plan = plan_joint_move(["j"] * len(q0), q0, q1, lim)
     if not moving.any():
         assert plan.duration == 0
