@@ -337,6 +337,7 @@ def _forward_block(chain: Chain, q: Array, axes: Array | None, points: Array | N
 #: (few numpy calls: quickest for one configuration or a handful); beyond, it
 #: works column by column over the whole block (quickest per configuration).
 SMALL_BATCH = 32
+_EYE4 = np.eye(4)
 
 
 def _forward_small(chain: Chain, q: Array, with_axes: bool) -> tuple[Array, ...]:
@@ -346,7 +347,7 @@ def _forward_small(chain: Chain, q: Array, with_axes: bool) -> tuple[Array, ...]
     A, B = chain.generators
     a = np.where(chain.prismatic, v, np.sin(v))[..., None, None]
     b = np.where(chain.prismatic, 0.0, 1.0 - np.cos(v))[..., None, None]
-    steps = (np.eye(4) + a * A + b * B) @ chain.constants[1:]  # (n, J, 4, 4)
+    steps = (_EYE4 + a * A + b * B) @ chain.constants[1:]  # (n, J, 4, 4)
     T = np.broadcast_to(chain.constants[0], (len(q), 4, 4))
     before = np.empty((len(q), chain.dof, 4, 4)) if with_axes else None
     for j in range(chain.dof):
@@ -359,15 +360,18 @@ def _forward_small(chain: Chain, q: Array, with_axes: bool) -> tuple[Array, ...]
     return T, axes.transpose(1, 0, 2), before[:, :, :3, 3]
 
 
-def forward(chain: Chain, q: ArrayLike, *, with_axes: bool = False) -> tuple[Array, ...]:
+def forward(
+    chain: Chain, q: ArrayLike, *, with_axes: bool = False, check: bool = True
+) -> tuple[Array, ...]:
     """Batched forward kinematics of ``chain``.
 
-    q : (J,) or (N, J) joint values (radians / metres).
+    q : (J,) or (N, J) joint values (radians / metres); ``check=False`` skips
+    checking them (for callers that already have).
     returns ``(T,)`` with T (4, 4) or (N, 4, 4), the tool in the base frame;
     with ``with_axes`` also each joint's world axis and origin, (N, J, 3) each
     (or (J, 3) for one configuration): the geometric Jacobian's ingredients.
     """
-    q = check_joint_values(q, chain.joint_names)
+    q = check_joint_values(q, chain.joint_names) if check else q
     single = q.ndim == 1
     q = np.atleast_2d(q)
     if len(q) <= SMALL_BATCH:

@@ -4,13 +4,14 @@ Two methods, both batched over N problems solved together:
 
 - ``"lm"``: damped least squares (Levenberg–Marquardt). Each step solves
   ``(JᵀJ + λI) δq = Jᵀe``; a step that lowers the error is kept and λ shrinks,
-  one that does not is refused and λ grows. Joint limits are kept by clipping
-  every step into them. A problem that stops improving (λ huge, or the error
-  no longer falling) restarts from new random joint values within limits.
+  one that does not is refused and λ grows. Every step is put back within
+  the joint limits (clipped; joints that can make a full turn are turned by
+  2 pi instead). A problem that stops improving (λ huge, or the error no
+  longer falling) restarts from new random joint values within limits.
 - ``"approx"``: the book's successive approximation (9.4): every axis is nudged
-  by the sign its Jacobian column gives (no nudge where the column is
-  indifferent); an improving nudge is kept, and when nothing improves the
-  nudge is halved.
+  the way the sign of its Jacobian column against the error says (an axis
+  that has just turned its sign stays put); an improving set of nudges is
+  kept, and when nothing improves the nudges are halved.
 
 The error e stacks, for each tool, the position error ``p_target − p``
 (metres) and, for a full pose, the rotation vector of ``R_target · Rᵀ``
@@ -98,8 +99,10 @@ class IKResult:
     q : (J,) the solution, or the closest configuration found when
     ``success`` is false; position_error (m) and orientation_error (rad, None
     for a position-only target) are the worst over the tools; manipulability
-    and singular describe the Jacobian at q; solutions : every distinct
-    solution found (when asked for all), nearest the seed first.
+    and singular describe the Jacobian at q; iterations counts the steps of
+    the longest run, restarts the random starts tried (beside or after the
+    seed); solutions : every distinct solution found (when asked for all),
+    nearest the seed first.
     """
 
     success: bool
@@ -282,7 +285,7 @@ def _lm(
     one part in a million); groups of ``fan`` runs stop as :func:`_stop_groups` says.
     """
     q = _project(kin, q)
-    T, jac = kin.forward_jacobian(q)
+    T, jac = kin.forward_jacobian(q, check=False)
     e, pos, ori = _errors(T, goal)
     jac = _rows(jac, goal)
     cost = np.einsum("ni,ni->n", e, e)
@@ -298,7 +301,7 @@ def _lm(
         A = Jt @ jac[idx] + lam[idx, None, None] * eye
         step = np.linalg.solve(A, np.einsum("nji,ni->nj", Jt, e[idx])[..., None])[..., 0]
         qn = _project(kin, q[idx] + step)
-        Tn, jn = kin.forward_jacobian(qn)
+        Tn, jn = kin.forward_jacobian(qn, check=False)
         en, pn, on = _errors(Tn, goal.take(idx))
         cn = np.einsum("ni,ni->n", en, en)
         better = cn < cost[idx]
@@ -330,7 +333,7 @@ def _approx(
     nudge is below 1e-14.
     """
     q = _project(kin, q)
-    T, jac = kin.forward_jacobian(q)
+    T, jac = kin.forward_jacobian(q, check=False)
     e, pos, ori = _errors(T, goal)
     jac = _rows(jac, goal)
     cost = np.einsum("ni,ni->n", e, e)
@@ -353,7 +356,7 @@ def _approx(
         )
         sign = np.where(turned, 0.0, sign)
         qn = _project(kin, q[idx] + size * sign)
-        Tn, jn = kin.forward_jacobian(qn)
+        Tn, jn = kin.forward_jacobian(qn, check=False)
         en, pn, on = _errors(Tn, goal.take(idx))
         cn = np.einsum("ni,ni->n", en, en)
         better = cn < cost[idx]
@@ -382,7 +385,7 @@ def _null_space(kin: Kinematics, goal: _Goal, q: Array, aim: Aim, iterations: in
         idx = np.flatnonzero(active)
         if not idx.size:
             break
-        T, jac = kin.forward_jacobian(q[idx])
+        T, jac = kin.forward_jacobian(q[idx], check=False)
         e = _errors(T, goal.take(idx))[0]
         jac = _rows(jac, goal.take(idx))
         U, s, Vh = np.linalg.svd(jac, full_matrices=True)
@@ -429,6 +432,8 @@ def _solve(
     """
     if method not in _ENGINES:
         raise ModelError(f"method must be one of {', '.join(METHODS)}, not {method!r}")
+    if isinstance(restarts, bool) or not isinstance(restarts, int) or restarts < 0:
+        raise ModelError(f"restarts must be a whole number, 0 or more, not {restarts!r}")
     engine, max_iter = _ENGINES[method]
     n = len(q0)
     best_q, best_cost = q0.copy(), np.full(n, np.inf)
@@ -445,7 +450,7 @@ def _solve(
             starts.reshape(len(pending), fan, -1)[:, 0] = q0[pending]
         used[pending] += fan - lead
         qr, cost, it = engine(kin, goal.take(np.repeat(pending, fan)), starts, budget, fan, lead)
-        _, pos, ori = _errors(kin.forward(qr), goal.take(np.repeat(pending, fan)))
+        _, pos, ori = _errors(kin.forward(qr, check=False), goal.take(np.repeat(pending, fan)))
         got = _reached(pos, ori, _AIM_BELOW).reshape(-1, fan)
         pick = np.argmin(cost.reshape(-1, fan), axis=1)
         if lead:
@@ -463,7 +468,7 @@ def _solve(
 
 def _check(kin: Kinematics, goal: _Goal, q: Array) -> tuple[NDArray[np.bool_], Array, Array]:
     """The verdict of forward kinematics at q (n, J): success, position and orientation errors."""
-    _, pos, ori = _errors(kin.forward(q), goal)
+    _, pos, ori = _errors(kin.forward(q, check=False), goal)
     return _reached(pos, ori), pos, ori
 
 
@@ -490,7 +495,7 @@ def _result(
     solutions: tuple[Array, ...] = (),
 ) -> IKResult:
     ok, pos, ori = _check(kin, goal, q[None])
-    jac = _rows(kin.forward_jacobian(q[None])[1], goal)
+    jac = _rows(kin.forward_jacobian(q[None], check=False)[1], goal)
     dex = dexterity_of(jac, threshold=SINGULAR_CONDITION)
     return IKResult(
         success=bool(ok[0]),

@@ -143,11 +143,12 @@ class Kinematics:
         """q as (J,) or (N, J) float64, or a ModelError naming the joints."""
         return check_joint_values(q, self.joint_names)
 
-    def forward(self, q: ArrayLike) -> Array:
-        """Tool frames in the world: q (N, J) -> (N, K, 4, 4)."""
-        q = np.atleast_2d(self.check_q(q))
+    def forward(self, q: ArrayLike, *, check: bool = True) -> Array:
+        """Tool frames in the world: q (N, J) -> (N, K, 4, 4); ``check=False``
+        trusts q to be a finite (N, J) float array."""
+        q = np.atleast_2d(self.check_q(q) if check else q)
         if isinstance(self.model, Chain):
-            return forward(self.model, q)[0][:, None]
+            return forward(self.model, q, check=False)[0][:, None]
         return self._tool_frames(pose_batch(self.model, q))
 
     def _tool_frames(self, limbs: Array) -> Array:
@@ -155,11 +156,11 @@ class Kinematics:
         T[..., :3, 3] += np.einsum("nkij,kj->nki", T[..., :3, :3], self._points)
         return T
 
-    def forward_jacobian(self, q: ArrayLike) -> tuple[Array, Array]:
+    def forward_jacobian(self, q: ArrayLike, *, check: bool = True) -> tuple[Array, Array]:
         """Tool frames (N, K, 4, 4) and their Jacobians (N, K, 6, J) at q (N, J)."""
-        q = np.atleast_2d(self.check_q(q))
+        q = np.atleast_2d(self.check_q(q) if check else q)
         if isinstance(self.model, Chain):
-            T, axes, points = forward(self.model, q, with_axes=True)
+            T, axes, points = forward(self.model, q, with_axes=True, check=False)
             return T[:, None], geometric_jacobian(axes, points, self.prismatic, T[:, :3, 3])[
                 :, None
             ]
@@ -217,7 +218,7 @@ def jacobian(model: Chain | Assembly, q: ArrayLike, tool: ToolSpec = None) -> Ar
     """The geometric Jacobian of one tool: q (J,) -> (6, J), or (N, J) -> (N, 6, J)."""
     kin = kinematics(model, tool)
     q = kin.check_q(q)
-    jac = kin.forward_jacobian(q)[1][:, 0]
+    jac = kin.forward_jacobian(q, check=False)[1][:, 0]
     return jac[0] if q.ndim == 1 else jac
 
 

@@ -275,6 +275,7 @@ def test_batched_and_single_solves_agree_on_success():
         ({"target": 2 * np.eye(4)}, "target pose must have"),
         ({"target": [0.5, 0, 0.5], "seed": [0, 0]}, "expected 6 joint values"),
         ({"target": [0.5, 0, 0.5], "method": "newton"}, "method must be one of lm, approx"),
+        ({"target": [0.5, 0, 0.5], "restarts": -1}, "restarts must be a whole number"),
     ],
 )
 def test_bad_requests_are_refused(kwargs, message):
