@@ -28,6 +28,7 @@ are solved at once by stacking their errors and Jacobians.
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -425,10 +426,12 @@ def _solve(
     unfinished ones from random joint values until each has had ``restarts``
     fresh starts: (best q, iterations, restarts used).
 
-    Starts run side by side: while few problems are left, each gets up to
-    ``FAN`` starts at once in one batched solve (the first round: its seed and
-    random ones; the seed's answer is kept when it reaches the target), so a
-    hard target costs about one start's time, not several.
+    Each seed first runs alone for ``PATIENCE`` iterations (a near seed, as
+    when a handle is dragged, is done by then). Then starts run side by side:
+    while few problems are left, each gets up to ``FAN`` starts at once in one
+    batched solve (first its seed, carried on, beside random ones: the seed's
+    answer is kept when it reaches the target), so a hard target costs about
+    one start's time, not several.
     """
     if method not in _ENGINES:
         raise ModelError(f"method must be one of {', '.join(METHODS)}, not {method!r}")
@@ -440,29 +443,33 @@ def _solve(
     iterations = np.zeros(n, dtype=np.int64)
     used = np.zeros(n, dtype=np.int64)
     pending = np.arange(n)
-    lead, budget = True, 2 * max_iter  # a seed gets twice the iterations of a restart
-    while True:
-        fan = int(
-            min(np.clip(FAN_BUDGET // len(pending), 1, FAN), lead + restarts - used[pending].max())
-        )
+    for phase in itertools.count():
+        # 0: each seed alone for PATIENCE iterations (a near seed is done by then);
+        # 1: the seeds go on beside random starts; 2 on: random starts only.
+        lead = phase < 2
+        fan = 1 if phase == 0 else int(np.clip(FAN_BUDGET // len(pending), 1, FAN))
+        fan = int(min(fan, lead + restarts - used[pending].max()))
+        budget = (PATIENCE, 2 * max_iter - PATIENCE)[phase] if lead else max_iter
         starts = random_q(kin, len(pending) * fan, rng)
         if lead:
-            starts.reshape(len(pending), fan, -1)[:, 0] = q0[pending]
+            starts.reshape(len(pending), fan, -1)[:, 0] = (
+                q0[pending] if phase == 0 else best_q[pending]
+            )
         used[pending] += fan - lead
-        qr, cost, it = engine(kin, goal.take(np.repeat(pending, fan)), starts, budget, fan, lead)
-        _, pos, ori = _errors(kin.forward(qr, check=False), goal.take(np.repeat(pending, fan)))
+        rows = np.repeat(pending, fan)
+        qr, cost, it = engine(kin, goal.take(rows), starts, budget, fan, lead)
+        _, pos, ori = _errors(kin.forward(qr, check=False), goal.take(rows))
         got = _reached(pos, ori, _AIM_BELOW).reshape(-1, fan)
         pick = np.argmin(cost.reshape(-1, fan), axis=1)
         if lead:
             pick = np.where(got[:, 0], 0, pick)
         pick += np.arange(len(pending)) * fan
-        better = cost[pick] < best_cost[pending]
+        better = (cost[pick] < best_cost[pending]) | (lead & got[:, 0])
         best_q[pending[better]], best_cost[pending[better]] = qr[pick][better], cost[pick][better]
         iterations[pending] += it.reshape(-1, fan).max(axis=1)
-        pending = pending[~got.any(axis=1) & (used[pending] < restarts)]
+        pending = pending[~got.any(axis=1) & ((used[pending] < restarts) | (phase == 0))]
         if not pending.size:
             break
-        lead, budget = False, max_iter
     return best_q, iterations, used
 
 
