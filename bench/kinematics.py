@@ -1,8 +1,8 @@
 """Kinematics speed and IK success: ours beside the Robotics Toolbox, Pinocchio and IKPy.
 
-    .venv/bin/pip install -e '.[bench]'          # roboticstoolbox-python, pin, ikpy
-    .venv/bin/python bench/kinematics.py          # 200 IK targets per arm
-    .venv/bin/python bench/kinematics.py --quick  # 40 targets, fewer FK configurations
+    .venv/bin/pip install -e '.[bench]'            # roboticstoolbox-python, pin, ikpy
+    .venv/bin/python -m bench.kinematics            # 200 IK targets per arm
+    .venv/bin/python -m bench.kinematics --quick    # 40 targets, fewer FK configurations
 
 Two arms: the Puma 560 (robots/puma560.chain.json, standard D-H) and the
 seven-axis Franka Panda (robots/panda.chain.json, modified D-H). Every peer is
@@ -36,22 +36,14 @@ from app.jacobian import jacobian, kinematics
 from app.rotations import rotation_angle
 from app.tolerances import TOL
 from app.transforms import elementary
+from bench.pose import best
 
 Solver = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 
-def best_of(fn: Callable[[], object], repeat: int = 5) -> float:
-    times = []
-    for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return min(times)
-
-
 def per_call(fn: Callable[[np.ndarray], object], qs: np.ndarray) -> float:
     """Seconds per call, best of 5 passes over qs."""
-    return best_of(lambda: [fn(q) for q in qs]) / len(qs)
+    return best(lambda: [fn(q) for q in qs], 5) / len(qs)
 
 
 def check(chain: Chain, q: np.ndarray, target: np.ndarray) -> bool:
@@ -279,7 +271,7 @@ def run_arm(name: str, targets: int, batch: int, rng: np.random.Generator) -> No
     print(f"\n== {chain.name}: {chain.dof} axes ==")
     big = random_q(kin, batch, rng)
     ours_fk = per_call(arms[0].fk, qs)
-    ours_batch = batch / best_of(lambda: arms[0].fk_batch(big), 3)
+    ours_batch = batch / best(lambda: arms[0].fk_batch(big), 3)
     ours_jac = per_call(arms[0].jac, qs)
     rows = [
         [
@@ -296,9 +288,7 @@ def run_arm(name: str, targets: int, batch: int, rng: np.random.Generator) -> No
         fk = ours_fk if peer is arms[0] else per_call(peer.fk, qs)
         n = batch if peer is arms[0] else min(batch, 20000)
         sub = big[:n]
-        rate = (
-            ours_batch if peer is arms[0] else n / best_of(lambda p=peer, s=sub: p.fk_batch(s), 3)
-        )
+        rate = ours_batch if peer is arms[0] else n / best(lambda p=peer, s=sub: p.fk_batch(s), 3)
         jac = ours_jac if peer is arms[0] else (per_call(peer.jac, qs) if peer.jac else None)
         rows.append(
             [
@@ -333,6 +323,25 @@ def run_arm(name: str, targets: int, batch: int, rng: np.random.Generator) -> No
     ok = sum(check(chain, q, T) for q, T in zip(batch_result.q, goals, strict=True))
     results.insert(
         1, (f"ours LM batched ({targets} at once, per target)", ok, elapsed / targets, elapsed)
+    )
+    # The dragged handle: the target moved 5 mm from a pose whose joint values seed the solve.
+    shift = rng.normal(size=(targets, 3))
+    near = goals.copy()
+    near[:, :3, 3] += 0.005 * shift / np.linalg.norm(shift, axis=1, keepdims=True)
+    times, ok = [], 0
+    for T, seed in zip(near, goal_q, strict=True):
+        t = time.perf_counter()
+        q = solve_ik(kin, T, seed=seed, restarts=0).q
+        times.append(time.perf_counter() - t)
+        ok += check(chain, q, T)
+    results.insert(
+        2,
+        (
+            "ours LM, seeded 5 mm away (dragged handle, no restarts)",
+            ok,
+            float(np.median(times)),
+            float(np.max(times)),
+        ),
     )
     ours_median = results[0][2]
     for label, ok, med, worst in results:
