@@ -54,7 +54,14 @@ def within_limits(model, q):
     return bool(np.all((q >= lim[:, 0] - 1e-12) & (q <= lim[:, 1] + 1e-12)))
 
 
-ROBOTS = ["puma560.chain.json", "panda.chain.json", "puma.json", "arm7.json"]
+ROBOTS = [
+    "puma560.chain.json",
+    "panda.chain.json",
+    "puma.json",
+    "arm7.json",
+    "scara.json",
+    "gantry.json",
+]
 
 
 def open_robot(name):
