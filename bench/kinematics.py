@@ -4,11 +4,13 @@
     .venv/bin/python -m bench.kinematics            # 200 IK targets per arm
     .venv/bin/python -m bench.kinematics --quick    # 40 targets, fewer FK configurations
 
-Two arms: the Puma 560 (robots/puma560.chain.json, standard D-H) and the
-seven-axis Franka Panda (robots/panda.chain.json, modified D-H). Every peer is
-given the same arm: the toolbox's own D-H models (Puma560, Panda without its
-gripper), and Pinocchio and IKPy models built from our compiled chain; before
-timing, each peer's forward kinematics is checked against ours (1e-9).
+Three arms: the Puma 560 (robots/puma560.chain.json, standard D-H), the
+seven-axis Franka Panda (robots/panda.chain.json, modified D-H) and the
+library's seven-axis robots/arm7.json (parts and hinges; its path to the
+gripper tip written as a chain). Every peer is given the same arm: the
+toolbox's own D-H models (Puma560, Panda without its gripper; for arm7 an ETS
+of our chain), and Pinocchio and IKPy models built from our compiled chain;
+before timing, each peer's forward kinematics is checked against ours (1e-9).
 
 Printed per arm: forward kinematics per call (µs) and batched (configurations a
 second; the peers without a batch call are looped), the Jacobian per call, and
@@ -29,10 +31,11 @@ from collections.abc import Callable
 
 import numpy as np
 
-from app.chain import Chain, load_chain
-from app.files import ROBOTS_DIR
+from app.chain import Chain, assembly_to_chain, load_chain
+from app.files import ROBOTS_DIR, load_assembly
 from app.ik import random_q, solve_ik, solve_ik_batch
 from app.jacobian import jacobian, kinematics
+from app.model import Assembly
 from app.rotations import rotation_angle
 from app.tolerances import TOL
 from app.transforms import elementary
@@ -78,13 +81,18 @@ class Peer:
 class Ours(Peer):
     name = "ours"
 
-    def __init__(self, chain: Chain) -> None:
+    def __init__(self, chain: Chain, assembly: Assembly | None = None) -> None:
         self.chain = chain
         kin = kinematics(chain)
         self.fk = chain.forward
         self.fk_batch = chain.forward
         self.jac = lambda q: jacobian(chain, q)
         self.solvers = {"ours LM": lambda T, q0: solve_ik(kin, T, seed=q0).q}
+        if assembly is not None:  # the same arm posed hinge by hinge (app.pose)
+            whole = kinematics(assembly)
+            self.solvers["ours LM on the assembly (app.pose)"] = lambda T, q0: (
+                solve_ik(whole, T, seed=q0).q
+            )
 
 
 class Toolbox(Peer):
@@ -224,18 +232,33 @@ class IKPy(Peer):
         return np.asarray(out[1:-1])
 
 
-def peers(name: str, chain: Chain) -> list[Peer]:
-    out: list[Peer] = [Ours(chain)]
-    try:
-        import roboticstoolbox as rtb
-        from spatialmath import SE3
+def toolbox_model(name: str, chain: Chain):
+    """The toolbox's own D-H model of the Puma 560 and the Panda (gripper
+    removed); for other arms an ETS of our compiled chain (constant SE3 steps)."""
+    import roboticstoolbox as rtb
+    from spatialmath import SE3
 
-        if name == "puma560":
-            out.append(Toolbox(rtb.models.DH.Puma560()))
-        else:
-            panda = rtb.models.DH.Panda()
-            panda.tool = SE3()
-            out.append(Toolbox(panda))
+    if name == "puma560":
+        return rtb.models.DH.Puma560()
+    if name == "panda":
+        panda = rtb.models.DH.Panda()
+        panda.tool = SE3()
+        return panda
+    E = rtb.ET
+    ets = E.SE3(SE3(chain.constants[0], check=False))
+    for j in range(chain.dof):
+        move = (E.tx, E.ty, E.tz) if chain.prismatic[j] else (E.Rx, E.Ry, E.Rz)
+        ets = ets * move[chain.axis[j]](qlim=chain.limits[j])
+        if chain.offset[j]:
+            ets = ets * move[chain.axis[j]](float(chain.offset[j]))
+        ets = ets * E.SE3(SE3(chain.constants[j + 1], check=False))
+    return rtb.Robot(ets, name=chain.name)
+
+
+def peers(name: str, chain: Chain, assembly: Assembly | None) -> list[Peer]:
+    out: list[Peer] = [Ours(chain, assembly)]
+    try:
+        out.append(Toolbox(toolbox_model(name, chain)))
     except ImportError as e:
         print(f"(roboticstoolbox-python not available: {e})")
     for cls, package in ((Pinocchio, "pin"), (IKPy, "ikpy")):
@@ -244,6 +267,18 @@ def peers(name: str, chain: Chain) -> list[Peer]:
         except ImportError as e:
             print(f"({package} not available: {e})")
     return out
+
+
+def arm(name: str) -> tuple[Chain, Assembly | None]:
+    """A shipped chain file, or an assembly and its path to the last limb's
+    last point written as a chain (app.chain.assembly_to_chain)."""
+    if (ROBOTS_DIR / f"{name}.chain.json").exists():
+        return load_chain(ROBOTS_DIR / f"{name}.chain.json"), None
+    assembly = load_assembly(ROBOTS_DIR / f"{name}.json")
+    last = assembly.limbs[-1]
+    chain = assembly_to_chain(assembly, last.name, assembly.shapes[last.shape].points[-1])
+    assert chain.joint_names == assembly.joint_names
+    return chain, assembly
 
 
 # -- the run ---------------------------------------------------------------------------
@@ -261,9 +296,9 @@ def table(rows: list[list[str]]) -> str:
 
 
 def run_arm(name: str, targets: int, batch: int, rng: np.random.Generator) -> None:
-    chain = load_chain(ROBOTS_DIR / f"{name}.chain.json")
+    chain, assembly = arm(name)
     kin = kinematics(chain)
-    arms = peers(name, chain)
+    arms = peers(name, chain, assembly)
     qs = random_q(kin, 200, rng)
     for peer in arms[1:]:  # the same arm for everyone
         worst = max(np.abs(np.asarray(peer.fk(q)) - chain.forward(q)).max() for q in qs[:20])
@@ -368,7 +403,7 @@ def main() -> None:
         f"success = our FK within {TOL.ik_position:g} m and {TOL.ik_orientation:g} rad, "
         "within limits"
     )
-    for name in ("puma560", "panda"):
+    for name in ("puma560", "panda", "arm7"):
         run_arm(name, targets, batch, rng)
 
 
