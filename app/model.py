@@ -208,7 +208,13 @@ class Assembly:
         return self.with_values(dict(zip(self.joint_names, q, strict=True)))
 
     def with_limbs(self, limbs: Iterable[Limb]) -> Assembly:
-        return Assembly.create(self.name, self.shapes, limbs, self.meta, self.keyframes)
+        """The same robot with these limbs; keyframes forget joints that are gone
+        (removed, renamed or made fixed)."""
+        limbs = tuple(limbs)
+        movable = {lb.name for lb in limbs if lb.movable}
+        frames = {k: {n: x for n, x in v.items() if n in movable}
+                  for k, v in self.keyframes.items()}
+        return Assembly.create(self.name, self.shapes, limbs, self.meta, frames)
 
     def with_shapes(self, shapes: Mapping[str, Shape]) -> Assembly:
         return Assembly.create(self.name, shapes, self.limbs, self.meta, self.keyframes)

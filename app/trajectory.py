@@ -93,7 +93,8 @@ def rest_to_rest(
     else:
         tj = math.sqrt(v / jerk)
         ap = jerk * tj
-    tc = v / ap - tj  # constant-acceleration time
+    tc = v / ap - tj  # constant-acceleration time; rounding only when A is not reached
+    tc = tc if tc > 1e-12 * (tj + v / ap) else 0.0
     gap = distance - v * (v / ap + tj)  # left for cruising; rounding only when v < V
     tv = gap / v if gap > 1e-12 * distance else 0.0
     durations = np.array([tj, tc, tj, tv, tj, tc, tj])

@@ -15,6 +15,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from app.errors import ModelError
+from app.files import assembly_from_dict, assembly_to_dict, load_assembly, save_assembly
 from app.motion import axis_limits, plan_joint_move, plan_motion, plan_move
 from app.tolerances import TOL as TOLERANCES
 from app.trajectory import rest_to_rest
@@ -222,3 +223,37 @@ def test_keyframes_outside_limits_or_on_unknown_limbs_are_refused():
     with pytest.raises(ModelError, match="keyframe 'far': limb 'elbow' value 2 is outside"):
         limited.with_keyframes({"far": {"elbow": 2.0}})
     assert limited.keyframe("ok").tolist() == [0.0, 0.5]  # shoulder keeps its value
+
+
+def test_drives_and_keyframes_survive_a_save_and_load(tmp_path):
+    arm = planar_arm()
+    save_assembly(arm, tmp_path / "arm.json")
+    again = load_assembly(tmp_path / "arm.json", library=None)
+    assert again.keyframes == arm.keyframes
+    assert [lb.drive for lb in again.limbs] == [lb.drive for lb in arm.limbs]
+    data = json.loads((tmp_path / "arm.json").read_text())
+    assert data["keyframes"]["b"] == {"shoulder": 1.2, "elbow": 0.4}
+    assert data["limbs"][1]["drive"]["mechanism"] == "gear"
+
+
+def test_an_unknown_field_in_a_drive_or_a_bad_keyframes_block_names_the_limb(tmp_path):
+    data = assembly_to_dict(planar_arm())
+    data["limbs"][2]["drive"]["turbo"] = True
+    with pytest.raises(ModelError, match="limb 'elbow': drive: unknown field 'turbo'"):
+        assembly_from_dict(data, library=None)
+    data = assembly_to_dict(planar_arm())
+    data["keyframes"] = ["a", "b"]
+    with pytest.raises(ModelError, match="keyframes must be an object of named poses"):
+        assembly_from_dict(data, library=None)
+    data = assembly_to_dict(planar_arm())
+    data["limbs"][1]["drive"]["mechanism"] = "screw"
+    data["limbs"][1]["drive"]["lead"] = 0.005
+    with pytest.raises(ModelError, match="limb 'shoulder': drive mechanism 'screw' does not suit"):
+        assembly_from_dict(data, library=None)
+
+
+def test_removing_a_joint_drops_it_from_the_keyframes():
+    arm = planar_arm()
+    fewer = arm.with_limbs(arm.limbs[:2])
+    assert fewer.keyframes["b"] == {"shoulder": 1.2}
+    assert arm.keyframes["b"] == {"shoulder": 1.2, "elbow": 0.4}  # the old one is untouched
