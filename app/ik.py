@@ -55,7 +55,7 @@ RESTARTS = 200
 #: At most this many starts of one problem run side by side, and about this many
 #: starts in all once few problems are left; a seed's own run gets PATIENCE
 #: iterations to finish before a random start's answer is taken instead.
-FAN, FAN_BUDGET, PATIENCE = 8, 64, 12
+FAN, FAN_BUDGET, PATIENCE = 16, 64, 8
 #: LM iterations per start, and successive-approximation iterations per start.
 LM_ITERATIONS = 30
 APPROX_ITERATIONS = 4000
