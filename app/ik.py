@@ -52,9 +52,10 @@ from app.transforms import Array, check_transform
 METHODS = ("lm", "approx")
 #: Random restarts allowed per problem before giving up.
 RESTARTS = 200
-#: At most this many starts of one problem run side by side, and about this many
-#: starts in all once few problems are left; a seed's own run gets PATIENCE
-#: iterations to finish before a random start's answer is taken instead.
+#: At most FAN starts of one problem run side by side, about FAN_BUDGET in all
+#: once few problems are left; a seed runs alone for PATIENCE iterations first,
+#: and gets PATIENCE more beside the random starts before one of their answers
+#: is taken instead of its own.
 FAN, FAN_BUDGET, PATIENCE = 16, 64, 8
 #: LM iterations per start, and successive-approximation iterations per start.
 LM_ITERATIONS = 30
