@@ -192,11 +192,11 @@ def _goal(target: ArrayLike, tools: int, batched: bool) -> _Goal:
 def _errors(T: Array, goal: _Goal) -> tuple[Array, Array, Array]:
     """Stacked error e (n, K*6 or K*3) and the worst position and orientation errors (n,)."""
     ep = goal.p - T[..., :3, 3]
-    pos = np.linalg.norm(ep, axis=-1).max(axis=-1)
+    pos = np.sqrt(np.einsum("nki,nki->nk", ep, ep).max(axis=-1))
     if goal.R is None:
         return ep.reshape(len(T), -1), pos, np.zeros(len(T))
     eo = rotation_vector(goal.R @ np.swapaxes(T[..., :3, :3], -1, -2))
-    ori = np.linalg.norm(eo, axis=-1).max(axis=-1)
+    ori = np.sqrt(np.einsum("nki,nki->nk", eo, eo).max(axis=-1))
     return np.concatenate([ep, eo], axis=-1).reshape(len(T), -1), pos, ori
 
 
@@ -259,7 +259,8 @@ def distinct(kin: Kinematics, solutions: Array, tol: float = SAME_SOLUTION) -> A
 # -- the two methods ----------------------------------------------------------------
 def _stop_groups(
     active: NDArray[np.bool_],
-    reached: NDArray[np.bool_],
+    pos: Array,
+    ori: Array,
     iters: NDArray[np.int64],
     fan: int,
     lead: bool,
@@ -270,7 +271,8 @@ def _stop_groups(
     finish first, so that a near seed's own answer is kept."""
     if fan == 1:
         return
-    act, got, it = active.reshape(-1, fan), reached.reshape(-1, fan), iters.reshape(-1, fan)
+    got = _reached(pos, ori, _AIM_BELOW).reshape(-1, fan)
+    act, it = active.reshape(-1, fan), iters.reshape(-1, fan)
     stop = got.any(axis=1)
     if lead:
         stop &= got[:, 0] | ~act[:, 0] | (it[:, 0] >= PATIENCE)
@@ -304,20 +306,20 @@ def _lm(
         step = np.linalg.solve(A, np.einsum("nji,ni->nj", Jt, e[idx])[..., None])[..., 0]
         qn = _project(kin, q[idx] + step)
         Tn, jn = kin.forward_jacobian(qn, check=False)
-        en, pn, on = _errors(Tn, goal.take(idx))
+        g = goal.take(idx)
+        en, pn, on = _errors(Tn, g)
         cn = np.einsum("ni,ni->n", en, en)
-        better = cn < cost[idx]
-        gain = cost[idx] - cn
+        before = cost[idx]
+        better = cn < before
         kept = idx[better]
-        q[kept], e[kept], jac[kept] = qn[better], en[better], _rows(jn, goal.take(idx))[better]
-        pos[kept], ori[kept] = pn[better], on[better]
-        stalled = better & (gain < 1e-6 * cost[idx])
-        cost[kept] = cn[better]
+        q[kept], e[kept], jac[kept] = qn[better], en[better], _rows(jn, g)[better]
+        pos[kept], ori[kept], cost[kept] = pn[better], on[better], cn[better]
+        stalled = better & (before - cn < 1e-6 * before)
         lam[idx] = np.where(better, np.maximum(lam[idx] * 0.3, 1e-9), lam[idx] * 5.0)
         iters[idx] += 1
         got = _reached(pos[idx], ori[idx], _AIM_BELOW)
         active[idx] = ~(got | (lam[idx] > 1e6) | stalled)
-        _stop_groups(active, _reached(pos, ori, _AIM_BELOW), iters, fan, lead)
+        _stop_groups(active, pos, ori, iters, fan, lead)
     return q, cost, iters
 
 
@@ -370,7 +372,7 @@ def _approx(
         iters[idx] += 1
         done = _reached(pos[idx], ori[idx], _AIM_BELOW) | (nudge[idx].max(axis=1) < 1e-14)
         active[idx] = ~done
-        _stop_groups(active, _reached(pos, ori, _AIM_BELOW), iters, fan, lead)
+        _stop_groups(active, pos, ori, iters, fan, lead)
     return q, cost, iters
 
 

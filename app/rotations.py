@@ -29,14 +29,14 @@ def _parts(R: Array) -> tuple[Array, Array]:
 def rotation_angle(rotation: ArrayLike) -> Array:
     """The angle (radians, [0, pi]) of rotations (..., 3, 3) -> (...)."""
     v, c = _parts(np.asarray(rotation, dtype=np.float64))
-    return np.arctan2(np.linalg.norm(v, axis=-1), c)
+    return np.arctan2(np.sqrt(np.einsum("...i,...i->...", v, v)), c)
 
 
 def rotation_vector(rotation: ArrayLike) -> Array:
     """Axis times angle of rotations (..., 3, 3) -> (..., 3); angle in [0, pi]."""
     R = np.asarray(rotation, dtype=np.float64)
     v, c = _parts(R)
-    s = np.linalg.norm(v, axis=-1)
+    s = np.sqrt(np.einsum("...i,...i->...", v, v))
     angle = np.arctan2(s, c)
     out = v * np.where(s > 0, angle / np.where(s > 0, s, 1.0), 1.0)[..., None]
     far = c < -0.5
