@@ -84,7 +84,12 @@ class Chain:
 
     def with_limits(self, limits: ArrayLike) -> Chain:
         """The same chain with other joint limits (J, 2)."""
-        lim = np.array(limits, dtype=np.float64).reshape(self.dof, 2)
+        try:
+            lim = np.array(limits, dtype=np.float64).reshape(self.dof, 2)
+        except (TypeError, ValueError):
+            raise ModelError(f"limits must be {self.dof} pairs [lower, upper]") from None
+        if np.isnan(lim).any() or np.any(lim[:, 0] > lim[:, 1]):
+            raise ModelError("limits must be numbers with each lower at or below its upper")
         return Chain(
             self.name, self.joint_names, self.constants, self.axis, self.prismatic, self.offset, lim
         )

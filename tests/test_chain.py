@@ -308,3 +308,14 @@ def test_small_and_large_batches_agree(name):
         one = forward(chain, q[k], with_axes=True)
         for a, b in zip(big, one, strict=True):
             assert_close(a[k], b, atol=1e-14)
+
+
+def test_other_limits_are_checked():
+    chain = load_chain(ROBOTS_DIR / "puma560.chain.json")
+    wide = chain.with_limits(np.tile([-np.pi, np.pi], (6, 1)))
+    assert_close(wide.limits[:, 1], np.full(6, np.pi))
+    assert_close(wide.forward(np.full(6, 0.3)), chain.forward(np.full(6, 0.3)))
+    with pytest.raises(ModelError, match="limits must be 6 pairs"):
+        chain.with_limits([[0, 1]])
+    with pytest.raises(ModelError, match="each lower at or below its upper"):
+        chain.with_limits(np.tile([1.0, -1.0], (6, 1)))
