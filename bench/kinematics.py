@@ -42,6 +42,9 @@ from app.transforms import elementary
 from bench.pose import best
 
 Solver = Callable[[np.ndarray, np.ndarray], np.ndarray]
+#: The book's successive approximation is slow: it gets the first APPROX_TARGETS targets.
+APPROX_TARGETS = 40
+APPROX_LABEL = f"ours approx (book 9.4, 4 restarts; first {APPROX_TARGETS} targets)"
 
 
 def per_call(fn: Callable[[np.ndarray], object], qs: np.ndarray) -> float:
@@ -87,7 +90,12 @@ class Ours(Peer):
         self.fk = chain.forward
         self.fk_batch = chain.forward
         self.jac = lambda q: jacobian(chain, q)
-        self.solvers = {"ours LM": lambda T, q0: solve_ik(kin, T, seed=q0).q}
+        self.solvers = {
+            "ours LM": lambda T, q0: solve_ik(kin, T, seed=q0).q,
+            "ours approx (book 9.4, 4 restarts)": lambda T, q0: (
+                solve_ik(kin, T, seed=q0, method="approx", restarts=4).q
+            ),
+        }
         if assembly is not None:  # the same arm posed hinge by hinge (app.pose)
             whole = kinematics(assembly)
             self.solvers["ours LM on the assembly (app.pose)"] = lambda T, q0: (
@@ -346,18 +354,25 @@ def run_arm(name: str, targets: int, batch: int, rng: np.random.Generator) -> No
     for peer in arms:
         for label, solve in peer.solvers.items():
             times, ok = [], 0
-            for T in goals:
+            for T in goals[:APPROX_TARGETS] if label == APPROX_LABEL else goals:
                 t = time.perf_counter()
                 q = solve(T, q0.copy())
                 times.append(time.perf_counter() - t)
                 ok += check(chain, q, T)
-            results.append((label, ok, float(np.median(times)), float(np.max(times))))
+            results.append((label, ok, len(times), float(np.median(times)), max(times)))
     t = time.perf_counter()
     batch_result = solve_ik_batch(kin, goals, seeds=q0)
     elapsed = time.perf_counter() - t
     ok = sum(check(chain, q, T) for q, T in zip(batch_result.q, goals, strict=True))
     results.insert(
-        1, (f"ours LM batched ({targets} at once, per target)", ok, elapsed / targets, elapsed)
+        1,
+        (
+            f"ours LM batched ({targets} at once, per target)",
+            ok,
+            targets,
+            elapsed / targets,
+            elapsed,
+        ),
     )
     # The dragged handle: the target moved 5 mm from a pose whose joint values seed the solve.
     shift = rng.normal(size=(targets, 3))
@@ -374,16 +389,17 @@ def run_arm(name: str, targets: int, batch: int, rng: np.random.Generator) -> No
         (
             "ours LM, seeded 5 mm away (dragged handle, no restarts)",
             ok,
+            targets,
             float(np.median(times)),
-            float(np.max(times)),
+            max(times),
         ),
     )
-    ours_median = results[0][2]
-    for label, ok, med, worst in results:
+    ours_median = results[0][3]
+    for label, ok, count, med, worst in results:
         rows.append(
             [
                 label,
-                f"{ok}/{targets} ({100 * ok / targets:.1f}%)",
+                f"{ok}/{count} ({100 * ok / count:.1f}%)",
                 f"{med * 1e3:.2f}",
                 f"{med / ours_median:.2f}",
                 f"{worst * 1e3:.1f}",
