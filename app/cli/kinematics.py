@@ -105,6 +105,8 @@ def _ik(args: argparse.Namespace) -> int:
     seed = None if args.seed is None else parse_values(args.seed, "--seed")
     if seed is not None and len(seed) != kin.dof:
         raise ModelError(f"--seed has {len(seed)} values but the robot has {kin.dof} joints")
+    if args.all and (args.keep or args.method != "lm"):
+        raise ModelError("--all finds every solution with lm; it takes no --keep or --method")
     aim = None
     if args.keep:
         name, sep, text = args.keep.partition("=")
