@@ -66,6 +66,10 @@ def test_fk_accepts_degrees_and_a_tool_point(capsys):
             "--seed has 2 values but the robot has 6 joints",
         ),
         (
+            ["ik", PUMA560, "--target-position", "0.5,0,0.5", "--all", "--keep", "q3"],
+            "--all finds every solution with lm",
+        ),
+        (
             ["workspace", PUMA560, "--samples", "0", "--out", "x.png"],
             "samples must be a whole number",
         ),
