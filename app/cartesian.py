@@ -206,7 +206,21 @@ def _phase_plane(s: Array, dq: Array, ddq: Array, vmax: Array, amax: Array):
         c = 1 / (2 * ds[k])
         reach = max(x[k + 1] - u_range(k + 1, x[k + 1])[0] / c, 0.0)
         x[k] = min(x[k], reach, cap(c * x[k + 1] - alpha[k], c + beta[k]))
-    return x, np.diff(x) / (2 * ds)
+    u = np.diff(x) / (2 * ds)
+    # Where the two passes meet, a step can overshoot a little between its ends:
+    # check both ends and the middle of every step, and slow the whole profile
+    # uniformly (x and u scale together) if anything is over.
+    x_mid, dq_mid, ddq_mid = ((v[:-1] + v[1:]) / 2 for v in (x, dq, ddq))
+    speed = np.concatenate([
+        np.abs(dq) * np.sqrt(x)[:, None], np.abs(dq_mid) * np.sqrt(x_mid)[:, None],
+    ])
+    accel = np.concatenate([
+        np.abs(dq[:-1] * u[:, None] + ddq[:-1] * x[:-1, None]),
+        np.abs(dq[1:] * u[:, None] + ddq[1:] * x[1:, None]),
+        np.abs(dq_mid * u[:, None] + ddq_mid * x_mid[:, None]),
+    ])
+    over = max(1.0, float(np.max(speed / vmax)) ** 2, float(np.max(accel / amax)))
+    return x / over, u / over
 
 
 def _sample_phase_plane(s: Array, x: Array, u: Array, dt: float):

@@ -89,8 +89,10 @@ def test_the_limiting_axis_changes_along_the_line_and_is_at_its_limit():
     r0=st.floats(0.5, 1.7), a0=st.floats(-math.pi, math.pi),
     r1=st.floats(0.5, 1.7), a1=st.floats(-math.pi, math.pi),
     profile=st.sampled_from(["trapezoid", "scurve"]),
+    speeds=st.tuples(st.floats(0.2, 5), st.floats(0.2, 5)),
+    accels=st.tuples(st.floats(0.5, 50), st.floats(0.5, 50)),
 )
-def test_random_lines_in_the_planar_arms_reach(r0, a0, r1, a1, profile):
+def test_random_lines_in_the_planar_arms_reach(r0, a0, r1, a1, profile, speeds, accels):
     p0 = np.array([r0 * math.cos(a0), r0 * math.sin(a0)])
     p1 = np.array([r1 * math.cos(a1), r1 * math.sin(a1)])
     # keep the whole line well inside the annulus of reach (0.2 m to 1.8 m)
@@ -100,9 +102,10 @@ def test_random_lines_in_the_planar_arms_reach(r0, a0, r1, a1, profile):
     # the keyframe the line reaches: the shoulder turns by the angle the line sweeps (< pi)
     polar0, polar1 = math.atan2(p0[1], p0[0]), math.atan2(p1[1], p1[0])
     q1[0] += (polar1 - polar0 + math.pi) % (2 * math.pi) - math.pi - (polar1 - polar0)
-    plan = plan_move(planar_arm(), q0, q1, linear=True, profile=profile)
+    limits = np.column_stack([speeds, accels, 4 * np.square(accels) / np.array(speeds)])
+    plan = plan_move(planar_arm(), q0, q1, linear=True, profile=profile, limits=limits)
     check_line(plan, planar_tip, q0, q1)
-    check_limits(plan, axis_limits(planar_arm()), jerk=profile == "scurve")
+    check_limits(plan, limits, jerk=profile == "scurve")
 
 
 def test_a_line_through_a_singularity_is_refused_and_says_where():
