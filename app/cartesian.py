@@ -21,11 +21,13 @@ null-space pull), so the move ends at q1.
    its limits bound x and, for each x, u. The fastest x(s) under these bounds
    is found by a forward pass at the greatest u and a backward pass at the
    least (the phase-plane method), aiming at MARGIN of each limit to leave
-   room for the discretisation. Near a singularity q' grows and the tool
-   slows down, as it must. With ``profile="scurve"`` the speed is instead one
-   jerk-limited rest-to-rest profile in s with constant limits that keep
-   every axis within its speed, acceleration and jerk all along: smooth, but
-   slower than the phase-plane speed.
+   room for the discretisation; both ends and the middle of every step are
+   then checked and the whole profile slowed uniformly if anything is over.
+   Near a singularity q' grows and the tool slows down, as it must. With
+   ``profile="scurve"`` the speed is instead one jerk-limited rest-to-rest
+   profile in s with constant limits that keep every axis within its speed,
+   acceleration and jerk all along: smooth, but slower than the phase-plane
+   speed.
 3. Samples. Times every ``dt``; at each, s(t), then q(s) put onto the line by
    Newton in one batch, velocities ``q' ds/dt`` and accelerations
    ``q' d²s/dt² + q'' (ds/dt)²``; the limiting axis of a sample is the one
