@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from app.errors import ModelError
+from app.errors import ModelError, check_fields
 from app.files import read_json
 from app.model import Assembly, Limb, Shape
 from app.pose import attach_rotation, compiled
@@ -150,12 +150,6 @@ def _limits(value: object, where: str) -> tuple[float, float]:
     return (lo, hi)
 
 
-def _check_keys(data: Mapping, allowed: set[str], where: str) -> None:
-    unknown = sorted(set(data) - allowed)
-    if unknown:
-        raise ModelError(f"{where}: unknown field '{unknown[0]}'")
-
-
 # A step is (kind, constant), (kind, joint index, offset) or ("matrix", (4, 4) constant).
 Step = tuple
 
@@ -164,7 +158,7 @@ def _link_steps(link: object, i: int, convention: str) -> tuple[list[Step], dict
     where = f"link {i + 1}"
     if not isinstance(link, Mapping):
         raise ModelError(f"{where} must be an object with d, a, alpha and offset")
-    _check_keys(link, {"name", "joint", "d", "a", "alpha", "theta", "offset", "limits"}, where)
+    check_fields(link, {"name", "joint", "d", "a", "alpha", "theta", "offset", "limits"}, where)
     joint = link.get("joint", "revolute")
     if joint not in ("revolute", "prismatic"):
         raise ModelError(f"{where}: unknown joint type {joint!r} (use revolute or prismatic)")
@@ -233,7 +227,7 @@ def chain_from_dict(data: object) -> Chain:
     if convention not in CONVENTIONS:
         raise ModelError(f"convention must be one of {', '.join(CONVENTIONS)}, not {convention!r}")
     body = {"links"} if convention != "ets" else {"transforms", "limits"}
-    _check_keys(data, {"format", "version", "name", "convention", "base", "tool"} | body, "chain")
+    check_fields(data, {"format", "version", "name", "convention", "base", "tool"} | body, "chain")
     name = data.get("name", "chain")
     if not isinstance(name, str):
         raise ModelError("name must be a string")

@@ -43,7 +43,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from app.errors import ModelError
+from app.errors import ModelError, check_fields
 from app.motor import Motor, positive
 from app.transforms import Array
 
@@ -173,15 +173,11 @@ class Drive:
         """Check and build a drive from its JSON object; errors name ``where``."""
         if not isinstance(data, Mapping):
             raise ModelError(f"{where} must be an object with a motor and a mechanism")
-        unknown = sorted(set(data) - _DRIVE_KEYS)
-        if unknown:
-            raise ModelError(f"{where}: unknown field '{unknown[0]}'")
+        check_fields(data, _DRIVE_KEYS, where)
         m = data.get("motor")
         if not isinstance(m, Mapping):
             raise ModelError(f"{where}: motor must be an object with the motor's datasheet")
-        unknown = sorted(set(m) - _MOTOR_KEYS)
-        if unknown:
-            raise ModelError(f"{where}: motor: unknown field '{unknown[0]}'")
+        check_fields(m, _MOTOR_KEYS, f"{where}: motor")
         missing = [k for k in _MOTOR_NEEDS if k not in m]
         if missing:
             raise ModelError(f"{where}: motor has no {missing[0]}")

@@ -6,6 +6,8 @@ file, when there is one) and what is wrong with it; see SPEC.md, "Errors".
 
 from __future__ import annotations
 
+from collections.abc import Collection, Mapping
+
 
 class ModelError(ValueError):
     """Bad input to the model: an assembly, a shape, a chain or a request."""
@@ -18,3 +20,10 @@ class ModelError(ValueError):
     def with_source(self, source: str) -> ModelError:
         """The same error, naming the file it came from."""
         return ModelError(self.message, source=source)
+
+
+def check_fields(data: Mapping[str, object], allowed: Collection[str], where: str) -> None:
+    """Refuse a field that is not in ``allowed`` (a misspelt key must not pass silently)."""
+    unknown = sorted(set(data) - set(allowed))
+    if unknown:
+        raise ModelError(f"{where}: unknown field '{unknown[0]}'")

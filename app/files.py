@@ -16,7 +16,7 @@ from collections.abc import Mapping
 from pathlib import Path
 
 from app.drive import Drive
-from app.errors import ModelError
+from app.errors import ModelError, check_fields
 from app.model import Assembly, Limb, Shape
 
 FORMAT = "robot-builder.assembly"
@@ -49,9 +49,7 @@ _SAFE_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.\- ]{0,99}$")
 def shape_from_dict(name: str, data: object) -> Shape:
     if not isinstance(data, Mapping):
         raise ModelError(f"shape '{name}' must be an object with points and lines")
-    unknown = sorted(set(data) - _SHAPE_KEYS)
-    if unknown:
-        raise ModelError(f"shape '{name}': unknown field '{unknown[0]}'")
+    check_fields(data, _SHAPE_KEYS, f"shape '{name}'")
     if "points" not in data:
         raise ModelError(f"shape '{name}' has no points")
     return Shape.create(name, data["points"], data.get("lines", []), data.get("color"))
@@ -76,9 +74,7 @@ def limb_from_dict(data: object, position: int) -> Limb:
     if not isinstance(name, str) or not name.strip():
         raise ModelError(f"limb {position} needs a non-empty name")
     where = f"limb '{name}'"
-    unknown = sorted(set(data) - _LIMB_KEYS)
-    if unknown:
-        raise ModelError(f"{where}: unknown field '{unknown[0]}'")
+    check_fields(data, _LIMB_KEYS, where)
     shape = data.get("shape")
     if not isinstance(shape, str):
         raise ModelError(f"{where}: shape must name a shape")
@@ -127,9 +123,7 @@ def assembly_from_dict(data: object, *, library: Path | None = PARTS_DIR) -> Ass
         raise ModelError(f"format must be '{FORMAT}', not {fmt!r}")
     if data.get("version", VERSION) != VERSION:
         raise ModelError(f"version {data.get('version')!r} is not supported (use {VERSION})")
-    unknown = sorted(set(data) - _TOP_KEYS)
-    if unknown:
-        raise ModelError(f"unknown top-level field '{unknown[0]}'")
+    check_fields(data, _TOP_KEYS, "the assembly")
     name = data.get("name", "untitled")
     if not isinstance(name, str):
         raise ModelError("name must be a string")
