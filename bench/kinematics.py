@@ -92,7 +92,7 @@ class Ours(Peer):
         self.jac = lambda q: jacobian(chain, q)
         self.solvers = {
             "ours LM": lambda T, q0: solve_ik(kin, T, seed=q0).q,
-            "ours approx (book 9.4, 4 restarts)": lambda T, q0: (
+            APPROX_LABEL: lambda T, q0: (
                 solve_ik(kin, T, seed=q0, method="approx", restarts=4).q
             ),
         }
