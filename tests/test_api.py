@@ -9,6 +9,7 @@ bar's far end (0.6 m) about +y too, so a straight arm reaches 1.2 m.
 
 from __future__ import annotations
 
+import base64
 import json
 import math
 import os
@@ -29,6 +30,11 @@ from tests.helpers import assert_close
 DATA = Path(__file__).parent / "data"
 ARM = DATA / "arm.json"
 REPO = Path(__file__).resolve().parents[1]
+
+
+def points_of(message: dict) -> np.ndarray:
+    """A live message's world points: base64 little-endian float32, (P, 3)."""
+    return np.frombuffer(base64.b64decode(message["points"]), "<f4").reshape(-1, 3)
 
 
 def tip(t: float) -> list[float]:
@@ -191,7 +197,7 @@ def test_add_a_limb_with_its_shape_then_pose_it(api):
     # Straight arm at shoulder 0.3: the hand's own tip lies 0.6 + 0.6 + 0.3 m out along the bar.
     with api.websocket_connect("/api/live") as ws:
         msg = json.loads(ws.receive_text())
-    pts = np.array(msg["points"]).reshape(-1, 3)
+    pts = points_of(msg)
     offsets = msg["geometry"]["offsets"]
     t = 0.3
     assert_close(pts[offsets[3] + 2], [1.5 * math.cos(t), 0, 0.5 - 1.5 * math.sin(t)], atol=1e-6)
@@ -412,13 +418,13 @@ def test_live_messages_follow_every_edit_in_every_page(api):
     with api.websocket_connect("/api/live") as a, api.websocket_connect("/api/live") as b:
         first = [json.loads(a.receive_text()), json.loads(b.receive_text())]
         assert all("assembly" in m and "geometry" in m for m in first)
-        pts = np.array(first[0]["points"]).reshape(-1, 3)
+        pts = points_of(first[0])
         assert_close(pts[first[0]["geometry"]["offsets"][1] + 2], tip(0.3), atol=1e-6)
         api.put("/api/values", json={"values": {"shoulder": 0.5}})
         for ws in (a, b):
             msg = json.loads(ws.receive_text())
             assert msg["values"]["shoulder"] == 0.5 and "assembly" not in msg
-            pts = np.array(msg["points"]).reshape(-1, 3)
+            pts = points_of(msg)
             assert_close(pts[4 + 1], tip(0.5), atol=1e-6)
         a.send_text(json.dumps({"type": "values", "values": {"shoulder": -0.5}, "gesture": "g"}))
         for ws in (a, b):

@@ -99,3 +99,41 @@ def test_viser_is_reachable_through_the_app_port(setup):
         with client.websocket_connect("/viser", subprotocols=[f"viser-v{viser.__version__}"]) as ws:
             assert ws.accepted_subprotocol == f"viser-v{viser.__version__}"
             assert isinstance(ws.receive_bytes(), bytes)  # viser's scene, msgpack-encoded
+
+
+def test_a_big_robot_is_drawn_as_one_world_space_wire(setup):
+    from app.model import Assembly, Limb, Shape
+    from app.pose import solve
+    from app.server.viewer import TREE_LIMIT, WIRE
+
+    bar = Shape.create("bar", [[0, 0, 0], [0, 0.1, 0], [0.2, 0, 0], [0.2, 0.1, 0]],
+                       [[0, 1], [0, 2], [2, 3]])
+    n = TREE_LIMIT + 20
+    limbs = [Limb("l0", "bar")] + [Limb(f"l{i}", "bar", f"l{i - 1}", (2, 3), (0, 1))
+                                   for i in range(1, n)]
+    big = Assembly.create("big", {"bar": bar}, limbs)
+    session = EditSession(big)
+    viewer = Viewer(session, port=0)
+    try:
+        names = viewer.server.scene._handle_from_node_name
+        assert f"{WIRE}/lines" in names and viewer.node_name("l7") in names
+        assert not any(name.endswith("/lines") and name.startswith("/robot") for name in names)
+        session.set_values({"l3": 0.4, "l50": -0.2})
+        points = solve(session.assembly).points
+        assert_close(names[f"{WIRE}/points"].points, points, atol=1e-6)
+        assert_close(names[f"{WIRE}/lines"].points[4], points[[4, 6]], atol=1e-6)  # l1's bar
+    finally:
+        viewer.close()
+
+
+def test_a_failing_listener_does_not_lose_the_edit(setup):
+    def broken(change):
+        raise RuntimeError("boom")
+
+    unsubscribe = setup.session.subscribe(broken)
+    try:
+        setup.session.set_values({"shoulder": 0.25})
+    finally:
+        unsubscribe()
+    assert setup.session.assembly.limb("shoulder").value == 0.25
+    same_rotation(frame(setup, "shoulder").wxyz, [math.cos(0.125), 0, math.sin(0.125), 0])

@@ -86,7 +86,7 @@ function receive(msg) {
   const full = "assembly" in msg;
   Object.assign(st, {
     revision: msg.revision, file: msg.file, dirty: msg.dirty, can_undo: msg.can_undo,
-    can_redo: msg.can_redo, values: msg.values, points: Float64Array.from(msg.points),
+    can_redo: msg.can_redo, values: msg.values, points: decodePoints(msg.points),
   });
   if (full) {
     st.assembly = msg.assembly;
@@ -104,6 +104,14 @@ function receive(msg) {
     requestAnimationFrame(() => builder.latencies.push(performance.now() - start));
   }
   scheduleDraw();
+}
+
+/** The server's points: base64 of little-endian float32 x0 y0 z0 x1 ... */
+function decodePoints(b64) {
+  const text = atob(b64);
+  const bytes = new Uint8Array(text.length);
+  for (let i = 0; i < text.length; i++) bytes[i] = text.charCodeAt(i);
+  return new Float32Array(bytes.buffer);
 }
 
 function indexGeometry() {

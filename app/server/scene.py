@@ -3,20 +3,21 @@
 A *geometry* message part (sent when the structure changes) lists each
 limb's colour, its slice of the point array and every line as a pair of
 global point indices; a *pose* part (sent on every change) carries the
-world points ``(P, 3)`` flattened, in limb file order and each limb's
-shape-point order (app.pose.world_points). The page projects them itself
-with the conventions of docs/conventions.md ("Projections").
+world points ``(P, 3)`` as base64 float32 (x0 y0 z0 x1 ...: a Float32Array),
+in limb file order and each limb's shape-point order (app.pose.world_points).
+The page projects them itself with the conventions of docs/conventions.md ("Projections").
 """
 
 from __future__ import annotations
 
+import base64
 import json
 
 import numpy as np
 
 from app.files import assembly_to_dict
 from app.model import Assembly
-from app.pose import compiled, limb_transforms, world_points
+from app.pose import compiled, world_points
 from app.render import PALETTE
 from app.server.state import Change
 
@@ -37,27 +38,34 @@ def limb_colors(assembly: Assembly) -> list[str]:
     ]
 
 
+def global_lines(assembly: Assembly) -> np.ndarray:
+    """(K, 2) int: every limb's lines as indices into the world points (posed_points)."""
+    offsets = compiled(assembly).offsets
+    lines = [
+        assembly.shapes[limb.shape].lines + offsets[i] for i, limb in enumerate(assembly.limbs)
+    ]
+    return np.concatenate(lines) if lines else np.zeros((0, 2), dtype=np.int64)
+
+
 def geometry(assembly: Assembly) -> dict:
     """Limb names, colours, point offsets (L + 1,) and lines (K, 2) of global point indices."""
-    c = compiled(assembly)
-    lines = [
-        assembly.shapes[limb.shape].lines + c.offsets[i] for i, limb in enumerate(assembly.limbs)
-    ]
-    joined = np.concatenate(lines) if lines else np.zeros((0, 2), dtype=np.int64)
     return {
         "limbs": [limb.name for limb in assembly.limbs],
         "colors": limb_colors(assembly),
-        "offsets": c.offsets.tolist(),
-        "lines": joined.tolist(),
+        "offsets": compiled(assembly).offsets.tolist(),
+        "lines": global_lines(assembly).tolist(),
         "joints": joint_ranges(assembly),
     }
 
 
 def posed_points(change: Change) -> np.ndarray:
     """World points (P, 3) of the changed assembly, posed through its layout's cached data."""
-    layout = change.layout
-    T = limb_transforms(layout, change.assembly.joint_values())
-    return world_points(layout, T)
+    return world_points(change.layout, change.transforms)
+
+
+def encode_points(points: np.ndarray) -> str:
+    """(P, 3) float -> base64 of little-endian float32 x0 y0 z0 x1 ... (a Float32Array)."""
+    return base64.b64encode(np.ascontiguousarray(points, dtype="<f4").tobytes()).decode("ascii")
 
 
 def message(change: Change, *, full: bool) -> str:
@@ -73,7 +81,7 @@ def message(change: Change, *, full: bool) -> str:
         "can_undo": change.can_undo,
         "can_redo": change.can_redo,
         "values": dict(zip(a.joint_names, a.joint_values().tolist(), strict=True)),
-        "points": np.round(posed_points(change), 6).ravel().tolist(),
+        "points": encode_points(posed_points(change)),
     }
     if full:
         out["assembly"] = assembly_json(a)

@@ -13,14 +13,21 @@ session from the same thread.
 
 from __future__ import annotations
 
+import logging
 import threading
 import time
 from collections import deque
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
 
 from app.errors import ModelError
 from app.model import Assembly
+from app.pose import limb_transforms
+
+_log = logging.getLogger(__name__)
 
 #: Limits on what one session may hold (a request past them is refused).
 MAX_LIMBS = 5000
@@ -72,7 +79,7 @@ def structure_key(assembly: Assembly) -> tuple:
     return (assembly.name, limbs, shapes)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Change:
     """One accepted change, as listeners see it.
 
@@ -93,6 +100,12 @@ class Change:
     dirty: bool
     can_undo: bool
     can_redo: bool
+
+    @cached_property
+    def transforms(self) -> np.ndarray:
+        """(L, 4, 4) world transform of every limb at the new joint values (computed once,
+        shared by every listener), posed through the layout's cached precomputation."""
+        return limb_transforms(self.layout, self.assembly.joint_values())
 
 
 Listener = Callable[[Change], None]
@@ -160,6 +173,7 @@ class EditSession:
         file: str | type[Ellipsis] | None = ...,
         saved: bool = False,
         history: bool = True,
+        values_only: bool = False,
     ) -> Change:
         """Apply ``edit(current) -> new assembly`` atomically and tell the listeners.
 
@@ -167,6 +181,7 @@ class EditSession:
         COALESCE_SECONDS apart, make one undo step (one slider drag).
         ``file``/``saved``: record that the result is (now) the named robots/ file.
         ``history=False`` starts a fresh history (opening another robot).
+        ``values_only``: the edit only moves joints (skips the structure comparison).
         """
         with self._lock:
             new = edit(self._assembly)
@@ -193,13 +208,15 @@ class EditSession:
                 self._file = file  # type: ignore[assignment]
             if saved or not history:
                 self._saved = new if self._file is not None else None
-            return self._publish(old, origin)
+            return self._publish(old, origin, values_only=values_only)
 
     def set_values(
         self, values: Mapping[str, float], *, origin: str = "api", gesture: str | None = None
     ) -> Change:
         """Move joints by limb name (radians or metres), limits checked by the model."""
-        return self.commit(lambda a: a.with_values(values), origin=origin, gesture=gesture)
+        return self.commit(
+            lambda a: a.with_values(values), origin=origin, gesture=gesture, values_only=True
+        )
 
     def undo(self, *, origin: str = "api") -> Change:
         return self._step(self._undo, self._redo, "undo", origin)
@@ -222,8 +239,8 @@ class EditSession:
             self._gesture = None
             return self._publish(old, origin)
 
-    def _publish(self, old: Assembly, origin: str) -> Change:
-        key = structure_key(self._assembly)
+    def _publish(self, old: Assembly, origin: str, *, values_only: bool = False) -> Change:
+        key = self._structure_key if values_only else structure_key(self._assembly)
         structural = key != self._structure_key
         self._revision += 1
         if structural:
@@ -232,7 +249,10 @@ class EditSession:
             self._layout = self._assembly
         change = self._change(old, structural=structural, origin=origin)
         for listener in list(self._listeners):
-            listener(change)
+            try:
+                listener(change)
+            except Exception:  # one broken view must not undo the edit or starve the others
+                _log.exception("a listener failed on revision %d", change.revision)
         return change
 
     def _change(self, old: Assembly | None, *, structural: bool, origin: str) -> Change:

@@ -5,6 +5,9 @@ on ``base`` is the frame ``/robot/base/arm``, posed relative to its parent
 by its local transform ``J · A`` (app.pose), with its shape's lines and
 points as children in shape coordinates. Moving a joint therefore pushes
 one frame pose per changed limb; a change of structure rebuilds the tree.
+Past TREE_LIMIT limbs the frames stay (for extensions) but the picture is one
+line set and one point cloud in world coordinates (``/wire``), re-sent on each
+move: a thousand small scene objects are too many for a browser to draw.
 viser's GUI has a slider per movable joint (degrees for revolute, metres
 for prismatic, limits respected) and undo/redo buttons; they go through the
 session like every other edit. Poses cross to viser as ``wxyz`` + position.
@@ -28,23 +31,24 @@ import viser.transforms as vtf
 
 from app.errors import ModelError
 from app.model import Assembly
-from app.pose import limb_transforms, world_points
-from app.server.scene import joint_ranges, limb_colors
+from app.pose import compiled, limb_transforms, world_points
+from app.server.scene import global_lines, joint_ranges, limb_colors, posed_points
 from app.server.state import Change, EditSession
 from app.transforms import invert
 
 ROOT = "/robot"
+WIRE = "/wire"
 #: A frame moves (and its pose is pushed to viser) when its local transform changes by more.
 MOVED = 1e-12
+#: Robots with more limbs are drawn as one world-space line set (see the module notes).
+TREE_LIMIT = 100
 _UNSAFE = re.compile(r"[^A-Za-z0-9_\-]")
 
 
-def local_transforms(layout: Assembly, q: np.ndarray) -> np.ndarray:
+def local_transforms(assembly: Assembly, T: np.ndarray) -> np.ndarray:
     """(L, 4, 4) each limb's transform relative to its parent (a root's: to the world),
-    ``inv(T_parent) · T_limb``; ``layout`` supplies the cached hinge data, ``q`` (J,)
-    the joint values."""
-    T = limb_transforms(layout, q)
-    parent = layout.parent_index
+    ``inv(T_parent) · T_limb``, from the world transforms ``T`` (L, 4, 4)."""
+    parent = assembly.parent_index
     local = T.copy()
     child = parent >= 0
     local[child] = invert(T[parent[child]]) @ T[child]
@@ -90,6 +94,9 @@ class Viewer:
         self._frames: list = []
         self._names: list[str] = []
         self._local = np.zeros((0, 4, 4))
+        self._values = np.zeros(0)
+        self._wire: list = []
+        self._flat = False
         self._sliders: dict[str, tuple[object, bool]] = {}
         self.gui_folder = None
         self._add_history_buttons()
@@ -127,13 +134,17 @@ class Viewer:
 
     def _rebuild(self, change: Change) -> None:
         a = change.assembly
-        local = local_transforms(change.layout, a.joint_values())
+        local = local_transforms(a, change.transforms)
         colors = limb_colors(a)
         names = node_names(a)
         scene = self.server.scene
+        self._flat = len(a.limbs) > TREE_LIMIT
         with self.server.atomic():
             if self._frames:
                 self._root.remove()
+            for handle in self._wire:
+                handle.remove()
+            self._wire = self._add_wire(change) if self._flat else []
             self._root = scene.add_frame(ROOT, show_axes=False)
             frames = []
             for i in a.order:
@@ -143,7 +154,7 @@ class Viewer:
                 )
                 shape = a.shapes[limb.shape]
                 rgb = _rgb(colors[i])
-                if len(shape.lines):
+                if not self._flat and len(shape.lines):
                     scene.add_line_segments(
                         f"{names[i]}/lines",
                         shape.points[shape.lines].astype(np.float32),
@@ -151,36 +162,67 @@ class Viewer:
                         thickness=3.0,
                         thickness_units="screen",
                     )
-                if len(shape.points):
+                if not self._flat and len(shape.points):
                     scene.add_point_cloud(
                         f"{names[i]}/points",
                         shape.points.astype(np.float32),
                         rgb,
                         point_size=0.02,
                         point_shape="circle",
+                        precision="float32",
                     )
                 frames.append((i, frame))
             self._frames = [f for _, f in sorted(frames, key=lambda x: x[0])]
             self._names = names
             self._local = local
+            self._values = a.joint_values()
             self._rebuild_sliders(a)
+        self.server.flush()
 
     def _move(self, change: Change) -> None:
         a = change.assembly
-        local = local_transforms(change.layout, a.joint_values())
+        local = local_transforms(a, change.transforms)
         moved = np.flatnonzero(np.any(np.abs(local - self._local) > MOVED, axis=(1, 2)))
-        if len(moved):
-            wxyz = vtf.SO3.from_matrix(local[moved, :3, :3]).wxyz
-            with self.server.atomic():
+        values = a.joint_values()
+        with self.server.atomic():
+            if len(moved):
+                wxyz = vtf.SO3.from_matrix(local[moved, :3, :3]).wxyz
                 for k, i in enumerate(moved):
                     self._frames[i].wxyz = wxyz[k]
                     self._frames[i].position = local[i, :3, 3]
-        self._local = local
-        for name, value in zip(a.joint_names, a.joint_values(), strict=True):
-            handle, degrees = self._sliders[name]
-            shown = float(np.degrees(value)) if degrees else float(value)
-            if abs(handle.value - shown) > 1e-9:
-                handle.value = shown
+            if self._flat:
+                lines, points = self._wire
+                world = posed_points(change)
+                lines.points = world[self._lines].astype(np.float32)
+                points.points = world.astype(np.float32)
+            for j in np.flatnonzero(values != self._values):
+                if a.joint_names[j] not in self._sliders:
+                    continue
+                handle, degrees = self._sliders[a.joint_names[j]]
+                shown = float(np.degrees(values[j])) if degrees else float(values[j])
+                if abs(handle.value - shown) > 1e-9:
+                    handle.value = shown
+        self.server.flush()
+        self._local, self._values = local, values
+
+    def _add_wire(self, change: Change) -> list:
+        """The whole robot as one line set and one point cloud, world coordinates."""
+        a = change.assembly
+        self._lines = global_lines(a)
+        owner = compiled(a).point_owner
+        rgb = np.array([_rgb(c) for c in limb_colors(a)], dtype=np.uint8)
+        world = posed_points(change).astype(np.float32)
+        line_rgb = np.repeat(rgb[owner[self._lines[:, 0]]][:, None], 2, axis=1)
+        return [
+            self.server.scene.add_line_segments(
+                f"{WIRE}/lines", world[self._lines], line_rgb, thickness=2.0,
+                thickness_units="screen",
+            ),
+            self.server.scene.add_point_cloud(
+                f"{WIRE}/points", world, rgb[owner], point_size=0.015, point_shape="circle",
+                precision="float32",
+            ),
+        ]
 
     @staticmethod
     def _pose(T: np.ndarray) -> dict:
