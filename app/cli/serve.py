@@ -5,17 +5,17 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from app.files import PARTS_DIR, ROBOTS_DIR
+from app.files import ROBOTS_DIR, load_assembly
 
 DEFAULT_ROBOT = ROBOTS_DIR / "puma.json"
 
 
 def _serve(args: argparse.Namespace) -> int:
-    from app.server.routers.library import load_robot, save_name
+    from app.server.routers.library import save_name
     from app.server.run import Builder
 
     path = Path(args.file or DEFAULT_ROBOT)
-    assembly = load_robot(path, PARTS_DIR)
+    assembly = load_assembly(path)
     # A file from robots/ is saved back there under its name; any other is "save as".
     file = save_name(path) if path.resolve().parent == ROBOTS_DIR.resolve() else None
     builder = Builder(assembly, file=file, host=args.host, port=args.port,

@@ -11,7 +11,6 @@ from pathlib import Path as FilePath
 from fastapi import APIRouter, HTTPException, Path
 from fastapi.responses import JSONResponse
 
-from app.chain import chain_to_assembly, load_chain
 from app.errors import ModelError
 from app.files import (
     assembly_from_dict,
@@ -23,20 +22,12 @@ from app.files import (
     save_assembly,
     save_shape,
 )
-from app.model import Assembly
 from app.server.deps import LibraryDep, SessionDep
 from app.server.schemas import AssemblyBody, Names, ShapeBody, State
 
 router = APIRouter(prefix="/api", tags=["library"])
 CHAIN_SUFFIX = ".chain.json"
 FileName = Path(min_length=1, max_length=105, description="a file name (.json optional)")
-
-
-def load_robot(path: FilePath, parts: FilePath) -> Assembly:
-    """An assembly file, or a chain file (``*.chain.json``) opened as its stick figure."""
-    if path.name.endswith(CHAIN_SUFFIX):
-        return chain_to_assembly(load_chain(path))
-    return load_assembly(path, library=parts)
 
 
 def save_name(path: FilePath) -> str | None:
@@ -60,14 +51,14 @@ def list_robots(library: LibraryDep) -> Names:
 @router.get("/robots/{name}", summary="Read a robot file (without opening it)")
 def read_robot(library: LibraryDep, name: str = FileName) -> dict:
     path = _existing(library.robots, name, "robot")
-    return assembly_to_dict(load_robot(path, library.parts))
+    return assembly_to_dict(load_assembly(path, library=library.parts))
 
 
 @router.post("/robots/{name}/open", response_model=State, summary="Open a robot for editing")
 def open_robot(session: SessionDep, library: LibraryDep, name: str = FileName) -> State:
     """Starts a fresh undo history; the page asks first when there are unsaved changes."""
     path = _existing(library.robots, name, "robot")
-    assembly = load_robot(path, library.parts)
+    assembly = load_assembly(path, library=library.parts)  # a chain opens as its stick figure
     return State.of(session.commit(lambda _: assembly, file=save_name(path), history=False))
 
 
