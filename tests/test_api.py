@@ -96,6 +96,7 @@ def test_set_values_moves_the_joint_and_marks_unsaved(api):
         ({"shoulder": 9}, 400, "limb 'shoulder': value 9 is outside its limits [-3, 3]"),
         ({"nope": 0.1}, 400, "there is no limb 'nope'"),
         ({"base": 0.1}, 400, "limb 'base' is a root and has no value to set"),
+        ({}, 422, "values: Dictionary should have at least 1 item after validation, not 0"),
         (
             {"shoulder": "x"},
             422,
@@ -138,7 +139,9 @@ def test_rename_and_new(api):
     state = api.post("/api/new", json={"name": "fresh"}).json()
     assert state["file"] is None and state["dirty"]
     assert [lb["name"] for lb in state["assembly"]["limbs"]] == ["base"]
-    assert api.post("/api/undo").json()["assembly"]["name"] == "my arm"
+    state = api.post("/api/undo").json()
+    assert state["assembly"]["name"] == "my arm" and state["file"] == "arm"
+    assert api.post("/api/redo").json()["file"] is None
 
 
 def test_replace_the_assembly(api):
@@ -460,3 +463,15 @@ def test_the_page_and_the_docs_are_served(api):
                   "/api/export", "/api/import", "/api/render.svg", "/api/render.png",
                   "/api/undo", "/api/redo"):
         assert route in paths
+
+
+def test_a_websocket_from_another_site_is_refused(api):
+    from starlette.websockets import WebSocketDisconnect
+
+    with pytest.raises(WebSocketDisconnect) as refusal, api.websocket_connect(
+        "/api/live", headers={"origin": "http://evil.example"}
+    ) as ws:
+        ws.receive_text()
+    assert refusal.value.code == 1008
+    with api.websocket_connect("/api/live", headers={"origin": "http://testserver"}) as ws:
+        assert json.loads(ws.receive_text())["type"] == "state"

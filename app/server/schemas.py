@@ -81,7 +81,7 @@ AssemblyBody = Annotated[dict[str, Any], Body(description="an assembly in the fi
 class Values(Strict):
     """Joint values by limb name (radians or metres); one ``gesture`` id per slider drag."""
 
-    values: dict[str, float] = Field(max_length=5000)
+    values: dict[str, float] = Field(min_length=1, max_length=5000)
     gesture: str | None = Field(default=None, max_length=100)
 
 

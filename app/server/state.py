@@ -124,8 +124,9 @@ class EditSession:
         self._assembly = assembly
         self._saved: Assembly | None = assembly if file is not None else None
         self._file = file
-        self._undo: deque[Assembly] = deque(maxlen=MAX_UNDO)
-        self._redo: list[Assembly] = []
+        # History entries are (assembly, file): undoing "New" or "Import" brings the file back.
+        self._undo: deque[tuple[Assembly, str | None]] = deque(maxlen=MAX_UNDO)
+        self._redo: list[tuple[Assembly, str | None]] = []
         self._listeners: list[Listener] = []
         self._revision = 0
         self._structure = 0
@@ -198,7 +199,7 @@ class EditSession:
                 self._undo.clear()
                 self._redo.clear()
             elif new is not old and not merge:
-                self._undo.append(old)
+                self._undo.append((old, self._file))
                 self._redo.clear()
             elif merge:
                 self._redo.clear()
@@ -234,8 +235,8 @@ class EditSession:
             if not source:
                 raise ModelError(f"there is nothing to {what}")
             old = self._assembly
-            target.append(old)
-            self._assembly = source.pop()
+            target.append((old, self._file))
+            self._assembly, self._file = source.pop()
             self._gesture = None
             return self._publish(old, origin)
 

@@ -17,6 +17,8 @@ from fastapi import APIRouter, Request, Response, WebSocket, WebSocketDisconnect
 from fastapi.responses import RedirectResponse
 from websockets.asyncio.client import connect
 
+from app.server.deps import SameOrigin
+
 router = APIRouter(tags=["viser"], include_in_schema=False)
 #: Largest websocket message passed through (viser's renders can be big).
 MAX_MESSAGE = 64 * 2**20
@@ -46,7 +48,7 @@ async def viser_http(request: Request, path: str) -> Response:
     )
 
 
-@router.websocket("/viser")
+@router.websocket("/viser", dependencies=[SameOrigin])
 async def viser_ws(ws: WebSocket) -> None:
     offered = [p.strip() for p in ws.headers.get("sec-websocket-protocol", "").split(",") if p]
     try:
