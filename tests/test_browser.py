@@ -284,6 +284,20 @@ def look_at(eye, target) -> tuple[np.ndarray, np.ndarray]:
     return vtf.SO3.from_matrix(np.column_stack([r, np.cross(f, r), f])).wxyz, eye
 
 
+def test_opening_a_robot_frames_the_3d_camera_on_it(page, builder):
+    wait_until(lambda: len(builder.viewer.server.get_clients()) >= 1, "the viser client")
+    big = load_assembly(builder.robots / "arm.json")
+    page.click("#new")
+    wait_until(lambda: builder.session.file is None, "the new robot")
+    builder.session.commit(lambda _: big, file="arm", history=False, origin="open")
+    points = solve(big).points
+    centre = (points.min(axis=0) + points.max(axis=0)) / 2
+    for client in builder.viewer.server.get_clients().values():
+        assert_close(client.camera.look_at, centre)
+        offset = client.camera.position - centre
+        assert offset[1] < 0 < offset[2]  # in front (on -y) and above
+
+
 def test_viser_render_snapshot(page, builder, update):
     wait_until(lambda: len(builder.viewer.server.get_clients()) >= 1, "the viser client")
     builder.session.set_values({"shoulder": -0.6, "elbow": 1.1})

@@ -40,6 +40,8 @@ ROOT = "/robot"
 WIRE = "/wire"
 #: A frame moves (and its pose is pushed to viser) when its local transform changes by more.
 MOVED = 1e-12
+#: Edits after which the camera is framed on the (new) robot again.
+REFRAME = ("open", "import", "new")
 #: Robots with more limbs are drawn as one world-space line set (see the module notes).
 TREE_LIMIT = 100
 _UNSAFE = re.compile(r"[^A-Za-z0-9_\-]")
@@ -118,12 +120,17 @@ class Viewer:
         self.server.stop()
 
     def _frame_camera(self, assembly: Assembly) -> None:
-        """Start the camera in front of the robot, to its right and above, seeing all of it."""
+        """Put the camera in front of the robot, to its right and above, seeing all of it
+        (for clients to come, and for those connected)."""
         points = world_points(assembly, limb_transforms(assembly))
         lo, hi = points.min(axis=0), points.max(axis=0)
         centre, size = (lo + hi) / 2, max(float(np.max(hi - lo)), 0.2)
+        eye = centre + size * np.array([0.9, -1.5, 0.8])
         self.server.initial_camera.look_at = tuple(centre)
-        self.server.initial_camera.position = tuple(centre + size * np.array([0.9, -1.5, 0.8]))
+        self.server.initial_camera.position = tuple(eye)
+        for client in self.server.get_clients().values():
+            client.camera.position = eye  # moves look_at along; set it after
+            client.camera.look_at = centre
 
     # -- session -> viser -----------------------------------------------------
     def _on_change(self, change: Change) -> None:
@@ -131,6 +138,8 @@ class Viewer:
             self._rebuild(change)
         else:
             self._move(change)
+        if change.origin in REFRAME:
+            self._frame_camera(change.assembly)
 
     def _rebuild(self, change: Change) -> None:
         a = change.assembly

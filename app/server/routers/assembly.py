@@ -40,7 +40,7 @@ def rename(session: SessionDep, body: Rename) -> State:
 @router.post("/new", response_model=State, summary="Start a new robot (undoable)")
 def new(session: SessionDep, body: NewRobot) -> State:
     fresh = new_assembly(body.name)
-    return State.of(session.commit(lambda _: fresh, file=None))
+    return State.of(session.commit(lambda _: fresh, file=None, origin="new"))
 
 
 @router.put("/values", response_model=State, summary="Set joint values")

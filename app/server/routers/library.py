@@ -59,7 +59,9 @@ def open_robot(session: SessionDep, library: LibraryDep, name: str = FileName) -
     """Starts a fresh undo history; the page asks first when there are unsaved changes."""
     path = _existing(library.robots, name, "robot")
     assembly = load_assembly(path, library=library.parts)  # a chain opens as its stick figure
-    return State.of(session.commit(lambda _: assembly, file=save_name(path), history=False))
+    change = session.commit(lambda _: assembly, file=save_name(path), history=False,
+                            origin="open")
+    return State.of(change)
 
 
 @router.put("/robots/{name}", response_model=State, summary="Save the assembly as robots/NAME.json")
@@ -108,4 +110,4 @@ def export(session: SessionDep) -> JSONResponse:
 def import_(session: SessionDep, library: LibraryDep, body: AssemblyBody) -> State:
     """Body: an assembly file's JSON; it becomes the edited robot, not yet saved."""
     new = assembly_from_dict(body, library=library.parts)
-    return State.of(session.commit(lambda _: new, file=None))
+    return State.of(session.commit(lambda _: new, file=None, origin="import"))
