@@ -57,6 +57,8 @@ RESTARTS = 200
 #: and gets PATIENCE more beside the random starts before one of their answers
 #: is taken instead of its own.
 FAN, FAN_BUDGET, PATIENCE = 16, 64, 8
+#: A seed this far from its target (metres, radians) skips running alone first.
+NEAR = (0.1, 0.5)
 #: LM iterations per start, and successive-approximation iterations per start.
 LM_ITERATIONS = 30
 APPROX_ITERATIONS = 4000
@@ -430,7 +432,8 @@ def _solve(
     fresh starts: (best q, iterations, restarts used).
 
     Each seed first runs alone for ``PATIENCE`` iterations (a near seed, as
-    when a handle is dragged, is done by then). Then starts run side by side:
+    when a handle is dragged, is done by then), unless every seed is farther
+    than ``NEAR`` from its target. Then starts run side by side:
     while few problems are left, each gets up to ``FAN`` starts at once in one
     batched solve (first its seed, carried on, beside random ones: the seed's
     answer is kept when it reaches the target), so a hard target costs about
@@ -446,17 +449,20 @@ def _solve(
     iterations = np.zeros(n, dtype=np.int64)
     used = np.zeros(n, dtype=np.int64)
     pending = np.arange(n)
-    for phase in itertools.count():
+    _, pos, ori = _errors(kin.forward(q0, check=False), goal)
+    first = 1 if np.all((pos > NEAR[0]) | (ori > NEAR[1])) else 0
+    for phase in itertools.count(first):
         # 0: each seed alone for PATIENCE iterations (a near seed is done by then);
         # 1: the seeds go on beside random starts; 2 on: random starts only.
         lead = phase < 2
         fan = 1 if phase == 0 else int(np.clip(FAN_BUDGET // len(pending), 1, FAN))
         fan = int(min(fan, lead + restarts - used[pending].max()))
-        budget = (PATIENCE, 2 * max_iter - PATIENCE)[phase] if lead else max_iter
+        # a seed gets twice the iterations of a random start, over phases 0 and 1
+        budget = (PATIENCE, 2 * max_iter - PATIENCE * (first == 0), max_iter)[min(phase, 2)]
         starts = random_q(kin, len(pending) * fan, rng)
         if lead:
             starts.reshape(len(pending), fan, -1)[:, 0] = (
-                q0[pending] if phase == 0 else best_q[pending]
+                best_q[pending] if phase > first else q0[pending]
             )
         used[pending] += fan - lead
         rows = np.repeat(pending, fan)
