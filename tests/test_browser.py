@@ -216,10 +216,29 @@ def test_design_attach_drag_undo_export_import(page, builder, tmp_path, update):
     shown = page.get_by_test_id("joint-value-wrist").inner_text()
     assert shown == f"{math.degrees(value):.1f}°"
 
-    # Undo the whole drag with Ctrl+Z: one gesture, one step.
+    # The pane drew the engine's projection of this very pose, in the page's view.
+    drawn = page.evaluate("""(() => { const d = window.builder.drawn;
+        return {view: d.view, xy: Array.from(d.xy, (v) => Number.isNaN(v) ? null : v),
+                visible: Array.from(d.visible)}; })()""")
+    v = drawn["view"]
+    xy, visible = project(solve(session.assembly).points,
+                          View(v["kind"], v["distance"], v["azimuth"], v["elevation"]))
+    assert np.array_equal(np.array(drawn["visible"], dtype=bool), visible)
+    page_xy = np.array([np.nan if c is None else c for c in drawn["xy"]]).reshape(-1, 2)
+    assert_close(page_xy[visible], xy[visible], atol=1e-6)
+
+    # Undo the whole drag with Ctrl+Z (one gesture, one step); redo and undo it by keys.
     page.keyboard.press("Control+z")
     wait_until(lambda: session.assembly.limb("wrist").value == 0.0, "the undone drag")
     expect(page.get_by_test_id("joint-value-wrist")).to_have_text("0.0°")
+    page.keyboard.press("Control+Shift+z")
+    wait_until(lambda: session.assembly.limb("wrist").value == value, "the redone drag")
+    page.keyboard.press("Control+z")
+    wait_until(lambda: session.assembly.limb("wrist").value == 0.0, "the drag undone again")
+    page.keyboard.press("Control+y")
+    wait_until(lambda: session.assembly.limb("wrist").value == value, "Ctrl+Y redoing it")
+    page.click("#undo")
+    wait_until(lambda: session.assembly.limb("wrist").value == 0.0, "the Undo button")
 
     # Export (a download), start anew, import the file back: the same robot.
     with page.expect_download() as download:
@@ -282,6 +301,28 @@ def look_at(eye, target) -> tuple[np.ndarray, np.ndarray]:
     r = np.cross(f, [0, 0, 1.0])
     r /= np.linalg.norm(r)
     return vtf.SO3.from_matrix(np.column_stack([r, np.cross(f, r), f])).wxyz, eye
+
+
+def test_the_projection_pane_turns_with_the_mouse(page):
+    pane = page.locator("#projection")
+    box = pane.bounding_box()
+    before = page.evaluate("window.builder.view()")
+    page.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
+    page.mouse.down()
+    page.mouse.move(box["x"] + box["width"] / 2 + 40, box["y"] + box["height"] / 2 + 20,
+                    steps=5)
+    page.mouse.up()
+    after = page.evaluate("window.builder.view()")
+    # Half a degree a pixel: right turns azimuth up, down turns elevation up.
+    assert after["azimuth"] - before["azimuth"] == pytest.approx(math.radians(20), abs=0.02)
+    assert after["elevation"] - before["elevation"] == pytest.approx(math.radians(10), abs=0.02)
+    assert page.locator("#view-azimuth").input_value() == str(round(math.degrees(after["azimuth"])))
+    page.mouse.wheel(0, 100)
+    page.wait_for_function(f"window.builder.view().distance > {before['distance']}")
+    assert page.evaluate("window.builder.view().distance") == pytest.approx(
+        before["distance"] * 1.1)
+    page.select_option("#view-kind", "top")
+    page.wait_for_function("window.builder.drawn.view.kind === 'top'")
 
 
 def test_opening_a_robot_frames_the_3d_camera_on_it(page, builder):

@@ -480,8 +480,11 @@ function drawScene() {
     points: st.points, lines: st.flatLines, lineColors: st.lineColors,
     pointColors: st.pointColors, labels: false,
   };
-  fit = drawWire($("projection"), scene, view, fit).fit;
-  builder.drawn = { revision: st.revision, time: performance.now() };
+  const drawn = drawWire($("projection"), scene, view, fit);
+  fit = drawn.fit;
+  builder.drawn = {
+    revision: st.revision, time: performance.now(), view, xy: drawn.xy, visible: drawn.visible,
+  };
 }
 
 function setView(v) {

@@ -49,7 +49,8 @@ export function extentOf(points) {
  * scene: {points: flat world points, lines: flat index pairs, lineColors: [colour per line],
  *         pointColors: [colour per point], labels: bool, marks: {index: colour}}
  * fit: reuse a previous fit (keeps the scale still while joints move), or null to fit anew.
- * Returns {fit, screen: Float64Array(2N) of screen positions (NaN if behind the eye)}.
+ * Returns {fit, screen: Float64Array(2N) of screen positions (NaN if behind the eye),
+ *          xy: the projected points (2N), visible: Uint8Array(N)}.
  */
 export function drawWire(canvas, scene, view, fit = null) {
   const ctx = canvas.getContext("2d");
@@ -94,7 +95,7 @@ export function drawWire(canvas, scene, view, fit = null) {
       ctx.fillText(String(i), screen[2 * i] + 5, screen[2 * i + 1] - 5);
     }
   }
-  return { fit, screen: screen.subarray(0, 2 * n) };
+  return { fit, screen: screen.subarray(0, 2 * n), xy: xy.subarray(0, 2 * n), visible: visible.subarray(0, n) };
 }
 
 /** The index of the drawn point nearest canvas position (x, y), within radius px, or -1. */
