@@ -20,8 +20,9 @@ def _serve(args: argparse.Namespace) -> int:
     file = save_name(path) if path.resolve().parent == ROBOTS_DIR.resolve() else None
     builder = Builder(assembly, file=file, host=args.host, port=args.port,
                       viser_port=args.viser_port)
-    print(f"Robot Builder: open {builder.url}  ({assembly.name}, {path})", flush=True)
-    builder.serve()
+    builder.serve(lambda b: print(
+        f"Robot Builder: open {b.url}  ({assembly.name}, {path}; Ctrl+C stops)", flush=True
+    ))
     return 0
 
 

@@ -1,8 +1,8 @@
 """Running the builder: viser, the app and uvicorn together, in the foreground or a thread.
 
 ``Builder(assembly, ...)`` makes the session, the viewer and the app;
-:meth:`Builder.serve` blocks (the CLI), :meth:`Builder.start` runs uvicorn
-in a thread and returns once it listens (tests, benchmarks). Port 0 picks
+:meth:`Builder.start` runs uvicorn in a thread and returns once it listens
+(tests, benchmarks); :meth:`Builder.serve` does that and waits (the CLI). Port 0 picks
 a free port; :attr:`Builder.url` is the one address to open.
 """
 
@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import uvicorn
@@ -61,12 +62,19 @@ class Builder:
         shown = "127.0.0.1" if self.host in {"0.0.0.0", "::"} else self.host
         return f"http://{shown}:{self.port}/"
 
-    def serve(self) -> None:
-        """Run in the foreground until interrupted, then stop viser."""
+    def serve(self, ready: Callable[[Builder], None] | None = None) -> None:
+        """Run until interrupted (Ctrl+C), then stop; ``ready(self)`` is called once the
+        app listens (its port is then known, even when 0 was asked for)."""
+        self.start()
+        if ready is not None:
+            ready(self)
         try:
-            self.server.run()
+            while self._thread is not None and self._thread.is_alive():
+                self._thread.join(0.5)
+        except KeyboardInterrupt:
+            pass
         finally:
-            self.viewer.close()
+            self.stop()
 
     def start(self, timeout: float = 20.0) -> Builder:
         """Run uvicorn in a daemon thread; return once it accepts connections."""
