@@ -3,7 +3,8 @@
 Pure functions ``(Assembly, ...) -> Assembly``; each returns a new, validated
 assembly (through :meth:`Assembly.create`) or raises ModelError with one
 sentence, leaving the old one untouched. Renaming a limb renames it in its
-children's ``parent``; removing a limb removes the limbs hung on it too.
+children's ``parent`` and in the keyframes; removing a limb removes the limbs
+hung on it too. Keyframes are kept through every edit.
 """
 
 from __future__ import annotations
@@ -41,7 +42,9 @@ def add_limb(assembly: Assembly, limb: Limb, shape: Shape | None = None) -> Asse
     shapes = dict(assembly.shapes)
     if shape is not None:
         shapes[limb.shape] = shape
-    return Assembly.create(assembly.name, shapes, (*assembly.limbs, limb), assembly.meta)
+    return Assembly.create(
+        assembly.name, shapes, (*assembly.limbs, limb), assembly.meta, assembly.keyframes
+    )
 
 
 def update_limb(assembly: Assembly, name: str, changes: Mapping[str, object]) -> Assembly:
@@ -66,7 +69,12 @@ def update_limb(assembly: Assembly, name: str, changes: Mapping[str, object]) ->
             limbs.append(lb)
     if new.name != name and new.name in assembly.index:
         raise ModelError(f"limb '{new.name}' already exists; choose another name")
-    return assembly.with_limbs(limbs)
+    # keyframes follow a renamed joint; with_limbs drops joints that stop moving
+    renamed = {
+        key: {new.name if j == name else j: v for j, v in pose.items()}
+        for key, pose in assembly.keyframes.items()
+    }
+    return assembly.with_limbs(limbs, renamed)
 
 
 def subtree(assembly: Assembly, name: str) -> list[str]:

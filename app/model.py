@@ -207,13 +207,17 @@ class Assembly:
             raise ModelError(f"expected {len(self.joint_names)} joint values, got {len(q)}")
         return self.with_values(dict(zip(self.joint_names, q, strict=True)))
 
-    def with_limbs(self, limbs: Iterable[Limb]) -> Assembly:
-        """The same robot with these limbs; keyframes forget joints that are gone
-        (removed, renamed or made fixed)."""
+    def with_limbs(
+        self,
+        limbs: Iterable[Limb],
+        keyframes: Mapping[str, Mapping[str, float]] | None = None,
+    ) -> Assembly:
+        """The same robot with these limbs (and ``keyframes``, default its own);
+        keyframes forget joints that are gone (removed, renamed or made fixed)."""
         limbs = tuple(limbs)
         movable = {lb.name for lb in limbs if lb.movable}
         frames = {k: {n: x for n, x in v.items() if n in movable}
-                  for k, v in self.keyframes.items()}
+                  for k, v in (self.keyframes if keyframes is None else keyframes).items()}
         return Assembly.create(self.name, self.shapes, limbs, self.meta, frames)
 
     def with_shapes(self, shapes: Mapping[str, Shape]) -> Assembly:
