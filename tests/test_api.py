@@ -475,3 +475,13 @@ def test_a_websocket_from_another_site_is_refused(api):
     assert refusal.value.code == 1008
     with api.websocket_connect("/api/live", headers={"origin": "http://testserver"}) as ws:
         assert json.loads(ws.receive_text())["type"] == "state"
+
+
+def test_a_page_that_falls_behind_gets_only_what_supersedes_its_backlog():
+    from app.server.routers.live import ERROR, FULL, POSE, supersede
+
+    assert supersede([(POSE, "p1"), (POSE, "p2"), (POSE, "p3")]) == ["p3"]
+    assert supersede([(POSE, "p1"), (FULL, "f2"), (POSE, "p3"), (POSE, "p4")]) == ["f2", "p4"]
+    assert supersede([(FULL, "f1"), (ERROR, "e"), (FULL, "f2")]) == ["e", "f2"]
+    assert supersede([(ERROR, "e1"), (POSE, "p1"), (ERROR, "e2")]) == ["e1", "p1", "e2"]
+    assert supersede([(FULL, "f1")]) == ["f1"]

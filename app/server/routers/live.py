@@ -2,7 +2,8 @@
 
 Server to page: one JSON ``state`` message per change (app.server.scene.message);
 the first one after connecting, and every one after a change of structure,
-carries the whole assembly and its geometry. Page to server:
+carries the whole assembly and its geometry. A page that falls behind is
+sent only what supersedes its backlog (see :func:`supersede`). Page to server:
 ``{"type": "values", "values": {limb: value}, "gesture": id, "id": n}``
 moves joints (in order, one at a time); a refused move is answered with
 ``{"type": "error", "message": sentence, "id": n}`` and changes nothing.
@@ -24,6 +25,7 @@ from app.server.schemas import Values
 from app.server.state import Change, EditSession
 
 router = APIRouter(prefix="/api", tags=["live"])
+FULL, POSE, ERROR = "full", "pose", "error"
 _FORM = 'a values message must be {"type": "values", "values": {"limb": number}}'
 
 
@@ -38,15 +40,15 @@ class Hub:
     def _on_change(self, change: Change) -> None:
         if not self._pages:
             return
-        text = message(change, full=change.structural)
+        item = (FULL if change.structural else POSE, message(change, full=change.structural))
         for loop, queue in list(self._pages):
-            loop.call_soon_threadsafe(queue.put_nowait, text)
+            loop.call_soon_threadsafe(queue.put_nowait, item)
 
     def connect(self) -> asyncio.Queue:
         """A queue that first holds the full present state, then every change."""
         queue: asyncio.Queue = asyncio.Queue()
         with self._session.lock:
-            queue.put_nowait(message(self._session.current(), full=True))
+            queue.put_nowait((FULL, message(self._session.current(), full=True)))
             self._pages.add((asyncio.get_running_loop(), queue))
         return queue
 
@@ -54,15 +56,27 @@ class Hub:
         with self._session.lock:
             self._pages = {p for p in self._pages if p[1] is not queue}
 
-    @property
-    def pages(self) -> int:
-        return len(self._pages)
+
+def supersede(backlog: list[tuple[str, str]]) -> list[str]:
+    """What a page that fell behind still needs of its backlog of (kind, text), in order.
+
+    Every state message carries all the values and points, and a full one the
+    structure too, so of the states only the last full one and the last one after
+    it are needed; every error is kept.
+    """
+    states = [i for i, (kind, _) in enumerate(backlog) if kind in (FULL, POSE)]
+    fulls = [i for i in states if backlog[i][0] == FULL]
+    keep = set(states[-1:]) | set(fulls[-1:])
+    return [text for i, (kind, text) in enumerate(backlog) if kind == ERROR or i in keep]
 
 
 async def _send(ws: WebSocket, queue: asyncio.Queue) -> None:
     while True:
-        text = await queue.get()
-        await ws.send_text(text)
+        backlog = [await queue.get()]
+        while not queue.empty():
+            backlog.append(queue.get_nowait())
+        for text in supersede(backlog):
+            await ws.send_text(text)
 
 
 def _move(session: EditSession, raw: str) -> str | None:
@@ -95,7 +109,7 @@ async def live(ws: WebSocket, session: SessionDep) -> None:
             raw = await ws.receive_text()
             reply = await run_in_threadpool(_move, session, raw)
             if reply is not None:
-                queue.put_nowait(reply)  # one sender keeps the messages in order
+                queue.put_nowait((ERROR, reply))  # one sender keeps the messages in order
     except WebSocketDisconnect:
         pass
     finally:
