@@ -32,7 +32,7 @@ def test_renaming_a_joint_renames_it_in_the_keyframes(scara):
 
 def test_making_a_joint_fixed_drops_it_from_the_keyframes(scara):
     joint = scara.joint_names[0]
-    b = update_limb(scara, joint, {"joint": "fixed"})
+    b = update_limb(scara, joint, {"joint": "fixed", "drive": None})
     assert all(joint not in pose for pose in b.keyframes.values())
     with pytest.raises(ModelError, match="already exists"):
         update_limb(scara, joint, {"name": scara.joint_names[1]})
