@@ -91,12 +91,7 @@ def _pose(args: argparse.Namespace) -> int:
 def _render(args: argparse.Namespace) -> int:
     assembly = apply_settings(load_assembly(args.file), args.set)
     width, height = parse_size(args.size)
-    view = View(
-        args.view,
-        distance=args.distance,
-        azimuth=math.radians(args.azimuth),
-        elevation=math.radians(args.elevation),
-    )
+    view = view_from_args(args)
     options = dict(
         view=view,
         width=width,
@@ -121,6 +116,39 @@ def _export(args: argparse.Namespace) -> int:
     write_json_atomic(args.out, assembly_to_dict(assembly))
     print(f"wrote {args.out}: self-contained, {len(assembly_to_dict(assembly)['shapes'])} shapes")
     return 0
+
+
+def add_view_options(parser: argparse.ArgumentParser, *, default: str) -> None:
+    """``--view``, ``--distance``, ``--azimuth``, ``--elevation`` (degrees) and ``--size``."""
+    parser.add_argument("--view", choices=VIEWS, default=default)
+    parser.add_argument(
+        "--distance",
+        type=float,
+        default=5.0,
+        help="perspective viewing distance r in metres (default 5)",
+    )
+    parser.add_argument(
+        "--azimuth", type=float, default=0.0, help="turn of the view about z, degrees"
+    )
+    parser.add_argument(
+        "--elevation",
+        type=float,
+        default=0.0,
+        help="turn of the view about x, degrees (positive looks from above)",
+    )
+    parser.add_argument(
+        "--size", default="800x600", help="WIDTHxHEIGHT in pixels (default 800x600)"
+    )
+
+
+def view_from_args(args: argparse.Namespace) -> View:
+    """The View the options of :func:`add_view_options` describe (angles to radians)."""
+    return View(
+        args.view,
+        distance=args.distance,
+        azimuth=math.radians(args.azimuth),
+        elevation=math.radians(args.elevation),
+    )
 
 
 def add_set_option(parser: argparse.ArgumentParser) -> None:
@@ -159,21 +187,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("file")
     add_set_option(p)
-    p.add_argument("--view", choices=VIEWS, default="perspective")
-    p.add_argument(
-        "--distance",
-        type=float,
-        default=5.0,
-        help="perspective viewing distance r in metres (default 5)",
-    )
-    p.add_argument("--azimuth", type=float, default=0.0, help="turn of the view about z, degrees")
-    p.add_argument(
-        "--elevation",
-        type=float,
-        default=0.0,
-        help="turn of the view about x, degrees (positive looks from above)",
-    )
-    p.add_argument("--size", default="800x600", help="WIDTHxHEIGHT in pixels (default 800x600)")
+    add_view_options(p, default="perspective")
     p.add_argument("--indices", action="store_true", help="label every point with its index")
     p.add_argument("--no-hinges", action="store_true", help="leave out the hinge markers")
     p.add_argument("--no-grid", action="store_true", help="leave out the ground grid")

@@ -24,13 +24,12 @@ import numpy as np
 
 from app.chain import FORMAT as CHAIN_FORMAT
 from app.chain import Chain, chain_from_dict
-from app.cli.engine import parse_quantity, parse_size
+from app.cli.engine import add_view_options, parse_quantity, parse_size, view_from_args
 from app.errors import ModelError
 from app.files import assembly_from_dict, read_json, write_json_atomic
 from app.ik import METHODS, all_solutions, keep_joint, solve_ik
 from app.jacobian import kinematics, parse_tool
 from app.model import Assembly
-from app.projection import VIEWS, View
 from app.workspace import workspace_png, workspace_points
 
 UNREACHED = 2
@@ -151,10 +150,7 @@ def _workspace(args: argparse.Namespace) -> int:
     if out.suffix.lower() == ".json":
         write_json_atomic(out, ws.to_dict())
     else:
-        view = View(
-            args.view, azimuth=np.radians(args.azimuth), elevation=np.radians(args.elevation)
-        )
-        workspace_png(ws, out, view=view, size=size)
+        workspace_png(ws, out, view=view_from_args(args), size=size)
     m = ws.manipulability
     print(f"wrote {out}: {len(m)} tool points, manipulability {m.min():.3g} to {m.max():.3g}")
     return 0
@@ -211,8 +207,5 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--samples", type=int, required=True, help="number of sampled configurations")
     p.add_argument("--out", required=True, help="FILE.png or FILE.json")
     p.add_argument("--tool", help=tool_help)
-    p.add_argument("--view", choices=VIEWS, default="front")
-    p.add_argument("--azimuth", type=float, default=0.0, help="turn of the view about z, degrees")
-    p.add_argument("--elevation", type=float, default=0.0, help="turn of the view about x, degrees")
-    p.add_argument("--size", default="800x600", help="WIDTHxHEIGHT in pixels (default 800x600)")
+    add_view_options(p, default="front")
     p.set_defaults(run=_workspace)
