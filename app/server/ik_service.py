@@ -1,0 +1,258 @@
+"""Inverse kinematics on the edit session: the tool, IK answers applied as edits,
+the list of solutions, the workspace cloud.
+
+One :class:`KinematicsService` per session (``app.state.kinematics``). The
+maths is app.jacobian / app.ik / app.workspace; this module only decides what
+is solved from where and how the answer becomes an edit:
+
+- every IK answer is applied to the session with ``set_values`` (so the
+  sliders, the page, viser and other tabs follow), the closest pose when the
+  target is out of reach (``success`` false, with the distance);
+- the moves of one drag share a *gesture* id, so the session folds them into
+  one undo step (as it does a slider drag); a request without a gesture, and
+  applying a listed solution, is one undo step each;
+- the seed is the session's current joint values, so a dragged handle keeps
+  its configuration (elbow up stays up) until a solution is picked;
+- an answer is not applied when the robot's structure changed while it was
+  solved (the joint vector may mean something else): ModelError.
+
+Readings give the full (6-row) Jacobian's manipulability and condition number;
+``near_singular`` warns from NEAR_SINGULAR (the Puma's wrist within about a
+degree of lining up), ``singular`` is the engine's flag (app.jacobian).
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from app.configurations import configuration_labels
+from app.errors import ModelError
+from app.ik import RESTARTS, IKResult, all_solutions, solve_ik
+from app.jacobian import Kinematics, Tool, dexterity_of, kinematics, parse_tool
+from app.model import Assembly
+from app.rotations import rotation_angle
+from app.server.state import Change, EditSession
+from app.transforms import Array
+from app.workspace import Workspace, colours, workspace_points
+
+#: Most workspace samples one request may ask for.
+MAX_WORKSPACE = 20_000
+#: Condition number from which a reading warns of a nearby singularity.
+NEAR_SINGULAR = 300.0
+#: Random starts a dragged pose may use past its seed: none, so an unreachable
+#: pose answers at once with the closest one (the engine's default takes ~0.5 s).
+DRAG_RESTARTS = 0
+#: Random joint vectors whose largest manipulability is a reading's full scale.
+REFERENCE_SAMPLES = 2000
+#: Random starts when listing every solution.
+SOLUTION_STARTS = 256
+
+Watcher = Callable[[str, object], None]
+
+
+@dataclass(frozen=True)
+class Reading:
+    """The tool at the session's joint values: pose (4, 4) world, how well it moves.
+
+    reference : the largest manipulability over REFERENCE_SAMPLES random joint
+    values within limits (the full scale of the page's bar).
+    """
+
+    revision: int
+    tool: str
+    pose: Array
+    manipulability: float
+    condition: float
+    singular: bool
+    reference: float
+
+    @property
+    def near_singular(self) -> bool:
+        return self.singular or self.condition > NEAR_SINGULAR
+
+    def to_dict(self) -> dict:
+        return {
+            "revision": self.revision,
+            "tool": self.tool,
+            "position": self.pose[:3, 3].tolist(),
+            "pose": self.pose.tolist(),
+            "manipulability": self.manipulability,
+            "condition": self.condition if np.isfinite(self.condition) else None,
+            "singular": self.singular,
+            "near_singular": self.near_singular,
+            "reference": self.reference,
+        }
+
+
+class KinematicsService:
+    """IK for one :class:`EditSession`; thread-safe (the session's lock guards the state)."""
+
+    def __init__(self, session: EditSession) -> None:
+        self.session = session
+        self._tool = Tool()
+        self._cache: tuple[tuple, Kinematics, float] | None = None
+        self._solutions: tuple[int, Array] | None = None  # (structure, (S, J))
+        self._watchers: list[Watcher] = []
+        self._lock = threading.Lock()
+
+    # -- tools and readings ---------------------------------------------------
+    def watch(self, watcher: Watcher) -> None:
+        """``watcher(kind, data)`` on "tool" (a Reading) and "workspace" (a Workspace)."""
+        self._watchers.append(watcher)
+
+    def _tell(self, kind: str, data: object) -> None:
+        for watcher in list(self._watchers):
+            watcher(kind, data)
+
+    def tool(self, assembly: Assembly) -> Tool:
+        """The chosen tool, or the default one when it no longer fits the assembly."""
+        try:
+            self._tool.resolve(assembly)
+            return self._tool
+        except ModelError:
+            return Tool()
+
+    def kinematics(self, change: Change) -> Kinematics:
+        """The tool's Kinematics over the change's structure (built once per structure)."""
+        tool = self.tool(change.layout)
+        key = (id(change.layout), change.structure, tool)
+        with self._lock:
+            if self._cache is None or self._cache[0] != key:
+                kin = kinematics(change.layout, tool)
+                ws = workspace_points(change.layout, REFERENCE_SAMPLES, tool) if kin.dof else None
+                self._cache = (key, kin, float(ws.manipulability.max()) if ws else 0.0)
+            return self._cache[1]
+
+    def reading(self, change: Change | None = None) -> Reading:
+        """The tool's pose and dexterity at ``change`` (default: the session now)."""
+        change = self.session.current() if change is None else change
+        kin = self.kinematics(change)
+        if kin.dof == 0:
+            raise ModelError("the robot has no movable joint")
+        T, jac = kin.forward_jacobian(change.assembly.joint_values())
+        dex = dexterity_of(jac[0, 0])
+        with self._lock:
+            reference = self._cache[2] if self._cache and self._cache[1] is kin else 0.0
+        return Reading(change.revision, kin.tools[0], T[0, 0], float(dex.manipulability),
+                       float(dex.condition), bool(dex.singular), reference)
+
+    def tools(self) -> dict:
+        """Every limb with its point count, and the chosen tool's label."""
+        a = self.session.assembly
+        return {
+            "tool": self.tool(a).label(a),
+            "limbs": [{"name": lb.name, "points": len(a.shapes[lb.shape].points)}
+                      for lb in a.limbs],
+        }
+
+    def set_tool(self, text: str | None) -> Reading:
+        """Choose the tool ``LIMB[:POINT]`` (None: the default); refused unless it resolves."""
+        tool = Tool() if text is None else parse_tool(text)
+        with self.session.lock:
+            tool.resolve(self.session.assembly)
+            self._tool = tool
+            self._solutions = None
+            reading = self.reading()
+        self._tell("tool", reading)
+        return reading
+
+    # -- inverse kinematics ---------------------------------------------------
+    def solve(
+        self,
+        target: ArrayLike,
+        *,
+        position_only: bool = False,
+        method: str = "lm",
+        gesture: str | None = None,
+        origin: str = "ik",
+        restarts: int = RESTARTS,
+    ) -> tuple[IKResult, Reading]:
+        """Solve for ``target`` (4x4 pose or [x, y, z]) from the current joint values
+        and apply the answer (the closest pose when not reached)."""
+        target = np.asarray(target, dtype=np.float64)
+        if position_only and target.shape == (4, 4):
+            target = target[:3, 3]
+        with self.session.lock:
+            before = self.session.current()
+            kin = self.kinematics(before)
+        if kin.dof == 0:
+            raise ModelError("the robot has no movable joint")
+        result = solve_ik(kin, target, seed=before.assembly.joint_values(), method=method,
+                          restarts=restarts)
+        with self.session.lock:
+            self._same_structure(before.structure)
+            change = self.session.set_values(
+                dict(zip(kin.joint_names, result.q.tolist(), strict=True)),
+                origin=origin, gesture=gesture,
+            )
+            self._solutions = None
+            return result, self.reading(change)
+
+    def _same_structure(self, structure: int) -> None:
+        if self.session.current().structure != structure:
+            raise ModelError("the robot changed while this was being solved; nothing was applied")
+
+    def solutions(self, starts: int = SOLUTION_STARTS) -> list[dict]:
+        """Every distinct solution for the tool's current pose, nearest the current
+        joint values first, each with its name, its errors and whether it is the current one."""
+        with self.session.lock:
+            before = self.session.current()
+            kin = self.kinematics(before)
+            q_now = before.assembly.joint_values()
+            target = self.reading(before).pose
+        result = all_solutions(kin, target, seed=q_now, starts=starts)
+        Q = np.array(result.solutions).reshape(-1, kin.dof)
+        T = kin.forward(Q)[:, 0] if len(Q) else np.zeros((0, 4, 4))
+        pos = np.linalg.norm(T[:, :3, 3] - target[:3, 3], axis=1)
+        ori = rotation_angle(target[:3, :3] @ np.swapaxes(T[:, :3, :3], 1, 2))
+        labels = configuration_labels(before.layout, Q)
+        gap = Q - q_now
+        gap = np.where(kin.periodic, (gap + np.pi) % (2 * np.pi) - np.pi, gap)
+        with self.session.lock:
+            self._same_structure(before.structure)
+            self._solutions = (before.structure, Q)
+        return [
+            {"index": i, "q": Q[i].tolist(),
+             "values": dict(zip(kin.joint_names, Q[i].tolist(), strict=True)),
+             "label": labels[i], "position_error": float(pos[i]),
+             "orientation_error": float(ori[i]),
+             "current": bool(np.max(np.abs(gap[i]), initial=0.0) < 1e-6)}
+            for i in range(len(Q))
+        ]
+
+    def apply_solution(self, index: int) -> Reading:
+        """Move to solution ``index`` of the last list (one undo step)."""
+        with self.session.lock:
+            listed = self._solutions
+            if listed is None:
+                raise ModelError("there is no list of solutions; ask for the solutions first")
+            self._same_structure(listed[0])
+            Q = listed[1]
+            if not 0 <= index < len(Q):
+                raise ModelError(f"solution {index} is out of range ({len(Q)} listed)")
+            names = self.kinematics(self.session.current()).joint_names
+            change = self.session.set_values(
+                dict(zip(names, Q[index].tolist(), strict=True)), origin="ik-solution"
+            )
+            return self.reading(change)
+
+    # -- workspace ------------------------------------------------------------
+    def workspace(self, samples: int, *, rng: int = 0) -> tuple[Workspace, Array]:
+        """``samples`` random joint vectors within limits: tool points (N, 3), their
+        manipulability (N,), and colours (N, 3) uint8 (dark blue least, yellow most)."""
+        if isinstance(samples, bool) or not isinstance(samples, int) or not (
+            1 <= samples <= MAX_WORKSPACE
+        ):
+            raise ModelError(f"samples must be a whole number from 1 to {MAX_WORKSPACE}")
+        with self.session.lock:
+            change = self.session.current()
+            tool = self.tool(change.layout)
+        ws = workspace_points(change.layout, samples, tool, rng=rng)
+        rgb = colours(ws.manipulability)
+        self._tell("workspace", (ws, rgb))
+        return ws, rgb

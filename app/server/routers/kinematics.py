@@ -1,0 +1,110 @@
+"""Inverse kinematics in the builder: the tool, IK requests, the solutions, the workspace.
+
+Every IK answer is applied to the session (the closest pose when the target is
+out of reach, with ``success`` false and the distance); see
+app/server/ik_service.py for how answers become undo steps.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from fastapi import APIRouter, Depends
+from pydantic import Field
+from starlette.requests import HTTPConnection
+
+from app.errors import ModelError
+from app.server.ik_service import DRAG_RESTARTS, MAX_WORKSPACE, KinematicsService
+from app.server.schemas import Strict
+
+router = APIRouter(prefix="/api/kinematics", tags=["kinematics"])
+
+
+def get_service(conn: HTTPConnection) -> KinematicsService:
+    return conn.app.state.kinematics
+
+
+ServiceDep = Annotated[KinematicsService, Depends(get_service)]
+Row = tuple[float, float, float, float]
+
+
+class ToolChoice(Strict):
+    """``LIMB`` or ``LIMB:POINT`` (0-based point of the limb's shape); null for the default."""
+
+    tool: str | None = Field(default=None, min_length=1, max_length=110)
+
+
+class IKRequest(Strict):
+    """A target: ``position`` [x, y, z] (m) or ``pose`` (4x4 world transform), not both.
+
+    ``position_only`` solves a pose's position alone; ``drag`` answers at once
+    from the current joints (no random restarts), as a dragged handle does;
+    requests with the same ``gesture`` id make one undo step.
+    """
+
+    position: tuple[float, float, float] | None = None
+    pose: tuple[Row, Row, Row, Row] | None = None
+    position_only: bool = False
+    method: Literal["lm", "approx"] = "lm"
+    drag: bool = False
+    gesture: str | None = Field(default=None, max_length=100)
+
+
+class ApplySolution(Strict):
+    index: int = Field(ge=0)
+
+
+class WorkspaceRequest(Strict):
+    samples: int = Field(default=5000, ge=1, le=MAX_WORKSPACE)
+
+
+@router.get("/tool", summary="The tool and the limbs it may be put on")
+def read_tool(service: ServiceDep) -> dict:
+    return service.tools()
+
+
+@router.put("/tool", summary="Choose the tool (limb[:point])")
+def choose_tool(service: ServiceDep, body: ToolChoice) -> dict:
+    return service.set_tool(body.tool).to_dict()
+
+
+@router.get("/status", summary="The tool's pose, manipulability, condition, singularity")
+def status(service: ServiceDep) -> dict:
+    return service.reading().to_dict()
+
+
+@router.post("/ik", summary="Solve for a target and apply the answer")
+def solve(service: ServiceDep, body: IKRequest) -> dict:
+    """Seeded from the current joint values; the answer (or the closest pose) is applied."""
+    if (body.position is None) == (body.pose is None):
+        raise ModelError("give exactly one of 'position' and 'pose'")
+    target = body.position if body.pose is None else body.pose
+    kwargs = {"restarts": DRAG_RESTARTS} if body.drag else {}
+    result, reading = service.solve(
+        target, position_only=body.position_only or body.pose is None, method=body.method,
+        gesture=body.gesture, **kwargs,
+    )
+    return {**result.to_dict(),
+            "values": dict(zip(result.joint_names, result.q.tolist(), strict=True)),
+            "reading": reading.to_dict()}
+
+
+@router.get("/solutions", summary="Every distinct solution for the tool's current pose")
+def solutions(service: ServiceDep) -> dict:
+    """Nearest the current joint values first, each with a name (lefty/righty, elbow
+    up/down, wrist flip for six-axis arms), its errors, and whether it is the current one."""
+    return {"solutions": service.solutions(), "reading": service.reading().to_dict()}
+
+
+@router.post("/solutions/apply", summary="Move to one of the listed solutions (undoable)")
+def apply_solution(service: ServiceDep, body: ApplySolution) -> dict:
+    return service.apply_solution(body.index).to_dict()
+
+
+@router.post("/workspace", summary="Reachable tool points, coloured by manipulability")
+def workspace(service: ServiceDep, body: WorkspaceRequest) -> dict:
+    """Joint values drawn uniformly within limits; colours (r, g, b) run from dark blue
+    (least manipulable) to yellow (most). Also drawn in viser's 3D view."""
+    ws, rgb = service.workspace(body.samples)
+    return {"points": ws.points.tolist(), "manipulability": ws.manipulability.tolist(),
+            "colors": rgb.tolist()}
