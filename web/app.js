@@ -83,6 +83,7 @@ function sendValues(values, gesture) {
 
 // ---- receiving state -------------------------------------------------------------------
 function receive(msg) {
+  window.dispatchEvent(new CustomEvent("builder:state", { detail: msg })); // for web/motion.js
   const full = "assembly" in msg;
   Object.assign(st, {
     revision: msg.revision, file: msg.file, dirty: msg.dirty, can_undo: msg.can_undo,
@@ -182,16 +183,20 @@ function wireToolbar() {
     }
     await call("POST", "/api/import", data);
   });
-  $("undo").onclick = () => act("", () => call("POST", "/api/undo"));
-  $("redo").onclick = () => act("", () => call("POST", "/api/redo"));
+  // The keys do not wait for the buttons to be enabled: the server decides (and says
+  // "there is nothing to undo" when so), so quick presses are never lost.
+  const undo = () => act("", () => call("POST", "/api/undo"));
+  const redo = () => act("", () => call("POST", "/api/redo"));
+  $("undo").onclick = undo;
+  $("redo").onclick = redo;
   document.addEventListener("keydown", (e) => {
     if (!(e.ctrlKey || e.metaKey)) return;
     const t = e.target;
     const typing = t instanceof HTMLInputElement && t.type !== "range" && t.type !== "checkbox";
     if (typing) return; // let text fields keep their own undo
     const key = e.key.toLowerCase();
-    if (key === "z" && !e.shiftKey) { e.preventDefault(); $("undo").click(); }
-    else if ((key === "z" && e.shiftKey) || key === "y") { e.preventDefault(); $("redo").click(); }
+    if (key === "z" && !e.shiftKey) { e.preventDefault(); undo(); }
+    else if ((key === "z" && e.shiftKey) || key === "y") { e.preventDefault(); redo(); }
   });
   for (const tab of document.querySelectorAll(".tabs button")) {
     tab.onclick = () => {
