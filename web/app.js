@@ -489,7 +489,9 @@ function drawScene() {
   fit = drawn.fit;
   builder.drawn = {
     revision: st.revision, time: performance.now(), view, xy: drawn.xy, visible: drawn.visible,
+    fit,
   };
+  $("projection").dispatchEvent(new CustomEvent("drawn", { detail: builder.drawn })); // overlays
 }
 
 function setView(v) {
