@@ -110,20 +110,26 @@ class Chain:
         )
 
     @cached_property
-    def generators(self) -> tuple[Array, Array]:
-        """(J, 4, 4) twice: each joint's move is ``I + a·A + b·B`` with, for a
-        turn by t about axis k, A = [e_k]x, B = [e_k]x² (Rodrigues, a = sin t,
-        b = 1 - cos t), and for a slide by d, A = e_k in the last column (a = d, b = 0)."""
-        A = np.zeros((self.dof, 4, 4))
-        B = np.zeros((self.dof, 4, 4))
+    def moves(self) -> Array:
+        """(J, 4, 16): joint j's step ``V_j(v) · F_j`` is ``c · moves[j]`` flattened,
+        with ``c = [1, sin v, v, 1 - cos v]``.
+
+        A turn by v about axis k is ``I + sin v · K + (1 - cos v) · K²`` with
+        K = [e_k]x (Rodrigues); a slide by v along it is ``I + v · E`` with E
+        the unit k in the last column. So the rows are ``F_j``, ``K F_j`` (a
+        turn), ``E F_j`` (a slide) and ``K² F_j`` (a turn), the unused ones zero."""
+        out = np.zeros((self.dof, 4, 4, 4))
         for j, (k, slide) in enumerate(zip(self.axis, self.prismatic, strict=True)):
+            F = self.constants[j + 1]
+            out[j, 0] = F
             if slide:
-                A[j, k, 3] = 1.0
+                out[j, 2, k] = F[3]  # E · F: row 3 of F added to row k
                 continue
+            K = np.zeros((4, 4))
             i1, i2 = (k + 1) % 3, (k + 2) % 3
-            A[j, i2, i1], A[j, i1, i2] = 1.0, -1.0
-            B[j, :3, :3] = A[j, :3, :3] @ A[j, :3, :3]
-        return A, B
+            K[i2, i1], K[i1, i2] = 1.0, -1.0
+            out[j, 1], out[j, 3] = K @ F, K @ K @ F
+        return out.reshape(self.dof, 4, 16)
 
     def forward(self, q: ArrayLike) -> Array:
         """Tool transform: q (J,) -> (4, 4), or q (N, J) -> (N, 4, 4)."""
@@ -336,27 +342,30 @@ def _forward_block(chain: Chain, q: Array, axes: Array | None, points: Array | N
 #: (few numpy calls: quickest for one configuration or a handful); beyond, it
 #: works column by column over the whole block (quickest per configuration).
 SMALL_BATCH = 32
-_EYE4 = np.eye(4)
 
 
 def _forward_small(chain: Chain, q: Array, with_axes: bool) -> tuple[Array, ...]:
     """q (n, J) -> T (n, 4, 4) (and axes, points (n, J, 3)) by 4x4 products:
-    every joint's move built at once, then ``T = F0 · (V1 F1) · (V2 F2) ...``."""
-    v = q + chain.offset
-    A, B = chain.generators
-    a = np.where(chain.prismatic, v, np.sin(v))[..., None, None]
-    b = np.where(chain.prismatic, 0.0, 1.0 - np.cos(v))[..., None, None]
-    steps = (_EYE4 + a * A + b * B) @ chain.constants[1:]  # (n, J, 4, 4)
-    T = np.broadcast_to(chain.constants[0], (len(q), 4, 4))
-    before = np.empty((len(q), chain.dof, 4, 4)) if with_axes else None
-    for j in range(chain.dof):
-        if with_axes:
-            before[:, j] = T
-        T = T @ steps[:, j]
+    every joint's step ``V_j F_j`` built at once (one product with
+    :attr:`Chain.moves`), then the running products ``P_j = F0 · V1 F1 ... V_j F_j``,
+    whose frames before each move give the axes and origins."""
+    J, n = chain.dof, len(q)
+    v = (q + chain.offset).T  # (J, n)
+    c = np.empty((J, n, 4))
+    c[..., 0] = 1.0
+    np.sin(v, out=c[..., 1])
+    c[..., 2] = v
+    np.cos(v, out=c[..., 3])
+    np.subtract(1.0, c[..., 3], out=c[..., 3])
+    steps = (c @ chain.moves).reshape(J, n, 4, 4)
+    P = np.empty((J + 1, n, 4, 4))
+    P[0] = chain.constants[0]
+    for j in range(J):
+        np.matmul(P[j], steps[j], out=P[j + 1])
     if not with_axes:
-        return (T,)
-    axes = before[:, np.arange(chain.dof), :3, chain.axis]  # (J, n, 3): column k of each
-    return T, axes.transpose(1, 0, 2), before[:, :, :3, 3]
+        return (P[J],)
+    axes = P[np.arange(J), :, :3, chain.axis]  # (J, n, 3): column k of each frame
+    return P[J], axes.transpose(1, 0, 2), P[:J, :, :3, 3].transpose(1, 0, 2)
 
 
 def forward(

@@ -23,7 +23,7 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from app.chain import Chain, chain_to_assembly, check_joint_values, forward
+from app.chain import Chain, assembly_to_chain, chain_to_assembly, check_joint_values, forward
 from app.errors import ModelError
 from app.model import Assembly
 from app.pose import compiled, pose_batch
@@ -82,6 +82,9 @@ def _as_tool(spec: ToolSpec) -> Tool:
     return parse_tool(spec) if isinstance(spec, str) else spec
 
 
+_NEXT, _PREV = [1, 2, 0], [2, 0, 1]  # a × r = a[_NEXT] r[_PREV] − a[_PREV] r[_NEXT]
+
+
 def geometric_jacobian(
     axes: Array, points: Array, prismatic: NDArray[np.bool_], tool_point: Array
 ) -> Array:
@@ -92,16 +95,12 @@ def geometric_jacobian(
     returns (N, 6, J): revolute ``[c × (p_tool − p); c]``, prismatic ``[c; 0]``.
     """
     r = tool_point[:, None, :] - points
-    a = axes
-    out = np.empty((len(axes), 6, axes.shape[1]))
-    out[:, 0] = a[..., 1] * r[..., 2] - a[..., 2] * r[..., 1]
-    out[:, 1] = a[..., 2] * r[..., 0] - a[..., 0] * r[..., 2]
-    out[:, 2] = a[..., 0] * r[..., 1] - a[..., 1] * r[..., 0]
-    out[:, 3:] = np.swapaxes(a, 1, 2)
+    linear = axes[..., _NEXT] * r[..., _PREV] - axes[..., _PREV] * r[..., _NEXT]
+    columns = np.concatenate([linear, axes], axis=-1)  # (N, J, 6)
     if prismatic.any():
-        out[:, :3, prismatic] = out[:, 3:, prismatic]
-        out[:, 3:, prismatic] = 0.0
-    return out
+        columns[:, prismatic, :3] = axes[:, prismatic]
+        columns[:, prismatic, 3:] = 0.0
+    return np.swapaxes(columns, 1, 2)
 
 
 @dataclass(frozen=True, eq=False)
@@ -143,12 +142,36 @@ class Kinematics:
         """q as (J,) or (N, J) float64, or a ModelError naming the joints."""
         return check_joint_values(q, self.joint_names)
 
+    @cached_property
+    def _paths(self) -> tuple[tuple[Chain, NDArray[np.int64] | None], ...]:
+        """Per tool of an assembly: its path from the root as a chain
+        (app.chain.assembly_to_chain: the same frames as posing the assembly, to
+        1e-12) and the columns of q it takes (None: all, in order). Empty for a
+        chain, or when a tool has no movable joint on its path (the assembly is
+        then posed whole by app.pose)."""
+        if isinstance(self.model, Chain):
+            return ()
+        column = {name: j for j, name in enumerate(self.joint_names)}
+        paths = []
+        for limb, point in zip(self._limbs, self._points, strict=True):
+            try:
+                chain = assembly_to_chain(self.model, self.model.limbs[limb].name, point)
+            except ModelError:
+                return ()
+            cols = [column[n] for n in chain.joint_names]
+            paths.append((chain, None if cols == list(range(self.dof)) else np.array(cols)))
+        return tuple(paths)
+
     def forward(self, q: ArrayLike, *, check: bool = True) -> Array:
         """Tool frames in the world: q (N, J) -> (N, K, 4, 4); ``check=False``
         trusts q to be a finite (N, J) float array."""
         q = np.atleast_2d(self.check_q(q) if check else q)
         if isinstance(self.model, Chain):
             return forward(self.model, q, check=False)[0][:, None]
+        if self._paths:
+            return np.stack(
+                [forward(ch, _take(q, cols), check=False)[0] for ch, cols in self._paths], axis=1
+            )
         return self._tool_frames(pose_batch(self.model, q))
 
     def _tool_frames(self, limbs: Array) -> Array:
@@ -157,13 +180,24 @@ class Kinematics:
         return T
 
     def forward_jacobian(self, q: ArrayLike, *, check: bool = True) -> tuple[Array, Array]:
-        """Tool frames (N, K, 4, 4) and their Jacobians (N, K, 6, J) at q (N, J)."""
+        """Tool frames (N, K, 4, 4) and their Jacobians (N, K, 6, J) at q (N, J).
+
+        One pass of forward kinematics per tool gives both: the Jacobian's
+        columns come from the frames it passes through (the chain's, or the
+        tool's path written as a chain)."""
         q = np.atleast_2d(self.check_q(q) if check else q)
         if isinstance(self.model, Chain):
-            T, axes, points = forward(self.model, q, with_axes=True, check=False)
-            return T[:, None], geometric_jacobian(axes, points, self.prismatic, T[:, :3, 3])[
-                :, None
-            ]
+            return _chain_forward_jacobian(self.model, q)
+        if len(self._paths) == 1 and self._paths[0][1] is None:
+            return _chain_forward_jacobian(self._paths[0][0], q)
+        if self._paths:
+            frames = []
+            jac = np.zeros((len(q), len(self._paths), 6, self.dof))
+            for k, (chain, cols) in enumerate(self._paths):
+                T, jk = _chain_forward_jacobian(chain, _take(q, cols))
+                frames.append(T[:, 0])
+                jac[:, k][..., slice(None) if cols is None else cols] = jk[:, 0]
+            return np.stack(frames, axis=1), jac
         c = compiled(self.model)
         limbs = pose_batch(self.model, q)
         T = self._tool_frames(limbs)
@@ -179,6 +213,16 @@ class Kinematics:
             axis=1,
         )
         return T, jac
+
+
+def _take(q: Array, cols: NDArray[np.int64] | None) -> Array:
+    return q if cols is None else q[:, cols]
+
+
+def _chain_forward_jacobian(chain: Chain, q: Array) -> tuple[Array, Array]:
+    """A chain's end frame (N, 1, 4, 4) and its Jacobian (N, 1, 6, J) at q (N, J)."""
+    T, axes, points = forward(chain, q, with_axes=True, check=False)
+    return T[:, None], geometric_jacobian(axes, points, chain.prismatic, T[:, :3, 3])[:, None]
 
 
 def kinematics(model: Chain | Assembly, tools: ToolSpec | Sequence[ToolSpec] = None) -> Kinematics:
