@@ -1,0 +1,298 @@
+// Inverse kinematics panel: the tool, its position, manipulability and a singularity
+// warning, the list of solutions (click to move there: elbow up, elbow down...), the
+// workspace cloud (drawn in the projection pane, coloured by manipulability), and dragging
+// the target in the projection pane (Shift + drag, or the "Drag target" box) in the view's
+// plane. Everything goes through /api/kinematics; the robot moves by the live state the
+// server sends every page. See docs/builder.md, "Drag the gripper".
+
+import { rotation, project } from "./projection.js";
+
+const $ = (id) => document.getElementById(id);
+const el = (tag, { dataset = {}, ...props } = {}, ...children) => {
+  const e = Object.assign(document.createElement(tag), props);
+  Object.assign(e.dataset, dataset);
+  e.append(...children);
+  return e;
+};
+
+const ik = {
+  reading: null, solutions: [], cloud: null, shown: -1, inFlight: false, drags: 0,
+  sent: 0, answered: 0,
+};
+
+async function call(method, url, body) {
+  const init = { method, headers: {} };
+  if (body !== undefined) {
+    init.headers["Content-Type"] = "application/json";
+    init.body = JSON.stringify(body);
+  }
+  const r = await fetch(url, init);
+  const data = await r.json();
+  if (!r.ok) throw new Error(data.detail || `${r.status} ${r.statusText}`);
+  return data;
+}
+
+function say(text, error = false) {
+  const s = $("ik-message");
+  s.textContent = text;
+  s.className = error ? "error" : "";
+}
+
+// ---- panel -------------------------------------------------------------------------------
+function buildPanel() {
+  const box = $("kinematics");
+  if (!box) return false;
+  const check = (id, text, title) => el("label", { title },
+    el("input", { type: "checkbox", id, dataset: { testid: id } }), ` ${text}`);
+  box.replaceChildren(
+    el("h3", {}, "Inverse kinematics"),
+    el("div", { className: "row" },
+      el("label", {}, "Tool ", el("select", { id: "ik-tool-limb", dataset: { testid: "ik-tool-limb" } })),
+      el("input", { id: "ik-tool-point", type: "number", min: 0, step: 1, placeholder: "last",
+                    title: "point of the limb's shape (blank: its last)", dataset: { testid: "ik-tool-point" } }),
+      el("button", { id: "ik-tool-set", dataset: { testid: "ik-tool-set" } }, "Set")),
+    el("div", { id: "ik-target", className: "ik-readout", dataset: { testid: "ik-target" } }),
+    el("div", { className: "ik-manip" },
+      el("span", {}, "Manipulability "),
+      el("meter", { id: "ik-manip-bar", min: 0, max: 1, low: 0.05, optimum: 1, value: 0,
+                    dataset: { testid: "ik-manip-bar" } }),
+      el("output", { id: "ik-manip", dataset: { testid: "ik-manip" } })),
+    el("div", { id: "ik-warning", className: "ik-warning", hidden: true, dataset: { testid: "ik-warning" } }),
+    el("div", { className: "row" },
+      check("ik-position-only", "Position only", "dragging moves the tool point; its orientation is free"),
+      check("ik-drag-mode", "Drag target", "drag in the projection pane moves the target (or hold Shift)")),
+    el("div", { className: "row" },
+      el("button", { id: "ik-solutions-refresh", dataset: { testid: "ik-solutions-refresh" },
+                     title: "every joint configuration that puts the tool where it is" }, "Solutions"),
+      el("button", { id: "ik-workspace", dataset: { testid: "ik-workspace" } }, "Workspace"),
+      el("input", { id: "ik-samples", type: "number", min: 1, max: 20000, step: 1000, value: 5000,
+                    title: "samples", dataset: { testid: "ik-samples" } }),
+      check("ik-cloud-show", "show", "draw the cloud in the projection pane")),
+    el("ol", { id: "ik-solutions", className: "ik-solutions", dataset: { testid: "ik-solutions" } }),
+    el("div", { id: "ik-message", dataset: { testid: "ik-message" } }),
+  );
+  $("ik-tool-set").onclick = () => setTool();
+  $("ik-solutions-refresh").onclick = () => listSolutions();
+  $("ik-workspace").onclick = () => workspace();
+  $("ik-cloud-show").onchange = () => redraw();
+  return true;
+}
+
+async function loadTools() {
+  const t = await call("GET", "/api/kinematics/tool");
+  const [limb, point] = t.tool.split(":");
+  $("ik-tool-limb").replaceChildren(...t.limbs.map((l) =>
+    el("option", { value: l.name, textContent: `${l.name} (${l.points} points)` })));
+  $("ik-tool-limb").value = limb;
+  $("ik-tool-point").value = point;
+}
+
+async function setTool() {
+  const point = $("ik-tool-point").value.trim();
+  const tool = point === "" ? $("ik-tool-limb").value : `${$("ik-tool-limb").value}:${point}`;
+  try {
+    show(await call("PUT", "/api/kinematics/tool", { tool }));
+    say(`Tool ${tool}`);
+    ik.solutions = [];
+    renderSolutions();
+  } catch (e) { say(e.message, true); }
+}
+
+// ---- readings ----------------------------------------------------------------------------
+function show(r) {
+  ik.reading = r;
+  const p = r.position;
+  $("ik-target").textContent = `${r.tool}: x ${p[0].toFixed(3)}  y ${p[1].toFixed(3)}  z ${p[2].toFixed(3)} m`;
+  $("ik-manip-bar").value = r.reference > 0 ? Math.min(1, r.manipulability / r.reference) : 0;
+  const cond = r.condition === null ? "∞" : r.condition.toPrecision(3);
+  $("ik-manip").textContent = `${r.manipulability.toPrecision(3)} (condition ${cond})`;
+  const w = $("ik-warning");
+  w.hidden = !r.near_singular;
+  w.textContent = r.singular
+    ? "⚠ At a singularity: the tool cannot move in some direction (the wrist lines up, or the arm is stretched out)."
+    : "⚠ Near a singularity: small tool moves need large joint moves here.";
+  markCurrent();
+  redraw();
+}
+
+// Follow the page's state: one status request in flight, for the newest revision.
+async function follow() {
+  const b = window.builder;
+  if (b && !ik.inFlight && b.state().revision !== ik.shown && b.state().revision >= 0) {
+    const revision = b.state().revision;
+    ik.inFlight = true;
+    try {
+      if (b.state().structure !== ik.structure) {
+        ik.structure = b.state().structure;
+        ik.solutions = [];
+        renderSolutions();
+        await loadTools();
+      }
+      show(await call("GET", "/api/kinematics/status"));
+      ik.shown = revision;
+    } catch (e) {
+      say(e.message, true);
+      ik.shown = revision;
+    } finally { ik.inFlight = false; }
+  }
+  requestAnimationFrame(follow);
+}
+
+// ---- solutions ---------------------------------------------------------------------------
+async function listSolutions() {
+  say("Finding every solution…");
+  try {
+    const r = await call("GET", "/api/kinematics/solutions");
+    ik.solutions = r.solutions;
+    renderSolutions();
+    say(`${r.solutions.length} solution${r.solutions.length === 1 ? "" : "s"} for this tool pose`);
+  } catch (e) { say(e.message, true); }
+}
+
+function renderSolutions() {
+  $("ik-solutions").replaceChildren(...ik.solutions.map((s) => {
+    const b = el("button", { dataset: { testid: `ik-solution-${s.index}`, index: s.index },
+                             title: s.q.map((v) => v.toFixed(3)).join(", ") },
+      s.label || `solution ${s.index + 1}`);
+    b.onclick = async () => {
+      try {
+        show(await call("POST", "/api/kinematics/solutions/apply", { index: s.index }));
+        say(`Moved to ${s.label || `solution ${s.index + 1}`}`);
+      } catch (e) { say(e.message, true); }
+    };
+    return el("li", {}, b);
+  }));
+  markCurrent();
+}
+
+function markCurrent() {
+  const values = window.builder ? window.builder.state().values : {};
+  for (const b of $("ik-solutions").querySelectorAll("button")) {
+    const s = ik.solutions[+b.dataset.index];
+    const same = Object.entries(s.values).every(([k, v]) => Math.abs((values[k] ?? NaN) - v) < 1e-6);
+    b.classList.toggle("current", same);
+  }
+}
+
+// ---- workspace ---------------------------------------------------------------------------
+async function workspace() {
+  say("Sampling the workspace…");
+  try {
+    const samples = Math.round(+$("ik-samples").value || 5000);
+    const r = await call("POST", "/api/kinematics/workspace", { samples });
+    ik.cloud = {
+      points: Float64Array.from(r.points.flat()),
+      colors: r.colors.map(([red, g, b]) => `rgb(${red},${g},${b})`),
+    };
+    $("ik-cloud-show").checked = true;
+    say(`${r.points.length} reachable tool points, dark blue (least manipulable) to yellow (most)`);
+    redraw();
+  } catch (e) { say(e.message, true); }
+}
+
+// ---- projection pane: cloud, target mark, dragging ----------------------------------------
+function redraw() {
+  const b = window.builder;
+  if (b && b.drawn && b.drawn.fit) overlay(b.drawn);
+}
+
+function screenOf(drawn, xy) {
+  const c = $("projection");
+  return [c.width / 2 + (xy[0] - drawn.fit.cx) * drawn.fit.scale,
+          c.height / 2 - (xy[1] - drawn.fit.cy) * drawn.fit.scale];
+}
+
+function overlay(drawn) {
+  const ctx = $("projection").getContext("2d");
+  if (ik.cloud && $("ik-cloud-show").checked) {
+    const { xy, visible } = project(ik.cloud.points, drawn.view);
+    ctx.globalAlpha = 0.55;
+    for (let i = 0; i < visible.length; i++) {
+      if (!visible[i]) continue;
+      const [x, y] = screenOf(drawn, [xy[2 * i], xy[2 * i + 1]]);
+      ctx.fillStyle = ik.cloud.colors[i];
+      ctx.fillRect(x - 1, y - 1, 2, 2);
+    }
+    ctx.globalAlpha = 1;
+  }
+  if (ik.reading) {
+    const { xy, visible } = project(ik.reading.position, drawn.view);
+    if (visible[0]) {
+      const [x, y] = screenOf(drawn, xy);
+      ctx.strokeStyle = ik.reading.near_singular ? "#d32f2f" : "#7b1fa2";
+      ctx.lineWidth = 2;
+      ctx.beginPath(); ctx.arc(x, y, 7, 0, 2 * Math.PI);
+      ctx.moveTo(x - 11, y); ctx.lineTo(x + 11, y); ctx.moveTo(x, y - 11); ctx.lineTo(x, y + 11);
+      ctx.stroke();
+    }
+  }
+}
+
+/** World move of a canvas-pixel move (du, dv, screen y up) at world point p, in the view's plane. */
+export function viewPlaneMove(view, fit, p, du, dv) {
+  const R = rotation(view);
+  const y = R[3] * p[0] + R[4] * p[1] + R[5] * p[2];
+  const depth = view.kind === "perspective" ? y + view.distance : 1;
+  const a = (du / fit.scale) * depth, b = (dv / fit.scale) * depth;
+  const d = view.kind === "front" || view.kind === "perspective" ? [a, 0, b]
+    : view.kind === "side" ? [0, a, b] : [a, b, 0];
+  // world = R^T · view
+  return [0, 1, 2].map((k) => R[k] * d[0] + R[3 + k] * d[1] + R[6 + k] * d[2]);
+}
+
+function wireDrag() {
+  const canvas = $("projection");
+  let start = null, pending = null;
+  const send = async () => {
+    if (ik.busy || !pending) return;
+    const body = pending;
+    pending = null;
+    ik.busy = true;
+    ik.sent++;
+    try {
+      const r = await call("POST", "/api/kinematics/ik", body);
+      ik.answered++;
+      show(r.reading);
+      say(r.success ? "Reached" : `Out of reach: the closest pose is ${r.position_error.toFixed(3)} m off`, !r.success);
+    } catch (e) { say(e.message, true); }
+    finally { ik.busy = false; send(); }
+  };
+  // Capture on the parent, before the pane's own orbit handler sees the event.
+  const host = canvas.parentElement;
+  host.addEventListener("pointerdown", (e) => {
+    if (e.target !== canvas || !(e.shiftKey || $("ik-drag-mode").checked) || !ik.reading) return;
+    e.stopPropagation();
+    ik.drags++;
+    start = { x: e.clientX, y: e.clientY, pose: ik.reading.pose.map((r) => r.slice()),
+              gesture: `page-ik-${Date.now()}-${ik.drags}` };
+    canvas.setPointerCapture(e.pointerId);
+  }, true);
+  host.addEventListener("pointermove", (e) => {
+    if (!start) return;
+    e.stopPropagation();
+    const b = window.builder;
+    const rect = canvas.getBoundingClientRect();
+    const sx = canvas.width / rect.width, sy = canvas.height / rect.height;
+    const p0 = start.pose.map((r) => r[3]).slice(0, 3);
+    const d = viewPlaneMove(b.view(), b.drawn.fit, p0, (e.clientX - start.x) * sx, -(e.clientY - start.y) * sy);
+    const position = p0.map((v, k) => v + d[k]);
+    pending = $("ik-position-only").checked
+      ? { position, drag: true, gesture: start.gesture }
+      : { pose: start.pose.map((r, i) => (i < 3 ? [r[0], r[1], r[2], position[i]] : r)),
+          drag: true, gesture: start.gesture };
+    send();
+  }, true);
+  const end = (e) => { if (start) { e.stopPropagation(); start = null; } };
+  host.addEventListener("pointerup", end, true);
+  host.addEventListener("pointercancel", end, true);
+}
+
+function init() {
+  if (!buildPanel()) return;
+  $("projection").addEventListener("drawn", (e) => overlay(e.detail));
+  wireDrag();
+  window.builderIK = ik;
+  requestAnimationFrame(follow);
+}
+
+init();
