@@ -146,6 +146,8 @@ def test_workspace_cloud_is_drawn(page, builder, request):
     expect(page.get_by_test_id("ik-message")).to_contain_text("3000 reachable tool points")
     assert page.evaluate("window.builderIK.cloud.points.length") == 9000
     assert builder.app.state.ik_handle.cloud is not None  # also in viser's 3D view
-    if request.config.getoption("--update-snapshots"):
+    if request.config.getoption("--update-snapshots"):  # the picture in the docs
+        page.get_by_test_id("ik-solutions-refresh").click()
+        expect(page.get_by_test_id("ik-solutions").locator("button.current")).to_have_count(1)
         page.wait_for_timeout(1500)
         page.screenshot(path=str(REPO / "docs" / "ik.png"))

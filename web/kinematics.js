@@ -206,12 +206,12 @@ function overlay(drawn) {
   const ctx = $("projection").getContext("2d");
   if (ik.cloud && $("ik-cloud-show").checked) {
     const { xy, visible } = project(ik.cloud.points, drawn.view);
-    ctx.globalAlpha = 0.55;
+    ctx.globalAlpha = 0.7;
     for (let i = 0; i < visible.length; i++) {
       if (!visible[i]) continue;
       const [x, y] = screenOf(drawn, [xy[2 * i], xy[2 * i + 1]]);
       ctx.fillStyle = ik.cloud.colors[i];
-      ctx.fillRect(x - 1, y - 1, 2, 2);
+      ctx.fillRect(x - 1.5, y - 1.5, 3, 3);
     }
     ctx.globalAlpha = 1;
   }

@@ -162,7 +162,7 @@ class IKHandle:
         if self.cloud is not None:
             self.cloud.remove()
         self.cloud = self.server.scene.add_point_cloud(
-            CLOUD, ws.points.astype(np.float32), rgb, point_size=0.008, point_shape="circle",
+            CLOUD, ws.points.astype(np.float32), rgb, point_size=0.005, point_shape="circle",
             precision="float32",
         )
         if not self.show_cloud.value:
