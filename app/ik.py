@@ -29,6 +29,7 @@ are solved at once by stacking their errors and Jacobians.
 from __future__ import annotations
 
 import itertools
+import weakref
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -214,19 +215,48 @@ def _reached(pos: Array, ori: Array, scale: float = 1.0) -> NDArray[np.bool_]:
 
 
 # -- joint space -------------------------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class _Bounds:
+    """What :func:`_project` needs of a :class:`Kinematics`, worked out once.
+
+    lower, upper : (J,); wrap : (J,) revolute joints without limits, None if
+    none; turn : (J,) joints with limits a full turn apart or more, None if
+    none, and base : (J,) where each such joint's turn starts."""
+
+    lower: Array
+    upper: Array
+    wrap: NDArray[np.bool_] | None
+    turn: NDArray[np.bool_] | None
+    base: Array
+
+
+_BOUNDS: weakref.WeakKeyDictionary[Kinematics, _Bounds] = weakref.WeakKeyDictionary()
+
+
+def _bounds(kin: Kinematics) -> _Bounds:
+    # Keyed on the (immutable) Kinematics object itself; dropped with it.
+    found = _BOUNDS.get(kin)
+    if found is None:
+        lo, hi = kin.limits[:, 0].copy(), kin.limits[:, 1].copy()
+        turning = kin.periodic & ~kin.free
+        base = np.where(np.isfinite(lo), lo, np.where(np.isfinite(hi), hi - 2 * np.pi, 0.0))
+        found = _BOUNDS[kin] = _Bounds(
+            lo, hi, kin.free if kin.free.any() else None, turning if turning.any() else None, base
+        )
+    return found
+
+
 def _project(kin: Kinematics, q: Array) -> Array:
     """Keep q within the limits: a joint without limits (revolute) wraps into
     [-pi, pi); one whose limits span a full turn or more is turned by 2 pi back
     inside when it leaves them; any other is clipped."""
-    lo, hi = kin.limits[:, 0], kin.limits[:, 1]
-    if kin.free.any():
-        q = np.where(kin.free, (q + np.pi) % (2 * np.pi) - np.pi, q)
-    turning = kin.periodic & ~kin.free
-    if turning.any():
-        turn = turning & ((q < lo) | (q > hi))
-        base = np.where(np.isfinite(lo), lo, np.where(np.isfinite(hi), hi - 2 * np.pi, 0.0))
-        q = np.where(turn, base + (q - base) % (2 * np.pi), q)
-    return np.clip(q, lo, hi)
+    b = _bounds(kin)
+    if b.wrap is not None:
+        q = np.where(b.wrap, (q + np.pi) % (2 * np.pi) - np.pi, q)
+    if b.turn is not None:
+        turn = b.turn & ((q < b.lower) | (q > b.upper))
+        q = np.where(turn, b.base + (q - b.base) % (2 * np.pi), q)
+    return np.minimum(np.maximum(q, b.lower), b.upper)
 
 
 def random_q(kin: Kinematics, n: int, rng: np.random.Generator) -> Array:
@@ -283,12 +313,14 @@ def _stop_groups(
 
 def _lm(
     kin: Kinematics, goal: _Goal, q: Array, max_iter: int, fan: int = 1, lead: bool = False
-) -> tuple[Array, Array, Array]:
-    """Damped least squares on n runs from q (n, J): (q, cost, iterations).
+) -> tuple[Array, Array, Array, Array, Array]:
+    """Damped least squares on n runs from q (n, J): (q, cost, iterations,
+    position and orientation errors), all (n, ...).
 
     A run leaves the active set once reached (to 1 % of the tolerance) or
     stuck (damping above 1e6, or a kept step that lowers the cost by less than
     one part in a million); groups of ``fan`` runs stop as :func:`_stop_groups` says.
+    While every run is active they are worked on whole (no copies of rows).
     """
     q = _project(kin, q)
     T, jac = kin.forward_jacobian(q, check=False)
@@ -303,32 +335,37 @@ def _lm(
         idx = np.flatnonzero(active)
         if not idx.size:
             break
-        Jt = np.swapaxes(jac[idx], -1, -2)
-        A = Jt @ jac[idx] + lam[idx, None, None] * eye
-        step = np.linalg.solve(A, np.einsum("nji,ni->nj", Jt, e[idx])[..., None])[..., 0]
-        qn = _project(kin, q[idx] + step)
+        whole = idx.size == len(q)
+        rows = slice(None) if whole else idx
+        Jr = jac[rows]
+        Jt = np.swapaxes(Jr, -1, -2)
+        A = Jt @ Jr
+        A += lam[rows, None, None] * eye
+        step = np.linalg.solve(A, Jt @ e[rows, :, None])[..., 0]
+        qn = _project(kin, q[rows] + step)
         Tn, jn = kin.forward_jacobian(qn, check=False)
-        g = goal.take(idx)
+        g = goal if whole else goal.take(idx)
         en, pn, on = _errors(Tn, g)
         cn = np.einsum("ni,ni->n", en, en)
-        before = cost[idx]
+        before = cost[rows]
         better = cn < before
+        stalled = better & (before - cn < 1e-6 * before)
         kept = idx[better]
         q[kept], e[kept], jac[kept] = qn[better], en[better], _rows(jn, g)[better]
         pos[kept], ori[kept], cost[kept] = pn[better], on[better], cn[better]
-        stalled = better & (before - cn < 1e-6 * before)
-        lam[idx] = np.where(better, np.maximum(lam[idx] * 0.3, 1e-9), lam[idx] * 5.0)
-        iters[idx] += 1
-        got = _reached(pos[idx], ori[idx], _AIM_BELOW)
-        active[idx] = ~(got | (lam[idx] > 1e6) | stalled)
+        lam[rows] = np.where(better, np.maximum(lam[rows] * 0.3, 1e-9), lam[rows] * 5.0)
+        iters[rows] += 1
+        got = _reached(pos[rows], ori[rows], _AIM_BELOW)
+        active[rows] = ~(got | (lam[rows] > 1e6) | stalled)
         _stop_groups(active, pos, ori, iters, fan, lead)
-    return q, cost, iters
+    return q, cost, iters, pos, ori
 
 
 def _approx(
     kin: Kinematics, goal: _Goal, q: Array, max_iter: int, fan: int = 1, lead: bool = False
-) -> tuple[Array, Array, Array]:
-    """The book's successive approximation on n problems: (q, cost, iterations).
+) -> tuple[Array, Array, Array, Array, Array]:
+    """The book's successive approximation on n problems: (q, cost, iterations,
+    position and orientation errors), as :func:`_lm`.
 
     Each axis has its own nudge, 0.1 (rad or m) at first. The sign of
     ``Jᵢ · e`` says which way axis i should go; an axis whose sign has just
@@ -375,7 +412,7 @@ def _approx(
         done = _reached(pos[idx], ori[idx], _AIM_BELOW) | (nudge[idx].max(axis=1) < 1e-14)
         active[idx] = ~done
         _stop_groups(active, pos, ori, iters, fan, lead)
-    return q, cost, iters
+    return q, cost, iters, pos, ori
 
 
 def _null_space(kin: Kinematics, goal: _Goal, q: Array, aim: Aim, iterations: int = 200) -> Array:
@@ -459,15 +496,17 @@ def _solve(
         fan = int(min(fan, lead + restarts - used[pending].max()))
         # a seed gets twice the iterations of a random start, over phases 0 and 1
         budget = (PATIENCE, 2 * max_iter - PATIENCE * (first == 0), max_iter)[min(phase, 2)]
-        starts = random_q(kin, len(pending) * fan, rng)
-        if lead:
+        if fan == 1 and lead:  # the seeds alone
+            starts = (best_q if phase > first else q0)[pending]
+        else:
+            starts = random_q(kin, len(pending) * fan, rng)
+        if lead and fan > 1:
             starts.reshape(len(pending), fan, -1)[:, 0] = (
                 best_q[pending] if phase > first else q0[pending]
             )
         used[pending] += fan - lead
         rows = np.repeat(pending, fan)
-        qr, cost, it = engine(kin, goal.take(rows), starts, budget, fan, lead)
-        _, pos, ori = _errors(kin.forward(qr, check=False), goal.take(rows))
+        qr, cost, it, pos, ori = engine(kin, goal.take(rows), starts, budget, fan, lead)
         got = _reached(pos, ori, _AIM_BELOW).reshape(-1, fan)
         pick = np.argmin(cost.reshape(-1, fan), axis=1)
         if lead:
@@ -510,9 +549,10 @@ def _result(
     restarts: int,
     solutions: tuple[Array, ...] = (),
 ) -> IKResult:
-    ok, pos, ori = _check(kin, goal, q[None])
-    jac = _rows(kin.forward_jacobian(q[None], check=False)[1], goal)
-    dex = dexterity_of(jac, threshold=SINGULAR_CONDITION)
+    T, jac = kin.forward_jacobian(q[None], check=False)
+    _, pos, ori = _errors(T, goal)
+    ok = _reached(pos, ori)
+    dex = dexterity_of(_rows(jac, goal), threshold=SINGULAR_CONDITION)
     return IKResult(
         success=bool(ok[0]),
         q=q,
