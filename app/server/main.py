@@ -24,7 +24,18 @@ from starlette.types import ASGIApp, Receive, Scope, Send
 from app.errors import ModelError
 from app.files import PARTS_DIR, ROBOTS_DIR
 from app.server.deps import Library
-from app.server.routers import assembly, edit, library, live, render, viser_proxy
+from app.server.ik_handle import IKHandle
+from app.server.ik_service import KinematicsService
+from app.server.routers import (
+    assembly,
+    edit,
+    kinematics,
+    library,
+    live,
+    motion,
+    render,
+    viser_proxy,
+)
 from app.server.state import EditSession
 from app.server.viewer import Viewer
 
@@ -32,7 +43,7 @@ WEB_DIR = Path(__file__).resolve().parents[2] / "web"
 #: Largest request body accepted (bytes).
 MAX_BODY = 4 * 2**20
 ROUTERS = [assembly.router, edit.router, library.router, render.router, live.router,
-           viser_proxy.router]
+           motion.router, kinematics.router, viser_proxy.router]
 
 
 class BodyLimit:
@@ -114,6 +125,8 @@ def create_app(
     app.state.viewer = viewer
     app.state.library = Library(robots=Path(robots), parts=Path(parts))
     app.state.hub = live.Hub(session)
+    app.state.kinematics = KinematicsService(session)
+    app.state.ik_handle = IKHandle(app.state.kinematics, viewer) if viewer is not None else None
 
     @app.exception_handler(ModelError)
     async def model_error(_: Request, e: ModelError) -> JSONResponse:

@@ -18,7 +18,9 @@ import uvicorn
 from app.files import PARTS_DIR, ROBOTS_DIR
 from app.model import Assembly
 from app.server.main import create_app
+from app.server.routers.motion import player_of
 from app.server.state import EditSession
+from app.server.timeline import Timeline
 from app.server.viewer import Viewer
 
 #: Largest websocket message uvicorn accepts (viser renders come back through the proxy).
@@ -42,6 +44,7 @@ class Builder:
         self.session = EditSession(assembly, file=file)
         self.viewer = Viewer(self.session, host="127.0.0.1", port=viser_port)
         self.app = create_app(self.session, viewer=self.viewer, robots=robots, parts=parts)
+        self.timeline = Timeline(self.viewer, player_of(self.app))
         config = uvicorn.Config(
             self.app, host=host, port=port, log_level="warning", ws_max_size=WS_MAX_SIZE
         )

@@ -1,0 +1,151 @@
+"""The motion timeline in viser: play/pause, a time slider, speed, and the tool path.
+
+Hooked to a :class:`~app.server.playback.Player` and the
+:class:`~app.server.viewer.Viewer`'s ViserServer through their public
+methods. The GUI folder "Motion" has a Play/Pause button, a time slider
+(scrubbing it seeks the player, so the page follows too), a speed slider and
+a line saying which axis limits the motion at the playhead. The scene gets
+the planned tool path as a polyline (``/motion/path``), each piece coloured
+by the joint that limits it (the joint's colour in :func:`path_colors`), and a
+label at the tool saying which axis limits there (``/motion/limit``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import viser
+
+from app.errors import ModelError
+from app.jacobian import kinematics
+from app.model import Assembly
+from app.plan import Plan
+from app.render import PALETTE
+from app.server.playback import Player, sample_at
+from app.server.viewer import Viewer
+
+PATH = "/motion/path"
+LABEL = "/motion/limit"
+#: Colour of path pieces where nothing limits (at rest).
+IDLE = (150, 150, 150)
+
+
+def tool_path(assembly: Assembly, plan: Plan) -> np.ndarray:
+    """(N, 3) the tool point (the last limb's last point) at every sample of ``plan``:
+    the plan's own for straight lines, else posed from its joint values."""
+    if plan.tool is not None and np.all(np.isfinite(plan.tool)):
+        return plan.tool
+    return kinematics(assembly).forward(plan.positions)[:, 0, :3, 3]
+
+
+def path_colors(plan: Plan) -> np.ndarray:
+    """(N - 1, 2, 3) uint8: each path piece in its limiting joint's palette colour."""
+    rgb = np.array(
+        [[int(c[k:k + 2], 16) for k in (1, 3, 5)] for c in PALETTE], dtype=np.uint8
+    )
+    who = plan.limiting[:-1]
+    colors = np.where((who >= 0)[:, None], rgb[who % len(rgb)], np.array(IDLE, dtype=np.uint8))
+    return np.repeat(colors[:, None], 2, axis=1)
+
+
+def limit_text(status: dict) -> str:
+    if status["limiting"] is None:
+        return "at rest"
+    return f"{status['limiting']} limits ({status['limit']})"
+
+
+class Timeline:
+    """viser's view of the player; :meth:`close` removes it."""
+
+    def __init__(self, viewer: Viewer, player: Player) -> None:
+        self._viewer, self._player = viewer, player
+        self._server: viser.ViserServer = viewer.server
+        self._plan_id = -1
+        self._path: np.ndarray | None = None
+        self._handles: list = []
+        gui = self._server.gui
+        self.folder = gui.add_folder("Motion")
+        with self.folder:
+            self._info = gui.add_markdown("No motion planned (plan one in the page).")
+            self._button = gui.add_button("Play", disabled=True)
+            self._time = gui.add_slider("time (s)", min=0.0, max=1.0, step=0.01,
+                                        initial_value=0.0, disabled=True)
+            self._speed = gui.add_slider("speed (×)", min=0.05, max=2.0, step=0.05,
+                                         initial_value=1.0)
+        self._button.on_click(self._clicked)
+        self._time.on_update(self._scrubbed)
+        self._speed.on_update(self._sped)
+        self._unsubscribe = player.subscribe(self._on_status)
+        self._on_status(player.status())
+
+    def close(self) -> None:
+        self._unsubscribe()
+        self.folder.remove()
+        for h in self._handles:
+            h.remove()
+
+    # -- viser -> player ------------------------------------------------------
+    def _guard(self, event: viser.GuiEvent, action) -> None:
+        try:
+            action()
+        except ModelError as e:
+            if event.client is not None:
+                event.client.add_notification("Refused", str(e), auto_close_seconds=4.0)
+
+    def _clicked(self, event: viser.GuiEvent) -> None:
+        p = self._player
+        self._guard(event, p.pause if p.status()["playing"] else p.play)
+
+    def _scrubbed(self, event: viser.GuiEvent) -> None:
+        if event.client is None:  # set by the server itself
+            return
+        value, who = float(event.target.value), f"viser:{event.client.client_id}"
+        self._guard(event, lambda: self._player.seek(value, gesture=who))
+
+    def _sped(self, event: viser.GuiEvent) -> None:
+        if event.client is None:
+            return
+        value = float(event.target.value)
+        self._guard(event, lambda: self._player.set_speed(value))
+
+    # -- player -> viser ------------------------------------------------------
+    def _on_status(self, status: dict) -> None:
+        plan = self._player.plan
+        if status["plan"] != self._plan_id:
+            self._plan_id = status["plan"]
+            self._new_plan(plan)
+        if plan is None:
+            return
+        t = status["t"]
+        self._button.label = "Pause" if status["playing"] else "Play"
+        if abs(self._time.value - t) > 1e-9:
+            self._time.value = round(t, 3)
+        if abs(self._speed.value - status["speed"]) > 1e-9:
+            self._speed.value = status["speed"]
+        self._info.content = f"t = {t:.2f} / {plan.duration:.2f} s · {limit_text(status)}"
+        if self._path is not None and len(self._handles) == 2:
+            label = self._handles[1]
+            label.position = self._path[sample_at(plan, t)]
+            label.text = limit_text(status)
+
+    def _new_plan(self, plan: Plan | None) -> None:
+        for h in self._handles:
+            h.remove()
+        self._handles, self._path = [], None
+        if plan is None:
+            return
+        self._time.max = max(plan.duration, 0.01)
+        self._time.disabled = self._button.disabled = False
+        try:
+            self._path = tool_path(self._viewer.session.assembly, plan).astype(np.float32)
+        except ModelError:
+            return
+        if len(self._path) < 2:
+            return
+        scene = self._server.scene
+        self._handles = [
+            scene.add_line_segments(
+                PATH, np.stack([self._path[:-1], self._path[1:]], axis=1), path_colors(plan),
+                thickness=4.0, thickness_units="screen",
+            ),
+            scene.add_label(LABEL, "", position=self._path[0], font_screen_scale=0.8),
+        ]

@@ -1,0 +1,446 @@
+// The motion panel: a motor's curves and gear-ratio table, keyframes, motions planned
+// through them, a timeline playing them on the server (so every page and viser follow),
+// plots of each joint's position and speed with the limiting axis, CSV/JSON export.
+// Everything changes through the server's API; state messages come from app.js as the
+// "builder:state" event. See docs/builder.md ("Motors", "Keyframes and motions").
+
+const $ = (id) => document.getElementById(id);
+const RPM = 60 / (2 * Math.PI);
+const COLORS = ["#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b",
+  "#e377c2", "#17becf", "#bcbd22", "#7f7f7f"];
+const MOTOR_FIELDS = ["voltage", "stall_torque", "no_load_rpm", "resistance", "rotor_inertia"];
+const DRIVE_FIELDS = ["ratio", "radius", "lead", "efficiency", "load", "standing", "speed_fraction"];
+
+const ms = {
+  drives: {}, kinds: {}, keyframes: {}, joints: [], analysis: null, plan: null,
+  status: { playing: false, t: 0, duration: 0, speed: 1, plan: 0 }, formEdited: false,
+};
+window.motion = ms; // for tests and scripts
+
+async function call(method, url, body) {
+  const init = { method, headers: {} };
+  if (body !== undefined) {
+    init.headers["Content-Type"] = "application/json";
+    init.body = JSON.stringify(body);
+  }
+  const r = await fetch(url, init);
+  const text = await r.text();
+  const data = text ? JSON.parse(text) : null;
+  if (!r.ok) throw new Error((data && data.detail) || `${r.status} ${r.statusText}`);
+  return data;
+}
+
+function say(text, error = false) {
+  const s = $("motion-status");
+  s.textContent = text;
+  s.className = error ? "error" : "ok";
+}
+
+async function act(what, fn) {
+  try {
+    await fn();
+    if (what) say(what);
+  } catch (e) {
+    say(e.message, true);
+  }
+}
+
+// ---- plotting ------------------------------------------------------------------------
+/** Line plot on a canvas: series [{x, y, color, label}], points [{x, y, color, label}],
+ *  bands [{x0, x1, color, label}] along the bottom, an optional vertical cursor. */
+function plot(canvas, { series, points = [], bands = [], cursor = null, xlabel, ylabel }) {
+  const ctx = canvas.getContext("2d");
+  const W = canvas.width, H = canvas.height;
+  const L = 46, R = 8, T = 20, B = bands.length ? 44 : 30;
+  ctx.clearRect(0, 0, W, H);
+  const xs = series.flatMap((s) => s.x).concat(points.map((p) => p.x));
+  const ys = series.flatMap((s) => s.y).concat(points.map((p) => p.y));
+  if (!xs.length) return;
+  let [x0, x1] = [Math.min(...xs), Math.max(...xs)];
+  let [y0, y1] = [Math.min(0, ...ys), Math.max(...ys)];
+  if (x1 === x0) x1 = x0 + 1;
+  if (y1 === y0) y1 = y0 + 1;
+  const pad = 0.05 * (y1 - y0);
+  y0 -= y0 < 0 ? pad : 0;
+  y1 += pad;
+  const px = (x) => L + ((x - x0) / (x1 - x0)) * (W - L - R);
+  const py = (y) => T + (1 - (y - y0) / (y1 - y0)) * (H - T - B);
+  ctx.font = "10px system-ui, sans-serif";
+  ctx.strokeStyle = "#bbb";
+  ctx.fillStyle = "#555";
+  ctx.beginPath();
+  ctx.moveTo(L, T); ctx.lineTo(L, H - B); ctx.lineTo(W - R, H - B);
+  ctx.stroke();
+  if (y0 < 0) {
+    ctx.strokeStyle = "#e3e3e3";
+    ctx.beginPath(); ctx.moveTo(L, py(0)); ctx.lineTo(W - R, py(0)); ctx.stroke();
+  }
+  for (const [v, x, y, align] of [[y1, L - 3, py(y1) + 8, "right"], [y0, L - 3, py(y0), "right"],
+    [x0, L, H - B + 11, "left"], [x1, W - R, H - B + 11, "right"]]) {
+    ctx.textAlign = align;
+    ctx.fillText(fmt(v), x, y);
+  }
+  ctx.textAlign = "center";
+  ctx.fillText(xlabel, (L + W - R) / 2, H - B + 11);
+  ctx.save();
+  ctx.translate(10, (T + H - B) / 2); ctx.rotate(-Math.PI / 2); ctx.fillText(ylabel, 0, 0);
+  ctx.restore();
+  for (const s of series) {
+    ctx.strokeStyle = s.color;
+    ctx.lineWidth = s.width || 1.5;
+    ctx.setLineDash(s.dash || []);
+    ctx.beginPath();
+    s.x.forEach((x, i) => (i ? ctx.lineTo(px(x), py(s.y[i])) : ctx.moveTo(px(x), py(s.y[i]))));
+    ctx.stroke();
+  }
+  ctx.setLineDash([]);
+  ctx.lineWidth = 1;
+  for (const p of points) {
+    ctx.fillStyle = p.color;
+    ctx.beginPath(); ctx.arc(px(p.x), py(p.y), 4, 0, 2 * Math.PI); ctx.fill();
+    if (p.label) {
+      ctx.textAlign = px(p.x) > W / 2 ? "right" : "left";
+      ctx.fillText(p.label, px(p.x) + (px(p.x) > W / 2 ? -6 : 6), py(p.y) - 5);
+    }
+  }
+  for (const b of bands) {
+    const a = px(b.x0), w = Math.max(px(b.x1) - a, 1);
+    ctx.fillStyle = b.color;
+    ctx.fillRect(a, H - 18, w, 12);
+    if (b.label && w > ctx.measureText(b.label).width + 4) {
+      ctx.fillStyle = "#fff";
+      ctx.textAlign = "center";
+      ctx.fillText(b.label, a + w / 2, H - 9);
+    }
+  }
+  if (cursor !== null) {
+    ctx.strokeStyle = "#222";
+    ctx.beginPath(); ctx.moveTo(px(cursor), T); ctx.lineTo(px(cursor), H - 4); ctx.stroke();
+  }
+  // legend
+  let lx = 4;
+  ctx.textAlign = "left";
+  for (const s of series.filter((s) => s.label)) {
+    ctx.fillStyle = s.color;
+    ctx.fillRect(lx, 6, 10, 3);
+    ctx.fillStyle = "#333";
+    ctx.fillText(s.label, lx + 13, 11);
+    lx += ctx.measureText(s.label).width + 22;
+  }
+}
+
+function fmt(v) {
+  if (v === null || v === undefined) return "—";
+  const a = Math.abs(v);
+  if (a !== 0 && (a >= 1e4 || a < 1e-2)) return v.toExponential(2);
+  return (+v.toPrecision(4)).toString();
+}
+
+// ---- drives and the motor panel ----------------------------------------------------
+async function refreshDrives() {
+  const d = await call("GET", "/api/drives");
+  ms.drives = d.drives;
+  ms.kinds = d.kinds;
+  const sel = $("motor-source");
+  const keep = sel.value;
+  sel.replaceChildren(new Option("datasheet (no joint)", ""),
+    ...Object.keys(d.drives).map((n) => new Option(`${n}${d.drives[n] ? "" : " (no drive)"}`, n)));
+  if ([...sel.options].some((o) => o.value === keep)) sel.value = keep;
+}
+
+function fillForm(drive) {
+  const m = drive ? drive.motor : {};
+  for (const f of MOTOR_FIELDS) $(`motor-${f}`).value = m[f] ?? "";
+  $("motor-mechanism").value = drive ? drive.mechanism : "gear";
+  for (const f of DRIVE_FIELDS) $(`motor-${f}`).value = drive && drive[f] !== undefined ? drive[f] : "";
+  showMechanism();
+  ms.formEdited = false;
+}
+
+function showMechanism() {
+  const kind = $("motor-mechanism").value;
+  $("motor-radius-row").hidden = !(kind === "pulley" || kind === "rack");
+  $("motor-lead-row").hidden = kind !== "screw";
+}
+
+function formDrive() {
+  const num = (id) => {
+    const text = $(id).value.trim();
+    return text === "" ? undefined : Number(text);
+  };
+  const motor = {};
+  for (const f of MOTOR_FIELDS) if (num(`motor-${f}`) !== undefined) motor[f] = num(`motor-${f}`);
+  const drive = { motor, mechanism: $("motor-mechanism").value };
+  const kind = drive.mechanism;
+  for (const f of DRIVE_FIELDS) {
+    if ((f === "radius" && !(kind === "pulley" || kind === "rack")) || (f === "lead" && kind !== "screw")) continue;
+    if (num(`motor-${f}`) !== undefined) drive[f] = num(`motor-${f}`);
+  }
+  return drive;
+}
+
+async function analyse() {
+  const joint = $("motor-source").value;
+  const body = joint && !ms.formEdited && ms.drives[joint] ? { joint } : { drive: formDrive() };
+  ms.analysis = await call("POST", "/api/motor", body);
+  drawMotor();
+}
+
+function drawMotor() {
+  const a = ms.analysis;
+  if (!a) return;
+  const c = a.curves;
+  const rpm = c.speed.map((w) => w * RPM);
+  const shown = a.operating_points;
+  const pointColor = (p) => (p.label.startsWith("design") ? "#555" : p.within ? "#2e7d32" : "#c62828");
+  plot($("motor-torque-plot"), {
+    series: [{ x: rpm, y: c.torque, color: "#1f77b4", label: "torque (N·m)" }],
+    points: shown.map((p) => ({ x: p.speed * RPM, y: p.torque, color: pointColor(p), label: p.label })),
+    xlabel: "motor speed (rpm)", ylabel: "torque (N·m)",
+  });
+  plot($("motor-power-plot"), {
+    series: [
+      { x: rpm, y: c.power, color: "#2ca02c", label: "output power (W)" },
+      { x: rpm, y: c.heat, color: "#d62728", label: "heat i²R (W)", dash: [4, 3] },
+    ],
+    points: [{ x: a.motor.speed_at_max_power * RPM, y: a.motor.max_power, color: "#2ca02c",
+      label: `max ${fmt(a.motor.max_power)} W` },
+    ...shown.map((p) => ({ x: p.speed * RPM, y: p.power, color: pointColor(p), label: "" }))],
+    xlabel: "motor speed (rpm)", ylabel: "power (W)",
+  });
+  const m = a.motor;
+  const unit = a.drive.mechanism === "gear" ? ["rad/s", "rad/s²"] : ["m/s", "m/s²"];
+  $("motor-figures").innerHTML = [
+    `k<sub>V</sub> ${fmt(m.k_v)} V·s/rad, k<sub>T</sub> ${fmt(m.k_t)} N·m/A`,
+    `stall current ${fmt(m.stall_current)} A, no-load ${fmt(m.no_load_speed * RPM)} rpm`,
+    `max power ${fmt(m.max_power)} W at ${fmt(m.speed_at_max_power * RPM)} rpm (heat there ${fmt(m.heat_at_max_power)} W)`,
+    `time constant ${fmt(m.time_constant * 1000)} ms; matched ratio ${fmt(a.matched_ratio)} (now ${fmt(a.drive.ratio)})`,
+    `peak acceleration ${fmt(a.figures.max_acceleration)} ${unit[1]}, top speed ${fmt(a.figures.top_speed)} ${unit[0]}`,
+    `planned limits: speed ${fmt(a.limits.speed)} ${unit[0]}, acceleration ${fmt(a.limits.acceleration)} ${unit[1]}`,
+    ...shown.map((p) => `${p.label}${p.time !== null ? ` (t = ${fmt(p.time)} s)` : ""}: ${fmt(p.torque)} N·m at ${fmt(p.speed * RPM)} rpm, ${p.within ? "within" : "beyond"} the line (${fmt(p.available_torque)} N·m)`),
+    ...a.warnings.map((w) => `<span class="warn">${w}</span>`),
+  ].map((s) => `<div>${s}</div>`).join("");
+  const now = a.drive.ratio;
+  const rows = a.ratio_table.map((r) => {
+    const near = r.ratio !== null && Math.abs(r.ratio / now - 1) < 0.05;
+    return `<tr class="${near ? "current" : ""}"><td>${fmt(r.factor)}×</td><td>${fmt(r.ratio)}</td>` +
+      `<td>${fmt(r.pulley * 1000)}</td><td>${fmt(r.max_acceleration)}</td>` +
+      `<td>${fmt(r.relative_acceleration * 100)}%</td><td>${fmt(r.top_speed)}</td>` +
+      `<td>${fmt(r.standing_torque)}</td><td>${fmt(r.holding_heat)}</td></tr>`;
+  });
+  $("motor-table").querySelector("tbody").innerHTML = rows.join("") ||
+    '<tr><td colspan="8">(give a load and a rotor inertia for the table)</td></tr>';
+  $("motor-table").querySelector("thead").innerHTML =
+    `<tr><th>× match</th><th>ratio</th><th>r (mm or mrad)</th><th>peak acc. (${unit[1]})</th>` +
+    `<th>of match</th><th>top speed (${unit[0]})</th><th>hold τ (N·m)</th><th>hold heat (W)</th></tr>`;
+}
+
+function wireMotor() {
+  $("motor-source").onchange = () => {
+    const j = $("motor-source").value;
+    fillForm(j ? ms.drives[j] : null);
+    if (j && ms.drives[j]) act("", analyse);
+  };
+  $("motor-mechanism").onchange = () => { showMechanism(); ms.formEdited = true; };
+  for (const f of [...MOTOR_FIELDS, ...DRIVE_FIELDS]) {
+    $(`motor-${f}`).addEventListener("input", () => { ms.formEdited = true; });
+  }
+  $("motor-analyse").onclick = () => act("motor analysed", analyse);
+  $("motor-apply").onclick = () => act("drive set", async () => {
+    const j = $("motor-source").value;
+    if (!j) throw new Error("choose a joint to give this drive to");
+    await call("PUT", `/api/drives/${encodeURIComponent(j)}`, formDrive());
+    await refreshDrives();
+    ms.formEdited = false;
+    await analyse();
+  });
+  $("motor-remove").onclick = () => act("drive removed", async () => {
+    const j = $("motor-source").value;
+    if (!j) throw new Error("choose a joint whose drive to remove");
+    await call("DELETE", `/api/drives/${encodeURIComponent(j)}`);
+    await refreshDrives();
+  });
+}
+
+// ---- keyframes -------------------------------------------------------------------------
+async function refreshKeyframes() {
+  const d = await call("GET", "/api/keyframes");
+  ms.keyframes = d.keyframes;
+  ms.joints = d.joints;
+  const names = Object.keys(d.keyframes);
+  $("keyframe-list").replaceChildren(...names.map((name) => {
+    const li = document.createElement("li");
+    li.dataset.testid = `keyframe-${name}`;
+    const label = document.createElement("span");
+    label.textContent = name;
+    label.className = "kf-name";
+    const button = (text, title, fn) => {
+      const b = document.createElement("button");
+      b.textContent = text;
+      b.title = title;
+      b.dataset.testid = `keyframe-${text.toLowerCase()}-${name}`;
+      b.onclick = () => act(`${text.toLowerCase()}: ${name}`, fn);
+      return b;
+    };
+    li.append(label,
+      button("Go", "Pose the robot here", () => call("POST", `/api/keyframes/${encodeURIComponent(name)}/go`)),
+      button("Update", "Set to the present pose", () => call("PUT", `/api/keyframes/${encodeURIComponent(name)}`)),
+      button("Rename", "Rename this keyframe", async () => {
+        const to = prompt(`Rename keyframe '${name}' to`, name);
+        if (to && to !== name) await call("PATCH", `/api/keyframes/${encodeURIComponent(name)}`, { name: to });
+      }),
+      button("Delete", "Delete this keyframe", () => call("DELETE", `/api/keyframes/${encodeURIComponent(name)}`)));
+    return li;
+  }));
+  for (const id of ["motion-from", "motion-to"]) {
+    const sel = $(id);
+    const keep = sel.value;
+    sel.replaceChildren(...names.map((n) => new Option(n, n)));
+    if (names.includes(keep)) sel.value = keep;
+    else if (id === "motion-to" && names.length > 1) sel.value = names[names.length - 1];
+  }
+}
+
+function wireKeyframes() {
+  $("keyframe-save").onclick = () => act("pose saved", async () => {
+    const name = $("keyframe-name").value.trim();
+    if (!name) throw new Error("give the keyframe a name");
+    await call("POST", "/api/keyframes", { name });
+    $("keyframe-name").value = "";
+    await refreshKeyframes();
+  });
+}
+
+// ---- motions, timeline, plots ------------------------------------------------------------
+function jointColor(name) {
+  return COLORS[Math.max(0, (ms.plan ? ms.plan.joints : ms.joints).indexOf(name)) % COLORS.length];
+}
+
+async function planMotion() {
+  const via = $("motion-via").value.split(",").map((s) => s.trim()).filter(Boolean);
+  const keyframes = [$("motion-from").value, ...via, $("motion-to").value];
+  const plan = await call("POST", "/api/motion/plan", {
+    keyframes, linear: $("motion-linear").checked, profile: $("motion-profile").value,
+  });
+  showPlan(plan);
+  showStatus(plan.playback);
+}
+
+function showPlan(plan) {
+  ms.plan = plan;
+  ms.planId = plan.playback.plan;
+  $("timeline").max = plan.duration;
+  $("timeline").step = Math.max(plan.duration / 1000, 0.0005);
+  $("timeline").disabled = $("play").disabled = false;
+  const runs = plan.runs.filter((r) => r.joint);
+  $("motion-summary").textContent =
+    `${plan.segments.map((s) => `${s.start} → ${s.goal} (${s.kind})`).join(", ")}: ` +
+    `${fmt(plan.duration)} s, ${plan.times.length} samples. Limiting: ` +
+    runs.map((r) => `${r.joint} ${r.kind} ${fmt(r.t0)}–${fmt(r.t1)} s`).join("; ");
+  drawPlan();
+}
+
+function drawPlan() {
+  const p = ms.plan;
+  if (!p) return;
+  const t = ms.status.t;
+  const bands = p.runs.filter((r) => r.joint).map((r) => ({
+    x0: r.t0, x1: r.t1, color: jointColor(r.joint), label: `${r.joint} ${r.kind}`,
+  }));
+  const column = (rows, j) => rows.map((row) => row[j]);
+  for (const [id, rows, ylabel] of [["plot-position", p.positions, "position (rad or m)"],
+    ["plot-speed", p.velocities, "speed (rad/s or m/s)"]]) {
+    plot($(id), {
+      series: p.joints.map((n, j) => ({ x: p.times, y: column(rows, j), color: jointColor(n), label: n })),
+      bands, cursor: t, xlabel: "time (s) · band: limiting axis", ylabel,
+    });
+  }
+}
+
+function showStatus(s) {
+  ms.status = s;
+  if (s.plan > 0 && ms.planId !== s.plan) { // planned in another page
+    ms.planId = s.plan;
+    call("GET", "/api/motion/plan").then(showPlan).catch(() => {});
+  }
+  $("play").textContent = s.playing ? "Pause" : "Play";
+  if (!scrubbing) $("timeline").value = s.t;
+  $("timeline-t").textContent = `${s.t.toFixed(3)} / ${s.duration.toFixed(3)} s`;
+  $("limiting-now").textContent = s.limiting ? `limiting: ${s.limiting} (${s.limit})` : "limiting: — (at rest)";
+  $("limiting-now").style.color = s.limiting ? jointColor(s.limiting) : "";
+  drawPlan();
+}
+
+let statusBusy = false;
+async function refreshStatus() {
+  if (statusBusy) return;
+  statusBusy = true;
+  try { showStatus(await call("GET", "/api/playback")); } finally { statusBusy = false; }
+}
+
+let polling = null;
+function pollWhilePlaying() {
+  clearInterval(polling);
+  polling = setInterval(async () => {
+    await refreshStatus().catch(() => {});
+    if (!ms.status.playing) { clearInterval(polling); polling = null; }
+  }, 100);
+}
+
+let scrubbing = false;
+let scrubGesture = 0;
+let seekBusy = false, seekNext = null;
+async function seek(t) {
+  seekNext = t;
+  if (seekBusy) return;
+  seekBusy = true;
+  try {
+    while (seekNext !== null) {
+      const body = { t: seekNext, gesture: `${tabId}-${scrubGesture}` };
+      seekNext = null;
+      showStatus(await call("POST", "/api/playback/seek", body));
+    }
+  } catch (e) { say(e.message, true); } finally { seekBusy = false; }
+}
+const tabId = Math.random().toString(36).slice(2, 8);
+
+function wireMotion() {
+  $("motion-plan").onclick = () => act("motion planned", planMotion);
+  $("play").onclick = () => act("", async () => {
+    const s = await call("POST", ms.status.playing ? "/api/playback/pause" : "/api/playback/play");
+    showStatus(s);
+    if (s.playing) pollWhilePlaying();
+  });
+  $("motion-speed").onchange = () => act("", async () =>
+    showStatus(await call("POST", "/api/playback/speed", { speed: +$("motion-speed").value })));
+  const tl = $("timeline");
+  tl.addEventListener("pointerdown", () => { scrubbing = true; scrubGesture++; });
+  tl.addEventListener("pointerup", () => { scrubbing = false; });
+  tl.addEventListener("keydown", () => { scrubGesture++; });
+  tl.addEventListener("input", () => {
+    $("timeline-t").textContent = `${(+tl.value).toFixed(3)} / ${ms.status.duration.toFixed(3)} s`;
+    seek(+tl.value);
+  });
+  tl.addEventListener("change", () => { scrubbing = false; });
+}
+
+// ---- following the server ----------------------------------------------------------------
+let refreshTimer = null;
+window.addEventListener("builder:state", (e) => {
+  const msg = e.detail;
+  if (msg.origin === "playback") {
+    refreshStatus().catch(() => {});
+    return;
+  }
+  clearTimeout(refreshTimer); // keyframes and drives may have changed (edit, undo, open)
+  refreshTimer = setTimeout(() => {
+    refreshKeyframes().catch(() => {});
+    refreshDrives().catch(() => {});
+    refreshStatus().catch(() => {});
+  }, 80);
+});
+
+wireMotor();
+wireKeyframes();
+wireMotion();
+fillForm(null);
