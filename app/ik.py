@@ -300,15 +300,30 @@ def _stop_groups(
     """Runs come in groups of ``fan`` starts of one problem; a group stops once
     one of its runs has reached the target, except that a leading run (the
     caller's seed, first in its group) is given ``PATIENCE`` iterations to
-    finish first, so that a near seed's own answer is kept."""
+    finish first, so that a near seed's own answer is kept: meanwhile only
+    the seed goes on (the random start that reached is the answer if it does not)."""
     if fan == 1:
         return
     got = _reached(pos, ori, _AIM_BELOW).reshape(-1, fan)
     act, it = active.reshape(-1, fan), iters.reshape(-1, fan)
     stop = got.any(axis=1)
     if lead:
+        act[stop, 1:] = False
         stop &= got[:, 0] | ~act[:, 0] | (it[:, 0] >= PATIENCE)
     act[stop] = False
+
+
+def _state(kin: Kinematics, goal: _Goal, q: Array) -> Array:
+    """Forward kinematics and the Jacobian at q (n, J), packed one row a run:
+    ``[q | e | J's rows | position error, orientation error, cost]`` (n, W),
+    so that kept steps are copied in one assignment."""
+    T, jac = kin.forward_jacobian(q, check=False)
+    e, pos, ori = _errors(T, goal)
+    cost = np.einsum("ni,ni->n", e, e)
+    n = len(q)
+    return np.concatenate(
+        [q, e, _rows(jac, goal).reshape(n, -1), pos[:, None], ori[:, None], cost[:, None]], axis=1
+    )
 
 
 def _lm(
@@ -322,38 +337,33 @@ def _lm(
     one part in a million); groups of ``fan`` runs stop as :func:`_stop_groups` says.
     While every run is active they are worked on whole (no copies of rows).
     """
-    q = _project(kin, q)
-    T, jac = kin.forward_jacobian(q, check=False)
-    e, pos, ori = _errors(T, goal)
-    jac = _rows(jac, goal)
-    cost = np.einsum("ni,ni->n", e, e)
-    lam = np.full(len(q), 1e-3)
-    iters = np.zeros(len(q), dtype=np.int64)
+    S = _state(kin, goal, _project(kin, q))
+    n, J = q.shape
+    m = (S.shape[1] - J - 3) // (J + 1)
+    q, e, jac = S[:, :J], S[:, J : J + m], S[:, J + m : -3].reshape(n, m, J)
+    pos, ori, cost = S[:, -3], S[:, -2], S[:, -1]
+    lam = np.full(n, 1e-3)
+    iters = np.zeros(n, dtype=np.int64)
     active = ~_reached(pos, ori, _AIM_BELOW)
-    eye = np.eye(kin.dof)
+    eye = np.eye(J)
     for _ in range(max_iter):
         idx = np.flatnonzero(active)
         if not idx.size:
             break
-        whole = idx.size == len(q)
+        whole = idx.size == n
         rows = slice(None) if whole else idx
         Jr = jac[rows]
         Jt = np.swapaxes(Jr, -1, -2)
         A = Jt @ Jr
         A += lam[rows, None, None] * eye
         step = np.linalg.solve(A, Jt @ e[rows, :, None])[..., 0]
-        qn = _project(kin, q[rows] + step)
-        Tn, jn = kin.forward_jacobian(qn, check=False)
-        g = goal if whole else goal.take(idx)
-        en, pn, on = _errors(Tn, g)
-        cn = np.einsum("ni,ni->n", en, en)
+        new = _state(kin, goal if whole else goal.take(idx), _project(kin, q[rows] + step))
         before = cost[rows]
-        better = cn < before
-        stalled = better & (before - cn < 1e-6 * before)
-        kept = idx[better]
-        q[kept], e[kept], jac[kept] = qn[better], en[better], _rows(jn, g)[better]
-        pos[kept], ori[kept], cost[kept] = pn[better], on[better], cn[better]
-        lam[rows] = np.where(better, np.maximum(lam[rows] * 0.3, 1e-9), lam[rows] * 5.0)
+        better = new[:, -1] < before
+        stalled = better & (before - new[:, -1] < 1e-6 * before)
+        S[idx[better]] = new[better]
+        lam[rows] *= np.where(better, 0.3, 5.0)
+        np.maximum(lam, 1e-9, out=lam)
         iters[rows] += 1
         got = _reached(pos[rows], ori[rows], _AIM_BELOW)
         active[rows] = ~(got | (lam[rows] > 1e6) | stalled)
