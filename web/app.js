@@ -33,7 +33,8 @@ const builder = {
 window.builder = builder;
 
 // ---- server ------------------------------------------------------------------------------
-async function call(method, url, body) {
+/** fetch JSON; throws an Error carrying the server's sentence (for the page's modules too). */
+export async function call(method, url, body) {
   const init = { method, headers: {} };
   if (body !== undefined) {
     init.headers["Content-Type"] = "application/json";

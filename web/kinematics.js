@@ -5,6 +5,7 @@
 // plane. Everything goes through /api/kinematics; the robot moves by the live state the
 // server sends every page. See docs/builder.md, "Drag the gripper".
 
+import { call } from "./app.js";
 import { rotation, project } from "./projection.js";
 
 const $ = (id) => document.getElementById(id);
@@ -19,18 +20,6 @@ const ik = {
   reading: null, solutions: [], cloud: null, shown: -1, inFlight: false, drags: 0,
   sent: 0, answered: 0,
 };
-
-async function call(method, url, body) {
-  const init = { method, headers: {} };
-  if (body !== undefined) {
-    init.headers["Content-Type"] = "application/json";
-    init.body = JSON.stringify(body);
-  }
-  const r = await fetch(url, init);
-  const data = await r.json();
-  if (!r.ok) throw new Error(data.detail || `${r.status} ${r.statusText}`);
-  return data;
-}
 
 function say(text, error = false) {
   const s = $("ik-message");
