@@ -14,6 +14,7 @@ from fastapi.testclient import TestClient
 from scipy.spatial.transform import Rotation
 
 from app.files import ROBOTS_DIR, load_assembly
+from app.model import Assembly, Limb
 from app.pose import solve
 from app.server import ik_service
 from app.server.ik_handle import IKHandle
@@ -354,3 +355,23 @@ def test_the_handle_follows_sliders_and_warns_at_the_wrist_singularity(handle):
     session.set_values(dict(zip(names, Q_WRIST_ALIGNED, strict=True)), origin="page")
     assert handle.warning.visible is True
     assert_close(handle.control.position, tool_pose(session.assembly)[:3, 3], atol=1e-9)
+
+
+def test_a_robot_without_joints_has_no_handle_and_says_so(handle, tmp_path):
+    session = handle.service.session
+    session.commit(lambda a: Assembly.create("post", {"pedestal": a.shapes["pedestal"]},
+                                             [Limb(name="pedestal", shape="pedestal")]),
+                   origin="new")
+    assert handle.control.visible is False
+    assert handle.readout.content == "the robot has no movable joint"
+    app = create_app(session, robots=tmp_path, parts=tmp_path)
+    with TestClient(app) as client:
+        revision = session.current().revision
+        refused(client.get("/api/kinematics/status"), 400, "the robot has no movable joint")
+        refused(client.post("/api/kinematics/ik", json={"position": [0, 0, 1]}), 400,
+                "the robot has no movable joint")
+        assert session.current().revision == revision
+    session.undo()  # the Puma again: the handle is back on its tool
+    assert handle.control.visible is True
+    assert_close(handle.control.position, tool_pose(session.assembly)[:3, 3], atol=1e-9)
+

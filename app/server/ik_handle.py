@@ -84,7 +84,7 @@ class IKHandle:
         session = service.session
         self._unsubscribe = session.subscribe(self._on_change)
         with session.lock:
-            self._show(service.reading())
+            self._on_change(session.current())
 
     @property
     def dragging(self) -> bool:
@@ -119,13 +119,15 @@ class IKHandle:
             self.last = (e, None)
         if not self.dragging:  # released: back onto the tool
             with self.service.session.lock:
-                self._show(self.service.reading())
+                self._on_change(self.service.session.current())
 
     # -- session -> gizmo and GUI ---------------------------------------------
     def _on_change(self, change: Change) -> None:
         try:
             reading = self.service.reading(change)
-        except ModelError:  # no movable joint: nothing to show
+        except ModelError as e:  # no movable joint: no handle
+            self.control.visible = self.warning.visible = False
+            self.readout.content = str(e)
             return
         self._show(reading, move=not (self.dragging and change.origin == "ik-handle"))
 
@@ -137,6 +139,7 @@ class IKHandle:
 
     def _show(self, reading: Reading, *, move: bool = True) -> None:
         with self.server.atomic():
+            self.control.visible = True
             if move:
                 self.control.wxyz = vtf.SO3.from_matrix(reading.pose[:3, :3]).wxyz
                 self.control.position = reading.pose[:3, 3]
