@@ -8,6 +8,8 @@ requests must leave the state as it was.
 
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 import pytest
 from fastapi.testclient import TestClient
@@ -17,7 +19,7 @@ from app.files import ROBOTS_DIR, load_assembly
 from app.model import Assembly, Limb
 from app.pose import solve
 from app.server import ik_service
-from app.server.ik_handle import IKHandle
+from app.server.ik_handle import IKHandle, pose_matrix
 from app.server.ik_service import KinematicsService
 from app.server.main import create_app
 from app.server.state import EditSession
@@ -375,3 +377,40 @@ def test_a_robot_without_joints_has_no_handle_and_says_so(handle, tmp_path):
     assert handle.control.visible is True
     assert_close(handle.control.position, tool_pose(session.assembly)[:3, 3], atol=1e-9)
 
+
+
+def test_the_handle_solves_only_the_newest_pose_while_busy(handle, monkeypatch):
+    """A solver held on an event: poses dragged meanwhile replace each other."""
+    started, release = threading.Event(), threading.Event()
+    solved: list[float] = []
+
+    def slow_solve(target, **kwargs):
+        solved.append(float(target[0, 3]))
+        started.set()
+        release.wait(5)
+        return None, None
+
+    monkeypatch.setattr(handle.service, "solve", slow_solve)
+    poses = []
+    for k in range(6):
+        T = np.eye(4)
+        T[0, 3] = 0.1 * k
+        poses.append(T)
+    handle.drag(poses[0], "start")
+    assert started.wait(5)
+    for T in poses[1:-1]:
+        handle.drag(T, "update")
+    handle.drag(poses[-1], "end")
+    release.set()
+    assert handle.worker.wait_idle(5)
+    assert solved == [0.0, 0.5]
+    assert handle.worker.dropped == 4
+
+
+def test_viser_quaternions_become_rotation_matrices():
+    R = Rotation.from_rotvec([0.3, -0.5, 0.8])
+    x, y, z, w = R.as_quat()  # scipy orders them x y z w; viser w x y z
+    T = pose_matrix(np.array([w, x, y, z]), np.array([0.1, 0.2, 0.3]))
+    assert_close(T[:3, :3], R.as_matrix(), atol=1e-12)
+    assert_close(T[:3, 3], [0.1, 0.2, 0.3], atol=0)
+    assert_close(T[3], [0, 0, 0, 1], atol=0)
