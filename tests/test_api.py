@@ -485,3 +485,15 @@ def test_a_page_that_falls_behind_gets_only_what_supersedes_its_backlog():
     assert supersede([(FULL, "f1"), (ERROR, "e"), (FULL, "f2")]) == ["e", "f2"]
     assert supersede([(ERROR, "e1"), (POSE, "p1"), (ERROR, "e2")]) == ["e1", "p1", "e2"]
     assert supersede([(FULL, "f1")]) == ["f1"]
+
+
+def test_a_gesture_window_splits_slow_moves_into_steps():
+    session = EditSession(load_assembly(ARM), file="arm")
+    for v in (0.4, 0.5):
+        session.set_values({"shoulder": v}, gesture="viser:shoulder", gesture_window=0.0)
+    session.undo()
+    assert session.assembly.limb("shoulder").value == 0.4
+    for v in (0.6, 0.7):
+        session.set_values({"shoulder": v}, gesture="viser:shoulder", gesture_window=60.0)
+    session.undo()
+    assert session.assembly.limb("shoulder").value == 0.4

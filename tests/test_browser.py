@@ -202,7 +202,11 @@ def test_design_attach_drag_undo_export_import(page, builder, tmp_path, update):
     for k in range(1, 11):
         page.mouse.move(box["x"] + box["width"] / 2 + 8 * k, y)
     page.mouse.up()
-    wait_until(lambda: session.assembly.limb("wrist").value > 0.1, "the dragged joint value")
+    final = math.radians(float(slider.input_value()))
+    assert final > 0.1
+    # Every move of the drag has reached the server when it holds the slider's last value.
+    wait_until(lambda: abs(session.assembly.limb("wrist").value - final) < 1e-9,
+               "the dragged joint value")
     value = session.assembly.limb("wrist").value
     page.wait_for_function("r => window.builder.drawn.revision >= r", arg=builder_revision(builder))
     assert canvas_pixels(page, "projection") != before_pixels

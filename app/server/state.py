@@ -37,7 +37,7 @@ MAX_SHAPE_LINES = 20_000
 MAX_TOTAL_POINTS = 200_000
 #: Undo steps kept; the oldest are dropped past this.
 MAX_UNDO = 200
-#: Slider moves of one gesture closer than this (seconds) make one undo step.
+#: viser's sliders carry no drag id: their moves closer than this (seconds) make one step.
 COALESCE_SECONDS = 1.5
 
 
@@ -171,6 +171,7 @@ class EditSession:
         *,
         origin: str = "api",
         gesture: str | None = None,
+        gesture_window: float | None = None,
         file: str | type[Ellipsis] | None = ...,
         saved: bool = False,
         history: bool = True,
@@ -178,8 +179,9 @@ class EditSession:
     ) -> Change:
         """Apply ``edit(current) -> new assembly`` atomically and tell the listeners.
 
-        ``gesture``: consecutive edits with the same gesture id, less than
-        COALESCE_SECONDS apart, make one undo step (one slider drag).
+        ``gesture``: consecutive edits with the same gesture id make one undo step (one
+        slider drag); with ``gesture_window`` (seconds) only while they come closer
+        together than that.
         ``file``/``saved``: record that the result is (now) the named robots/ file.
         ``history=False`` starts a fresh history (opening another robot).
         ``values_only``: the edit only moves joints (skips the structure comparison).
@@ -193,7 +195,7 @@ class EditSession:
                 gesture is not None
                 and self._gesture is not None
                 and self._gesture[0] == gesture
-                and now - self._gesture[1] < COALESCE_SECONDS
+                and (gesture_window is None or now - self._gesture[1] < gesture_window)
             )
             if not history:
                 self._undo.clear()
@@ -212,11 +214,20 @@ class EditSession:
             return self._publish(old, origin, values_only=values_only)
 
     def set_values(
-        self, values: Mapping[str, float], *, origin: str = "api", gesture: str | None = None
+        self,
+        values: Mapping[str, float],
+        *,
+        origin: str = "api",
+        gesture: str | None = None,
+        gesture_window: float | None = None,
     ) -> Change:
         """Move joints by limb name (radians or metres), limits checked by the model."""
         return self.commit(
-            lambda a: a.with_values(values), origin=origin, gesture=gesture, values_only=True
+            lambda a: a.with_values(values),
+            origin=origin,
+            gesture=gesture,
+            gesture_window=gesture_window,
+            values_only=True,
         )
 
     def undo(self, *, origin: str = "api") -> Change:

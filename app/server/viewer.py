@@ -33,7 +33,7 @@ from app.errors import ModelError
 from app.model import Assembly
 from app.pose import compiled, limb_transforms, world_points
 from app.server.scene import global_lines, joint_ranges, limb_colors, posed_points
-from app.server.state import Change, EditSession
+from app.server.state import COALESCE_SECONDS, Change, EditSession
 from app.transforms import invert
 
 ROOT = "/robot"
@@ -267,6 +267,7 @@ class Viewer:
                     {name: np.radians(value) if degrees else value},
                     origin="viser",
                     gesture=f"viser:{name}",
+                    gesture_window=COALESCE_SECONDS,
                 )
             except ModelError as e:
                 event.client.add_notification("Refused", str(e), auto_close_seconds=4.0)
