@@ -20,7 +20,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
-from app.drive import Drive, matched_pulley, ratio_table
+from app.drive import RATIO_FACTORS, Drive, matched_pulley, ratio_table
 
 #: Samples of each curve, from stall (0) to the no-load speed.
 CURVE_SAMPLES = 101
@@ -88,9 +88,15 @@ def operating_points(
 
 
 def drive_table(drive: Drive) -> list[dict]:
-    """:func:`app.drive.ratio_table` for this drive's load, each row with its gear ``ratio``."""
+    """:func:`app.drive.ratio_table` for this drive's load, each row with its gear
+    ``ratio``; the drive's own ratio gets a row too unless one is within 5% of it."""
+    factors = np.array(RATIO_FACTORS)
+    own = drive.ratio / drive.matched_ratio
+    if math.isfinite(own) and np.all(np.abs(factors / own - 1) > 0.05):
+        factors = np.sort(np.append(factors, own))
     table = ratio_table(
-        drive.motor, drive.load, standing=drive.standing, efficiency=drive.efficiency
+        drive.motor, drive.load, standing=drive.standing, efficiency=drive.efficiency,
+        factors=factors,
     )
     ratio_per_pulley = drive.ratio * drive.pulley  # r is inversely proportional to the ratio
     rows = []

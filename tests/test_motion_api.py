@@ -162,6 +162,9 @@ def test_motor_analysis_of_a_datasheet_gives_the_book_factors(puma):
     assert rel[2 + math.sqrt(3)] == pytest.approx(0.5)  # 3.7 times halves it
     assert a["matched_ratio"] == pytest.approx(math.sqrt(0.1 / 1e-5))  # M r² = I, r = 1/n
     assert len(a["operating_points"]) == 1  # no joint, so no plan
+    assert len(a["ratio_table"]) == 9  # ratio 50 is the 0.5 row (matched 100)
+    mine = puma.post("/api/motor", json={"drive": {**sheet, "ratio": 70}}).json()["ratio_table"]
+    assert len(mine) == 10 and [row["ratio"] for row in mine][2] == pytest.approx(70)
 
 
 def test_motor_refusals(puma):

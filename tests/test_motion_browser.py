@@ -11,6 +11,7 @@ from __future__ import annotations
 import csv
 import io
 import math
+import re
 import shutil
 from pathlib import Path
 
@@ -148,9 +149,11 @@ def test_size_lift_then_move_the_puma(tab, builder, request):
     expect(tab.get_by_test_id("play")).to_have_text("Pause")
     wait_until(lambda: seen.add(round(slider_degrees(tab, "waist"), 1)) or len(seen) >= 4,
                "the waist slider moving")
-    expect(tab.get_by_test_id("limiting-now")).to_contain_text(
-        f"limiting: {plan.limiting_names()[len(plan.times) // 2]}"[:10])
-    expect(tab.get_by_test_id("play")).to_have_text("Play", timeout=15_000)
+    movers = "|".join(j for j in plan.limiting_names() if j)
+    expect(tab.get_by_test_id("limiting-now")).to_have_text(
+        re.compile(rf"limiting: ({movers}) \((speed|acceleration)\)"))
+    wait_until(lambda: not player_of(builder.app).status()["playing"], "the end", timeout=30)
+    expect(tab.get_by_test_id("play")).to_have_text("Play")
     assert_close(builder.session.assembly.joint_values(), plan.positions[-1], atol=1e-9)
     wait_until(lambda: abs(slider_degrees(tab, "waist") - math.degrees(plan.positions[-1][0]))
                < 0.1, "the waist slider at the end of the motion")
@@ -164,9 +167,10 @@ def test_size_lift_then_move_the_puma(tab, builder, request):
     expect(tab.get_by_test_id("timeline-t")).to_contain_text(f"{t:.3f} /")
     if request.config.getoption("--update-snapshots"):
         tab.select_option("[data-testid=motor-source]", "upper_arm")  # a drive and the plan
-        expect(tab.locator("[data-testid=motor-table] tbody tr")).to_have_count(9)
+        expect(tab.locator("[data-testid=motor-table] tbody tr")).to_have_count(10)  # + its own
+        expect(tab.locator("[data-testid=motor-table] tbody tr.current")).to_have_count(1)
         tab.set_viewport_size({"width": 1500, "height": 2300})
-        tab.locator("#right").screenshot(path=str(REPO / "docs" / "motion.png"))
+        tab.locator("#motion-panel").screenshot(path=str(REPO / "docs" / "motion.png"))
         tab.set_viewport_size({"width": 1500, "height": 1000})
 
     # --- export CSV --------------------------------------------------------------------------

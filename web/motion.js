@@ -150,9 +150,10 @@ async function refreshDrives() {
 
 function fillForm(drive) {
   const m = drive ? drive.motor : {};
-  for (const f of MOTOR_FIELDS) $(`motor-${f}`).value = m[f] ?? "";
+  const shown = (v) => (v === undefined || v === null ? "" : +(+v).toPrecision(10)); // 6000, not 6000.000000000001
+  for (const f of MOTOR_FIELDS) $(`motor-${f}`).value = shown(m[f]);
   $("motor-mechanism").value = drive ? drive.mechanism : "gear";
-  for (const f of DRIVE_FIELDS) $(`motor-${f}`).value = drive && drive[f] !== undefined ? drive[f] : "";
+  for (const f of DRIVE_FIELDS) $(`motor-${f}`).value = shown(drive ? drive[f] : undefined);
   showMechanism();
   ms.formEdited = false;
 }

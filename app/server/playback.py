@@ -192,7 +192,7 @@ class Player:
         with self._lock:
             plan, start_t, speed, gesture = self._plan, self._t, self._speed, self._gesture
         assert plan is not None and gesture is not None
-        start = time.monotonic()
+        start = tick = time.monotonic()
         while not stop.is_set():
             t = min(start_t + (time.monotonic() - start) * speed, plan.duration)
             last = t >= plan.duration
@@ -209,7 +209,8 @@ class Player:
             self._notify()
             if last:
                 return
-            stop.wait(1.0 / RATE)
+            tick = max(tick + 1.0 / RATE, time.monotonic() - 1.0 / RATE)  # a steady clock
+            stop.wait(max(tick - time.monotonic(), 0.0))
         with self._lock:
             self._playing = False
         self._notify()
