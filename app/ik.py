@@ -195,12 +195,14 @@ def _goal(target: ArrayLike, tools: int, batched: bool) -> _Goal:
 def _errors(T: Array, goal: _Goal) -> tuple[Array, Array, Array]:
     """Stacked error e (n, K*6 or K*3) and the worst position and orientation errors (n,)."""
     ep = goal.p - T[..., :3, 3]
-    pos = np.sqrt(np.einsum("nki,nki->nk", ep, ep).max(axis=-1))
     if goal.R is None:
+        pos = np.sqrt(np.einsum("nki,nki->nk", ep, ep).max(axis=-1))
         return ep.reshape(len(T), -1), pos, np.zeros(len(T))
     eo = rotation_vector(goal.R @ np.swapaxes(T[..., :3, :3], -1, -2))
-    ori = np.sqrt(np.einsum("nki,nki->nk", eo, eo).max(axis=-1))
-    return np.concatenate([ep, eo], axis=-1).reshape(len(T), -1), pos, ori
+    e = np.concatenate([ep, eo], axis=-1)  # (n, K, 6)
+    pairs = e.reshape(len(T), -1, 2, 3)
+    worst = np.sqrt(np.einsum("nkai,nkai->nka", pairs, pairs).max(axis=1))  # (n, 2)
+    return e.reshape(len(T), -1), worst[:, 0], worst[:, 1]
 
 
 def _rows(jac: Array, goal: _Goal) -> Array:
@@ -253,9 +255,11 @@ def _project(kin: Kinematics, q: Array) -> Array:
     b = _bounds(kin)
     if b.wrap is not None:
         q = np.where(b.wrap, (q + np.pi) % (2 * np.pi) - np.pi, q)
+    outside = (q < b.lower) | (q > b.upper)
+    if not outside.any():
+        return q
     if b.turn is not None:
-        turn = b.turn & ((q < b.lower) | (q > b.upper))
-        q = np.where(turn, b.base + (q - b.base) % (2 * np.pi), q)
+        q = np.where(b.turn & outside, b.base + (q - b.base) % (2 * np.pi), q)
     return np.minimum(np.maximum(q, b.lower), b.upper)
 
 
@@ -326,8 +330,23 @@ def _state(kin: Kinematics, goal: _Goal, q: Array) -> Array:
     )
 
 
+def _unpack(S: Array, dof: int) -> tuple[Array, ...]:
+    """Views of a packed state (n, W): q, e, the Jacobian (n, m, J), position
+    and orientation errors and the cost."""
+    n = len(S)
+    m = (S.shape[1] - dof - 3) // (dof + 1)
+    jac = S[:, dof + m : -3].reshape(n, m, dof)
+    return S[:, :dof], S[:, dof : dof + m], jac, S[:, -3], S[:, -2], S[:, -1]
+
+
 def _lm(
-    kin: Kinematics, goal: _Goal, q: Array, max_iter: int, fan: int = 1, lead: bool = False
+    kin: Kinematics,
+    goal: _Goal,
+    q: Array,
+    max_iter: int,
+    fan: int = 1,
+    lead: bool = False,
+    start: Array | None = None,
 ) -> tuple[Array, Array, Array, Array, Array]:
     """Damped least squares on n runs from q (n, J): (q, cost, iterations,
     position and orientation errors), all (n, ...).
@@ -336,12 +355,11 @@ def _lm(
     stuck (damping above 1e6, or a kept step that lowers the cost by less than
     one part in a million); groups of ``fan`` runs stop as :func:`_stop_groups` says.
     While every run is active they are worked on whole (no copies of rows).
+    ``start`` is the :func:`_state` at q when the caller already has it.
     """
-    S = _state(kin, goal, _project(kin, q))
+    S = _state(kin, goal, _project(kin, q)) if start is None else start
     n, J = q.shape
-    m = (S.shape[1] - J - 3) // (J + 1)
-    q, e, jac = S[:, :J], S[:, J : J + m], S[:, J + m : -3].reshape(n, m, J)
-    pos, ori, cost = S[:, -3], S[:, -2], S[:, -1]
+    q, e, jac, pos, ori, cost = _unpack(S, J)
     lam = np.full(n, 1e-3)
     iters = np.zeros(n, dtype=np.int64)
     active = ~_reached(pos, ori, _AIM_BELOW)
@@ -372,7 +390,13 @@ def _lm(
 
 
 def _approx(
-    kin: Kinematics, goal: _Goal, q: Array, max_iter: int, fan: int = 1, lead: bool = False
+    kin: Kinematics,
+    goal: _Goal,
+    q: Array,
+    max_iter: int,
+    fan: int = 1,
+    lead: bool = False,
+    start: Array | None = None,
 ) -> tuple[Array, Array, Array, Array, Array]:
     """The book's successive approximation on n problems: (q, cost, iterations,
     position and orientation errors), as :func:`_lm`.
@@ -383,13 +407,10 @@ def _approx(
     keeps its sign grows its nudge by ``GROW`` (up to 0.1). The nudges are then
     applied together and the error measured: when it has not fallen, the move is
     refused and every nudge halves. A problem stops once reached, or when every
-    nudge is below 1e-14.
+    nudge is below 1e-14. ``start`` as for :func:`_lm`.
     """
-    q = _project(kin, q)
-    T, jac = kin.forward_jacobian(q, check=False)
-    e, pos, ori = _errors(T, goal)
-    jac = _rows(jac, goal)
-    cost = np.einsum("ni,ni->n", e, e)
+    S = _state(kin, goal, _project(kin, q)) if start is None else start
+    q, e, jac, pos, ori, cost = _unpack(S, kin.dof)
     nudge = np.full(q.shape, 0.1)
     last = np.zeros(q.shape)
     iters = np.zeros(len(q), dtype=np.int64)
@@ -472,11 +493,12 @@ def _solve(
     *,
     method: str,
     restarts: int,
-    rng: np.random.Generator,
+    rng: np.random.Generator | int | None,
 ) -> tuple[Array, NDArray[np.int64], NDArray[np.int64]]:
     """Run ``method`` on every problem from q0 (n, J), restarting the
     unfinished ones from random joint values until each has had ``restarts``
-    fresh starts: (best q, iterations, restarts used).
+    fresh starts: (best q, iterations, restarts used). ``rng`` (a generator,
+    or its seed) is only made into a generator once random starts are drawn.
 
     Each seed first runs alone for ``PATIENCE`` iterations (a near seed, as
     when a handle is dragged, is done by then), unless every seed is farther
@@ -496,7 +518,8 @@ def _solve(
     iterations = np.zeros(n, dtype=np.int64)
     used = np.zeros(n, dtype=np.int64)
     pending = np.arange(n)
-    _, pos, ori = _errors(kin.forward(q0, check=False), goal)
+    seeds = _state(kin, goal, _project(kin, q0))
+    pos, ori = seeds[:, -3], seeds[:, -2]
     first = 1 if np.all((pos > NEAR[0]) | (ori > NEAR[1])) else 0
     for phase in itertools.count(first):
         # 0: each seed alone for PATIENCE iterations (a near seed is done by then);
@@ -506,9 +529,11 @@ def _solve(
         fan = int(min(fan, lead + restarts - used[pending].max()))
         # a seed gets twice the iterations of a random start, over phases 0 and 1
         budget = (PATIENCE, 2 * max_iter - PATIENCE * (first == 0), max_iter)[min(phase, 2)]
+        start = seeds if phase == 0 else None  # every seed, as it is
         if fan == 1 and lead:  # the seeds alone
             starts = (best_q if phase > first else q0)[pending]
         else:
+            rng = np.random.default_rng(rng)
             starts = random_q(kin, len(pending) * fan, rng)
         if lead and fan > 1:
             starts.reshape(len(pending), fan, -1)[:, 0] = (
@@ -516,7 +541,7 @@ def _solve(
             )
         used[pending] += fan - lead
         rows = np.repeat(pending, fan)
-        qr, cost, it, pos, ori = engine(kin, goal.take(rows), starts, budget, fan, lead)
+        qr, cost, it, pos, ori = engine(kin, goal.take(rows), starts, budget, fan, lead, start)
         got = _reached(pos, ori, _AIM_BELOW).reshape(-1, fan)
         pick = np.argmin(cost.reshape(-1, fan), axis=1)
         if lead:
@@ -599,7 +624,6 @@ def solve_ik(
     kin = _kinematics(model, tool)
     goal = _goal(target, len(kin.tools), batched=False)
     start = _seed(kin, seed)
-    rng = np.random.default_rng(rng)
     q, it, used = _solve(kin, goal, start[None], method=method, restarts=restarts, rng=rng)
     if aim is not None:
         q = _polish(kin, goal, q, aim)
@@ -646,7 +670,6 @@ def solve_ik_batch(
     else:
         s = kin.check_q(seeds)
         start = _project(kin, np.broadcast_to(s, (n, kin.dof)).copy())
-    rng = np.random.default_rng(rng)
     q, it, used = _solve(kin, goal, start, method=method, restarts=restarts, rng=rng)
     if aim is not None:
         q = _polish(kin, goal, q, aim)

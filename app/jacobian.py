@@ -82,9 +82,6 @@ def _as_tool(spec: ToolSpec) -> Tool:
     return parse_tool(spec) if isinstance(spec, str) else spec
 
 
-_NEXT, _PREV = [1, 2, 0], [2, 0, 1]  # a × r = a[_NEXT] r[_PREV] − a[_PREV] r[_NEXT]
-
-
 def geometric_jacobian(
     axes: Array, points: Array, prismatic: NDArray[np.bool_], tool_point: Array
 ) -> Array:
@@ -95,7 +92,9 @@ def geometric_jacobian(
     returns (N, 6, J): revolute ``[c × (p_tool − p); c]``, prismatic ``[c; 0]``.
     """
     r = tool_point[:, None, :] - points
-    linear = axes[..., _NEXT] * r[..., _PREV] - axes[..., _PREV] * r[..., _NEXT]
+    # a × r from each vector written twice over: [..., 1:4] is (y, z, x), [..., 2:5] (z, x, y)
+    a2, r2 = np.concatenate([axes, axes], axis=-1), np.concatenate([r, r], axis=-1)
+    linear = a2[..., 1:4] * r2[..., 2:5] - a2[..., 2:5] * r2[..., 1:4]
     columns = np.concatenate([linear, axes], axis=-1)  # (N, J, 6)
     if prismatic.any():
         columns[:, prismatic, :3] = axes[:, prismatic]
