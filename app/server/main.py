@@ -144,8 +144,9 @@ def create_app(
         errors = e.errors()
         return JSONResponse({"detail": _sentence(errors[0]) if errors else "bad request"}, 422)
 
-    for router in ROUTERS if viewer is not None else ROUTERS[:-1]:
-        app.include_router(router)
+    for router in ROUTERS:
+        if viewer is not None or router is not viser_proxy.router:  # no viser, no proxy
+            app.include_router(router)
     app.add_middleware(BodyLimit)
     app.mount("/", StaticFiles(directory=web, html=True), name="web")
     return app
