@@ -10,22 +10,27 @@ from __future__ import annotations
 
 import threading
 
+import msgspec
 import numpy as np
 import pytest
+import viser
 from fastapi.testclient import TestClient
 from scipy.spatial.transform import Rotation
+from viser import _messages as messages
+from websockets.sync.client import connect
 
 from app.files import ROBOTS_DIR, load_assembly
 from app.model import Assembly, Limb
 from app.pose import solve
 from app.server import ik_service
-from app.server.ik_handle import IKHandle, pose_matrix
+from app.server.ik_handle import HANDLE, IKHandle, pose_matrix
 from app.server.ik_service import KinematicsService
 from app.server.main import create_app
 from app.server.state import EditSession
 from app.server.viewer import Viewer
 from tests.helpers import assert_close
 from tests.test_api import refused
+from tests.test_browser import wait_until
 
 PUMA = ROBOTS_DIR / "puma.json"
 #: A general Puma pose (no joint at a limit, wrist well bent) and a wrist-aligned one.
@@ -414,3 +419,26 @@ def test_viser_quaternions_become_rotation_matrices():
     assert_close(T[:3, :3], R.as_matrix(), atol=1e-12)
     assert_close(T[:3, 3], [0.1, 0.2, 0.3], atol=0)
     assert_close(T[3], [0, 0, 0, 1], atol=0)
+
+
+def test_the_gizmo_answers_viser_client_messages(handle):
+    """Grab, move and release the gizmo the way viser's page does: its websocket messages."""
+    session = handle.service.session
+    names = session.assembly.joint_names
+    session.set_values(dict(zip(names, Q_GENERAL, strict=True)))
+    target = tool_pose(session.assembly, [0.35, -0.75, 0.9, 0.2, 0.7, 0.1])
+    wxyz = tuple(Rotation.from_matrix(target[:3, :3]).as_quat()[[3, 0, 1, 2]])
+    url = f"ws://127.0.0.1:{handle.server.get_port()}"
+    with connect(url, subprotocols=[f"viser-v{viser.__version__}"], max_size=None) as ws:
+        ws.recv(timeout=10)  # the scene: the client is registered
+        for message in (
+            messages.TransformControlsDragStartMessage(name=HANDLE),
+            messages.TransformControlsUpdateMessage(name=HANDLE, wxyz=wxyz,
+                                                    position=tuple(target[:3, 3])),
+            messages.TransformControlsDragEndMessage(name=HANDLE),
+        ):
+            ws.send(msgspec.msgpack.encode(message.as_serializable_dict()))
+        wait_until(lambda: np.abs(tool_pose(session.assembly) - target).max() < 1e-6,
+                   "the arm to reach the dragged pose", timeout=10)
+    assert handle.worker.wait_idle(5) and not handle.dragging
+    assert_close(handle.control.position, target[:3, 3], atol=1e-6)

@@ -95,7 +95,9 @@ class IKHandle:
         self.worker.close()
 
     # -- the gizmo -> IK ------------------------------------------------------
-    def _on_update(self, event: viser.TransformControlsEvent) -> None:
+    async def _on_update(self, event: viser.TransformControlsEvent) -> None:
+        # async: viser awaits it on its event loop, so start, updates and end keep their
+        # order (thread-pool callbacks may run out of order); drag() does not block.
         handle = event.target
         self.drag(pose_matrix(handle.wxyz, handle.position), getattr(event, "phase", "update"))
 
