@@ -60,6 +60,9 @@ RESTARTS = 200
 FAN, FAN_BUDGET, PATIENCE = 16, 64, 8
 #: A seed this far from its target (metres, radians) skips running alone first.
 NEAR = (0.1, 0.5)
+#: LM's damping starts at this times the squared error (at most this, at least
+#: 1e-9): a start near its target takes nearly Gauss-Newton steps.
+LM_DAMPING = 1e-2
 #: LM iterations per start, and successive-approximation iterations per start.
 LM_ITERATIONS = 30
 APPROX_ITERATIONS = 4000
@@ -351,7 +354,9 @@ def _lm(
     """Damped least squares on n runs from q (n, J): (q, cost, iterations,
     position and orientation errors), all (n, ...).
 
-    A run leaves the active set once reached (to 1 % of the tolerance) or
+    The damping λ starts at ``LM_DAMPING`` times the squared error (capped
+    at ``LM_DAMPING``), is multiplied by 0.3 when a step is kept and by 5 when
+    it is refused. A run leaves the active set once reached (to 1 % of the tolerance) or
     stuck (damping above 1e6, or a kept step that lowers the cost by less than
     one part in a million); groups of ``fan`` runs stop as :func:`_stop_groups` says.
     While every run is active they are worked on whole (no copies of rows).
@@ -360,7 +365,7 @@ def _lm(
     S = _state(kin, goal, _project(kin, q)) if start is None else start
     n, J = q.shape
     q, e, jac, pos, ori, cost = _unpack(S, J)
-    lam = np.full(n, 1e-3)
+    lam = np.clip(LM_DAMPING * cost, 1e-9, LM_DAMPING)
     iters = np.zeros(n, dtype=np.int64)
     active = ~_reached(pos, ori, _AIM_BELOW)
     eye = np.eye(J)
