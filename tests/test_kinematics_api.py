@@ -442,3 +442,19 @@ def test_the_gizmo_answers_viser_client_messages(handle):
                    "the arm to reach the dragged pose", timeout=10)
     assert handle.worker.wait_idle(5) and not handle.dragging
     assert_close(handle.control.position, target[:3, 3], atol=1e-6)
+
+
+def test_position_only_drags_leave_the_orientation_free(handle):
+    session = handle.service.session
+    session.set_values(dict(zip(session.assembly.joint_names, Q_GENERAL, strict=True)))
+    before = tool_pose(session.assembly)
+    handle.position_only.value = True
+    target = np.eye(4)  # an orientation the arm need not (and does not) take
+    target[:3, 3] = before[:3, 3] + [0.0, 0.0, -0.05]
+    handle.drag(target, "start")
+    handle.drag(target, "end")
+    assert handle.worker.wait_idle(10)
+    got = tool_pose(session.assembly)
+    assert_close(got[:3, 3], target[:3, 3], atol=1e-6)
+    assert np.abs(got[:3, :3] - np.eye(3)).max() > 0.1
+

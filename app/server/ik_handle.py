@@ -80,6 +80,7 @@ class IKHandle:
             self.warning = gui.add_markdown(WARNING, visible=False)
             self.show_cloud = gui.add_checkbox("Workspace cloud", initial_value=False)
         self.show_cloud.on_update(self._toggle_cloud)
+        self.position_only.on_update(self._toggle_rotations)
         service.watch(self._on_service)
         session = service.session
         self._unsubscribe = session.subscribe(self._on_change)
@@ -152,6 +153,10 @@ class IKHandle:
             )
             self.warning.visible = reading.near_singular
         self.server.flush()
+
+    def _toggle_rotations(self, _: viser.GuiEvent) -> None:
+        """Position only: the gizmo's rotation rings go, the orientation is free."""
+        self.control.disable_rotations = bool(self.position_only.value)
 
     # -- workspace ------------------------------------------------------------
     def _toggle_cloud(self, event: viser.GuiEvent) -> None:
