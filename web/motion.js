@@ -433,6 +433,12 @@ window.addEventListener("builder:state", (e) => {
     refreshStatus().catch(() => {});
     return;
   }
+  if (msg.geometry && ms.plan) { // another robot, or other joints: the plan no longer fits
+    const names = msg.geometry.joints.map((j) => j.name);
+    const fits = names.length === ms.plan.joints.length && names.every((n, i) => n === ms.plan.joints[i]);
+    $("play").disabled = $("timeline").disabled = !fits;
+    if (!fits) $("motion-summary").textContent = "The robot's joints changed: plan the motion again.";
+  }
   clearTimeout(refreshTimer); // keyframes and drives may have changed (edit, undo, open)
   refreshTimer = setTimeout(() => {
     refreshKeyframes().catch(() => {});

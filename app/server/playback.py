@@ -101,7 +101,8 @@ class Player:
             }
             if plan is not None:
                 k = sample_at(plan, t)
-                out["limiting"] = plan.limiting_names()[k]
+                who = int(plan.limiting[k])
+                out["limiting"] = plan.joint_names[who] if who >= 0 else None
                 out["limit"] = str(plan.limit_kind[k])
             return out
 
