@@ -22,8 +22,11 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 from fastapi.testclient import TestClient
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from app.files import load_assembly
+from app.motion import plan_move
 from app.server.main import create_app
 from app.server.playback import values_at
 from app.server.routers.motion import player_of
@@ -34,6 +37,7 @@ from tests.helpers import assert_close
 
 REPO = Path(__file__).resolve().parents[1]
 RPM = 2 * math.pi / 60
+PUMA_PLAN = plan_move(load_assembly(REPO / "robots" / "puma.json"), "home", "work", dt=0.05)
 
 
 def client_for(tmp_path, robot: str) -> TestClient:
@@ -417,3 +421,22 @@ def test_viser_timeline_follows_and_seeks(timeline):
     assert tl._button.label == "Pause"
     tl._clicked(SimpleNamespace(client=None))
     assert not player_of(api.app).status()["playing"]
+
+
+# -- the playhead between samples (property) -------------------------------------
+@settings(max_examples=60, deadline=None)
+@given(st.floats(min_value=-1.0, max_value=2.0, allow_nan=False))
+def test_values_at_interpolates_between_the_neighbouring_samples(u):
+    plan = PUMA_PLAN
+    t = u * plan.duration
+    q = values_at(plan, t)
+    if t <= 0:
+        assert_close(q, plan.positions[0], atol=0)
+    elif t >= plan.duration:
+        assert_close(q, plan.positions[-1], atol=0)
+    else:
+        k = int(np.searchsorted(plan.times, t, side="right")) - 1
+        a, b = plan.positions[k], plan.positions[k + 1]
+        w = (t - plan.times[k]) / (plan.times[k + 1] - plan.times[k])  # by hand
+        assert_close(q, a + w * (b - a), atol=1e-12)
+        assert np.all(q >= np.minimum(a, b) - 1e-12) and np.all(q <= np.maximum(a, b) + 1e-12)
