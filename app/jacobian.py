@@ -16,6 +16,7 @@ configurations; it is what inverse kinematics and the workspace use.
 from __future__ import annotations
 
 import re
+import weakref
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
@@ -150,16 +151,9 @@ class Kinematics:
         then posed whole by app.pose)."""
         if isinstance(self.model, Chain):
             return ()
-        column = {name: j for j, name in enumerate(self.joint_names)}
-        paths = []
-        for limb, point in zip(self._limbs, self._points, strict=True):
-            try:
-                chain = assembly_to_chain(self.model, self.model.limbs[limb].name, point)
-            except ModelError:
-                return ()
-            cols = [column[n] for n in chain.joint_names]
-            paths.append((chain, None if cols == list(range(self.dof)) else np.array(cols)))
-        return tuple(paths)
+        pairs = zip(self._limbs, self._points, strict=True)
+        paths = tuple(_path(self.model, int(i), p) for i, p in pairs)
+        return () if None in paths else paths
 
     def forward(self, q: ArrayLike, *, check: bool = True) -> Array:
         """Tool frames in the world: q (N, J) -> (N, K, 4, 4); ``check=False``
@@ -212,6 +206,29 @@ class Kinematics:
             axis=1,
         )
         return T, jac
+
+
+_Path = tuple[Chain, NDArray[np.int64] | None]
+_PATHS: weakref.WeakKeyDictionary[Assembly, dict[tuple, _Path | None]] = weakref.WeakKeyDictionary()
+
+
+def _path(assembly: Assembly, limb: int, point: Array) -> _Path | None:
+    """The path to ``point`` on limb ``limb`` as a chain and the columns of q
+    it takes (None: all, in order), or None when no movable joint is on it.
+    Compiled once per (immutable) assembly, limb and point; dropped with the assembly."""
+    found = _PATHS.setdefault(assembly, {})
+    key = (limb, *map(float, point))
+    if key not in found:
+        try:
+            chain = assembly_to_chain(assembly, assembly.limbs[limb].name, point)
+        except ModelError:
+            found[key] = None
+        else:
+            column = {name: j for j, name in enumerate(assembly.joint_names)}
+            cols = [column[n] for n in chain.joint_names]
+            every = cols == list(range(len(assembly.joint_names)))
+            found[key] = (chain, None if every else np.array(cols, dtype=np.int64))
+    return found[key]
 
 
 def _take(q: Array, cols: NDArray[np.int64] | None) -> Array:

@@ -170,3 +170,25 @@ def test_bad_tools_are_refused(tool, message):
     puma = load_assembly(ROBOTS_DIR / "puma.json")
     with pytest.raises(ModelError, match=message.replace("(", r"\(").replace(")", r"\)")):
         kinematics(puma, tool)
+
+
+@given(assemblies(max_limbs=8), st.integers(0, 2**31))
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+def test_several_tools_are_posed_as_the_assembly_is(assembly, seed):
+    """Each tool's frames and Jacobian columns, whichever limbs carry the tools (a
+    root without a joint above it among them), match posing the assembly hinge by
+    hinge (app.pose) and finite differences of it, in one batch of configurations."""
+    rng = np.random.default_rng(seed)
+    picks = rng.integers(len(assembly.limbs), size=3)
+    limbs = [assembly.limbs[i].name for i in picks]
+    points = [assembly.shapes[assembly.limb(n).shape].points[-1] for n in limbs]
+    kin = kinematics(assembly, limbs)
+    q = rng.uniform(-2, 2, (4, len(assembly.joint_names)))
+    T, jac = kin.forward_jacobian(q)
+    assert T.shape == (4, 3, 4, 4) and jac.shape == (4, 3, 6, len(assembly.joint_names))
+    assert_close(kin.forward(q), T, atol=1e-15)
+    for k, (limb, point) in enumerate(zip(limbs, points, strict=True)):
+        frame = tool_frame(assembly, limb, point)
+        for n in (0, 3):
+            assert_close(T[n, k], frame(q[n]), atol=1e-10)
+            assert_close(jac[n, k], finite_difference(frame, q[n]), atol=1e-7)
