@@ -350,9 +350,9 @@ def _lm(
     fan: int = 1,
     lead: bool = False,
     start: Array | None = None,
-) -> tuple[Array, Array, Array, Array, Array]:
-    """Damped least squares on n runs from q (n, J): (q, cost, iterations,
-    position and orientation errors), all (n, ...).
+) -> tuple[Array, NDArray[np.int64]]:
+    """Damped least squares on n runs from q (n, J): the :func:`_state` where
+    each run ended (n, W) and its iterations (n,).
 
     The damping λ starts at ``LM_DAMPING`` times the squared error (capped
     at ``LM_DAMPING``), is multiplied by 0.3 when a step is kept and by 5 when
@@ -391,7 +391,7 @@ def _lm(
         got = _reached(pos[rows], ori[rows], _AIM_BELOW)
         active[rows] = ~(got | (lam[rows] > 1e6) | stalled)
         _stop_groups(active, pos, ori, iters, fan, lead)
-    return q, cost, iters, pos, ori
+    return S, iters
 
 
 def _approx(
@@ -402,9 +402,9 @@ def _approx(
     fan: int = 1,
     lead: bool = False,
     start: Array | None = None,
-) -> tuple[Array, Array, Array, Array, Array]:
-    """The book's successive approximation on n problems: (q, cost, iterations,
-    position and orientation errors), as :func:`_lm`.
+) -> tuple[Array, NDArray[np.int64]]:
+    """The book's successive approximation on n problems: (state, iterations),
+    as :func:`_lm`.
 
     Each axis has its own nudge, 0.1 (rad or m) at first. The sign of
     ``Jᵢ · e`` says which way axis i should go; an axis whose sign has just
@@ -448,7 +448,7 @@ def _approx(
         done = _reached(pos[idx], ori[idx], _AIM_BELOW) | (nudge[idx].max(axis=1) < 1e-14)
         active[idx] = ~done
         _stop_groups(active, pos, ori, iters, fan, lead)
-    return q, cost, iters, pos, ori
+    return S, iters
 
 
 def _null_space(kin: Kinematics, goal: _Goal, q: Array, aim: Aim, iterations: int = 200) -> Array:
@@ -502,7 +502,8 @@ def _solve(
 ) -> tuple[Array, NDArray[np.int64], NDArray[np.int64]]:
     """Run ``method`` on every problem from q0 (n, J), restarting the
     unfinished ones from random joint values until each has had ``restarts``
-    fresh starts: (best q, iterations, restarts used). ``rng`` (a generator,
+    fresh starts: (the :func:`_state` at the best q (n, W), iterations,
+    restarts used). ``rng`` (a generator,
     or its seed) is only made into a generator once random starts are drawn.
 
     Each seed first runs alone for ``PATIENCE`` iterations (a near seed, as
@@ -519,11 +520,13 @@ def _solve(
         raise ModelError(f"restarts must be a whole number, 0 or more, not {restarts!r}")
     engine, max_iter = _ENGINES[method]
     n = len(q0)
-    best_q, best_cost = q0.copy(), np.full(n, np.inf)
+    best_cost = np.full(n, np.inf)
     iterations = np.zeros(n, dtype=np.int64)
     used = np.zeros(n, dtype=np.int64)
     pending = np.arange(n)
     seeds = _state(kin, goal, _project(kin, q0))
+    best = seeds.copy()
+    best_q = best[:, : kin.dof]
     pos, ori = seeds[:, -3], seeds[:, -2]
     first = 1 if np.all((pos > NEAR[0]) | (ori > NEAR[1])) else 0
     for phase in itertools.count(first):
@@ -546,19 +549,20 @@ def _solve(
             )
         used[pending] += fan - lead
         rows = np.repeat(pending, fan)
-        qr, cost, it, pos, ori = engine(kin, goal.take(rows), starts, budget, fan, lead, start)
+        S, it = engine(kin, goal.take(rows), starts, budget, fan, lead, start)
+        pos, ori, cost = S[:, -3], S[:, -2], S[:, -1]
         got = _reached(pos, ori, _AIM_BELOW).reshape(-1, fan)
         pick = np.argmin(cost.reshape(-1, fan), axis=1)
         if lead:
             pick = np.where(got[:, 0], 0, pick)
         pick += np.arange(len(pending)) * fan
         better = (cost[pick] < best_cost[pending]) | (lead & got[:, 0])
-        best_q[pending[better]], best_cost[pending[better]] = qr[pick][better], cost[pick][better]
+        best[pending[better]], best_cost[pending[better]] = S[pick][better], cost[pick][better]
         iterations[pending] += it.reshape(-1, fan).max(axis=1)
         pending = pending[~got.any(axis=1) & ((used[pending] < restarts) | (phase == 0))]
         if not pending.size:
             break
-    return best_q, iterations, used
+    return best, iterations, used
 
 
 def _check(kin: Kinematics, goal: _Goal, q: Array) -> tuple[NDArray[np.bool_], Array, Array]:
@@ -588,11 +592,14 @@ def _result(
     iterations: int,
     restarts: int,
     solutions: tuple[Array, ...] = (),
+    state: Array | None = None,
 ) -> IKResult:
-    T, jac = kin.forward_jacobian(q[None], check=False)
-    _, pos, ori = _errors(T, goal)
+    """The answer at q (J,), judged by forward kinematics there: ``state`` is
+    the :func:`_state` at q (1, W) when the caller has it."""
+    state = _state(kin, goal, q[None]) if state is None else state
+    _, _, jac, pos, ori, _ = _unpack(state, kin.dof)
     ok = _reached(pos, ori)
-    dex = dexterity_of(_rows(jac, goal), threshold=SINGULAR_CONDITION)
+    dex = dexterity_of(jac, threshold=SINGULAR_CONDITION)
     return IKResult(
         success=bool(ok[0]),
         q=q,
@@ -629,10 +636,11 @@ def solve_ik(
     kin = _kinematics(model, tool)
     goal = _goal(target, len(kin.tools), batched=False)
     start = _seed(kin, seed)
-    q, it, used = _solve(kin, goal, start[None], method=method, restarts=restarts, rng=rng)
+    state, it, used = _solve(kin, goal, start[None], method=method, restarts=restarts, rng=rng)
+    q = state[:, : kin.dof].copy()
     if aim is not None:
-        q = _polish(kin, goal, q, aim)
-    return _result(kin, goal, q[0], it[0], used[0])
+        return _result(kin, goal, _polish(kin, goal, q, aim)[0], it[0], used[0])
+    return _result(kin, goal, q[0], it[0], used[0], state=state)
 
 
 def _polish(kin: Kinematics, goal: _Goal, q: Array, aim: Aim) -> Array:
@@ -646,8 +654,8 @@ def _polish(kin: Kinematics, goal: _Goal, q: Array, aim: Aim) -> Array:
     if rows.size:
         moved = _null_space(kin, goal.take(rows), q[rows].copy(), Aim(values, weights))
         finished = _lm(kin, goal.take(rows), moved, LM_ITERATIONS)[0]
-        good = _check(kin, goal.take(rows), finished)[0]
-        q[rows[good]] = finished[good]
+        good = _reached(finished[:, -3], finished[:, -2])
+        q[rows[good]] = finished[good, : kin.dof]
     return q
 
 
@@ -675,10 +683,12 @@ def solve_ik_batch(
     else:
         s = kin.check_q(seeds)
         start = _project(kin, np.broadcast_to(s, (n, kin.dof)).copy())
-    q, it, used = _solve(kin, goal, start, method=method, restarts=restarts, rng=rng)
+    state, it, used = _solve(kin, goal, start, method=method, restarts=restarts, rng=rng)
+    q = state[:, : kin.dof].copy()
     if aim is not None:
         q = _polish(kin, goal, q, aim)
-    ok, pos, ori = _check(kin, goal, q)
+        state = _state(kin, goal, q)
+    ok, pos, ori = _reached(state[:, -3], state[:, -2]), state[:, -3].copy(), state[:, -2].copy()
     return BatchResult(ok, q, pos, None if goal.R is None else ori, it, used)
 
 
@@ -702,12 +712,12 @@ def all_solutions(
     first = _seed(kin, seed)
     rng = np.random.default_rng(rng)
     q0 = np.vstack([first[None], random_q(kin, max(0, starts), rng)])
-    q, it, _ = _solve(kin, goal.repeat(len(q0)), q0, method="lm", restarts=0, rng=rng)
-    ok = _check(kin, goal.repeat(len(q0)), q)[0]
-    found = distinct(kin, q[ok])
+    state, it, _ = _solve(kin, goal.repeat(len(q0)), q0, method="lm", restarts=0, rng=rng)
+    ok = _reached(state[:, -3], state[:, -2])
+    found = distinct(kin, state[ok, : kin.dof])
     if not len(found):
-        best = _solve(kin, goal, first[None], method="lm", restarts=RESTARTS, rng=rng)[0][0]
-        return _result(kin, goal, best, int(it.sum()), len(q0))
+        best = _solve(kin, goal, first[None], method="lm", restarts=RESTARTS, rng=rng)[0]
+        return _result(kin, goal, best[0, : kin.dof].copy(), int(it.sum()), len(q0), state=best)
     gap = found - first
     gap = np.where(kin.periodic, (gap + np.pi) % (2 * np.pi) - np.pi, gap)
     found = found[np.argsort(np.linalg.norm(gap, axis=1), kind="stable")]
