@@ -356,11 +356,12 @@ def _lm(
 
     The damping λ starts at ``LM_DAMPING`` times the squared error (capped
     at ``LM_DAMPING``), is multiplied by 0.3 when a step is kept and by 5 when
-    it is refused. A run leaves the active set once reached (to 1 % of the tolerance) or
-    stuck (damping above 1e6, or a kept step that lowers the cost by less than
+    it is refused. A run leaves the active set once reached (to 1 % of the
+    tolerance) or stuck (damping above 1e6, or a kept step that lowers the cost by less than
     one part in a million); groups of ``fan`` runs stop as :func:`_stop_groups` says.
     While every run is active they are worked on whole (no copies of rows).
-    ``start`` is the :func:`_state` at q when the caller already has it.
+    ``start`` is the :func:`_state` at q when the caller already has it
+    (worked on in place).
     """
     S = _state(kin, goal, _project(kin, q)) if start is None else start
     n, J = q.shape
@@ -503,8 +504,8 @@ def _solve(
     """Run ``method`` on every problem from q0 (n, J), restarting the
     unfinished ones from random joint values until each has had ``restarts``
     fresh starts: (the :func:`_state` at the best q (n, W), iterations,
-    restarts used). ``rng`` (a generator,
-    or its seed) is only made into a generator once random starts are drawn.
+    restarts used). ``rng`` (a generator, or its seed) is only made into a
+    generator once random starts are drawn.
 
     Each seed first runs alone for ``PATIENCE`` iterations (a near seed, as
     when a handle is dragged, is done by then), unless every seed is farther
