@@ -1,7 +1,8 @@
 """Inverse kinematics in the builder, in a real browser (Playwright + Debian's Chromium).
 
-The Puma is opened; its target is moved through viser's drag handle (the call the
-gizmo's callback makes) and the page's sliders follow; a wrist-aligned pose (q5 = 0)
+The Puma is opened; the mouse pulls the gizmo's arrow in viser's 3D view and the arm
+follows; its target is moved through the handle's drag call and the page's sliders
+follow; a wrist-aligned pose (q5 = 0)
 shows the singularity warning; another solution picked from the list changes the
 pose and leaves the tool where it was; Shift + drag in the projection pane moves the
 tool; the workspace button draws the cloud. ``--update-snapshots`` rewrites docs/ik.png.
@@ -151,3 +152,49 @@ def test_workspace_cloud_is_drawn(page, builder, request):
         expect(page.get_by_test_id("ik-solutions").locator("button.current")).to_have_count(1)
         page.wait_for_timeout(1500)
         page.screenshot(path=str(REPO / "docs" / "ik.png"))
+
+
+def test_dragging_the_gizmo_with_the_mouse_moves_the_arm(page, builder):
+    """The real thing: the mouse grabs the gizmo's x arrow in viser's 3D view and pulls
+    it one arrow length outwards; the arm follows and the page's sliders move."""
+    server = builder.viewer.server
+    wait_until(lambda: len(server.get_clients()) > 0, "viser's client in the page")
+    camera = next(iter(server.get_clients().values())).camera
+    T = tool_pose(builder.session.assembly)
+    eye = T[:3, 3] + np.array([0.3, -1.2, 0.4])  # close, and clear of viser's panel
+    forward = (T[:3, 3] - eye) / np.linalg.norm(T[:3, 3] - eye)
+    right = np.cross(forward, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    camera.position = eye
+    camera.look_at = T[:3, 3] + 0.25 * right
+    page.wait_for_timeout(1500)  # the client turns its camera and renders
+    box = page.get_by_test_id("viewer").bounding_box()
+
+    def on_screen(p: np.ndarray) -> tuple[float, float]:  # viser's pinhole camera
+        f = np.asarray(camera.look_at) - np.asarray(camera.position)
+        f /= np.linalg.norm(f)
+        r = np.cross(f, camera.up_direction)
+        r /= np.linalg.norm(r)
+        u = np.cross(r, f)
+        d = p - np.asarray(camera.position)
+        t = math.tan(camera.fov / 2)
+        x, y = (d @ r) / ((d @ f) * t * camera.aspect), (d @ u) / ((d @ f) * t)
+        return box["x"] + (x + 1) / 2 * box["width"], box["y"] + (1 - y) / 2 * box["height"]
+
+    centre = np.array(on_screen(T[:3, 3]))
+    arrow = np.array(on_screen(T[:3, 3] + 0.12 * T[:3, 0]))  # on the x arrow of the gizmo
+    sliders = slider_degrees(page, "waist"), slider_degrees(page, "forearm")
+    page.mouse.move(*arrow)
+    page.mouse.down()
+    for k in range(1, 11):
+        page.mouse.move(*(arrow + (arrow - centre) * 0.1 * k))
+        page.wait_for_timeout(40)
+    page.mouse.up()
+    handle = builder.app.state.ik_handle
+    wait_until(lambda: not handle.dragging and handle.worker.wait_idle(0.1), "the release")
+    moved = tool_pose(builder.session.assembly)[:3, 3] - T[:3, 3]
+    assert 0.04 < np.linalg.norm(moved) < 0.3, moved
+    assert moved @ T[:3, 0] > 0.9 * np.linalg.norm(moved)  # along the arrow pulled
+    assert handle.last[0].success
+    wait_until(lambda: (slider_degrees(page, "waist"), slider_degrees(page, "forearm")) != sliders,
+               "the page's sliders to follow")
