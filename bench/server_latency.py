@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import os
 import statistics
 import threading
 import time
@@ -117,6 +118,7 @@ def browser_side(b: Builder, joint: str, moves: int, *, view3d: bool = True) -> 
     with sync_playwright() as p:
         chromium = p.chromium.launch(executable_path="/usr/bin/chromium", args=CHROMIUM_ARGS)
         page = chromium.new_page(viewport={"width": 1500, "height": 900})
+        page.set_default_timeout(120_000)
         page.goto(b.url)
         page.wait_for_function("window.builder && window.builder.drawn.revision >= 0")
         page.wait_for_timeout(1500)  # let the 3D view connect and settle
@@ -132,7 +134,7 @@ def browser_side(b: Builder, joint: str, moves: int, *, view3d: bool = True) -> 
         for k in range(1, moves + 1):
             count = page.evaluate("window.builder.latencies.length")
             page.mouse.move(x0 + step * k, y)
-            page.wait_for_function(f"window.builder.latencies.length > {count}", timeout=10_000)
+            page.wait_for_function(f"window.builder.latencies.length > {count}", timeout=120_000)
         page.mouse.up()
         latencies = page.evaluate("window.builder.latencies")
         chromium.close()
@@ -167,7 +169,8 @@ def main() -> None:
         rows.append((label, len(assembly.limbs), server, browser, alone))
 
     print(f"median / p95 in ms over {args.moves} moves of the first joint; "
-          f"goals: server {FRAME_MS:.1f} ms (one 60 Hz frame), browser {BROWSER_GOAL_MS:.0f} ms")
+          f"goals: server {FRAME_MS:.1f} ms (one 60 Hz frame), browser {BROWSER_GOAL_MS:.0f} ms; "
+          f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f}")
     header = ("robot", "limbs", "set_values returns", "viser client gets it",
               "page socket gets it", "drag->redraw", "same, no 3D iframe")
     widths = (26, 5, 18, 20, 19, 17, 18)
