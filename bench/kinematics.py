@@ -96,9 +96,9 @@ class Ours(Peer):
                 solve_ik(kin, T, seed=q0, method="approx", restarts=4).q
             ),
         }
-        if assembly is not None:  # the same arm posed hinge by hinge (app.pose)
+        if assembly is not None:  # the same arm as an assembly (its tool's path as a chain)
             whole = kinematics(assembly)
-            self.solvers["ours LM on the assembly (app.pose)"] = lambda T, q0: (
+            self.solvers["ours LM on the assembly"] = lambda T, q0: (
                 solve_ik(whole, T, seed=q0).q
             )
 
