@@ -113,6 +113,20 @@ class Limb:
         return self.parent is not None and self.joint != "fixed"
 
 
+class Structure:
+    """An identity token shared by assemblies that differ only in joint values.
+
+    Caches of what depends on the structure alone (the posing data of
+    app/pose.py) key on it weakly, so a slider drag reuses them.
+    """
+
+    __slots__ = ("__weakref__",)
+
+
+#: Cached properties that depend on the structure only, carried over by with_values.
+_STRUCTURAL = ("index", "parent_index", "joint_names", "joint_index", "depth", "order")
+
+
 @dataclass(frozen=True, eq=False)
 class Assembly:
     """A robot: named shapes and a tree of limbs, validated on construction.
@@ -127,6 +141,7 @@ class Assembly:
     limbs: tuple[Limb, ...]
     meta: Mapping[str, object] = field(default_factory=dict)
     keyframes: Mapping[str, Mapping[str, float]] = field(default_factory=dict)
+    structure: Structure = field(default_factory=Structure, repr=False)
 
     @classmethod
     def create(
@@ -190,15 +205,27 @@ class Assembly:
 
     # -- edits (each returns a new, validated assembly) ---------------------
     def with_values(self, values: Mapping[str, float]) -> Assembly:
-        """Set joint values by limb name; unknown, fixed or out-of-limit values are refused."""
+        """Set joint values by limb name; unknown, fixed or out-of-limit values are refused.
+
+        Only the changed values are checked (nothing else changed), and the new
+        assembly shares this one's :class:`Structure` and structural caches, so
+        a slider tick costs O(changed joints), not a full validation.
+        """
         limbs = list(self.limbs)
         for name, value in values.items():
             limb = self.limb(name)
             if not limb.movable:
                 kind = "a root" if limb.parent is None else "a fixed joint"
                 raise ModelError(f"limb '{name}' is {kind} and has no value to set")
-            limbs[self.index[name]] = replace(limb, value=_number(value, f"limb '{name}': value"))
-        return self.with_limbs(limbs)
+            moved = replace(limb, value=_number(value, f"limb '{name}': value"))
+            _check_value(moved)
+            limbs[self.index[name]] = moved
+        new = Assembly(self.name, self.shapes, tuple(limbs), self.meta, self.keyframes,
+                       self.structure)
+        for key in _STRUCTURAL:
+            if key in self.__dict__:
+                new.__dict__[key] = self.__dict__[key]
+        return new
 
     def with_joint_vector(self, q: Iterable[float]) -> Assembly:
         """Set all joints at once, in :attr:`joint_names` order."""
@@ -290,10 +317,7 @@ class Assembly:
             lo, hi = (_number(x, f"{where}: limits") for x in limb.limits)
             if lo > hi:
                 raise ModelError(f"{where}: limits [{lo}, {hi}] have the lower above the upper")
-            if not lo - TOL.limit <= limb.value <= hi + TOL.limit:
-                raise ModelError(
-                    f"{where}: value {limb.value:g} is outside its limits [{lo:g}, {hi:g}]"
-                )
+        _check_value(limb)
         if limb.drive is not None:
             if not isinstance(limb.drive, Drive):
                 raise ModelError(f"{where}: drive must be a Drive")
@@ -384,6 +408,18 @@ class Assembly:
                 d += 1
                 depth[k] = d
         return np.array(depth, dtype=np.int64)
+
+
+def _check_value(limb: Limb) -> None:
+    """A limb's value is a finite number within its limits (the limits already checked)."""
+    where = f"limb '{limb.name}'"
+    _number(limb.value, f"{where}: value")
+    if limb.limits is not None:
+        lo, hi = limb.limits
+        if not lo - TOL.limit <= limb.value <= hi + TOL.limit:
+            raise ModelError(
+                f"{where}: value {limb.value:g} is outside its limits [{lo:g}, {hi:g}]"
+            )
 
 
 def _number(value: object, field: str) -> float:

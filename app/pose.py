@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from app.errors import ModelError
-from app.model import Assembly
+from app.model import Assembly, Structure
 from app.tolerances import TOL
 from app.transforms import Array, rotation_about_axis, transform_from
 
@@ -83,14 +83,15 @@ class Compiled:
     doubling_sizes: tuple[int, ...]
 
 
-_CACHE: weakref.WeakKeyDictionary[Assembly, Compiled] = weakref.WeakKeyDictionary()
+_CACHE: weakref.WeakKeyDictionary[Structure, Compiled] = weakref.WeakKeyDictionary()
 
 
 def _compiled(assembly: Assembly) -> Compiled:
-    # Keyed on the (immutable) assembly object itself; dropped with it.
-    found = _CACHE.get(assembly)
+    # Keyed on the assembly's structure token: shared by assemblies that differ
+    # only in joint values (which Compiled does not hold), dropped with them.
+    found = _CACHE.get(assembly.structure)
     if found is None:
-        found = _CACHE[assembly] = _compile(assembly)
+        found = _CACHE[assembly.structure] = _compile(assembly)
     return found
 
 
