@@ -68,6 +68,7 @@ def translation(offset: ArrayLike) -> Array:
 
 
 _UNIT = np.eye(3)
+_BOTTOM = np.array([0.0, 0.0, 0.0, 1.0])
 
 
 def elementary(kind: str, amount: ArrayLike) -> Array:
@@ -108,9 +109,9 @@ def check_transform(value: object, field: str) -> Array:
         raise ModelError(f"{field} must be a 4x4 list of numbers, not shape {T.shape}")
     if not np.all(np.isfinite(T)):
         raise ModelError(f"{field} has a non-finite number")
-    if not np.allclose(T[3], [0, 0, 0, 1], atol=TOL.orthonormal):
+    if np.abs(T[3] - _BOTTOM).max() > TOL.orthonormal:
         raise ModelError(f"{field} must have the bottom row [0, 0, 0, 1]")
     R = T[:3, :3]
-    if not np.allclose(R.T @ R, np.eye(3), atol=TOL.orthonormal) or np.linalg.det(R) < 0:
+    if np.abs(R.T @ R - _UNIT).max() > TOL.orthonormal or np.linalg.det(R) < 0:
         raise ModelError(f"{field} must have a rotation block (orthonormal, determinant 1)")
     return T
