@@ -338,7 +338,9 @@ def test_opening_a_robot_frames_the_3d_camera_on_it(page, builder):
     points = solve(big).points
     centre = (points.min(axis=0) + points.max(axis=0)) / 2
     for client in builder.viewer.server.get_clients().values():
-        assert_close(client.camera.look_at, centre)
+        # the camera's state comes back from the browser a moment after it is set
+        wait_until(lambda c=client: np.abs(c.camera.look_at - centre).max() < 1e-9,
+                   "the camera to look at the robot's centre")
         offset = client.camera.position - centre
         assert offset[1] < 0 < offset[2]  # in front (on -y) and above
 
