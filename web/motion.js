@@ -4,6 +4,8 @@
 // Everything changes through the server's API; state messages come from app.js as the
 // "builder:state" event. See docs/builder.md ("Motors", "Keyframes and motions").
 
+import { call } from "./app.js";
+
 const $ = (id) => document.getElementById(id);
 const RPM = 60 / (2 * Math.PI);
 const COLORS = ["#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b",
@@ -16,19 +18,6 @@ const ms = {
   status: { playing: false, t: 0, duration: 0, speed: 1, plan: 0 }, formEdited: false,
 };
 window.motion = ms; // for tests and scripts
-
-async function call(method, url, body) {
-  const init = { method, headers: {} };
-  if (body !== undefined) {
-    init.headers["Content-Type"] = "application/json";
-    init.body = JSON.stringify(body);
-  }
-  const r = await fetch(url, init);
-  const text = await r.text();
-  const data = text ? JSON.parse(text) : null;
-  if (!r.ok) throw new Error((data && data.detail) || `${r.status} ${r.statusText}`);
-  return data;
-}
 
 function say(text, error = false) {
   const s = $("motion-status");
