@@ -1,4 +1,4 @@
-"""Posing speed: ours (pointer-doubling over the tree, batched) against the book's way.
+"""Posing speed: ours (from the joint values, batched) against the book's way.
 
     .venv/bin/python bench/pose.py            # 10, 100, 1,000 and 10,000 limbs
     .venv/bin/python bench/pose.py --quick    # 10, 100 and 1,000 limbs
