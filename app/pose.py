@@ -67,6 +67,8 @@ class Compiled:
     point_owner : (P,) limb of each shape point; local_points : (P, 3); offsets : (L + 1,)
     levels : the non-root limbs grouped by depth; doubling_sizes : limbs still
     unfinished at each pointer-doubling pass (for choosing the cheaper way)
+    swing, fold : (J, 4, 4) the joint's local transform ``J·A`` is
+    ``A + α swing + β fold`` (see :func:`local_joint_transforms`)
     """
 
     attach: Array
@@ -81,6 +83,8 @@ class Compiled:
     offsets: NDArray[np.int64]
     levels: tuple[NDArray[np.int64], ...]
     doubling_sizes: tuple[int, ...]
+    swing: Array
+    fold: Array
 
 
 _CACHE: weakref.WeakKeyDictionary[Structure, Compiled] = weakref.WeakKeyDictionary()
@@ -130,7 +134,29 @@ def _compile(assembly: Assembly) -> Compiled:
         offsets=np.concatenate([[0], np.cumsum(counts)]),
         levels=tuple(np.flatnonzero(assembly.depth == k) for k in range(1, depth_max + 1)),
         doubling_sizes=_doubling_sizes(assembly.parent_index),
+        **_swing_and_fold(attach[joints], hinge[joints, 0], hinge[joints, 1], kinds),
     )
+
+
+def _swing_and_fold(A: Array, p0: Array, v: Array, kinds: NDArray[np.int64]) -> dict:
+    """Constant parts of ``J·A`` per joint: A (J, 4, 4), p0 and unit v (J, 3).
+
+    Revolute, with K = [v]x and Rodrigues ``R = I + sin d K + (1 - cos d) K²``:
+    ``J·A = [R Ra, R (ta - p0) + p0] = A + sin d [K Ra, K (ta - p0)]
+    + (1 - cos d) [K² Ra, K² (ta - p0)]``. Prismatic: ``J·A = A + d [0, v]``.
+    """
+    K = np.zeros((len(v), 3, 3))
+    K[:, 0, 1], K[:, 0, 2], K[:, 1, 2] = -v[:, 2], v[:, 1], -v[:, 0]
+    K -= np.swapaxes(K, 1, 2)
+    arm = np.concatenate([A[:, :3, :3], (A[:, :3, 3] - p0)[..., None]], axis=2)  # (J, 3, 4)
+    swing, fold = np.zeros((len(v), 4, 4)), np.zeros((len(v), 4, 4))
+    swing[:, :3] = K @ arm
+    fold[:, :3] = K @ swing[:, :3]
+    slide = kinds == _PRISMATIC
+    swing[slide] = 0.0
+    swing[slide, :3, 3] = v[slide]
+    fold[slide] = 0.0
+    return {"swing": swing, "fold": fold}
 
 
 def _doubling_sizes(parent: NDArray[np.int64]) -> tuple[int, ...]:
@@ -148,14 +174,18 @@ def compiled(assembly: Assembly) -> Compiled:
     return _compiled(assembly)
 
 
-def joint_transforms(c: Compiled, d: Array) -> Array:
-    """J for every joint: ``d`` (J, n) joint moves (value - datum) -> (J, n, 4, 4)."""
+def local_joint_transforms(c: Compiled, d: Array) -> Array:
+    """``J·A`` of every joint for moves ``d`` (J, n) = value - datum: (J, n, 4, 4).
+
+    ``A + α swing + β fold`` with α = sin d, β = 1 - cos d = 2 sin²(d/2)
+    (revolute) or α = d, β = 0 (prismatic): two fused updates, no matrix built
+    and multiplied per joint and value set.
+    """
     revolute = (c.kind == _REVOLUTE)[:, None]
-    axis = c.hinge_dir[:, None, :]
-    R = rotation_about_axis(axis, np.where(revolute, d, 0.0))
-    shift = np.where(revolute[..., None], 0.0, d[..., None] * axis)
-    p0 = c.hinge_point[:, None, :]
-    return transform_from(R, p0 - np.einsum("...ij,...j->...i", R, p0) + shift)
+    alpha = np.where(revolute, np.sin(d), d)[..., None, None]
+    beta = np.where(revolute, 2.0 * np.sin(0.5 * d) ** 2, 0.0)[..., None, None]
+    A = c.attach[c.joint_limb, None]
+    return A + alpha * c.swing[:, None] + beta * c.fold[:, None]
 
 
 #: Cost model for choosing how to compose the tree: seconds per numpy call
@@ -209,8 +239,7 @@ def _pose_q(assembly: Assembly, q: Array) -> Array:
     local = np.empty((len(c.attach), len(q), 4, 4))
     local[...] = c.attach[:, None]
     if len(c.joint_limb):
-        J = joint_transforms(c, (q - c.datum).T)  # (J, n, 4, 4)
-        local[c.joint_limb] = J @ c.attach[c.joint_limb, None]
+        local[c.joint_limb] = local_joint_transforms(c, (q - c.datum).T)
     return compose_tree(local, c)
 
 
