@@ -2,11 +2,12 @@
 ``T_limb = T_parent · J · A`` (SPEC.md, "How a limb is placed").
 
 Everything is computed from the joint values every time, so nothing drifts
-however long the sliders are dragged. The tree is composed by pointer
-doubling: each pass multiplies every limb's transform by its current
-ancestor's, so a tree of depth D takes ceil(log2 D) vectorised passes instead
-of one Python step per limb. The batched form poses ``N`` joint-value sets
-at once and works in chunks to bound its memory.
+however long the sliders are dragged. Each joint's local ``J·A`` is its
+attach transform plus two constant matrices weighted by sin d and 1 - cos d
+(Rodrigues folded in once, per joint); the tree is then composed level by
+level or by pointer doubling (ceil(log2 depth) vectorised passes), whichever
+a cost model finds cheaper, never one Python step per limb. The batched form
+poses ``N`` joint-value sets at once and works in chunks to bound its memory.
 """
 
 from __future__ import annotations
