@@ -40,18 +40,30 @@ CHROMIUM_ARGS = [
 TIMEOUT = 15_000  # ms
 
 
-@pytest.fixture(scope="module")
-def builder(tmp_path_factory):
+def running_builder(tmp_path_factory, sources, *, parts=None):
+    """A real Builder on free ports over a temporary robots/ folder holding copies of
+    ``sources`` (it opens the first); ``parts`` defaults to a fresh empty folder."""
     root = tmp_path_factory.mktemp("builder")
-    robots, parts = root / "robots", root / "parts"
+    robots = root / "robots"
     robots.mkdir()
-    parts.mkdir()
-    shutil.copy(HERE / "data" / "arm.json", robots / "arm.json")
-    b = Builder(load_assembly(robots / "arm.json"), file="arm", port=0, robots=robots,
+    if parts is None:
+        parts = root / "parts"
+        parts.mkdir()
+    for source in sources:
+        shutil.copy(source, robots / source.name)
+    first = robots / sources[0].name
+    b = Builder(load_assembly(first), file=first.stem, port=0, robots=robots,
                 parts=parts).start()
     b.robots, b.parts = robots, parts
-    yield b
-    b.stop()
+    try:
+        yield b
+    finally:
+        b.stop()
+
+
+@pytest.fixture(scope="module")
+def builder(tmp_path_factory):
+    yield from running_builder(tmp_path_factory, [HERE / "data" / "arm.json"])
 
 
 @pytest.fixture(scope="module")

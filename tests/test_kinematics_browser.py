@@ -11,15 +11,20 @@ tool; the workspace button draws the cloud. ``--update-snapshots`` rewrites docs
 from __future__ import annotations
 
 import math
-import shutil
 
 import numpy as np
 import pytest
 from playwright.sync_api import expect
 
 from app.files import ROBOTS_DIR, load_assembly
-from app.server.run import Builder
-from tests.test_browser import REPO, TIMEOUT, browser, open_tab, wait_until  # noqa: F401
+from tests.test_browser import (  # noqa: F401
+    REPO,
+    TIMEOUT,
+    browser,
+    open_tab,
+    running_builder,
+    wait_until,
+)
 from tests.test_kinematics_api import Q_GENERAL, Q_WRIST_ALIGNED, tool_pose
 
 pytestmark = pytest.mark.browser
@@ -27,16 +32,7 @@ pytestmark = pytest.mark.browser
 
 @pytest.fixture(scope="module")
 def builder(tmp_path_factory):
-    root = tmp_path_factory.mktemp("builder")
-    robots, parts = root / "robots", root / "parts"
-    robots.mkdir()
-    parts.mkdir()
-    shutil.copy(ROBOTS_DIR / "puma.json", robots / "puma.json")
-    b = Builder(load_assembly(robots / "puma.json"), file="puma", port=0, robots=robots,
-                parts=parts).start()
-    b.robots = robots
-    yield b
-    b.stop()
+    yield from running_builder(tmp_path_factory, [ROBOTS_DIR / "puma.json"])
 
 
 @pytest.fixture

@@ -12,35 +12,25 @@ import csv
 import io
 import math
 import re
-import shutil
 from pathlib import Path
 
 import numpy as np
 import pytest
 from playwright.sync_api import expect, sync_playwright
 
-from app.files import load_assembly
 from app.server.playback import values_at
 from app.server.routers.motion import player_of
-from app.server.run import Builder
 from tests.helpers import assert_close
-from tests.test_browser import CHROMIUM_ARGS, REPO, TIMEOUT, wait_until
+from tests.test_browser import CHROMIUM_ARGS, REPO, TIMEOUT, running_builder, wait_until
 
 pytestmark = pytest.mark.browser
 
 
 @pytest.fixture(scope="module")
 def builder(tmp_path_factory):
-    root = tmp_path_factory.mktemp("motion")
-    robots = root / "robots"  # parts are read from the repository's parts/ (never written)
-    robots.mkdir()
-    for name in ("puma", "scara"):
-        shutil.copy(REPO / "robots" / f"{name}.json", robots / f"{name}.json")
-    b = Builder(load_assembly(robots / "scara.json"), file="scara", port=0, robots=robots,
-                parts=REPO / "parts").start()
-    b.robots = robots
-    yield b
-    b.stop()
+    # parts are read from the repository's parts/ (never written)
+    sources = [REPO / "robots" / f"{name}.json" for name in ("scara", "puma")]
+    yield from running_builder(tmp_path_factory, sources, parts=REPO / "parts")
 
 
 @pytest.fixture(scope="module")
