@@ -3,17 +3,12 @@
 The public names of the engine; conventions are in docs/conventions.md.
 """
 
-from app.errors import ModelError
-from app.files import (
-    assembly_from_dict,
-    assembly_to_dict,
-    load_assembly,
-    load_shape,
-    save_assembly,
-)
-from app.model import Assembly, Limb, Shape
-from app.pose import Pose, iter_pose_batch, limb_transforms, pose_batch, solve
-from app.tolerances import TOL, Tolerances
+from app.engine.errors import ModelError
+from app.engine.files import assembly_to_dict, load_shape, save_assembly
+from app.engine.model import Assembly, Limb, Shape
+from app.engine.pose import Pose, iter_pose_batch, limb_transforms, pose_batch, solve
+from app.engine.tolerances import TOL, Tolerances
+from app.formats import assembly_from_dict, load_assembly
 
 __all__ = [
     "TOL",

@@ -26,8 +26,9 @@ import time
 import numpy as np
 import viser
 
-from app.files import ROBOTS_DIR, load_assembly
-from app.jacobian import kinematics
+from app.engine.files import ROBOTS_DIR
+from app.formats import load_assembly
+from app.kinematics.jacobian import kinematics
 from app.server.run import Builder
 from app.server.state import Change
 from bench.server_latency import FRAME_MS, Listener, quiet, summary

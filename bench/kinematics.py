@@ -31,14 +31,15 @@ from collections.abc import Callable
 
 import numpy as np
 
-from app.chain import Chain, assembly_to_chain, load_chain
-from app.files import ROBOTS_DIR, load_assembly
-from app.ik import random_q, solve_ik, solve_ik_batch
-from app.jacobian import jacobian, kinematics
-from app.model import Assembly
-from app.rotations import rotation_angle
-from app.tolerances import TOL
-from app.transforms import elementary
+from app.engine.files import ROBOTS_DIR
+from app.engine.model import Assembly
+from app.engine.rotations import rotation_angle
+from app.engine.tolerances import TOL
+from app.engine.transforms import elementary
+from app.formats import load_assembly
+from app.kinematics.chain import Chain, assembly_to_chain, load_chain
+from app.kinematics.ik import random_q, solve_ik, solve_ik_batch
+from app.kinematics.jacobian import jacobian, kinematics
 from bench.pose import best
 
 Solver = Callable[[np.ndarray, np.ndarray], np.ndarray]
@@ -279,7 +280,7 @@ def peers(name: str, chain: Chain, assembly: Assembly | None) -> list[Peer]:
 
 def arm(name: str) -> tuple[Chain, Assembly | None]:
     """A shipped chain file, or an assembly and its path to the last limb's
-    last point written as a chain (app.chain.assembly_to_chain)."""
+    last point written as a chain (app.kinematics.chain.assembly_to_chain)."""
     if (ROBOTS_DIR / f"{name}.chain.json").exists():
         return load_chain(ROBOTS_DIR / f"{name}.chain.json"), None
     assembly = load_assembly(ROBOTS_DIR / f"{name}.json")

@@ -13,10 +13,11 @@ from __future__ import annotations
 
 import time
 
-from app.cartesian import solve_path
-from app.files import ROBOTS_DIR, load_assembly
-from app.jacobian import kinematics
-from app.motion import plan_move
+from app.engine.files import ROBOTS_DIR
+from app.formats import load_assembly
+from app.kinematics.jacobian import kinematics
+from app.motion.cartesian import solve_path
+from app.motion.coordinated import plan_move
 
 ROBOTS = (("puma.json", "home", "work"), ("scara.json", "pick", "place"))
 KINDS = ((False, "trapezoid"), (False, "scurve"), (True, "trapezoid"), (True, "scurve"))

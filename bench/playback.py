@@ -16,8 +16,9 @@ import time
 
 import numpy as np
 
-from app.files import ROBOTS_DIR, load_assembly
-from app.motion import plan_motion
+from app.engine.files import ROBOTS_DIR
+from app.formats import load_assembly
+from app.motion.coordinated import plan_motion
 from app.server.playback import ORIGIN, RATE, Player
 from app.server.state import EditSession
 from app.server.viewer import Viewer

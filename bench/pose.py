@@ -7,7 +7,7 @@ For chains (depth = limbs) and random trees (shallow, bushy) of bars, prints the
 time to pose once (transforms and all world points), the time per pose inside a
 batch of value sets (10,000 sets, or as many as keep the output under 1 GB),
 the batch's peak memory (tracemalloc), and the book's hinge-by-hinge procedure
-(app/book.py: rotate each hinge's part and everything attached to it, in turn)
+(app/kinematics/book.py: rotate each hinge's part and everything attached to it, in turn)
 side by side in the same run, as ratios. The last column is how far the book's
 way puts a limb from where posing from the joint values does: rotating about
 world-frame hinge lines far from the origin amplifies rounding at every level,
@@ -24,9 +24,9 @@ import tracemalloc
 
 import numpy as np
 
-from app.book import book_limb_transforms, subtrees
-from app.model import Assembly, Limb, Shape
-from app.pose import pose_batch, solve, world_points
+from app.engine.model import Assembly, Limb, Shape
+from app.engine.pose import pose_batch, solve, world_points
+from app.kinematics.book import book_limb_transforms, subtrees
 
 BAR = Shape.create(
     "bar",

@@ -32,8 +32,9 @@ import time
 import viser
 from websockets.asyncio.client import connect
 
-from app.files import ROBOTS_DIR, load_assembly
-from app.model import Assembly
+from app.engine.files import ROBOTS_DIR
+from app.engine.model import Assembly
+from app.formats import load_assembly
 from app.server.run import Builder
 from bench.pose import robot
 

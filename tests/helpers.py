@@ -6,7 +6,7 @@ import numpy as np
 from hypothesis import assume
 from hypothesis import strategies as st
 
-from app.model import Assembly, Limb, Shape
+from app.engine.model import Assembly, Limb, Shape
 
 
 def assert_close(actual, expected, *, atol: float = 1e-9, rtol: float = 0.0, what: str = ""):

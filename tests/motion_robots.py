@@ -6,8 +6,8 @@ import math
 
 import numpy as np
 
-from app.files import assembly_from_dict
-from app.model import Assembly
+from app.engine.model import Assembly
+from app.formats import assembly_from_dict
 
 MOTOR = {"voltage": 24, "stall_torque": 0.5, "no_load_rpm": 6000, "resistance": 2,
          "rotor_inertia": 1e-5}

@@ -1,6 +1,7 @@
 """Golden-file comparison for pictures, with tolerances (trimesh-style known answers).
 
-Refresh after a deliberate change: ``./scripts/test tests/test_snapshots.py --update-snapshots``.
+Refresh after a deliberate change:
+``./scripts/test tests/views/test_snapshots.py --update-snapshots``.
 """
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
 // Projections of world points, exactly as docs/conventions.md ("Projections")
-// and app/projection.py: the view turns the world, p_view = Rx(elevation) · Rz(azimuth) · p,
+// and app/views/projection.py: the view turns the world, p_view = Rx(elevation) · Rz(azimuth) · p,
 // then front plots (x, z), side (y, z), top (x, y), and perspective from distance r
 // plots (x / (y + r), z / (y + r)) with the eye at y = -r looking along +y; a point with
 // y + r <= NEAR is behind the eye: visible false, coordinates NaN. Angles in radians.

@@ -9,12 +9,13 @@ import re
 import sys
 from pathlib import Path
 
-from app.errors import ModelError
-from app.files import assembly_to_dict, load_assembly, write_json_atomic
-from app.model import Assembly
-from app.pose import solve
-from app.projection import VIEWS, View
-from app.render import render_png, render_svg
+from app.engine.errors import ModelError
+from app.engine.files import assembly_to_dict, write_json_atomic
+from app.engine.model import Assembly
+from app.engine.pose import solve
+from app.formats import load_assembly
+from app.views.projection import VIEWS, View
+from app.views.render import render_png, render_svg
 
 _DEG = re.compile(r"^\s*([-+0-9.eE]+)\s*deg\s*$")
 

@@ -22,15 +22,16 @@ from pathlib import Path
 
 import numpy as np
 
-from app.chain import FORMAT as CHAIN_FORMAT
-from app.chain import Chain, chain_from_dict
 from app.cli.engine import add_view_options, parse_quantity, parse_size, view_from_args
-from app.errors import ModelError
-from app.files import assembly_from_dict, read_json, write_json_atomic
-from app.ik import METHODS, all_solutions, keep_joint, solve_ik
-from app.jacobian import kinematics, parse_tool
-from app.model import Assembly
-from app.workspace import workspace_png, workspace_points
+from app.engine.errors import ModelError
+from app.engine.files import read_json, write_json_atomic
+from app.engine.model import Assembly
+from app.formats import assembly_from_dict
+from app.kinematics.chain import FORMAT as CHAIN_FORMAT
+from app.kinematics.chain import Chain, chain_from_dict
+from app.kinematics.ik import METHODS, all_solutions, keep_joint, solve_ik
+from app.kinematics.jacobian import kinematics, parse_tool
+from app.kinematics.workspace import workspace_png, workspace_points
 
 UNREACHED = 2
 

@@ -12,7 +12,7 @@ import sys
 from collections.abc import Sequence
 
 from app.cli import engine, kinematics, motion, serve
-from app.errors import ModelError
+from app.engine.errors import ModelError
 
 COMMAND_MODULES = [engine, serve, motion, kinematics]
 

@@ -8,12 +8,13 @@ import json
 import math
 from pathlib import Path
 
-from app.drive import load_figures, matched_pulley, ratio_table
-from app.errors import ModelError
-from app.files import load_assembly, write_json_atomic, write_text_atomic
-from app.motion import axis_limits, parse_steps, plan_motion
-from app.motor import Motor
-from app.plan import Plan
+from app.engine.drive import load_figures, matched_pulley, ratio_table
+from app.engine.errors import ModelError
+from app.engine.files import write_json_atomic, write_text_atomic
+from app.engine.motor import Motor
+from app.formats import load_assembly
+from app.motion.coordinated import axis_limits, parse_steps, plan_motion
+from app.motion.plan import Plan
 
 
 def _finite(x: float) -> float | None:

@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from app.files import ROBOTS_DIR, load_assembly
+from app.engine.files import ROBOTS_DIR
+from app.formats import load_assembly
 
 DEFAULT_ROBOT = ROBOTS_DIR / "puma.json"
 

@@ -26,13 +26,13 @@ import numpy as np
 import viser
 import viser.transforms as vtf
 
-from app.errors import ModelError
+from app.engine.errors import ModelError
+from app.engine.transforms import Array
+from app.kinematics.workspace import Workspace
 from app.server.ik_service import DRAG_RESTARTS, KinematicsService, Reading
 from app.server.latest import Latest
 from app.server.state import Change
 from app.server.viewer import Viewer
-from app.transforms import Array
-from app.workspace import Workspace
 
 HANDLE = "/ik/handle"
 CLOUD = "/ik/workspace"

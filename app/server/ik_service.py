@@ -2,7 +2,7 @@
 the list of solutions, the workspace cloud.
 
 One :class:`KinematicsService` per session (``app.state.kinematics``). The
-maths is app.jacobian / app.ik / app.workspace; this module only decides what
+maths is app.kinematics (jacobian, ik, workspace); this module only decides what
 is solved from where and how the answer becomes an edit:
 
 - every IK answer is applied to the session with ``set_values`` (so the
@@ -18,7 +18,7 @@ is solved from where and how the answer becomes an edit:
 
 Readings give the full (6-row) Jacobian's manipulability and condition number;
 ``near_singular`` warns from NEAR_SINGULAR (the Puma's wrist within about a
-degree of lining up), ``singular`` is the engine's flag (app.jacobian).
+degree of lining up), ``singular`` is the engine's flag (app.kinematics.jacobian).
 """
 
 from __future__ import annotations
@@ -30,15 +30,15 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from app.configurations import configuration_labels
-from app.errors import ModelError
-from app.ik import RESTARTS, IKResult, all_solutions, solve_ik
-from app.jacobian import Kinematics, Tool, dexterity_of, kinematics, parse_tool
-from app.model import Assembly
-from app.rotations import rotation_angle
+from app.engine.errors import ModelError
+from app.engine.model import Assembly
+from app.engine.rotations import rotation_angle
+from app.engine.transforms import Array
+from app.kinematics.configurations import configuration_labels
+from app.kinematics.ik import RESTARTS, IKResult, all_solutions, solve_ik
+from app.kinematics.jacobian import Kinematics, Tool, dexterity_of, kinematics, parse_tool
+from app.kinematics.workspace import Workspace, colours, workspace_points
 from app.server.state import Change, EditSession
-from app.transforms import Array
-from app.workspace import Workspace, colours, workspace_points
 
 #: Most workspace samples one request may ask for.
 MAX_WORKSPACE = 20_000

@@ -21,8 +21,8 @@ from fastapi.responses import JSONResponse
 from fastapi.staticfiles import StaticFiles
 from starlette.types import ASGIApp, Receive, Scope, Send
 
-from app.errors import ModelError
-from app.files import PARTS_DIR, ROBOTS_DIR
+from app.engine.errors import ModelError
+from app.engine.files import PARTS_DIR, ROBOTS_DIR
 from app.server.deps import Library
 from app.server.ik_handle import IKHandle
 from app.server.ik_service import KinematicsService

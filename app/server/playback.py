@@ -1,6 +1,6 @@
 """Playing a planned motion on the server, so that every page and viser see the robot move.
 
-A :class:`Player` holds the last planned motion (:class:`app.plan.Plan`) and a
+A :class:`Player` holds the last planned motion (:class:`app.motion.plan.Plan`) and a
 playhead ``t`` (seconds). ``play()`` starts a thread that, RATE times a
 second, sets the joints to the plan at the playhead through the
 :class:`~app.server.state.EditSession` (origin ``"playback"``), so the pages'
@@ -28,9 +28,9 @@ from collections.abc import Callable
 
 import numpy as np
 
-from app.errors import ModelError
-from app.model import Assembly
-from app.plan import Plan
+from app.engine.errors import ModelError
+from app.engine.model import Assembly
+from app.motion.plan import Plan
 from app.server.state import Change, EditSession
 
 #: Frames a second while playing.

@@ -15,8 +15,8 @@ from pathlib import Path
 
 import uvicorn
 
-from app.files import PARTS_DIR, ROBOTS_DIR
-from app.model import Assembly
+from app.engine.files import PARTS_DIR, ROBOTS_DIR
+from app.engine.model import Assembly
 from app.server.main import create_app
 from app.server.routers.motion import player_of
 from app.server.state import EditSession

@@ -4,7 +4,7 @@ A *geometry* message part (sent when the structure changes) lists each
 limb's colour, its slice of the point array and every line as a pair of
 global point indices; a *pose* part (sent on every change) carries the
 world points ``(P, 3)`` as base64 float32 (x0 y0 z0 x1 ...: a Float32Array),
-in limb file order and each limb's shape-point order (app.pose.world_points).
+in limb file order and each limb's shape-point order (app.engine.pose.world_points).
 The page projects them itself with the conventions of docs/conventions.md ("Projections").
 """
 
@@ -15,11 +15,11 @@ import json
 
 import numpy as np
 
-from app.files import assembly_to_dict
-from app.model import Assembly
-from app.pose import compiled, world_points
-from app.render import PALETTE
+from app.engine.files import assembly_to_dict
+from app.engine.model import Assembly
+from app.engine.pose import compiled, world_points
 from app.server.state import Change
+from app.views.render import PALETTE
 
 
 def assembly_json(assembly: Assembly) -> dict:

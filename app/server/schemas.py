@@ -11,8 +11,8 @@ from typing import Annotated, Any
 from fastapi import Body
 from pydantic import BaseModel, ConfigDict, Field
 
-from app.edits import LIMB_FIELDS
-from app.model import Limb, Shape
+from app.engine.edits import LIMB_FIELDS
+from app.engine.model import Limb, Shape
 from app.server.scene import assembly_json
 from app.server.state import Change
 
@@ -74,7 +74,7 @@ class LimbPatch(Strict):
     limits: tuple[float, float] | None = None
 
 
-#: An assembly in the file format (SPEC.md), checked by app.files.assembly_from_dict.
+#: An assembly in the file format (SPEC.md), checked by app.engine.files.assembly_from_dict.
 AssemblyBody = Annotated[dict[str, Any], Body(description="an assembly in the file format")]
 
 

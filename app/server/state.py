@@ -23,9 +23,9 @@ from functools import cached_property
 
 import numpy as np
 
-from app.errors import ModelError
-from app.model import Assembly
-from app.pose import limb_transforms
+from app.engine.errors import ModelError
+from app.engine.model import Assembly
+from app.engine.pose import limb_transforms
 
 _log = logging.getLogger(__name__)
 

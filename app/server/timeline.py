@@ -15,13 +15,13 @@ from __future__ import annotations
 import numpy as np
 import viser
 
-from app.errors import ModelError
-from app.jacobian import kinematics
-from app.model import Assembly
-from app.plan import Plan
-from app.render import PALETTE
+from app.engine.errors import ModelError
+from app.engine.model import Assembly
+from app.kinematics.jacobian import kinematics
+from app.motion.plan import Plan
 from app.server.playback import Player, sample_at
 from app.server.viewer import Viewer
+from app.views.render import PALETTE
 
 PATH = "/motion/path"
 LABEL = "/motion/limit"

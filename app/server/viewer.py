@@ -2,7 +2,7 @@
 
 The robot is a viser scene tree the way it is a limb tree: limb ``arm`` hung
 on ``base`` is the frame ``/robot/base/arm``, posed relative to its parent
-by its local transform ``J · A`` (app.pose), with its shape's lines and
+by its local transform ``J · A`` (app.engine.pose), with its shape's lines and
 points as children in shape coordinates. Moving a joint therefore pushes
 one frame pose per changed limb; a change of structure rebuilds the tree.
 Past TREE_LIMIT limbs the frames stay (for extensions) but the picture is one
@@ -29,12 +29,12 @@ import numpy as np
 import viser
 import viser.transforms as vtf
 
-from app.errors import ModelError
-from app.model import Assembly
-from app.pose import compiled, limb_transforms, world_points
+from app.engine.errors import ModelError
+from app.engine.model import Assembly
+from app.engine.pose import compiled, limb_transforms, world_points
+from app.engine.transforms import invert
 from app.server.scene import global_lines, joint_ranges, limb_colors, posed_points
 from app.server.state import COALESCE_SECONDS, Change, EditSession
-from app.transforms import invert
 
 ROOT = "/robot"
 WIRE = "/wire"

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from fastapi import APIRouter
 
-from app.files import assembly_from_dict
-from app.model import Assembly, Limb, Shape
+from app.engine.model import Assembly, Limb, Shape
+from app.formats import assembly_from_dict
 from app.server.deps import LibraryDep, SessionDep
 from app.server.schemas import AssemblyBody, NewRobot, Rename, State, Values
 

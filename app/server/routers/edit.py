@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from fastapi import APIRouter, Path
 
-from app import edits
+from app.engine import edits
 from app.server.deps import SessionDep
 from app.server.schemas import AddLimb, LimbPatch, ShapeBody, State
 

@@ -13,7 +13,7 @@ from fastapi import APIRouter, Depends
 from pydantic import Field
 from starlette.requests import HTTPConnection
 
-from app.errors import ModelError
+from app.engine.errors import ModelError
 from app.server.ik_service import DRAG_RESTARTS, MAX_WORKSPACE, KinematicsService
 from app.server.schemas import Strict
 

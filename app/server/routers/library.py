@@ -1,6 +1,6 @@
 """The robot and part libraries (robots/, parts/), export and import.
 
-File names come from the request path and go through app.files.safe_path,
+File names come from the request path and go through app.engine.files.safe_path,
 so they never leave their folder; saves are atomic (write_json_atomic).
 """
 
@@ -11,17 +11,16 @@ from pathlib import Path as FilePath
 from fastapi import APIRouter, HTTPException, Path
 from fastapi.responses import JSONResponse
 
-from app.errors import ModelError
-from app.files import (
-    assembly_from_dict,
+from app.engine.errors import ModelError
+from app.engine.files import (
     assembly_to_dict,
     library_names,
-    load_assembly,
     load_shape,
     safe_path,
     save_assembly,
     save_shape,
 )
+from app.formats import assembly_from_dict, load_assembly
 from app.server.deps import LibraryDep, SessionDep
 from app.server.schemas import AssemblyBody, Names, ShapeBody, State
 

@@ -18,7 +18,7 @@ from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 from fastapi.concurrency import run_in_threadpool
 from pydantic import ValidationError
 
-from app.errors import ModelError
+from app.engine.errors import ModelError
 from app.server.deps import SameOrigin, SessionDep
 from app.server.scene import message
 from app.server.schemas import Values

@@ -3,9 +3,9 @@
 Drives (``/api/drives``) and keyframes (``/api/keyframes``) are edits of the
 assembly through the session (one undoable step each, saved with the
 file). ``POST /api/motor`` analyses a datasheet (a drive in the file format)
-or a joint's drive (:func:`app.sizing.drive_analysis`); with a planned motion
+or a joint's drive (:func:`app.motion.sizing.drive_analysis`); with a planned motion
 that moves the joint, its operating points are there too. ``POST
-/api/motion/plan`` plans through keyframes (:func:`app.motion.plan_motion`)
+/api/motion/plan`` plans through keyframes (:func:`app.motion.coordinated.plan_motion`)
 and keeps the plan for export (``/api/motion/export.csv``, ``.json``) and
 playback (``/api/playback``: play, pause, seek, speed, played on the server
 by :class:`~app.server.playback.Player` so that every page and viser follow).
@@ -22,17 +22,18 @@ from fastapi.responses import Response
 from pydantic import Field
 from starlette.requests import HTTPConnection
 
-from app import edits, keyframes
-from app.drive import Drive
-from app.errors import ModelError
-from app.model import Assembly
-from app.motion import plan_motion
-from app.plan import Plan
+from app.engine import edits
+from app.engine.drive import Drive
+from app.engine.errors import ModelError
+from app.engine.model import Assembly
+from app.motion import keyframes
+from app.motion.coordinated import plan_motion
+from app.motion.plan import Plan
+from app.motion.sizing import drive_analysis
 from app.server.deps import SessionDep
 from app.server.playback import Player
 from app.server.schemas import Name, Rename, State, Strict
 from app.server.state import EditSession
-from app.sizing import drive_analysis
 
 router = APIRouter(prefix="/api", tags=["motion"])
 NamePath = Path(min_length=1, max_length=100)

@@ -1,7 +1,7 @@
 """Headless pictures of the edited robot: /api/render.svg and /api/render.png.
 
 The view options are the CLI's (``robot-builder render``): angles in
-degrees in the query, converted to radians for app.projection.View.
+degrees in the query, converted to radians for app.views.projection.View.
 """
 
 from __future__ import annotations
@@ -12,9 +12,9 @@ from typing import Annotated, Literal
 from fastapi import APIRouter, Query, Response
 from pydantic import BaseModel, ConfigDict, Field
 
-from app.projection import View
-from app.render import render_png, render_svg
 from app.server.deps import SessionDep
+from app.views.projection import View
+from app.views.render import render_png, render_svg
 
 router = APIRouter(prefix="/api", tags=["render"])
 

@@ -1,0 +1,274 @@
+"""Assembly and part files: JSON <-> model, the parts library, atomic saves.
+
+File formats are defined in SPEC.md. Loading checks everything and raises
+:class:`~app.engine.errors.ModelError` naming the file and the field; saving writes
+a temporary file, fsyncs it and renames it over the old one, so a crash or a
+refused save leaves the old file whole.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import tempfile
+from collections.abc import Mapping
+from pathlib import Path
+
+from app.engine.drive import Drive
+from app.engine.errors import ModelError, check_fields
+from app.engine.model import Assembly, Limb, Shape
+
+FORMAT = "robot-builder.assembly"
+VERSION = 1
+#: Largest file the loaders read (bytes).
+MAX_FILE_BYTES = 16 * 2**20
+ROOT = Path(__file__).resolve().parents[2]
+PARTS_DIR = Path(os.environ.get("ROBOT_BUILDER_PARTS", ROOT / "parts"))
+ROBOTS_DIR = Path(os.environ.get("ROBOT_BUILDER_ROBOTS", ROOT / "robots"))
+
+_LIMB_KEYS = {
+    "name",
+    "shape",
+    "parent",
+    "parent_points",
+    "points",
+    "joint",
+    "value",
+    "datum",
+    "limits",
+    "transform",
+    "drive",
+}
+_TOP_KEYS = {"format", "version", "name", "shapes", "limbs", "keyframes"}
+_SHAPE_KEYS = {"points", "lines", "color"}
+_SAFE_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.\- ]{0,99}$")
+
+
+# -- dict <-> model ----------------------------------------------------------
+def shape_from_dict(name: str, data: object) -> Shape:
+    if not isinstance(data, Mapping):
+        raise ModelError(f"shape '{name}' must be an object with points and lines")
+    check_fields(data, _SHAPE_KEYS, f"shape '{name}'")
+    if "points" not in data:
+        raise ModelError(f"shape '{name}' has no points")
+    return Shape.create(name, data["points"], data.get("lines", []), data.get("color"))
+
+
+def _pair(where: str, field: str, value: object) -> tuple[int, int] | None:
+    if value is None:
+        return None
+    if (
+        not isinstance(value, list | tuple)
+        or len(value) != 2
+        or not all(isinstance(i, int) and not isinstance(i, bool) for i in value)
+    ):
+        raise ModelError(f"{where}: {field} must be two whole point indices [primary, secondary]")
+    return (value[0], value[1])
+
+
+def limb_from_dict(data: object, position: int) -> Limb:
+    if not isinstance(data, Mapping):
+        raise ModelError(f"limb {position} must be an object")
+    name = data.get("name")
+    if not isinstance(name, str) or not name.strip():
+        raise ModelError(f"limb {position} needs a non-empty name")
+    where = f"limb '{name}'"
+    check_fields(data, _LIMB_KEYS, where)
+    shape = data.get("shape")
+    if not isinstance(shape, str):
+        raise ModelError(f"{where}: shape must name a shape")
+    parent = data.get("parent")
+    if parent is not None and not isinstance(parent, str):
+        raise ModelError(f"{where}: parent must be a limb name")
+    limits = data.get("limits")
+    if limits is not None:
+        if not isinstance(limits, list | tuple) or len(limits) != 2:
+            raise ModelError(f"{where}: limits must be [lower, upper]")
+        limits = tuple(limits)
+    transform = data.get("transform")
+    if transform is not None:
+        if not isinstance(transform, list | tuple):
+            raise ModelError(f"{where}: transform must be a 4x4 list of numbers")
+        transform = tuple(tuple(row) if isinstance(row, list | tuple) else row for row in transform)
+    drive = data.get("drive")
+    return Limb(
+        name=name,
+        shape=shape,
+        parent=parent,
+        parent_points=_pair(where, "parent_points", data.get("parent_points")),
+        points=_pair(where, "points", data.get("points")),
+        joint=data.get("joint", "revolute"),
+        value=data.get("value", 0.0),
+        datum=data.get("datum", 0.0),
+        limits=limits,
+        transform=transform,
+        drive=None if drive is None else Drive.from_dict(drive, f"{where}: drive"),
+    )
+
+
+def assembly_from_dict(data: object, *, library: Path | None = PARTS_DIR) -> Assembly:
+    """Build and check an assembly from its JSON object (SPEC.md).
+
+    Shapes that ``shapes`` leaves out are read from ``library`` (``parts/``).
+    """
+    if not isinstance(data, Mapping):
+        raise ModelError("an assembly file must hold a JSON object")
+    fmt = data.get("format", FORMAT)
+    if fmt != FORMAT:
+        raise ModelError(f"format must be '{FORMAT}', not {fmt!r}")
+    if data.get("version", VERSION) != VERSION:
+        raise ModelError(f"version {data.get('version')!r} is not supported (use {VERSION})")
+    check_fields(data, _TOP_KEYS, "the assembly")
+    name = data.get("name", "untitled")
+    if not isinstance(name, str):
+        raise ModelError("name must be a string")
+    raw_shapes = data.get("shapes", {})
+    if not isinstance(raw_shapes, Mapping):
+        raise ModelError("shapes must be an object of named shapes")
+    shapes = {str(k): shape_from_dict(str(k), v) for k, v in raw_shapes.items()}
+    limbs_data = data.get("limbs")
+    if not isinstance(limbs_data, list):
+        raise ModelError("limbs must be a list")
+    limbs = [limb_from_dict(d, i) for i, d in enumerate(limbs_data)]
+    for limb in limbs:
+        if limb.shape not in shapes and library is not None:
+            found = library / f"{limb.shape}.json"
+            if _SAFE_NAME.match(limb.shape) and found.is_file():
+                shapes[limb.shape] = load_shape(found)
+    keyframes = data.get("keyframes", {})
+    if not isinstance(keyframes, Mapping) or not all(
+        isinstance(v, Mapping) for v in keyframes.values()
+    ):
+        raise ModelError('keyframes must be an object of named poses {"name": {"limb": value}}')
+    return Assembly.create(name, shapes, limbs, keyframes=keyframes)
+
+
+def limb_to_dict(limb: Limb) -> dict:
+    out: dict = {"name": limb.name, "shape": limb.shape}
+    if limb.parent is not None:
+        out.update(
+            parent=limb.parent,
+            parent_points=list(limb.parent_points),
+            points=list(limb.points),
+            joint=limb.joint,
+            value=limb.value,
+            datum=limb.datum,
+        )
+    if limb.limits is not None:
+        out["limits"] = list(limb.limits)
+    if limb.transform is not None:
+        out["transform"] = [list(map(float, row)) for row in limb.transform]
+    if limb.drive is not None:
+        out["drive"] = limb.drive.to_dict()
+    return out
+
+
+def assembly_to_dict(assembly: Assembly) -> dict:
+    """The self-contained JSON object: every shape used is embedded."""
+    used = dict.fromkeys(limb.shape for limb in assembly.limbs)
+    out = {
+        "format": FORMAT,
+        "version": VERSION,
+        "name": assembly.name,
+        "shapes": {k: assembly.shapes[k].to_dict() for k in used},
+        "limbs": [limb_to_dict(limb) for limb in assembly.limbs],
+    }
+    if assembly.keyframes:
+        out["keyframes"] = {k: dict(v) for k, v in assembly.keyframes.items()}
+    return out
+
+
+# -- files -------------------------------------------------------------------
+def read_json(path: Path | str) -> object:
+    """Read a JSON file of at most MAX_FILE_BYTES, with errors naming the file."""
+    path = Path(path)
+    try:
+        size = path.stat().st_size
+    except FileNotFoundError:
+        raise ModelError("no such file", source=str(path)) from None
+    except OSError as e:
+        raise ModelError(f"cannot be read ({e.strerror})", source=str(path)) from None
+    if size > MAX_FILE_BYTES:
+        raise ModelError(f"is {size} bytes, over the {MAX_FILE_BYTES}-byte limit", source=str(path))
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except UnicodeDecodeError:
+        raise ModelError("is not UTF-8 text", source=str(path)) from None
+    except json.JSONDecodeError as e:
+        raise ModelError(
+            f"is not valid JSON ({e.msg} at line {e.lineno} column {e.colno})", source=str(path)
+        ) from None
+    except IsADirectoryError:
+        raise ModelError("is a folder, not a file", source=str(path)) from None
+
+
+def load_assembly(path: Path | str, *, library: Path | None = PARTS_DIR) -> Assembly:
+    """Load and check an assembly file; errors name the file."""
+    try:
+        return assembly_from_dict(read_json(path), library=library)
+    except ModelError as e:
+        raise e if e.source else e.with_source(str(path)) from None
+
+
+def load_shape(path: Path | str) -> Shape:
+    """Load one part file; its id is the file name without ``.json``."""
+    path = Path(path)
+    try:
+        return shape_from_dict(path.stem, read_json(path))
+    except ModelError as e:
+        raise e if e.source else e.with_source(str(path)) from None
+
+
+def write_json_atomic(path: Path | str, data: object) -> None:
+    """Write ``data`` as JSON: temporary file, fsync, rename; the old file stays whole."""
+    write_text_atomic(path, json.dumps(data, indent=2) + "\n")
+
+
+def write_text_atomic(path: Path | str, text: str) -> None:
+    """Write ``text`` (UTF-8): temporary file, fsync, rename; the old file stays whole."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    dir_fd = os.open(path.parent, os.O_RDONLY)
+    try:
+        os.fsync(dir_fd)
+    finally:
+        os.close(dir_fd)
+
+
+def save_assembly(assembly: Assembly, path: Path | str) -> None:
+    """Save the self-contained form of ``assembly`` atomically."""
+    write_json_atomic(path, assembly_to_dict(assembly))
+
+
+def save_shape(shape: Shape, path: Path | str) -> None:
+    write_json_atomic(path, shape.to_dict())
+
+
+def safe_path(folder: Path, name: str, suffix: str = ".json") -> Path:
+    """``folder/name + suffix`` for a plain file name from a request; refuses
+    anything that could leave ``folder`` (separators, ``..``, hidden names)."""
+    stem = name[: -len(suffix)] if name.endswith(suffix) else name
+    if not _SAFE_NAME.match(stem) or stem in {".", ".."} or ".." in stem:
+        raise ModelError(
+            f"file name {name!r} is not allowed: use letters, digits, spaces, '_', '-' "
+            "and '.', at most 100 characters, no folders"
+        )
+    path = (folder / f"{stem}{suffix}").resolve()
+    if path.parent != folder.resolve():
+        raise ModelError(f"file name {name!r} leaves its folder")
+    return path
+
+
+def library_names(folder: Path) -> list[str]:
+    """The ids (file names without .json) of the files in a library folder."""
+    return sorted(p.stem for p in folder.glob("*.json") if _SAFE_NAME.match(p.stem))

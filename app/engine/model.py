@@ -1,0 +1,431 @@
+"""The parts-and-hinges model of book section 9.5, as SPEC.md defines it.
+
+Small frozen dataclasses: a :class:`Shape` (points joined by lines), a
+:class:`Limb` (a shape hung on a hinge of its parent) and an
+:class:`Assembly` (a tree of limbs, several roots allowed). Every
+constructor checks its input and raises :class:`~app.engine.errors.ModelError`
+with one sentence naming what is wrong; an edit returns a new object, so a
+refused edit leaves the old one as it was. Conventions: docs/conventions.md.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field, replace
+from functools import cached_property
+
+import numpy as np
+from numpy.typing import NDArray
+
+from app.engine.drive import Drive
+from app.engine.errors import ModelError
+from app.engine.tolerances import TOL
+from app.engine.transforms import check_transform
+
+JOINT_TYPES = ("revolute", "prismatic", "fixed")
+_COLOR = re.compile(r"^#[0-9a-fA-F]{6}$")
+
+
+def _frozen(array: NDArray) -> NDArray:
+    array.setflags(write=False)
+    return array
+
+
+@dataclass(frozen=True, eq=False)
+class Shape:
+    """A part: ``points`` (M, 3) float metres, ``lines`` (K, 2) int 0-based, a colour."""
+
+    points: NDArray[np.float64]
+    lines: NDArray[np.int64]
+    color: str | None = None
+
+    @classmethod
+    def create(
+        cls, name: str, points: object, lines: object = (), color: str | None = None
+    ) -> Shape:
+        """Check and build a shape; ``name`` is only used in error messages."""
+        where = f"shape '{name}'"
+        try:
+            P = np.array(points, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ModelError(f"{where}: points must be a list of [x, y, z] numbers") from None
+        if P.size == 0:
+            P = P.reshape(0, 3)
+        if P.ndim != 2 or P.shape[1] != 3:
+            raise ModelError(f"{where}: points must be a list of [x, y, z] numbers")
+        bad = np.argwhere(~np.isfinite(P))
+        if len(bad):
+            raise ModelError(f"{where}: point {bad[0][0]} has a non-finite coordinate")
+        try:
+            L = np.array(lines, dtype=np.float64).reshape(-1, 2) if len(lines) else np.zeros((0, 2))
+        except (TypeError, ValueError):
+            raise ModelError(f"{where}: lines must be a list of [i, j] point indices") from None
+        if np.any(L != np.round(L)) or not np.all(np.isfinite(L)):
+            raise ModelError(f"{where}: lines must be a list of [i, j] whole point indices")
+        L = L.astype(np.int64)
+        out = np.argwhere((L < 0) | (L >= len(P)))
+        if len(out):
+            k, s = out[0]
+            raise ModelError(
+                f"{where}: line {k} joins point {L[k, s]}, which is out of range "
+                f"(the shape has {len(P)} points)"
+            )
+        same = np.flatnonzero(L[:, 0] == L[:, 1])
+        if len(same):
+            raise ModelError(f"{where}: line {same[0]} joins point {L[same[0], 0]} to itself")
+        if color is not None and not (isinstance(color, str) and _COLOR.match(color)):
+            raise ModelError(f"{where}: color must be written #rrggbb, not {color!r}")
+        return cls(_frozen(P), _frozen(L), color)
+
+    def to_dict(self) -> dict:
+        out: dict = {"points": self.points.tolist(), "lines": self.lines.tolist()}
+        if self.color is not None:
+            out["color"] = self.color
+        return out
+
+
+@dataclass(frozen=True)
+class Limb:
+    """One limb. A root has ``parent=None`` and sits at ``transform`` (or identity).
+
+    ``parent_points`` (P0, P1) index the parent's shape, ``points`` (Q0, Q1) this
+    limb's shape; ``value`` and ``datum`` are radians (revolute) or metres
+    (prismatic); the joint moves by ``value - datum``.
+    """
+
+    name: str
+    shape: str
+    parent: str | None = None
+    parent_points: tuple[int, int] | None = None
+    points: tuple[int, int] | None = None
+    joint: str = "revolute"
+    value: float = 0.0
+    datum: float = 0.0
+    limits: tuple[float, float] | None = None
+    transform: tuple[tuple[float, ...], ...] | None = None
+    drive: Drive | None = None
+
+    @property
+    def movable(self) -> bool:
+        """A joint the user can move: a non-root limb whose joint is not fixed."""
+        return self.parent is not None and self.joint != "fixed"
+
+
+class Structure:
+    """An identity token shared by assemblies that differ only in joint values.
+
+    Caches of what depends on the structure alone (the posing data of
+    app/engine/pose.py) key on it weakly, so a slider drag reuses them.
+    """
+
+    __slots__ = ("__weakref__",)
+
+
+#: Cached properties that depend on the structure only, carried over by with_values.
+_STRUCTURAL = ("index", "parent_index", "joint_names", "joint_index", "depth", "order")
+
+
+@dataclass(frozen=True, eq=False)
+class Assembly:
+    """A robot: named shapes and a tree of limbs, validated on construction.
+
+    Build with :meth:`create`; limbs keep file order, ``order`` lists their
+    indices parents first. ``keyframes`` are named poses, each a mapping of
+    limb name -> joint value (joints it leaves out keep their ``value``).
+    """
+
+    name: str
+    shapes: Mapping[str, Shape]
+    limbs: tuple[Limb, ...]
+    meta: Mapping[str, object] = field(default_factory=dict)
+    keyframes: Mapping[str, Mapping[str, float]] = field(default_factory=dict)
+    structure: Structure = field(default_factory=Structure, repr=False)
+
+    @classmethod
+    def create(
+        cls,
+        name: str,
+        shapes: Mapping[str, Shape],
+        limbs: Iterable[Limb],
+        meta: Mapping[str, object] | None = None,
+        keyframes: Mapping[str, Mapping[str, float]] | None = None,
+    ) -> Assembly:
+        frames = {str(k): dict(v) if isinstance(v, Mapping) else v
+                  for k, v in (keyframes or {}).items()}
+        assembly = cls(str(name), dict(shapes), tuple(limbs), dict(meta or {}), frames)
+        assembly._validate()
+        return assembly
+
+    # -- derived structure ---------------------------------------------------
+    @cached_property
+    def index(self) -> dict[str, int]:
+        """Limb name -> position in file order."""
+        return {limb.name: i for i, limb in enumerate(self.limbs)}
+
+    @cached_property
+    def parent_index(self) -> NDArray[np.int64]:
+        """(L,) int: the parent's position for each limb, -1 for a root."""
+        return np.array(
+            [-1 if lb.parent is None else self.index[lb.parent] for lb in self.limbs],
+            dtype=np.int64,
+        )
+
+    @cached_property
+    def joint_names(self) -> tuple[str, ...]:
+        """The movable limbs (revolute or prismatic), in file order: the joint vector."""
+        return tuple(lb.name for lb in self.limbs if lb.movable)
+
+    @cached_property
+    def joint_index(self) -> NDArray[np.int64]:
+        """(J,) int: the limb position of each joint of :attr:`joint_names`."""
+        return np.array([self.index[n] for n in self.joint_names], dtype=np.int64)
+
+    def joint_values(self) -> NDArray[np.float64]:
+        """(J,) float: the current value of every joint, in :attr:`joint_names` order."""
+        return np.array([self.limbs[i].value for i in self.joint_index], dtype=np.float64)
+
+    def joint_limits(self) -> NDArray[np.float64]:
+        """(J, 2) float: each joint's limits, +-inf where it has none."""
+        out = np.tile([-np.inf, np.inf], (len(self.joint_names), 1))
+        for k, i in enumerate(self.joint_index):
+            if self.limbs[i].limits is not None:
+                out[k] = self.limbs[i].limits
+        return out
+
+    def limb(self, name: str) -> Limb:
+        try:
+            return self.limbs[self.index[name]]
+        except KeyError:
+            raise ModelError(f"there is no limb '{name}'") from None
+
+    def children(self, name: str) -> tuple[str, ...]:
+        return tuple(lb.name for lb in self.limbs if lb.parent == name)
+
+    # -- edits (each returns a new, validated assembly) ---------------------
+    def with_values(self, values: Mapping[str, float]) -> Assembly:
+        """Set joint values by limb name; unknown, fixed or out-of-limit values are refused.
+
+        Only the changed values are checked (nothing else changed), and the new
+        assembly shares this one's :class:`Structure` and structural caches, so
+        a slider tick costs O(changed joints), not a full validation.
+        """
+        limbs = list(self.limbs)
+        for name, value in values.items():
+            limb = self.limb(name)
+            if not limb.movable:
+                kind = "a root" if limb.parent is None else "a fixed joint"
+                raise ModelError(f"limb '{name}' is {kind} and has no value to set")
+            moved = replace(limb, value=_number(value, f"limb '{name}': value"))
+            _check_value(moved)
+            limbs[self.index[name]] = moved
+        new = Assembly(self.name, self.shapes, tuple(limbs), self.meta, self.keyframes,
+                       self.structure)
+        for key in _STRUCTURAL:
+            if key in self.__dict__:
+                new.__dict__[key] = self.__dict__[key]
+        return new
+
+    def with_joint_vector(self, q: Iterable[float]) -> Assembly:
+        """Set all joints at once, in :attr:`joint_names` order."""
+        q = list(q)
+        if len(q) != len(self.joint_names):
+            raise ModelError(f"expected {len(self.joint_names)} joint values, got {len(q)}")
+        return self.with_values(dict(zip(self.joint_names, q, strict=True)))
+
+    def with_limbs(
+        self,
+        limbs: Iterable[Limb],
+        keyframes: Mapping[str, Mapping[str, float]] | None = None,
+    ) -> Assembly:
+        """The same robot with these limbs (and ``keyframes``, default its own);
+        keyframes forget joints that are gone (removed, renamed or made fixed)."""
+        limbs = tuple(limbs)
+        movable = {lb.name for lb in limbs if lb.movable}
+        frames = {k: {n: x for n, x in v.items() if n in movable}
+                  for k, v in (self.keyframes if keyframes is None else keyframes).items()}
+        return Assembly.create(self.name, self.shapes, limbs, self.meta, frames)
+
+    def with_shapes(self, shapes: Mapping[str, Shape]) -> Assembly:
+        return Assembly.create(self.name, shapes, self.limbs, self.meta, self.keyframes)
+
+    def renamed(self, name: str) -> Assembly:
+        return Assembly.create(name, self.shapes, self.limbs, self.meta, self.keyframes)
+
+    def with_keyframes(self, keyframes: Mapping[str, Mapping[str, float]]) -> Assembly:
+        """The same robot with these named poses (all of them, replacing the old)."""
+        return Assembly.create(self.name, self.shapes, self.limbs, self.meta, keyframes)
+
+    def keyframe(self, name: str) -> NDArray[np.float64]:
+        """(J,) float: the joint vector of keyframe ``name``, in :attr:`joint_names` order."""
+        if name not in self.keyframes:
+            known = ", ".join(sorted(self.keyframes)) or "none"
+            raise ModelError(f"there is no keyframe '{name}' (keyframes: {known})")
+        q = self.joint_values()
+        for limb, value in self.keyframes[name].items():
+            q[self.joint_names.index(limb)] = value
+        return q
+
+    # -- validation ----------------------------------------------------------
+    def _validate(self) -> None:
+        if not self.limbs:
+            raise ModelError(f"assembly '{self.name}' has no limbs")
+        seen: set[str] = set()
+        for limb in self.limbs:
+            if not isinstance(limb.name, str) or not limb.name.strip():
+                raise ModelError("every limb needs a non-empty name")
+            if limb.name in seen:
+                raise ModelError(f"limb '{limb.name}' appears twice; limb names must be unique")
+            seen.add(limb.name)
+        for limb in self.limbs:
+            self._validate_limb(limb)
+        self._check_acyclic()
+        self._validate_keyframes()
+
+    def _validate_keyframes(self) -> None:
+        for name, values in self.keyframes.items():
+            where = f"keyframe '{name}'"
+            if not name.strip():
+                raise ModelError("every keyframe needs a non-empty name")
+            if not isinstance(values, Mapping):
+                raise ModelError(f"{where} must map limb names to joint values")
+            for limb_name, value in values.items():
+                limb = self.limb(limb_name) if limb_name in self.index else None
+                if limb is None or not limb.movable:
+                    raise ModelError(f"{where}: '{limb_name}' is not a movable limb")
+                x = _number(value, f"{where}: limb '{limb_name}'")
+                if limb.limits is not None and not (
+                    limb.limits[0] - TOL.limit <= x <= limb.limits[1] + TOL.limit
+                ):
+                    raise ModelError(
+                        f"{where}: limb '{limb_name}' value {x:g} is outside its limits "
+                        f"[{limb.limits[0]:g}, {limb.limits[1]:g}]"
+                    )
+
+    def _validate_limb(self, limb: Limb) -> None:
+        where = f"limb '{limb.name}'"
+        if limb.shape not in self.shapes:
+            raise ModelError(f"{where}: unknown shape '{limb.shape}'")
+        if limb.joint not in JOINT_TYPES:
+            raise ModelError(
+                f"{where}: unknown joint type '{limb.joint}' (use revolute, prismatic or fixed)"
+            )
+        for name in ("value", "datum"):
+            _number(getattr(limb, name), f"{where}: {name}")
+        if limb.limits is not None:
+            lo, hi = (_number(x, f"{where}: limits") for x in limb.limits)
+            if lo > hi:
+                raise ModelError(f"{where}: limits [{lo}, {hi}] have the lower above the upper")
+        _check_value(limb)
+        if limb.drive is not None:
+            if not isinstance(limb.drive, Drive):
+                raise ModelError(f"{where}: drive must be a Drive")
+            if not limb.movable:
+                raise ModelError(f"{where}: drive is only for a revolute or prismatic joint")
+            if limb.drive.rotary != (limb.joint == "revolute"):
+                need = "a gear" if limb.joint == "revolute" else "a pulley, rack or screw"
+                raise ModelError(
+                    f"{where}: drive mechanism '{limb.drive.mechanism}' does not suit a "
+                    f"{limb.joint} joint (use {need})"
+                )
+        if limb.parent is None:
+            if limb.transform is not None:
+                check_transform(limb.transform, f"{where}: transform")
+            return
+        if limb.transform is not None:
+            raise ModelError(f"{where}: only a root may have a transform; this limb has a parent")
+        if limb.parent not in self.index:
+            raise ModelError(f"{where}: unknown parent '{limb.parent}'")
+        parent_shape = self.limb(limb.parent).shape
+        for label, pair, shape_name in (
+            ("parent_points", limb.parent_points, parent_shape),
+            ("points", limb.points, limb.shape),
+        ):
+            self._check_hinge(where, label, pair, shape_name)
+
+    def _check_hinge(self, where: str, label: str, pair: object, shape_name: str) -> None:
+        if pair is None:
+            raise ModelError(f"{where}: {label} is missing (a child needs its hinge points)")
+        if (
+            not isinstance(pair, tuple | list)
+            or len(pair) != 2
+            or not all(isinstance(i, int) and not isinstance(i, bool) for i in pair)
+        ):
+            raise ModelError(f"{where}: {label} must be two point indices [primary, secondary]")
+        points = self.shapes[shape_name].points
+        for role, i in zip(("primary", "secondary"), pair, strict=True):
+            if not 0 <= i < len(points):
+                raise ModelError(
+                    f"{where}: {label} {role} point {i} is out of range for shape "
+                    f"'{shape_name}' ({len(points)} points)"
+                )
+        if pair[0] == pair[1]:
+            raise ModelError(f"{where}: {label} has primary and secondary the same point {pair[0]}")
+        if np.linalg.norm(points[pair[1]] - points[pair[0]]) <= TOL.length:
+            raise ModelError(
+                f"{where}: {label} {list(pair)} is a zero-length hinge (the two points of "
+                f"shape '{shape_name}' coincide)"
+            )
+
+    def _check_acyclic(self) -> None:
+        state: dict[str, int] = {}  # 1 = on the current path, 2 = done
+        for start in self.limbs:
+            path: list[str] = []
+            name: str | None = start.name
+            while name is not None and state.get(name) != 2:
+                if state.get(name) == 1:
+                    loop = path[path.index(name) :] + [name]
+                    raise ModelError(
+                        f"limb '{name}' is in a closed chain ({' -> '.join(loop)}); "
+                        "an assembly must be a tree"
+                    )
+                state[name] = 1
+                path.append(name)
+                name = self.limb(name).parent
+            for n in path:
+                state[n] = 2
+
+    @cached_property
+    def order(self) -> NDArray[np.int64]:
+        """Limb positions, every parent before its children (stable in file order)."""
+        depth = self.depth
+        return np.argsort(depth, kind="stable")
+
+    @cached_property
+    def depth(self) -> NDArray[np.int64]:
+        """(L,) int: 0 for a root, its parent's depth + 1 otherwise."""
+        parent = self.parent_index.tolist()
+        depth = [-1] * len(parent)
+        for i in range(len(parent)):
+            path = []
+            j = i
+            while j >= 0 and depth[j] < 0:
+                path.append(j)
+                j = parent[j]
+            d = depth[j] if j >= 0 else -1
+            for k in reversed(path):
+                d += 1
+                depth[k] = d
+        return np.array(depth, dtype=np.int64)
+
+
+def _check_value(limb: Limb) -> None:
+    """A limb's value is a finite number within its limits (the limits already checked)."""
+    where = f"limb '{limb.name}'"
+    _number(limb.value, f"{where}: value")
+    if limb.limits is not None:
+        lo, hi = limb.limits
+        if not lo - TOL.limit <= limb.value <= hi + TOL.limit:
+            raise ModelError(
+                f"{where}: value {limb.value:g} is outside its limits [{lo:g}, {hi:g}]"
+            )
+
+
+def _number(value: object, field: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
+        raise ModelError(f"{field} must be a number, not {value!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ModelError(f"{field} is not a finite number")
+    return value

@@ -1,0 +1,36 @@
+"""The project's own robot files: an assembly or a chain, told apart by ``format``.
+
+An assembly file (``robot-builder.assembly``) is read by the engine
+(:mod:`app.engine.files`); a chain file (``robot-builder.chain``: D-H,
+modified D-H or elementary transforms, book 9.3) opens as its stick-figure
+assembly (:func:`app.kinematics.chain.chain_to_assembly`). Both are defined in
+docs/format.md. Everything that opens "a robot file" (the CLI, the server, the
+tests) goes through here, so a chain opens wherever an assembly does.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+
+from app.engine import files
+from app.engine.errors import ModelError
+from app.engine.files import PARTS_DIR
+from app.engine.model import Assembly
+from app.kinematics.chain import FORMAT as CHAIN_FORMAT
+from app.kinematics.chain import chain_from_dict, chain_to_assembly
+
+
+def assembly_from_dict(data: object, *, library: Path | None = PARTS_DIR) -> Assembly:
+    """Build and check an assembly from a robot file's JSON object (assembly or chain)."""
+    if isinstance(data, Mapping) and data.get("format") == CHAIN_FORMAT:
+        return chain_to_assembly(chain_from_dict(data))
+    return files.assembly_from_dict(data, library=library)
+
+
+def load_assembly(path: Path | str, *, library: Path | None = PARTS_DIR) -> Assembly:
+    """Load and check a robot file (assembly or chain); errors name the file."""
+    try:
+        return assembly_from_dict(files.read_json(path), library=library)
+    except ModelError as e:
+        raise e if e.source else e.with_source(str(path)) from None

@@ -1,0 +1,72 @@
+"""The engine's CLI as a user runs it: the installed ``robot-builder`` command."""
+
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from tests.engine.test_pose import SPEC_EXAMPLE
+from tests.helpers import assert_close
+
+EXE = [sys.executable, "-m", "app.cli"]
+
+
+def run(*args, ok=True):
+    r = subprocess.run([*EXE, *map(str, args)], capture_output=True, text=True, timeout=120)
+    assert (r.returncode == 0) == ok, r.stderr
+    return r
+
+
+@pytest.fixture
+def arm(tmp_path):
+    path = tmp_path / "arm.json"
+    path.write_text(json.dumps(SPEC_EXAMPLE))
+    return path
+
+
+@pytest.mark.parametrize("command", ["check", "pose", "render", "export"])
+def test_every_command_has_help(command):
+    assert "usage: robot-builder " + command in run(command, "--help").stdout
+
+
+def test_check_says_what_the_file_holds(arm):
+    out = run("check", arm).stdout
+    assert "ok" in out and "2 limbs" in out and "1 joints (1 revolute)" in out
+
+
+def test_pose_prints_transforms_and_points_in_file_order(arm):
+    out = json.loads(run("pose", arm, "--set", "arm=30deg").stdout)
+    assert [limb["name"] for limb in out["limbs"]] == ["base", "arm"]
+    T = np.array(out["limbs"][1]["transform"])
+    assert T.shape == (4, 4) and T[3].tolist() == [0, 0, 0, 1]
+    pts = np.array(out["limbs"][1]["points"])
+    assert_close(pts @ [0, 0, 0] + T[:3, 3], pts[0])  # Q0 = origin of the shape
+    # 30deg and 0.5235987755982988 rad are the same setting
+    same = json.loads(run("pose", arm, "--set", f"arm={math.radians(30)!r}").stdout)
+    assert_close(same["limbs"][1]["points"], pts, atol=1e-15)
+
+
+def test_render_png_and_svg(arm, tmp_path):
+    png, svg = tmp_path / "a.png", tmp_path / "a.svg"
+    run("render", arm, "--view", "perspective", "--azimuth", "30", "--elevation", "20",
+        "--size", "320x240", "--out", png)
+    image = Image.open(png)
+    assert image.size == (320, 240)
+    # there is a drawing, not a blank page
+    assert len(np.unique(np.asarray(image).reshape(-1, 3), axis=0)) > 10
+    run("render", arm, "--view", "front", "--indices", "--out", svg)
+    text = svg.read_text()
+    assert text.startswith("<svg") and 'data-layer="arm"' in text and ">2</text>" in text
+
+
+def test_export_embeds_every_shape_and_round_trips(arm, tmp_path):
+    out = tmp_path / "out.json"
+    run("export", arm, "--out", out)
+    data = json.loads(out.read_text())
+    assert set(data["shapes"]) == {"bar"} and data["format"] == "robot-builder.assembly"
+    again = json.loads(run("pose", out).stdout)
+    assert again == json.loads(run("pose", arm).stdout)

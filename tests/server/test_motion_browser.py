@@ -1,0 +1,174 @@
+"""The motion panel in a real browser (Playwright + Debian's Chromium, as test_browser.py):
+size the SCARA's lift from a datasheet and see the trade-off table, give the Puma's
+waist a drive, save two keyframes, plan a straight-line move between them, play it
+(the page's sliders move, the limiting axis is shown), scrub the timeline, export CSV.
+
+``--update-snapshots`` also rewrites docs/motion.png from this run.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+from playwright.sync_api import expect, sync_playwright
+
+from app.server.playback import values_at
+from app.server.routers.motion import player_of
+from tests.helpers import assert_close
+from tests.server.test_browser import CHROMIUM_ARGS, REPO, TIMEOUT, running_builder, wait_until
+
+pytestmark = pytest.mark.browser
+
+
+@pytest.fixture(scope="module")
+def builder(tmp_path_factory):
+    # parts are read from the repository's parts/ (never written)
+    sources = [REPO / "robots" / f"{name}.json" for name in ("scara", "puma")]
+    yield from running_builder(tmp_path_factory, sources, parts=REPO / "parts")
+
+
+@pytest.fixture(scope="module")
+def tab(builder):
+    with sync_playwright() as p:
+        chromium = p.chromium.launch(executable_path="/usr/bin/chromium", args=CHROMIUM_ARGS)
+        context = chromium.new_context(viewport={"width": 1500, "height": 1000},
+                                       accept_downloads=True)
+        page = context.new_page()
+        page.set_default_timeout(TIMEOUT)
+        errors: list[str] = []
+        page.on("pageerror", lambda e: errors.append(str(e)))
+        page.goto(builder.url)
+        page.wait_for_function("window.builder && window.builder.drawn.revision >= 0")
+        yield page
+        context.close()
+        chromium.close()
+        assert not errors, errors
+
+
+def open_robot(tab, builder, name: str) -> None:
+    tab.select_option("[data-testid=robot-select]", name)
+    tab.click("[data-testid=open]")
+    wait_until(lambda: builder.session.file == name, f"{name} opened")
+    expect(tab.get_by_test_id("file")).to_contain_text(f"{name}.json")
+
+
+def inked(tab, testid: str) -> int:
+    """How many pixels of a canvas are drawn (not transparent)."""
+    return tab.evaluate(
+        """id => { const c = document.querySelector(`[data-testid=${id}]`);
+        const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+        let n = 0; for (let i = 3; i < d.length; i += 4) if (d[i] > 0) n++; return n; }""",
+        testid,
+    )
+
+
+def slider_degrees(tab, joint: str) -> float:
+    return float(tab.get_by_test_id(f"slider-{joint}").input_value())
+
+
+def test_size_lift_then_move_the_puma(tab, builder, request):
+    # --- SCARA: the lift's motor, then a datasheet of another ratio ---------------------
+    open_robot(tab, builder, "scara")
+    tab.select_option("[data-testid=motor-source]", "lift")
+    rows = tab.locator("[data-testid=motor-table] tbody tr")
+    expect(rows).to_have_count(9)
+    expect(tab.locator("[data-testid=motor-table] tbody tr.current")).to_have_count(1)
+    assert inked(tab, "motor-torque-plot") > 500 and inked(tab, "motor-power-plot") > 500
+    expect(tab.get_by_test_id("motor-figures")).to_contain_text("max power 78.54 W")
+    # The datasheet: 24 V, 0.5 N m stall, 6000 rpm, 2 ohm; a 2 mm lead lifts 2 kg.
+    tab.fill("[data-testid=motor-lead]", "0.002")
+    tab.click("[data-testid=motor-analyse]")
+    analysis = lambda: tab.evaluate("window.motion.analysis")  # noqa: E731
+    wait_until(lambda: analysis()["drive"].get("lead") == 0.002, "the datasheet analysed")
+    a = analysis()
+    r = 0.002 / (2 * math.pi)  # screw: lead / (2 pi ratio)
+    assert_close(a["pulley"], r, rtol=1e-12)
+    # top speed r w0 (1 - tau_L / tau_s), tau_L = F r / eta
+    tau = 19.62 * r / 0.5
+    assert_close(a["figures"]["top_speed"], r * 6000 * 2 * math.pi / 60 * (1 - tau / 0.5),
+                 rtol=1e-9)
+    expect(rows).to_have_count(9)
+    assert builder.session.assembly.limb("lift").drive.lead == 0.01  # analysis changes nothing
+
+    # --- Puma: give the waist a drive ----------------------------------------------------
+    open_robot(tab, builder, "puma")
+    tab.select_option("[data-testid=motor-source]", "waist")
+    expect(tab.get_by_test_id("motor-voltage")).to_have_value("24")
+    tab.click("[data-testid=motor-remove]")
+    wait_until(lambda: builder.session.assembly.limb("waist").drive is None, "drive removed")
+    tab.select_option("[data-testid=motor-source]", "waist")
+    for field, value in (("voltage", "24"), ("stall_torque", "0.5"), ("no_load_rpm", "6000"),
+                         ("resistance", "2"), ("rotor_inertia", "1e-5"), ("ratio", "120"),
+                         ("load", "2")):
+        tab.fill(f"[data-testid=motor-{field}]", value)
+    tab.click("[data-testid=motor-apply]")
+    wait_until(lambda: builder.session.assembly.limb("waist").drive is not None, "drive set")
+    assert builder.session.assembly.limb("waist").drive.ratio == 120
+
+    # --- two keyframes, a straight line between them ---------------------------------------
+    for source, name in (("home", "start"), ("work", "end")):
+        tab.click(f"[data-testid=keyframe-go-{source}]")
+        target = builder.session.assembly.keyframe(source)
+        wait_until(lambda t=target: np.allclose(builder.session.assembly.joint_values(), t),
+                   f"posed at {source}")
+        tab.fill("[data-testid=keyframe-name]", name)
+        tab.click("[data-testid=keyframe-save]")
+        expect(tab.get_by_test_id(f"keyframe-{name}")).to_be_visible()
+    kf = builder.session.assembly.keyframes
+    assert_close(list(kf["end"].values()), list(kf["work"].values()))
+    tab.select_option("[data-testid=motion-from]", "start")
+    tab.select_option("[data-testid=motion-to]", "end")
+    tab.check("[data-testid=motion-linear]")
+    tab.click("[data-testid=motion-plan]")
+    expect(tab.get_by_test_id("motion-summary")).to_contain_text("start → end (linear)")
+    plan = player_of(builder.app).plan
+    assert plan.tool is not None
+    assert inked(tab, "plot-position") > 500 and inked(tab, "plot-speed") > 500
+
+    # --- play: the page's sliders move and the limiting axis is shown -----------------------
+    tab.select_option("[data-testid=motion-speed]", "0.1")
+    wait_until(lambda: player_of(builder.app).status()["speed"] == 0.1, "slow playback")
+    seen = set()
+    tab.click("[data-testid=play]")
+    expect(tab.get_by_test_id("play")).to_have_text("Pause")
+    wait_until(lambda: seen.add(round(slider_degrees(tab, "waist"), 1)) or len(seen) >= 4,
+               "the waist slider moving")
+    movers = "|".join(j for j in plan.limiting_names() if j)
+    expect(tab.get_by_test_id("limiting-now")).to_have_text(
+        re.compile(rf"limiting: ({movers}) \((speed|acceleration)\)"))
+    wait_until(lambda: not player_of(builder.app).status()["playing"], "the end", timeout=30)
+    expect(tab.get_by_test_id("play")).to_have_text("Play")
+    assert_close(builder.session.assembly.joint_values(), plan.positions[-1], atol=1e-9)
+    wait_until(lambda: abs(slider_degrees(tab, "waist") - math.degrees(plan.positions[-1][0]))
+               < 0.1, "the waist slider at the end of the motion")
+
+    # --- scrub: the robot lands on the plan at t ---------------------------------------------
+    t = round(plan.duration * 0.4, 3)
+    tab.evaluate("""t => { const s = document.querySelector('[data-testid=timeline]');
+        s.value = t; s.dispatchEvent(new Event('input')); }""", t)
+    wait_until(lambda: abs(player_of(builder.app).status()["t"] - t) < 1e-9, "seeked")
+    assert_close(builder.session.assembly.joint_values(), values_at(plan, t), atol=1e-12)
+    expect(tab.get_by_test_id("timeline-t")).to_contain_text(f"{t:.3f} /")
+    if request.config.getoption("--update-snapshots"):
+        tab.select_option("[data-testid=motor-source]", "upper_arm")  # a drive and the plan
+        expect(tab.locator("[data-testid=motor-table] tbody tr")).to_have_count(10)  # + its own
+        expect(tab.locator("[data-testid=motor-table] tbody tr.current")).to_have_count(1)
+        tab.set_viewport_size({"width": 1500, "height": 2300})
+        tab.locator("#motion-panel").screenshot(path=str(REPO / "docs" / "motion.png"))
+        tab.set_viewport_size({"width": 1500, "height": 1000})
+
+    # --- export CSV --------------------------------------------------------------------------
+    with tab.expect_download() as info:
+        tab.click("[data-testid=export-csv]")
+    text = Path(info.value.path()).read_text()
+    header = next(csv.reader(io.StringIO(text)))
+    joints = builder.session.assembly.joint_names
+    assert header == (["time"] + [f"{j}_position" for j in joints]
+                      + [f"{j}_velocity" for j in joints] + ["limiting", "limit"])
+    assert len(text.splitlines()) == len(plan.times) + 1

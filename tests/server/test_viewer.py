@@ -1,0 +1,139 @@
+"""The viser side of the builder: the scene tree follows the session, its GUI sliders go
+through the session, and its page and websocket are reachable through the app's port.
+
+Expected poses are derived by hand for tests/data/arm.json: the shoulder turns by t
+about +y through (0, 0, 0.5), so its frame (relative to the base) sits at (0, 0, 0.5)
+with the quaternion (cos t/2, 0, sin t/2, 0).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+import viser
+from fastapi.testclient import TestClient
+
+from app.formats import load_assembly
+from app.server.main import create_app
+from app.server.state import EditSession
+from app.server.viewer import Viewer, node_names
+from tests.helpers import assert_close
+
+ARM = Path(__file__).parents[1] / "data" / "arm.json"
+
+
+@pytest.fixture(scope="module")
+def setup():
+    session = EditSession(load_assembly(ARM), file="arm")
+    viewer = Viewer(session, port=0)
+    yield SimpleNamespace(session=session, viewer=viewer)
+    viewer.close()
+
+
+def frame(setup, limb: str):
+    return setup.viewer.server.scene._handle_from_node_name[setup.viewer.node_name(limb)]
+
+
+def same_rotation(wxyz, expected) -> None:
+    """Quaternions q and -q are the same rotation."""
+    wxyz, expected = np.asarray(wxyz), np.asarray(expected)
+    sign = 1.0 if np.dot(wxyz, expected) >= 0 else -1.0
+    assert_close(sign * wxyz, expected, atol=1e-9)
+
+
+def test_scene_tree_is_the_limb_tree(setup):
+    assert node_names(setup.session.assembly) == [
+        "/robot/base", "/robot/base/shoulder", "/robot/base/shoulder/elbow"]
+    names = setup.viewer.server.scene._handle_from_node_name
+    for path in ("/robot/base/shoulder/lines", "/robot/base/shoulder/elbow/points"):
+        assert path in names
+
+
+def test_a_joint_move_pushes_the_frame_pose_and_the_gui_slider(setup):
+    elbow_before = np.array(frame(setup, "elbow").wxyz)
+    for t in (0.7, -1.2):
+        setup.session.set_values({"shoulder": t})
+        f = frame(setup, "shoulder")
+        same_rotation(f.wxyz, [math.cos(t / 2), 0, math.sin(t / 2), 0])
+        assert_close(f.position, [0, 0, 0.5])
+        slider, degrees = setup.viewer._sliders["shoulder"]
+        assert degrees and slider.value == pytest.approx(math.degrees(t))
+    # The elbow hangs on the shoulder: its pose relative to it did not change.
+    assert_close(frame(setup, "elbow").wxyz, elbow_before)
+
+
+def test_viser_gui_slider_goes_through_the_session(setup):
+    moved = setup.viewer._slider_callback("elbow", True)
+    notes = []
+    client = SimpleNamespace(add_notification=lambda *a, **k: notes.append(a))
+    moved(SimpleNamespace(client=client, target=SimpleNamespace(value=45.0)))
+    assert setup.session.assembly.limb("elbow").value == pytest.approx(math.radians(45))
+    moved(SimpleNamespace(client=client, target=SimpleNamespace(value=170.0)))  # over 2.5 rad
+    assert setup.session.assembly.limb("elbow").value == pytest.approx(math.radians(45))
+    assert notes and "outside its limits" in notes[-1][1]
+
+
+def test_a_structure_change_rebuilds_the_tree_and_sliders(setup):
+    from app.engine import edits
+    from app.engine.model import Limb
+
+    setup.session.commit(lambda a: edits.add_limb(a, Limb(
+        name="hand", shape="bar", parent="elbow", parent_points=(2, 3), points=(0, 1))))
+    assert setup.viewer.node_name("hand") == "/robot/base/shoulder/elbow/hand"
+    assert "hand" in setup.viewer._sliders
+    setup.session.undo()
+    assert "hand" not in setup.viewer._sliders
+    assert "/robot/base/shoulder/elbow/hand" not in setup.viewer.server.scene._handle_from_node_name
+
+
+def test_viser_is_reachable_through_the_app_port(setup):
+    app = create_app(setup.session, viewer=setup.viewer)
+    with TestClient(app) as client:
+        page = client.get("/viser/")
+        assert page.status_code == 200 and "<html" in page.text.lower()
+        assert client.get("/viser", follow_redirects=False).status_code == 307
+        with client.websocket_connect("/viser", subprotocols=[f"viser-v{viser.__version__}"]) as ws:
+            assert ws.accepted_subprotocol == f"viser-v{viser.__version__}"
+            assert isinstance(ws.receive_bytes(), bytes)  # viser's scene, msgpack-encoded
+
+
+def test_a_big_robot_is_drawn_as_one_world_space_wire(setup):
+    from app.engine.model import Assembly, Limb, Shape
+    from app.engine.pose import solve
+    from app.server.viewer import TREE_LIMIT, WIRE
+
+    bar = Shape.create("bar", [[0, 0, 0], [0, 0.1, 0], [0.2, 0, 0], [0.2, 0.1, 0]],
+                       [[0, 1], [0, 2], [2, 3]])
+    n = TREE_LIMIT + 20
+    limbs = [Limb("l0", "bar")] + [Limb(f"l{i}", "bar", f"l{i - 1}", (2, 3), (0, 1))
+                                   for i in range(1, n)]
+    big = Assembly.create("big", {"bar": bar}, limbs)
+    session = EditSession(big)
+    viewer = Viewer(session, port=0)
+    try:
+        names = viewer.server.scene._handle_from_node_name
+        assert f"{WIRE}/lines" in names and viewer.node_name("l7") in names
+        assert not any(name.endswith("/lines") and name.startswith("/robot") for name in names)
+        session.set_values({"l3": 0.4, "l50": -0.2})
+        points = solve(session.assembly).points
+        assert_close(names[f"{WIRE}/points"].points, points, atol=1e-6)
+        assert_close(names[f"{WIRE}/lines"].points[4], points[[4, 6]], atol=1e-6)  # l1's bar
+    finally:
+        viewer.close()
+
+
+def test_a_failing_listener_does_not_lose_the_edit(setup):
+    def broken(change):
+        raise RuntimeError("boom")
+
+    unsubscribe = setup.session.subscribe(broken)
+    try:
+        setup.session.set_values({"shoulder": 0.25})
+    finally:
+        unsubscribe()
+    assert setup.session.assembly.limb("shoulder").value == 0.25
+    same_rotation(frame(setup, "shoulder").wxyz, [math.cos(0.125), 0, math.sin(0.125), 0])
