@@ -1,7 +1,7 @@
 """The one exception type the engine raises for bad input.
 
 Every message is one sentence that names the limb, shape or field (and the
-file, when there is one) and what is wrong with it; see SPEC.md, "Errors".
+file, when there is one) and what is wrong with it; see docs/format.md, "Common rules".
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """Assembly and part files: JSON <-> model, the parts library, atomic saves.
 
-File formats are defined in SPEC.md. Loading checks everything and raises
+File formats are defined in docs/format.md. Loading checks everything and raises
 :class:`~app.engine.errors.ModelError` naming the file and the field; saving writes
 a temporary file, fsyncs it and renames it over the old one, so a crash or a
 refused save leaves the old file whole.
@@ -108,7 +108,7 @@ def limb_from_dict(data: object, position: int) -> Limb:
 
 
 def assembly_from_dict(data: object, *, library: Path | None = PARTS_DIR) -> Assembly:
-    """Build and check an assembly from its JSON object (SPEC.md).
+    """Build and check an assembly from its JSON object (docs/format.md).
 
     Shapes that ``shapes`` leaves out are read from ``library`` (``parts/``).
     """

@@ -1,4 +1,4 @@
-"""The parts-and-hinges model of book section 9.5, as SPEC.md defines it.
+"""The parts-and-hinges model of book section 9.5, as docs/format.md defines it.
 
 Small frozen dataclasses: a :class:`Shape` (points joined by lines), a
 :class:`Limb` (a shape hung on a hinge of its parent) and an

@@ -1,5 +1,5 @@
 """Posing an assembly: the attach transform A, the joint transform J and
-``T_limb = T_parent · J · A`` (SPEC.md, "How a limb is placed").
+``T_limb = T_parent · J · A`` (docs/format.md, "How a limb is placed").
 
 Everything is computed from the joint values every time, so nothing drifts
 however long the sliders are dragged. Each joint's local ``J·A`` is its
@@ -28,7 +28,7 @@ _REVOLUTE, _PRISMATIC = 0, 1
 
 
 def attach_rotation(u: ArrayLike, v: ArrayLike) -> Array:
-    """The smallest rotation taking unit ``u`` onto unit ``v`` (SPEC.md, step 1).
+    """The smallest rotation taking unit ``u`` onto unit ``v`` (docs/format.md, attach).
 
     About ``u × v`` by the angle with cosine ``u·v`` and sine ``|u × v|``; the
     identity when parallel; when opposite, half a turn about ``unit(u × e)``

@@ -1,6 +1,6 @@
 """Serial chains of book section 9.3: parsing, forward kinematics, conversions.
 
-A chain file (SPEC.md, "A chain") is written in one of three conventions:
+A chain file (docs/format.md, "A chain") is written in one of three conventions:
 
 - ``"dh"``: each link is ``Rz(theta) · Tz(d) · Tx(a) · Rx(alpha)`` (9.3.2),
   theta = q + offset for a revolute joint, d = q + offset for a prismatic one;
@@ -222,7 +222,7 @@ def _ets_steps(transforms: object, limits: object) -> tuple[list[Step], list[dic
 
 
 def chain_from_dict(data: object) -> Chain:
-    """Check and compile a chain's JSON object (SPEC.md, "A chain")."""
+    """Check and compile a chain's JSON object (docs/format.md, "A chain")."""
     if not isinstance(data, Mapping):
         raise ModelError("a chain file must hold a JSON object")
     if data.get("format") != FORMAT:

@@ -74,7 +74,7 @@ class LimbPatch(Strict):
     limits: tuple[float, float] | None = None
 
 
-#: An assembly in the file format (SPEC.md), checked by app.engine.files.assembly_from_dict.
+#: An assembly in the file format (docs/format.md), checked by app.engine.files.assembly_from_dict.
 AssemblyBody = Annotated[dict[str, Any], Body(description="an assembly in the file format")]
 
 

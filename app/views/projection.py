@@ -1,4 +1,4 @@
-"""Projections of world points onto a picture plane (SPEC.md, "Projections").
+"""Projections of world points onto a picture plane (docs/conventions.md, "Projections").
 
 The view first turns the world, ``p_view = Rx(elevation) · Rz(azimuth) · p``,
 then projects: front (x, z), side (y, z), top (x, y), or the book's

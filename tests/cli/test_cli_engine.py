@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from tests.engine.test_pose import SPEC_EXAMPLE
+from tests.engine.test_pose import FORMAT_EXAMPLE
 from tests.helpers import assert_close
 
 EXE = [sys.executable, "-m", "app.cli"]
@@ -24,7 +24,7 @@ def run(*args, ok=True):
 @pytest.fixture
 def arm(tmp_path):
     path = tmp_path / "arm.json"
-    path.write_text(json.dumps(SPEC_EXAMPLE))
+    path.write_text(json.dumps(FORMAT_EXAMPLE))
     return path
 
 

@@ -1,4 +1,4 @@
-"""Every kind of bad input (SPEC.md, "Errors"): one sentence naming what is wrong,
+"""Every kind of bad input (docs/format.md, "Common rules"): one sentence naming what is wrong,
 from the CLI as a user sees it, and nothing written or changed."""
 
 import copy
@@ -11,11 +11,11 @@ from app.cli import main
 from app.engine.errors import ModelError
 from app.engine.files import save_assembly, write_json_atomic
 from app.formats import assembly_from_dict
-from tests.engine.test_pose import SPEC_EXAMPLE
+from tests.engine.test_pose import FORMAT_EXAMPLE
 
 
 def broken(edit):
-    data = copy.deepcopy(SPEC_EXAMPLE)
+    data = copy.deepcopy(FORMAT_EXAMPLE)
     edit(data)
     return data
 
@@ -101,7 +101,7 @@ def test_bad_input_writes_nothing(case, tmp_path, capsys):
 
 
 def test_refused_edit_leaves_the_assembly_as_it_was():
-    a = assembly_from_dict(SPEC_EXAMPLE)
+    a = assembly_from_dict(FORMAT_EXAMPLE)
     with pytest.raises(ModelError, match="outside its limits"):
         a.with_values({"arm": 9.0})
     with pytest.raises(ModelError, match="no limb 'leg'"):
@@ -117,14 +117,14 @@ def test_file_level_errors(tmp_path, capsys):
     assert "is not valid JSON" in capsys.readouterr().err
     assert main(["check", str(tmp_path / "missing.json")]) == 1
     assert "no such file" in capsys.readouterr().err
-    (tmp_path / "fmt.json").write_text(json.dumps({**SPEC_EXAMPLE, "format": "other"}))
+    (tmp_path / "fmt.json").write_text(json.dumps({**FORMAT_EXAMPLE, "format": "other"}))
     assert main(["check", str(tmp_path / "fmt.json")]) == 1
     assert "format must be 'robot-builder.assembly'" in capsys.readouterr().err
 
 
 def test_cli_option_errors(tmp_path, capsys):
     good = tmp_path / "good.json"
-    _write(good, SPEC_EXAMPLE)
+    _write(good, FORMAT_EXAMPLE)
     assert main(["pose", str(good), "--set", "arm"]) == 1
     assert "must be written LIMB=VALUE" in capsys.readouterr().err
     assert main(["pose", str(good), "--set", "arm=abc"]) == 1
@@ -140,7 +140,7 @@ def test_cli_option_errors(tmp_path, capsys):
 def test_save_is_atomic_when_the_write_fails(tmp_path, monkeypatch):
     target = tmp_path / "robot.json"
     target.write_text("the old robot")
-    a = assembly_from_dict(SPEC_EXAMPLE)
+    a = assembly_from_dict(FORMAT_EXAMPLE)
 
     def crash(*args, **kwargs):
         raise OSError("disk pulled out")

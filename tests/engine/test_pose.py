@@ -1,4 +1,4 @@
-"""Posing: the hinge rules of SPEC.md against hand derivations, and their properties."""
+"""Posing: the hinge rules of docs/format.md against hand derivations, and their properties."""
 
 import numpy as np
 import pytest
@@ -22,7 +22,7 @@ from tests.helpers import assemblies, assert_close, joint_vectors
 
 SETTINGS = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
-SPEC_EXAMPLE = {
+FORMAT_EXAMPLE = {
     "format": "robot-builder.assembly",
     "version": 1,
     "name": "two-link arm",
@@ -45,7 +45,7 @@ SPEC_EXAMPLE = {
 
 
 def test_spec_example_worked_by_hand():
-    a = assembly_from_dict(SPEC_EXAMPLE)
+    a = assembly_from_dict(FORMAT_EXAMPLE)
     pose = solve(a)
     # Hinge: P0 = (0,0,1), v = (1,0,-1)/√2. Q0→Q1 = +z is turned onto v, Q0 onto P0.
     r = 1 / np.sqrt(2)
@@ -269,7 +269,7 @@ def test_several_roots_and_root_transforms():
 
 
 def test_wrong_joint_vector_length_is_refused():
-    a = assembly_from_dict(SPEC_EXAMPLE)
+    a = assembly_from_dict(FORMAT_EXAMPLE)
     with pytest.raises(ValueError, match="expected 1 joint values"):
         limb_transforms(a, [0.1, 0.2])
     with pytest.raises(ValueError, match="finite"):
@@ -277,5 +277,5 @@ def test_wrong_joint_vector_length_is_refused():
 
 
 def test_compiled_is_cached_per_assembly():
-    a = assembly_from_dict(SPEC_EXAMPLE)
+    a = assembly_from_dict(FORMAT_EXAMPLE)
     assert compiled(a) is compiled(a)

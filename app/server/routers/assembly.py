@@ -27,7 +27,7 @@ def read(session: SessionDep) -> State:
 
 @router.put("/assembly", response_model=State, summary="Replace the assembly (undoable)")
 def replace(session: SessionDep, library: LibraryDep, body: AssemblyBody) -> State:
-    """Body: an assembly in the file format (SPEC.md); shapes it leaves out come from parts/."""
+    """Body: an assembly (docs/format.md); shapes it leaves out come from parts/."""
     new = assembly_from_dict(body, library=library.parts)
     return State.of(session.commit(lambda _: new))
 
