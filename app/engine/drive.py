@@ -135,7 +135,11 @@ def effective_pulley(kind: str, ratio: float, radius: float | None, lead: float 
     if kind == "gear":
         return 1.0 / ratio
     if kind == "screw":
+        if lead is None:
+            raise ModelError("a screw drive needs its lead (metres per turn)")
         return lead / (2 * math.pi * ratio)
+    if radius is None:
+        raise ModelError(f"a {kind} drive needs its radius (metres)")
     return radius / ratio
 
 

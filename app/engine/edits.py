@@ -9,13 +9,30 @@ hung on it too. Keyframes are kept through every edit.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from dataclasses import fields, replace
+from typing import TypedDict
 
+from app.engine.drive import Drive
 from app.engine.errors import ModelError
 from app.engine.model import Assembly, Limb, Shape
 
 LIMB_FIELDS = tuple(f.name for f in fields(Limb))
+
+
+class LimbChanges(TypedDict, total=False):
+    """Some fields of a :class:`Limb` (see it for units), as :func:`update_limb` takes them."""
+
+    name: str
+    shape: str
+    parent: str | None
+    parent_points: tuple[int, int] | None
+    points: tuple[int, int] | None
+    joint: str
+    value: float
+    datum: float
+    limits: tuple[float, float] | None
+    transform: tuple[tuple[float, ...], ...] | None
+    drive: Drive | None
 
 
 def put_shape(assembly: Assembly, name: str, shape: Shape) -> Assembly:
@@ -47,7 +64,7 @@ def add_limb(assembly: Assembly, limb: Limb, shape: Shape | None = None) -> Asse
     )
 
 
-def update_limb(assembly: Assembly, name: str, changes: Mapping[str, object]) -> Assembly:
+def update_limb(assembly: Assembly, name: str, changes: LimbChanges) -> Assembly:
     """Change some fields of limb ``name`` (a new ``name`` renames it everywhere).
 
     Re-parenting that would close a chain is refused by the model's cycle check.

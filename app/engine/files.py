@@ -147,6 +147,8 @@ def assembly_from_dict(data: object, *, library: Path | None = PARTS_DIR) -> Ass
 def limb_to_dict(limb: Limb) -> dict:
     out: dict = {"name": limb.name, "shape": limb.shape}
     if limb.parent is not None:
+        # Assembly.create refuses a child without both hinge pairs
+        assert limb.parent_points is not None and limb.points is not None
         out.update(
             parent=limb.parent,
             parent_points=list(limb.parent_points),

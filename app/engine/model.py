@@ -17,7 +17,7 @@ from dataclasses import dataclass, field, replace
 from functools import cached_property
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from app.engine.drive import Drive
 from app.engine.errors import ModelError
@@ -43,7 +43,7 @@ class Shape:
 
     @classmethod
     def create(
-        cls, name: str, points: object, lines: object = (), color: str | None = None
+        cls, name: str, points: object, lines: ArrayLike = (), color: str | None = None
     ) -> Shape:
         """Check and build a shape; ``name`` is only used in error messages."""
         where = f"shape '{name}'"
@@ -59,7 +59,8 @@ class Shape:
         if len(bad):
             raise ModelError(f"{where}: point {bad[0][0]} has a non-finite coordinate")
         try:
-            L = np.array(lines, dtype=np.float64).reshape(-1, 2) if len(lines) else np.zeros((0, 2))
+            L = np.array(lines, dtype=np.float64)
+            L = L.reshape(-1, 2) if L.size else np.zeros((0, 2))
         except (TypeError, ValueError):
             raise ModelError(f"{where}: lines must be a list of [i, j] point indices") from None
         if np.any(L != np.round(L)) or not np.all(np.isfinite(L)):

@@ -109,6 +109,8 @@ def _compile(assembly: Assembly) -> Compiled:
             if limb.transform is not None:
                 attach[i] = np.asarray(limb.transform, dtype=np.float64)
             continue
+        # Assembly.create refuses a child without both hinge pairs
+        assert limb.parent_points is not None and limb.points is not None
         P = assembly.shapes[assembly.limb(limb.parent).shape].points[list(limb.parent_points)]
         Q = assembly.shapes[limb.shape].points[list(limb.points)]
         attach[i] = attach_transform(P[0], P[1], Q[0], Q[1])

@@ -2,7 +2,7 @@
 
 import pytest
 
-from app.engine.edits import add_limb, update_limb
+from app.engine.edits import LIMB_FIELDS, LimbChanges, add_limb, update_limb
 from app.engine.errors import ModelError
 from app.engine.files import ROBOTS_DIR
 from app.engine.model import Limb
@@ -37,3 +37,7 @@ def test_making_a_joint_fixed_drops_it_from_the_keyframes(scara):
     assert all(joint not in pose for pose in b.keyframes.values())
     with pytest.raises(ModelError, match="already exists"):
         update_limb(scara, joint, {"name": scara.joint_names[1]})
+
+
+def test_limb_changes_name_every_limb_field():
+    assert set(LimbChanges.__annotations__) == set(LIMB_FIELDS)

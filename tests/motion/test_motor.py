@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 from scipy.optimize import minimize_scalar
 
-from app.engine.drive import Drive, load_figures, matched_pulley, ratio_table
+from app.engine.drive import Drive, effective_pulley, load_figures, matched_pulley, ratio_table
 from app.engine.errors import ModelError
 from app.engine.motor import Motor, lift_power
 from tests.helpers import assert_close
@@ -174,6 +174,13 @@ def test_effective_pulley_of_each_mechanism():
     # a 5 mm lead: 5 mm per screw turn, 4 motor turns per screw turn
     screw = Drive.from_dict({**base, "mechanism": "screw", "lead": 0.005})
     assert screw.pulley * 2 * math.pi * 4 == pytest.approx(0.005)
+
+
+def test_effective_pulley_names_the_missing_length():
+    with pytest.raises(ModelError, match="screw drive needs its lead"):
+        effective_pulley("screw", 4, 0.03, None)
+    with pytest.raises(ModelError, match="rack drive needs its radius"):
+        effective_pulley("rack", 4, None, 0.005)
 
 
 @settings(max_examples=40, deadline=None)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import cast
+
 from fastapi import APIRouter, Path
 
 from app.engine import edits
@@ -36,7 +38,8 @@ def add_limb(session: SessionDep, body: AddLimb) -> State:
 def patch_limb(session: SessionDep, body: LimbPatch, name: str = NamePath) -> State:
     """Only the fields sent change; ``"parent": null`` makes the limb a root.
     A re-parenting that closes a chain is refused."""
-    changes = body.model_dump(exclude_unset=True)
+    # LimbPatch holds only Limb fields; Assembly.create checks the values sent
+    changes = cast(edits.LimbChanges, body.model_dump(exclude_unset=True))
     return State.of(session.commit(lambda a: edits.update_limb(a, name, changes)))
 
 
