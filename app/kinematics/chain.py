@@ -177,6 +177,8 @@ def _link_steps(link: object, i: int, convention: str) -> tuple[list[Step], dict
     name = link.get("name", f"q{i + 1}")
     if not isinstance(name, str) or not name.strip():
         raise ModelError(f"{where}: name must be a non-empty string")
+    rz: Step
+    tz: Step
     if joint == "revolute":
         rz, tz = ("rz", i, values["offset"]), ("tz", values["d"])
     else:
@@ -321,7 +323,7 @@ def _forward_block(chain: Chain, q: Array, axes: Array | None, points: Array | N
     v = (q + chain.offset).T  # (J, n)
     cos, sin = np.cos(v), np.sin(v)
     for j, (k, i1, i2, slide, FT) in enumerate(chain.plan):
-        if axes is not None:
+        if axes is not None and points is not None:
             axes[j] = C[k]
             points[j] = C[3]
         if slide:
@@ -379,7 +381,7 @@ def forward(
     with ``with_axes`` also each joint's world axis and origin, (N, J, 3) each
     (or (J, 3) for one configuration): the geometric Jacobian's ingredients.
     """
-    q = check_joint_values(q, chain.joint_names) if check else q
+    q = check_joint_values(q, chain.joint_names) if check else np.asarray(q, dtype=np.float64)
     single = q.ndim == 1
     q = np.atleast_2d(q)
     if len(q) <= SMALL_BATCH:
@@ -397,10 +399,11 @@ def forward(
         pt = np.empty((J, 3, n)) if with_axes else None
         C = _forward_block(chain, q[rows], ax, pt)
         T[rows, :3, :] = C.transpose(2, 1, 0)
-        if with_axes:
+        if axes is not None and points is not None:
+            assert ax is not None and pt is not None  # allocated with axes and points
             axes[rows] = ax.transpose(2, 0, 1)
             points[rows] = pt.transpose(2, 0, 1)
-    return (T, axes, points) if with_axes else (T,)
+    return (T,) if axes is None or points is None else (T, axes, points)
 
 
 # -- chain -> ets file ---------------------------------------------------------

@@ -157,9 +157,11 @@ class Kinematics:
         then posed whole by app.engine.pose)."""
         if isinstance(self.model, Chain):
             return ()
+        assert self._limbs is not None and self._points is not None  # set for an assembly
         pairs = zip(self._limbs, self._points, strict=True)
         paths = tuple(_path(self.model, int(i), p) for i, p in pairs)
-        return () if None in paths else paths
+        found = tuple(path for path in paths if path is not None)
+        return found if len(found) == len(paths) else ()
 
     def forward(self, q: ArrayLike, *, check: bool = True) -> Array:
         """Tool frames in the world: q (N, J) -> (N, K, 4, 4); ``check=False``
@@ -174,6 +176,7 @@ class Kinematics:
         return self._tool_frames(pose_batch(self.model, q))
 
     def _tool_frames(self, limbs: Array) -> Array:
+        assert self._limbs is not None and self._points is not None  # set for an assembly
         T = limbs[:, self._limbs].copy()
         T[..., :3, 3] += np.einsum("nkij,kj->nki", T[..., :3, :3], self._points)
         return T
@@ -204,6 +207,7 @@ class Kinematics:
         Tp = limbs[:, c.parent[c.joint_limb]]
         axes = np.einsum("njab,jb->nja", Tp[..., :3, :3], c.hinge_dir)
         points = np.einsum("njab,jb->nja", Tp[..., :3, :3], c.hinge_point) + Tp[..., :3, 3]
+        assert self._carries is not None  # set for an assembly
         jac = np.stack(
             [
                 geometric_jacobian(axes, points, self.prismatic, T[:, k, :3, 3]) * carries
