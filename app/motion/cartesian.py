@@ -37,9 +37,10 @@ null-space pull), so the move ends at q1.
 from __future__ import annotations
 
 import math
+from typing import TypedDict
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from app.engine.errors import ModelError
 from app.engine.model import Assembly
@@ -76,7 +77,7 @@ def _targets(T0: Array, T1: Array, s: Array) -> Array:
     return transform_from(R, T0[:3, 3] + s[:, None] * (T1[:3, 3] - T0[:3, 3]))
 
 
-def _error(target: Array, current: Array, rows: Array) -> Array:
+def _error(target: Array, current: Array, rows: NDArray[np.intp]) -> Array:
     """Task error (N, len(rows)): position, then rotation vector, world frame."""
     e = target[:, :3, 3] - current[:, :3, 3]
     if len(rows) == 3:
@@ -85,7 +86,9 @@ def _error(target: Array, current: Array, rows: Array) -> Array:
     return np.concatenate([e, turn], axis=-1)
 
 
-def _newton(kin: Kinematics, target: Array, q: Array, q_ref: Array, rows: Array):
+def _newton(
+    kin: Kinematics, target: Array, q: Array, q_ref: Array, rows: NDArray[np.intp]
+) -> tuple[Array, Array, Array]:
     """Batched Newton steps toward ``target`` (N, 4, 4) from q (N, J), the spare
     axes pulled toward ``q_ref``. Returns q, the errors (N, rows) and the
     condition number over the ``min(J, rows)`` largest singular values (a
@@ -275,6 +278,13 @@ def _interp(s: Array, table: Array, at: Array) -> Array:
     return table[k] * (1 - w) + table[k + 1] * w
 
 
+class LinearOptions(TypedDict, total=False):
+    """The options of :func:`plan_linear_move` that plans of several moves pass through."""
+
+    orientation: bool | None
+    tool: ToolSpec
+
+
 def plan_linear_move(
     assembly: Assembly,
     q0: ArrayLike,
@@ -310,7 +320,8 @@ def plan_linear_move(
         x, u = _phase_plane(s_grid, dq, ddq, vmax, amax)
         t, s, sd, sdd = _sample_phase_plane(s_grid, x, u, dt)
     ref = q0 + s[:, None] * (q1 - q0)
-    targets = _targets(*_evaluate(kin, np.stack([q0, q1]))[0], s)
+    T0, T1 = _evaluate(kin, np.stack([q0, q1]))[0]
+    targets = _targets(T0, T1, s)
     q, _, _ = _newton(kin, targets, _interp(s_grid, q_grid, s), ref, rows)
     dq_t, ddq_t = _interp(s_grid, dq, s), _interp(s_grid, ddq, s)
     velocities = dq_t * sd[:, None]

@@ -25,6 +25,7 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Sequence
+from typing import Unpack
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -34,7 +35,7 @@ from app.engine.errors import ModelError
 from app.engine.model import Assembly
 from app.engine.tolerances import TOL
 from app.engine.transforms import Array
-from app.motion.cartesian import plan_linear_move
+from app.motion.cartesian import LinearOptions, plan_linear_move
 from app.motion.plan import DT, Plan, Segment, check_profile, sample_times
 from app.motion.trajectory import LIMIT_KINDS, rest_to_rest
 
@@ -142,7 +143,7 @@ def plan_move(
     profile: str = "trapezoid",
     limits: ArrayLike | None = None,
     dt: float = DT,
-    **linear_options: object,
+    **linear_options: Unpack[LinearOptions],
 ) -> Plan:
     """One move between two poses (keyframe names or (J,) joint vectors).
 
@@ -170,7 +171,7 @@ def plan_motion(
     profile: str = "trapezoid",
     limits: ArrayLike | None = None,
     dt: float = DT,
-    **linear_options: object,
+    **linear_options: Unpack[LinearOptions],
 ) -> Plan:
     """A sequence of keyframes, one plan: ``steps`` lists (keyframe, kind) pairs
     (or bare keyframe names, meaning joint moves); the first step's keyframe is
@@ -196,7 +197,7 @@ def join_plans(plans: Sequence[Plan]) -> Plan:
     offsets = np.cumsum([0.0] + [p.duration for p in plans[:-1]])
     keep = [slice(None)] + [slice(1, None)] * (len(plans) - 1)  # drop repeated joins
 
-    def cat(name: str) -> Array:
+    def cat(name: str) -> np.ndarray:
         return np.concatenate([getattr(p, name)[k] for p, k in zip(plans, keep, strict=True)])
 
     tools = [p.tool for p in plans]

@@ -77,7 +77,7 @@ def operating_points(
     the planned peak speed and peak torque."""
     v_lim = drive.speed_limit
     design = demand(drive, v_lim, drive.acceleration_limit)
-    points = [_point(drive, "design limit", design[0], design[1], None)]
+    points = [_point(drive, "design limit", float(design[0]), float(design[1]), None)]
     if times is not None and velocity is not None and acceleration is not None:
         t = np.asarray(times, dtype=np.float64)
         speed, torque = demand(drive, velocity, acceleration)

@@ -4,6 +4,7 @@ within its limits, slowed near a singularity and refused through one."""
 
 from __future__ import annotations
 
+import inspect
 import math
 
 import numpy as np
@@ -16,6 +17,7 @@ from app.engine.files import ROBOTS_DIR
 from app.engine.pose import pose_batch
 from app.engine.rotations import rotation_vector
 from app.formats import load_assembly
+from app.motion.cartesian import LinearOptions, plan_linear_move
 from app.motion.coordinated import axis_limits, plan_move
 from tests.helpers import assert_close
 from tests.motion_robots import planar_arm, planar_ik, planar_tip
@@ -190,3 +192,11 @@ def test_a_tool_on_an_unknown_limb_is_refused():
     arm = planar_arm()
     with pytest.raises(ModelError, match="no limb 'hand'"):
         plan_move(arm, "a", "b", linear=True, tool="hand")
+
+
+def test_linear_options_are_the_line_planners_own_options():
+    own = {
+        name for name, p in inspect.signature(plan_linear_move).parameters.items()
+        if p.kind is p.KEYWORD_ONLY
+    }
+    assert set(LinearOptions.__annotations__) == own - {"profile", "dt"}
