@@ -176,4 +176,5 @@ class IKHandle:
             precision="float32",
         )
         if not self.show_cloud.value:
-            self.show_cloud.value = True
+            # viser declares the value setter apart from its getter; mypy reads it as read-only
+            self.show_cloud.value = True  # type: ignore[misc]

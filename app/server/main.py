@@ -19,7 +19,7 @@ from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from fastapi.staticfiles import StaticFiles
-from starlette.types import ASGIApp, Receive, Scope, Send
+from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from app.engine.errors import ModelError
 from app.engine.files import PARTS_DIR, ROBOTS_DIR
@@ -58,7 +58,7 @@ class BodyLimit:
         headers = dict(scope.get("headers") or [])
         declared = headers.get(b"content-length")
         if declared is not None and declared.isdigit() and int(declared) > self.limit:
-            return await self._refuse(send)
+            return await self._refuse(receive, send)
         # Read the whole body first (at most limit + one chunk), then replay it.
         chunks, seen, more = [], 0, True
         while more:
@@ -69,21 +69,21 @@ class BodyLimit:
             seen += len(chunks[-1])
             more = event.get("more_body", False)
             if seen > self.limit:
-                return await self._refuse(send)
+                return await self._refuse(receive, send)
         body = b"".join(chunks)
         await self.app(scope, _replay([{"type": "http.request", "body": body}], receive), send)
 
-    async def _refuse(self, send: Send) -> None:
+    async def _refuse(self, receive: Receive, send: Send) -> None:
         await JSONResponse(
             {"detail": f"the request body is over the {self.limit}-byte limit"}, status_code=413
-        )({"type": "http"}, None, send)
+        )({"type": "http"}, receive, send)
 
 
-def _replay(events: list[dict], then: Receive | None = None) -> Receive:
+def _replay(events: list[Message], then: Receive | None = None) -> Receive:
     """An ASGI ``receive`` giving ``events`` first, then (if any) the original one."""
     pending = list(events)
 
-    async def receive() -> dict:
+    async def receive() -> Message:
         if pending:
             return pending.pop(0)
         if then is None:

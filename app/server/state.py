@@ -20,6 +20,7 @@ from collections import deque
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from functools import cached_property
+from types import EllipsisType
 
 import numpy as np
 
@@ -172,7 +173,7 @@ class EditSession:
         origin: str = "api",
         gesture: str | None = None,
         gesture_window: float | None = None,
-        file: str | type[Ellipsis] | None = ...,
+        file: str | EllipsisType | None = ...,
         saved: bool = False,
         history: bool = True,
         values_only: bool = False,
@@ -208,7 +209,7 @@ class EditSession:
             self._gesture = (gesture, now) if gesture is not None else None
             self._assembly = new
             if file is not ...:
-                self._file = file  # type: ignore[assignment]
+                self._file = file
             if saved or not history:
                 self._saved = new if self._file is not None else None
             return self._publish(old, origin, values_only=values_only)

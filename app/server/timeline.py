@@ -117,10 +117,11 @@ class Timeline:
             return
         t = status["t"]
         self._button.label = "Pause" if status["playing"] else "Play"
+        # viser declares the value setter apart from its getter; mypy reads it as read-only
         if abs(self._time.value - t) > 1e-9:
-            self._time.value = round(t, 3)
+            self._time.value = round(t, 3)  # type: ignore[misc]
         if abs(self._speed.value - status["speed"]) > 1e-9:
-            self._speed.value = status["speed"]
+            self._speed.value = status["speed"]  # type: ignore[misc]
         self._info.content = f"t = {t:.2f} / {plan.duration:.2f} s · {limit_text(status)}"
         if self._path is not None and len(self._handles) == 2:
             label = self._handles[1]

@@ -99,8 +99,9 @@ class Viewer:
         self._values = np.zeros(0)
         self._wire: list = []
         self._flat = False
-        self._sliders: dict[str, tuple[object, bool]] = {}
-        self.gui_folder = None
+        self._sliders: dict[str, tuple[viser.GuiSliderHandle[float], bool]] = {}
+        self.gui_folder: viser.GuiFolderHandle | None = None
+        self._root: viser.FrameHandle | None = None
         self._add_history_buttons()
         self._unsubscribe = session.subscribe(self._on_change)
         with session.lock:
@@ -150,6 +151,7 @@ class Viewer:
         self._flat = len(a.limbs) > TREE_LIMIT
         with self.server.atomic():
             if self._frames:
+                assert self._root is not None  # added with the frames
                 self._root.remove()
             for handle in self._wire:
                 handle.remove()
@@ -210,7 +212,9 @@ class Viewer:
                 handle, degrees = self._sliders[a.joint_names[j]]
                 shown = float(np.degrees(values[j])) if degrees else float(values[j])
                 if abs(handle.value - shown) > 1e-9:
-                    handle.value = shown
+                    # viser declares the value setter apart from its getter; mypy reads it
+                    # as read-only
+                    handle.value = shown  # type: ignore[misc]
         self.server.flush()
         self._local, self._values = local, values
 

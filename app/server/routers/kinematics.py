@@ -14,7 +14,7 @@ from pydantic import Field
 from starlette.requests import HTTPConnection
 
 from app.engine.errors import ModelError
-from app.server.ik_service import DRAG_RESTARTS, MAX_WORKSPACE, KinematicsService
+from app.server.ik_service import DRAG_RESTARTS, MAX_WORKSPACE, RESTARTS, KinematicsService
 from app.server.schemas import Strict
 
 router = APIRouter(prefix="/api/kinematics", tags=["kinematics"])
@@ -79,10 +79,10 @@ def solve(service: ServiceDep, body: IKRequest) -> dict:
     if (body.position is None) == (body.pose is None):
         raise ModelError("give exactly one of 'position' and 'pose'")
     target = body.position if body.pose is None else body.pose
-    kwargs = {"restarts": DRAG_RESTARTS} if body.drag else {}
+    assert target is not None  # one of the two, checked above
     result, reading = service.solve(
         target, position_only=body.position_only or body.pose is None, method=body.method,
-        gesture=body.gesture, **kwargs,
+        gesture=body.gesture, restarts=DRAG_RESTARTS if body.drag else RESTARTS,
     )
     return {**result.to_dict(),
             "values": dict(zip(result.joint_names, result.q.tolist(), strict=True)),

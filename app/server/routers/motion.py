@@ -26,6 +26,7 @@ from app.engine import edits
 from app.engine.drive import Drive
 from app.engine.errors import ModelError
 from app.engine.model import Assembly
+from app.engine.transforms import Array
 from app.motion import keyframes
 from app.motion.coordinated import plan_motion
 from app.motion.plan import Plan
@@ -70,7 +71,7 @@ def read_drives(session: SessionDep) -> dict:
     a = session.assembly
     return {
         "drives": {
-            n: (a.limb(n).drive.to_dict() if a.limb(n).drive is not None else None)
+            n: (drive.to_dict() if (drive := a.limb(n).drive) is not None else None)
             for n in a.joint_names
         },
         "kinds": {n: a.limb(n).joint for n in a.joint_names},
@@ -119,7 +120,8 @@ def motor(session: SessionDep, player: PlayerDep, body: MotorRequest) -> dict:
             raise ModelError(f"limb '{body.joint}' has no drive; give it one first")
     else:
         drive = Drive.from_dict(body.drive, "drive")
-    plan, samples = player.plan, ()
+    plan = player.plan
+    samples: tuple[Array, ...] = ()
     if body.joint is not None and plan is not None and body.joint in plan.joint_names:
         j = plan.joint_names.index(body.joint)
         samples = (plan.times, plan.velocities[:, j], plan.accelerations[:, j])
