@@ -15,7 +15,7 @@ from app.engine.model import Assembly
 from app.engine.pose import solve
 from app.formats import load_assembly
 from app.views.projection import VIEWS, View
-from app.views.render import render_png, render_svg
+from app.views.render import DrawingOptions, render_png, render_svg
 
 _DEG = re.compile(r"^\s*([-+0-9.eE]+)\s*deg\s*$")
 
@@ -93,7 +93,7 @@ def _render(args: argparse.Namespace) -> int:
     assembly = apply_settings(load_assembly(args.file), args.set)
     width, height = parse_size(args.size)
     view = view_from_args(args)
-    options = dict(
+    options = DrawingOptions(
         view=view,
         width=width,
         height=height,

@@ -74,7 +74,8 @@ def node_names(assembly: Assembly) -> list[str]:
 
 
 def _rgb(color: str) -> tuple[int, int, int]:
-    return tuple(int(color[k : k + 2], 16) for k in (1, 3, 5))  # type: ignore[return-value]
+    r, g, b = (int(color[k : k + 2], 16) for k in (1, 3, 5))
+    return r, g, b
 
 
 class Viewer:

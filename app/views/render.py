@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import io
 from dataclasses import dataclass, field
+from typing import TypedDict, Unpack
 from xml.sax.saxutils import escape, quoteattr
 
 import numpy as np
@@ -247,11 +248,27 @@ def png_from_drawing(d: Drawing, *, supersample: int = 2) -> bytes:
     return buffer.getvalue()
 
 
-def render_svg(assembly: Assembly, q: ArrayLike | None = None, **options: object) -> str:
+class DrawingOptions(TypedDict, total=False):
+    """The keyword options of :func:`drawing` (width and height in pixels)."""
+
+    view: View
+    width: int
+    height: int
+    point_indices: bool
+    hinges: bool
+    grid: bool
+    axes: bool
+
+
+def render_svg(
+    assembly: Assembly, q: ArrayLike | None = None, **options: Unpack[DrawingOptions]
+) -> str:
     """SVG text of ``assembly`` posed at ``q``; options as for :func:`drawing`."""
-    return svg_from_drawing(drawing(assembly, q, **options))  # type: ignore[arg-type]
+    return svg_from_drawing(drawing(assembly, q, **options))
 
 
-def render_png(assembly: Assembly, q: ArrayLike | None = None, **options: object) -> bytes:
+def render_png(
+    assembly: Assembly, q: ArrayLike | None = None, **options: Unpack[DrawingOptions]
+) -> bytes:
     """PNG bytes of ``assembly`` posed at ``q``; options as for :func:`drawing`."""
-    return png_from_drawing(drawing(assembly, q, **options))  # type: ignore[arg-type]
+    return png_from_drawing(drawing(assembly, q, **options))

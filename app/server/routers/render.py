@@ -14,7 +14,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from app.server.deps import SessionDep
 from app.views.projection import View
-from app.views.render import render_png, render_svg
+from app.views.render import DrawingOptions, render_png, render_svg
 
 router = APIRouter(prefix="/api", tags=["render"])
 
@@ -31,7 +31,7 @@ class RenderQuery(BaseModel):
     hinges: bool = True
     grid: bool = True
 
-    def options(self) -> dict:
+    def options(self) -> DrawingOptions:
         width, height = (int(n) for n in self.size.split("x"))
         view = View(
             self.view,
@@ -39,7 +39,7 @@ class RenderQuery(BaseModel):
             azimuth=math.radians(self.azimuth),
             elevation=math.radians(self.elevation),
         )
-        return dict(
+        return DrawingOptions(
             view=view,
             width=width,
             height=height,
