@@ -74,7 +74,8 @@ def node_names(assembly: Assembly) -> list[str]:
 
 
 def _rgb(color: str) -> tuple[int, int, int]:
-    return tuple(int(color[k : k + 2], 16) for k in (1, 3, 5))  # type: ignore[return-value]
+    r, g, b = (int(color[k : k + 2], 16) for k in (1, 3, 5))
+    return r, g, b
 
 
 class Viewer:
@@ -99,8 +100,9 @@ class Viewer:
         self._values = np.zeros(0)
         self._wire: list = []
         self._flat = False
-        self._sliders: dict[str, tuple[object, bool]] = {}
-        self.gui_folder = None
+        self._sliders: dict[str, tuple[viser.GuiSliderHandle[float], bool]] = {}
+        self.gui_folder: viser.GuiFolderHandle | None = None
+        self._root: viser.FrameHandle | None = None
         self._add_history_buttons()
         self._unsubscribe = session.subscribe(self._on_change)
         with session.lock:
@@ -150,6 +152,7 @@ class Viewer:
         self._flat = len(a.limbs) > TREE_LIMIT
         with self.server.atomic():
             if self._frames:
+                assert self._root is not None  # added with the frames
                 self._root.remove()
             for handle in self._wire:
                 handle.remove()
@@ -210,7 +213,9 @@ class Viewer:
                 handle, degrees = self._sliders[a.joint_names[j]]
                 shown = float(np.degrees(values[j])) if degrees else float(values[j])
                 if abs(handle.value - shown) > 1e-9:
-                    handle.value = shown
+                    # viser declares the value setter apart from its getter; mypy reads it
+                    # as read-only
+                    handle.value = shown  # type: ignore[misc]
         self.server.flush()
         self._local, self._values = local, values
 
