@@ -625,6 +625,7 @@ def solve_ik(
     aim: Aim | None = None,
     restarts: int = RESTARTS,
     rng: np.random.Generator | int | None = 0,
+    closed_form: bool = True,
 ) -> IKResult:
     """Joint values that put the tool(s) on ``target``, checked by forward kinematics.
 
@@ -632,16 +633,40 @@ def solve_ik(
     (K, 3) for K tools. seed : (J,) where to start (default: the assembly's
     own values, or zeros for a chain). aim : a null-space aim for redundant
     arms. Fast enough to follow a dragged handle: from a nearby seed LM
-    converges in a few iterations.
+    converges in a few iterations. ``closed_form``: where the arm has one
+    (app.kinematics.analytic) and the method is ``"lm"`` without an aim, the
+    solution by formula nearest the seed is the answer (0 iterations), and
+    without one the closest candidate seeds LM.
     """
     kin = _kinematics(model, tool)
     goal = _goal(target, len(kin.tools), batched=False)
     start = _seed(kin, seed)
+    first = _closed_form(kin, goal, start[None], closed_form and method == "lm" and aim is None)
+    if first is not None:
+        if first[1][0]:
+            answer = _result(kin, goal, first[0][0], 0, 0)
+            if answer.success:
+                return answer
+        start = first[0][0]
     state, it, used = _solve(kin, goal, start[None], method=method, restarts=restarts, rng=rng)
     q = state[:, : kin.dof].copy()
     if aim is not None:
         return _result(kin, goal, _polish(kin, goal, q, aim)[0], it[0], used[0])
     return _result(kin, goal, q[0], it[0], used[0], state=state)
+
+
+def _closed_form(
+    kin: Kinematics, goal: _Goal, seeds: Array, wanted: bool
+) -> tuple[Array, NDArray[np.bool_]] | None:
+    """The hook to app.kinematics.analytic (imported here: it builds on this
+    module): per problem the closed-form solution nearest its seed or the seed
+    LM should start from, and which are solved; None where the arm has no
+    closed form for these targets (or it is not ``wanted``)."""
+    if not wanted:
+        return None
+    from app.kinematics.analytic import first_answer
+
+    return first_answer(kin, goal, seeds)
 
 
 def _polish(kin: Kinematics, goal: _Goal, q: Array, aim: Aim) -> Array:
@@ -670,11 +695,13 @@ def solve_ik_batch(
     aim: Aim | None = None,
     restarts: int = RESTARTS,
     rng: np.random.Generator | int | None = 0,
+    closed_form: bool = True,
 ) -> BatchResult:
     """Many targets solved together, vectorised over the N problems.
 
     targets : (N, 4, 4) / (N, 3), or (N, K, 4, 4) / (N, K, 3) for K tools;
-    seeds : (N, J) or (J,) (default as :func:`solve_ik`).
+    seeds : (N, J) or (J,) (default as :func:`solve_ik`); ``closed_form`` as
+    for :func:`solve_ik` (the problems it solves are not given to LM).
     """
     kin = _kinematics(model, tool)
     goal = _goal(targets, len(kin.tools), batched=True)
@@ -684,7 +711,18 @@ def solve_ik_batch(
     else:
         s = kin.check_q(seeds)
         start = _project(kin, np.broadcast_to(s, (n, kin.dof)).copy())
-    state, it, used = _solve(kin, goal, start, method=method, restarts=restarts, rng=rng)
+    first = _closed_form(kin, goal, start, closed_form and method == "lm" and aim is None)
+    if first is not None:
+        start, solved = first
+        state = _state(kin, goal, start)
+        it, used = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64)
+        rest = np.flatnonzero(~(solved & _reached(state[:, -3], state[:, -2])))
+        if rest.size:
+            state[rest], it[rest], used[rest] = _solve(
+                kin, goal.take(rest), start[rest], method=method, restarts=restarts, rng=rng
+            )
+    else:
+        state, it, used = _solve(kin, goal, start, method=method, restarts=restarts, rng=rng)
     q = state[:, : kin.dof].copy()
     if aim is not None:
         q = _polish(kin, goal, q, aim)
