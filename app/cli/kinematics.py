@@ -8,9 +8,14 @@ Joint values are radians or metres, or ``30deg``; a list that starts with a
 minus sign is written with ``=`` (``--q=-0.5,0,0``), as argparse would
 otherwise take it for an option.
 
+``ik --targets T.json`` solves a JSON list of 4x4 poses (of [x, y, z] with
+``--position-only``) as one batch and prints ``{"joint_names", "results":
+[{"success", "q", "position_error", "orientation_error"}, ...]}`` in the
+order given.
+
 Exit codes: 0 done, 1 bad input (the error sentence on stderr), 2 for ``ik``
-when the target was not reached (the JSON of the closest pose is still
-printed on stdout).
+when the target (or any of the targets) was not reached (the JSON of the
+closest pose is still printed on stdout).
 """
 
 from __future__ import annotations
@@ -26,14 +31,17 @@ from app.cli.engine import add_view_options, parse_quantity, parse_size, view_fr
 from app.engine.errors import ModelError
 from app.engine.files import read_json, write_json_atomic
 from app.engine.model import Assembly
+from app.engine.transforms import check_transform
 from app.formats import assembly_from_dict
 from app.kinematics.chain import FORMAT as CHAIN_FORMAT
 from app.kinematics.chain import Chain, chain_from_dict
-from app.kinematics.ik import METHODS, all_solutions, keep_joint, solve_ik
-from app.kinematics.jacobian import kinematics, parse_tool
+from app.kinematics.ik import METHODS, Aim, all_solutions, keep_joint, solve_ik, solve_ik_batch
+from app.kinematics.jacobian import Kinematics, kinematics, parse_tool
 from app.kinematics.workspace import workspace_png, workspace_points
 
 UNREACHED = 2
+#: At most this many targets in one ``ik --targets`` file.
+MAX_TARGETS = 10_000
 
 
 def load_model(path: str) -> Chain | Assembly:
@@ -98,10 +106,73 @@ def _target(args: argparse.Namespace, tools: int) -> np.ndarray:
     return np.array(targets if tools > 1 else targets[0])
 
 
+def _batch_targets(path: str, position_only: bool, tools: int) -> np.ndarray:
+    """The targets of a ``--targets`` file: a JSON list of 4x4 poses (of [x, y, z]
+    with --position-only), each a list of one per tool when there are several:
+    (N, 4, 4) / (N, 3), or (N, K, 4, 4) / (N, K, 3)."""
+    data = read_json(path)
+    what = "[x, y, z] positions" if position_only else "4x4 poses"
+    if not isinstance(data, list) or not data:
+        raise ModelError(f"--targets {path} must hold a non-empty JSON list of {what}")
+    if len(data) > MAX_TARGETS:
+        raise ModelError(f"--targets {path} has {len(data)} targets, over the {MAX_TARGETS} limit")
+    core = (3,) if position_only else (4, 4)
+    shape = core if tools == 1 else (tools, *core)
+    out = np.empty((len(data), *shape))
+    for i, item in enumerate(data):
+        where = f"--targets {path}: target {i}"
+        try:
+            value = np.asarray(item, dtype=np.float64)
+        except (TypeError, ValueError):
+            value = None
+        if value is None or value.shape != shape:
+            each = "an [x, y, z] position" if position_only else "a 4x4 pose"
+            one = each if tools == 1 else f"a list of {tools} ({each} for each tool)"
+            flag = "" if position_only else " (positions need --position-only)"
+            raise ModelError(f"{where} must be {one}{flag}")
+        if not np.all(np.isfinite(value)):
+            raise ModelError(f"{where} has a non-finite number")
+        if not position_only:
+            for T in value.reshape(-1, 4, 4):
+                check_transform(T, where)
+        out[i] = value
+    return out
+
+
+def _ik_batch(
+    args: argparse.Namespace, kin: Kinematics, seed: list[float] | None, aim: Aim | None
+) -> int:
+    """``ik --targets``: one batch, the results in the order given."""
+    targets = _batch_targets(args.targets, args.position_only, len(kin.tools))
+    result = solve_ik_batch(kin, targets, seeds=seed, method=args.method, aim=aim)
+    ori = result.orientation_error
+    results = [
+        {
+            "success": bool(result.success[i]),
+            "q": result.q[i].tolist(),
+            "position_error": float(result.position_error[i]),
+            "orientation_error": None if ori is None else float(ori[i]),
+        }
+        for i in range(len(targets))
+    ]
+    print(json.dumps({"joint_names": list(kin.joint_names), "results": results}))
+    missed = int((~result.success).sum())
+    if missed:
+        print(f"not reached: {missed} of {len(targets)} targets", file=sys.stderr)
+        return UNREACHED
+    return 0
+
+
 def _ik(args: argparse.Namespace) -> int:
     model = load_model(args.file)
     kin = kinematics(model, _tools(args))
-    target = _target(args, len(kin.tools))
+    if args.targets is not None:
+        if args.target_pose or args.target_position or args.all:
+            raise ModelError("--targets takes no --target-pose, --target-position or --all")
+    elif args.position_only:
+        raise ModelError("--position-only goes with --targets (else use --target-position)")
+    else:
+        target = _target(args, len(kin.tools))
     seed = None if args.seed is None else parse_values(args.seed, "--seed")
     if seed is not None and len(seed) != kin.dof:
         raise ModelError(f"--seed has {len(seed)} values but the robot has {kin.dof} joints")
@@ -111,6 +182,8 @@ def _ik(args: argparse.Namespace) -> int:
     if args.keep:
         name, sep, text = args.keep.partition("=")
         aim = keep_joint(kin.model, name, parse_quantity(text, "--keep") if sep else 0.0)
+    if args.targets is not None:
+        return _ik_batch(args, kin, seed, aim)
     if args.all:
         result = all_solutions(kin, target, seed=seed)
     else:
@@ -184,6 +257,17 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--target-pose", action="append", help="4x4 JSON pose of the tool; repeatable")
     p.add_argument("--target-position", action="append", help="X,Y,Z in metres; repeatable")
     p.add_argument("--tool", action="append", help=tool_help + "; one per target")
+    p.add_argument(
+        "--targets",
+        metavar="T.json",
+        help=f"a JSON list of 4x4 poses (at most {MAX_TARGETS:,}) solved as one batch; "
+        'prints {"results": [{"success", "q", "position_error", "orientation_error"}, ...]}',
+    )
+    p.add_argument(
+        "--position-only",
+        action="store_true",
+        help="with --targets: the list holds [x, y, z] positions",
+    )
     p.add_argument("--seed", help="starting joint values V1,V2,...")
     p.add_argument("--all", action="store_true", help="every distinct solution")
     p.add_argument(
