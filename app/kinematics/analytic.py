@@ -58,13 +58,14 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from app.engine.errors import ModelError
 from app.engine.model import Assembly
 from app.engine.transforms import Array
 from app.kinematics.chain import Chain, forward
-from app.kinematics.ik import _errors, _Goal, _goal, _reached, distinct, random_q
+from app.kinematics.ik import _errors, _Goal, _goal, _reached, _state, distinct, random_q
 from app.kinematics.jacobian import Kinematics, ToolSpec, kinematics
 
 KINDS = ("spherical wrist", "planar", "cartesian")
@@ -210,6 +211,197 @@ def _across(w: Array) -> Array:
     return x / np.linalg.norm(x)
 
 
+# -- the spherical wrist, compiled: one target at a time, its 8 branches ------------------
+# The same subproblems as the _Axis methods above, written on scalars for numba
+# (numpy's per-call overhead would be most of the time for one target).
+@njit(cache=True, inline="always")
+def _d3(a: Array, b: Array) -> float:
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+@njit(cache=True, inline="always")
+def _x3(a: Array, b: Array) -> Array:
+    out = np.empty(3)
+    out[0] = a[1] * b[2] - a[2] * b[1]
+    out[1] = a[2] * b[0] - a[0] * b[2]
+    out[2] = a[0] * b[1] - a[1] * b[0]
+    return out
+
+
+@njit(cache=True)
+def _turn3(w: Array, v: Array, t: float) -> Array:
+    c, s = math.cos(t), math.sin(t)
+    k = _x3(w, v)
+    wv = _d3(w, v) * (1.0 - c)
+    return v * c + k * s + w * wv
+
+
+@njit(cache=True)
+def _rot3(w: Array, t: float) -> Array:
+    c, s = math.cos(t), math.sin(t)
+    v = 1.0 - c
+    x, y, z = w[0], w[1], w[2]
+    R = np.empty((3, 3))
+    R[0, 0], R[0, 1], R[0, 2] = c + x * x * v, x * y * v - z * s, x * z * v + y * s
+    R[1, 0], R[1, 1], R[1, 2] = y * x * v + z * s, c + y * y * v, y * z * v - x * s
+    R[2, 0], R[2, 1], R[2, 2] = z * x * v - y * s, z * y * v + x * s, c + z * z * v
+    return R
+
+
+@njit(cache=True)
+def _mm3(A: Array, B: Array) -> Array:
+    C = np.zeros((3, 3))
+    for i in range(3):
+        for j in range(3):
+            C[i, j] = A[i, 0] * B[0, j] + A[i, 1] * B[1, j] + A[i, 2] * B[2, j]
+    return C
+
+
+@njit(cache=True)
+def _mtm3(A: Array, B: Array) -> Array:
+    """Aᵀ B."""
+    C = np.zeros((3, 3))
+    for i in range(3):
+        for j in range(3):
+            C[i, j] = A[0, i] * B[0, j] + A[1, i] * B[1, j] + A[2, i] * B[2, j]
+    return C
+
+
+@njit(cache=True)
+def _mv3(A: Array, v: Array) -> Array:
+    out = np.empty(3)
+    for i in range(3):
+        out[i] = A[i, 0] * v[0] + A[i, 1] * v[1] + A[i, 2] * v[2]
+    return out
+
+
+@njit(cache=True)
+def _angle1(w: Array, u: Array, v: Array, fallback: float) -> float:
+    uw, vw = _d3(u, w), _d3(v, w)
+    uu, vv = _d3(u, u), _d3(v, v)
+    if uu - uw * uw <= DEGENERATE**2 * max(uu, 1e-300) or vv - vw * vw <= DEGENERATE**2 * max(
+        vv, 1e-300
+    ):
+        return fallback
+    return math.atan2(_d3(w, _x3(u, v)), _d3(u, v) - uw * vw)
+
+
+@njit(cache=True)
+def _distance1(w: Array, u: Array, v: Array, delta: float) -> tuple[float, float]:
+    uw, vw = _d3(u, w), _d3(v, w)
+    up, vp = u - uw * w, v - vw * w
+    a2, b2 = _d3(up, up), _d3(vp, vp)
+    d2 = delta * delta - (uw - vw) ** 2
+    base = math.atan2(_d3(w, _x3(up, vp)), _d3(up, vp))
+    cos = (a2 + b2 - d2) / max(2.0 * math.sqrt(a2 * b2), 1e-300)
+    phi = math.acos(min(1.0, max(-1.0, cos)))
+    return base + phi, base - phi
+
+
+@njit(cache=True)
+def _plane1(w: Array, a: Array, b: Array, h: float, fallback: float) -> tuple[float, float]:
+    aw = _d3(a, w)
+    A = _d3(b, a - aw * w)
+    B = _d3(b, _x3(w, a))
+    C = h - aw * _d3(b, w)
+    size = math.sqrt(A * A + B * B)
+    if size <= DEGENERATE * max(math.sqrt(_d3(b, b)), 1e-300):
+        return fallback, fallback
+    base = math.atan2(B, A)
+    phi = math.acos(min(1.0, max(-1.0, C / size)))
+    return base + phi, base - phi
+
+
+@njit(cache=True)
+def _two1(
+    wa: Array, wb: Array, u: Array, v: Array, fallback: float
+) -> tuple[float, float, float, float]:
+    """(θa, θb) of both solutions with R(wa, θa) R(wb, θb) u = v."""
+    c = _d3(wa, wb)
+    n = _x3(wa, wb)
+    ub, va = _d3(u, wb), _d3(v, wa)
+    den = c * c - 1.0
+    alpha = (c * ub - va) / den
+    beta = (c * va - ub) / den
+    g2 = (_d3(u, u) - alpha * alpha - beta * beta - 2.0 * c * alpha * beta) / _d3(n, n)
+    gamma = math.sqrt(max(g2, 0.0))
+    z0 = alpha * wa + beta * wb
+    zp, zm = z0 + gamma * n, z0 - gamma * n
+    return (
+        _angle1(wa, zp, v, fallback),
+        _angle1(wb, u, zp, fallback),
+        _angle1(wa, zm, v, fallback),
+        _angle1(wb, u, zm, fallback),
+    )
+
+
+@njit(cache=True)
+def _wrist_branches(
+    w: Array,
+    r: Array,
+    centre: Array,
+    in_tool: Array,
+    MR: Array,
+    shoulder: Array,
+    meet: bool,
+    across: Array,
+    p: Array,
+    R: Array,
+    seed: Array,
+) -> Array:
+    """The 8 branches (N, 8, 6) of a spherical-wrist arm: see :class:`_Wrist`."""
+    n_targets = p.shape[0]
+    out = np.empty((n_targets, 8, 6))
+    t1, t2, t3 = np.empty(4), np.empty(4), np.empty(4)
+    w0, w1, w2, w3, w4, w5 = w[0], w[1], w[2], w[3], w[4], w[5]
+    r0, r1, r2 = r[0], r[1], r[2]
+    arm = centre - r2
+    for n in range(n_targets):
+        c = _mv3(R[n], in_tool) + p[n]
+        if meet:
+            s = shoulder
+            cs = c - s
+            ea, eb = _distance1(w2, arm, s - r2, math.sqrt(_d3(cs, cs)))
+            for e in range(2):
+                te = ea if e == 0 else eb
+                elbow = r2 + _turn3(w2, arm, te)
+                a1, b1, a2, b2 = _two1(w0, w1, elbow - s, cs, seed[n, 0])
+                t1[e], t2[e], t3[e] = a1, b1, te
+                t1[2 + e], t2[2 + e], t3[2 + e] = a2, b2, te
+        else:
+            cr = c - r0
+            sa, sb = _plane1(w0, w1, cr, _d3(w1, centre - r0), seed[n, 0])
+            for sh in range(2):
+                ts = sa if sh == 0 else sb
+                c1 = r0 + _turn3(w0, cr, -ts)
+                d = c1 - r1
+                ea, eb = _distance1(w2, arm, r1 - r2, math.sqrt(_d3(d, d)))
+                for e in range(2):
+                    te = ea if e == 0 else eb
+                    elbow = r2 + _turn3(w2, arm, te)
+                    t1[2 * sh + e] = ts
+                    t2[2 * sh + e] = _angle1(w1, elbow - r1, d, seed[n, 1])
+                    t3[2 * sh + e] = te
+        RM = np.empty((3, 3))
+        for i in range(3):
+            for j in range(3):
+                RM[i, j] = R[n, i, 0] * MR[j, 0] + R[n, i, 1] * MR[j, 1] + R[n, i, 2] * MR[j, 2]
+        for a in range(4):
+            R3 = _mm3(_mm3(_rot3(w0, t1[a]), _rot3(w1, t2[a])), _rot3(w2, t3[a]))
+            G = _mtm3(R3, RM)
+            aim = _mv3(G, w5)
+            f4a, f5a, f4b, f5b = _two1(w3, w4, w5, aim, seed[n, 3])
+            for f in range(2):
+                t4 = f4a if f == 0 else f4b
+                t5 = f5a if f == 0 else f5b
+                H = _mtm3(_mm3(_rot3(w3, t4), _rot3(w4, t5)), G)
+                t6 = _angle1(w5, across, _mv3(H, across), seed[n, 5])
+                k = 2 * a + f
+                out[n, k, 0], out[n, k, 1], out[n, k, 2] = t1[a], t2[a], t3[a]
+                out[n, k, 3], out[n, k, 4], out[n, k, 5] = t4, t5, t6
+    return out
+
+
 # -- the three kinds of arm ------------------------------------------------------------
 @dataclass(frozen=True, eq=False)
 class _Wrist:
@@ -221,45 +413,27 @@ class _Wrist:
     in_tool: Array  # (3,) the wrist centre in tool coordinates
     shoulder: Array | None  # (3,) where axes 1 and 2 meet, or None (axes 2, 3 parallel)
     across: Array  # (3,) a unit vector across axis 6
+    w: Array  # (6, 3) the axes' directions
+    r: Array  # (6, 3) a point on each
     branches = 8
     poses, positions = True, False
 
     def candidates(self, p: Array, R: Array | None, seed: Array) -> Array:
         """p (N, 3), R (N, 3, 3), seed (N, 6) -> every branch (N, 8, 6)."""
-        a1, a2, a3, a4, a5, a6 = self.axes
-        n = len(p)
-        c = np.einsum("nij,j->ni", R, self.in_tool) + p  # the target's wrist centre
-        s1, s4 = seed[:, 0], seed[:, 3]
-        if self.shoulder is not None:
-            s = self.shoulder
-            t3 = a3.to_distance(self.centre - a3.r, s - a3.r, np.linalg.norm(c - s, axis=1))
-            elbow = a3.r + a3.turn(self.centre - a3.r, t3)  # (N, 2, 3)
-            rep = np.broadcast_to(s1[:, None], (n, 2))
-            t1, t2 = _two_axes(
-                a1, a2, elbow - s, np.broadcast_to((c - s)[:, None], elbow.shape), rep, rep
-            )  # (N, 2 elbow, 2 shoulder)
-            t3 = np.broadcast_to(t3[..., None], t1.shape)
-            t1, t2, t3 = (np.swapaxes(t, 1, 2) for t in (t1, t2, t3))  # (N, shoulder, elbow)
-        else:
-            t1 = a1.to_plane(a2.w, c - a1.r, float(a2.w @ (self.centre - a1.r)), s1)  # (N, 2)
-            c1 = a1.r + a1.turn((c - a1.r)[:, None], -t1)  # (N, 2, 3) c undone by q1
-            dist = np.linalg.norm(c1 - a2.r, axis=-1)
-            t3 = a3.to_distance(self.centre - a3.r, a2.r - a3.r, dist)  # (N, 2, 2)
-            elbow = a3.r + a3.turn(self.centre - a3.r, t3)  # (N, 2, 2, 3)
-            t2 = a2.angle(elbow - a2.r, c1[:, :, None] - a2.r, seed[:, 1, None, None])
-            t1 = np.broadcast_to(t1[..., None], t2.shape)
-        t1, t2, t3 = (t.reshape(n, 4) for t in (t1, t2, t3))
-        R3 = a1.matrix(t1) @ a2.matrix(t2) @ a3.matrix(t3)  # (N, 4, 3, 3)
-        G = np.swapaxes(R3, -1, -2) @ (R @ self.M[:3, :3].T)[:, None]
-        aim = G @ a6.w  # (N, 4, 3): where axis 6 must point
-        rep = np.broadcast_to(s4[:, None], (n, 4))
-        t4, t5 = _two_axes(a4, a5, np.broadcast_to(a6.w, aim.shape), aim, rep, rep)  # (N, 4, 2)
-        H = np.swapaxes(a4.matrix(t4) @ a5.matrix(t5), -1, -2) @ G[:, :, None]
-        t6 = a6.angle(self.across, H @ self.across, seed[:, 5, None, None])
-        arm = np.stack([t1, t2, t3], axis=-1)[:, :, None]  # (N, 4, 1, 3)
-        wrist = np.stack([t4, t5, t6], axis=-1)  # (N, 4, 2, 3)
-        q = np.concatenate([np.broadcast_to(arm, wrist.shape), wrist], axis=-1)
-        return q.reshape(n, 8, 6)
+        meet = self.shoulder is not None
+        return _wrist_branches(
+            self.w,
+            self.r,
+            self.centre,
+            self.in_tool,
+            np.ascontiguousarray(self.M[:3, :3]),
+            self.shoulder if meet else np.zeros(3),
+            meet,
+            self.across,
+            np.ascontiguousarray(p),
+            np.ascontiguousarray(R),
+            np.ascontiguousarray(seed, dtype=np.float64),
+        )
 
 
 @dataclass(frozen=True, eq=False)
@@ -347,7 +521,16 @@ def _detect(chain: Chain) -> tuple[str, _Solver] | None:
         ):
             return None
         in_tool = T0[:3, :3].T @ (centre - T0[:3, 3])
-        return "spherical wrist", _Wrist(axes, T0, centre, in_tool, shoulder, _across(axes[5].w))
+        return "spherical wrist", _Wrist(
+            axes,
+            T0,
+            centre,
+            in_tool,
+            shoulder,
+            _across(axes[5].w),
+            np.stack([a.w for a in axes]),
+            np.ascontiguousarray(r),
+        )
     if turns:
         up = axes[turns[0]].w
         if len(slides) > 1 or not all(_parallel(axes[j], axes[turns[0]]) for j in range(J)):
@@ -402,11 +585,12 @@ class ClosedForm:
         """Whether targets of this kind (positions, or full poses) have a closed form."""
         return self.solver.positions if position_only else self.solver.poses
 
-    def candidates(self, goal: _Goal, seeds: Array) -> tuple[Array, NDArray[np.bool_]]:
+    def candidates(self, goal: _Goal, seeds: Array) -> tuple[Array, NDArray[np.bool_], Array]:
         """Every branch (N, B, J) for the targets of ``goal`` from seeds (N, J),
         each revolute joint taken by whole turns to the value within its limits
-        nearest the seed (without limits: into [-pi, pi)), and whether every
-        joint of the branch is then within its limits (N, B)."""
+        nearest the seed (without limits: into [-pi, pi)); whether every joint
+        of the branch is then within its limits (N, B); its distance from the
+        seed (N, B), joints that can make a full turn compared modulo 2 pi."""
         cols = self.columns
         sub = seeds if cols is None else seeds[:, cols]
         Q = self.solver.candidates(goal.p[:, 0], None if goal.R is None else goal.R[:, 0], sub)
@@ -414,29 +598,62 @@ class ClosedForm:
             full = np.repeat(seeds[:, None], Q.shape[1], axis=1)
             full[..., cols] = Q
             Q = full
-        return _within(self.kin, Q, seeds)
+        kin = self.kin
+        lo, hi = kin.limits[:, 0], kin.limits[:, 1]
+        return _nearest_turns(Q, seeds, lo, hi, ~kin.prismatic, kin.free, kin.periodic)
 
-    def solve(self, goal: _Goal, seeds: Array) -> tuple[Array, NDArray[np.bool_]]:
-        """Candidates (N, B, J) and which are solutions (N, B): within limits
-        and on the target by forward kinematics (the strict IK check)."""
-        Q, inside = self.candidates(goal, seeds)
+    def solve(self, goal: _Goal, seeds: Array) -> tuple[Array, NDArray[np.bool_], Array, Array]:
+        """Candidates (N, B, J); which are solutions (N, B): within limits and on
+        the target by forward kinematics (the strict IK check); their distance
+        from the seed (N, B); and the IK solver's packed state at each (N, B, W):
+        forward kinematics, error and Jacobian (app.kinematics.ik._state)."""
+        Q, inside, gap = self.candidates(goal, seeds)
         n, b, J = Q.shape
-        T = self.kin.forward(Q.reshape(n * b, J), check=False)
-        _, pos, ori = _errors(T, goal.repeat(b))
-        return Q, inside & _reached(pos, ori).reshape(n, b)
+        state = _state(self.kin, goal.repeat(b), Q.reshape(n * b, J))
+        ok = inside & _reached(state[:, -3], state[:, -2]).reshape(n, b)
+        return Q, ok, gap, state.reshape(n, b, -1)
 
 
-def _within(kin: Kinematics, Q: Array, seeds: Array) -> tuple[Array, NDArray[np.bool_]]:
-    lo, hi = kin.limits[:, 0], kin.limits[:, 1]
-    wrapped = np.where(kin.prismatic, Q, (Q + np.pi) % (2 * np.pi) - np.pi)
-    turns = 2 * np.pi * np.arange(-2, 3) * ~kin.prismatic[:, None]  # (J, 5)
-    options = wrapped[..., None] + turns
-    inside = (options >= lo[:, None] - 1e-12) & (options <= hi[:, None] + 1e-12)
-    gap = np.where(inside, np.abs(options - seeds[:, None, :, None]), np.inf)
-    pick = np.take_along_axis(options, np.argmin(gap, axis=-1)[..., None], axis=-1)[..., 0]
-    ok = inside.any(axis=-1)
-    out = np.where(ok & ~kin.free, pick, wrapped)
-    return out, ok.all(axis=-1)
+@njit(cache=True)
+def _nearest_turns(
+    Q: Array, seeds: Array, lo: Array, hi: Array, revolute: Array, free: Array, periodic: Array
+) -> tuple[Array, Array, Array]:
+    """Each revolute joint of the candidates Q (N, B, J) by whole turns to the
+    value within its limits nearest the seed (N, J) (joints without limits
+    into [-pi, pi)); whether every joint is then within its limits (N, B);
+    and the distance from the seed (N, B), joints that can make a full turn
+    compared modulo 2 pi."""
+    n, b, J = Q.shape
+    out = np.empty_like(Q)
+    inside = np.ones((n, b), dtype=np.bool_)
+    gap = np.zeros((n, b))
+    two_pi = 2.0 * math.pi
+    for i in range(n):
+        for k in range(b):
+            total = 0.0
+            for j in range(J):
+                q = Q[i, k, j]
+                if revolute[j]:
+                    q = (q + math.pi) % two_pi - math.pi
+                    if not free[j]:
+                        best, found = q, False
+                        for m in range(-2, 3):
+                            v = q + m * two_pi
+                            if lo[j] - 1e-12 <= v <= hi[j] + 1e-12 and (
+                                not found or abs(v - seeds[i, j]) < abs(best - seeds[i, j])
+                            ):
+                                best, found = v, True
+                        q = best
+                        inside[i, k] &= found
+                elif not lo[j] - 1e-12 <= q <= hi[j] + 1e-12:
+                    inside[i, k] = False
+                out[i, k, j] = q
+                d = q - seeds[i, j]
+                if periodic[j]:
+                    d = (d + math.pi) % two_pi - math.pi
+                total += d * d
+            gap[i, k] = math.sqrt(total)
+    return out, inside, gap
 
 
 _FOUND: weakref.WeakKeyDictionary[Kinematics, ClosedForm | None] = weakref.WeakKeyDictionary()
@@ -475,48 +692,40 @@ def _confirmed(cf: ClosedForm) -> bool:
     for position_only in (False, True):
         if cf.handles(position_only):
             target = T[:, 0, :3, 3] if position_only else T[:, 0]
-            _, ok = cf.solve(_goal(target, 1, batched=True), q + 0.1)
+            ok = cf.solve(_goal(target, 1, batched=True), q + 0.1)[1]
             if not ok.any(axis=1).all():
                 return False
     return True
 
 
-def _gap(kin: Kinematics, Q: Array, seeds: Array) -> Array:
-    """Distance (N, B) of each candidate from its seed, joints that can make a
-    full turn compared modulo 2 pi."""
-    d = Q - seeds[:, None]
-    d = np.where(kin.periodic, (d + np.pi) % (2 * np.pi) - np.pi, d)
-    return np.linalg.norm(d, axis=-1)
-
-
 def first_answer(
     kin: Kinematics, goal: _Goal, seeds: Array
-) -> tuple[Array, NDArray[np.bool_]] | None:
+) -> tuple[Array, NDArray[np.bool_], Array] | None:
     """For :func:`app.kinematics.ik.solve_ik`: None when the arm has no closed
-    form for these targets; else per problem (N, J) the closed-form solution
-    nearest its seed (N, J), and which problems have one (N,). A problem
-    without one gets the seed the numeric solver should start from: the
-    candidate closest to the target once put within the limits (an arm
-    stretched toward a target out of reach), or its own seed when that is as close."""
+    form for these targets; else per problem the closed-form solution nearest
+    its seed (N, J), which problems have one (N,), and the IK state there (N, W).
+    A problem without one gets instead the seed the numeric solver should start
+    from: the candidate closest to the target once put within the limits (an
+    arm stretched toward a target out of its reach), or its own seed when that
+    is as close (its state row is then not meaningful)."""
     cf = closed_form(kin)
     if cf is None or not cf.handles(goal.R is None):
         return None
-    Q, ok = cf.solve(goal, seeds)
-    gap = np.where(ok, _gap(kin, Q, seeds), np.inf)
+    Q, ok, gap, state = cf.solve(goal, seeds)
     rows = np.arange(len(Q))
-    best = Q[rows, np.argmin(gap, axis=1)]
-    solved = ok.any(axis=1)
+    pick = np.argmin(np.where(ok, gap, np.inf), axis=1)
+    best, state = Q[rows, pick], state[rows, pick]
+    solved = ok[rows, pick]
     if not solved.all():
         lost = np.flatnonzero(~solved)
         lo, hi = kin.limits[:, 0], kin.limits[:, 1]
         starts = np.concatenate([seeds[lost, None], np.clip(Q[lost], lo, hi)], axis=1)
         n, b, J = starts.shape
-        e = _errors(kin.forward(starts.reshape(n * b, J), check=False), goal.take(lost).repeat(b))[
-            0
-        ]
+        T = kin.forward(starts.reshape(n * b, J), check=False)
+        e = _errors(T, goal.take(lost).repeat(b))[0]
         cost = np.einsum("ni,ni->n", e, e).reshape(n, b)
         best[lost] = starts[np.arange(n), np.argmin(cost, axis=1)]
-    return best, solved
+    return best, solved, state
 
 
 def closed_form_solutions(
@@ -544,9 +753,6 @@ def closed_form_solutions(
         s = kin.model.joint_values() if isinstance(kin.model, Assembly) else np.zeros(kin.dof)
     else:
         s = kin.check_q(seed).reshape(-1)
-    Q, ok = cf.solve(goal, np.asarray(s, dtype=np.float64)[None])
+    Q, ok, gap, _ = cf.solve(goal, np.asarray(s, dtype=np.float64)[None])
     found = Q[0][ok[0]]
-    if not len(found):
-        return found
-    found = found[np.argsort(_gap(kin, found[None], s[None])[0], kind="stable")]
-    return distinct(kin, found)
+    return distinct(kin, found[np.argsort(gap[0][ok[0]], kind="stable")])

@@ -644,9 +644,7 @@ def solve_ik(
     first = _closed_form(kin, goal, start[None], closed_form and method == "lm" and aim is None)
     if first is not None:
         if first[1][0]:
-            answer = _result(kin, goal, first[0][0], 0, 0)
-            if answer.success:
-                return answer
+            return _result(kin, goal, first[0][0], 0, 0, state=first[2][:1])
         start = first[0][0]
     state, it, used = _solve(kin, goal, start[None], method=method, restarts=restarts, rng=rng)
     q = state[:, : kin.dof].copy()
@@ -657,11 +655,12 @@ def solve_ik(
 
 def _closed_form(
     kin: Kinematics, goal: _Goal, seeds: Array, wanted: bool
-) -> tuple[Array, NDArray[np.bool_]] | None:
+) -> tuple[Array, NDArray[np.bool_], Array] | None:
     """The hook to app.kinematics.analytic (imported here: it builds on this
-    module): per problem the closed-form solution nearest its seed or the seed
-    LM should start from, and which are solved; None where the arm has no
-    closed form for these targets (or it is not ``wanted``)."""
+    module): per problem the closed-form solution nearest its seed (or the
+    seed LM should start from), which are solved (checked by forward
+    kinematics, within limits) and the :func:`_state` there; None where the
+    arm has no closed form for these targets (or it is not ``wanted``)."""
     if not wanted:
         return None
     from app.kinematics.analytic import first_answer
@@ -713,10 +712,9 @@ def solve_ik_batch(
         start = _project(kin, np.broadcast_to(s, (n, kin.dof)).copy())
     first = _closed_form(kin, goal, start, closed_form and method == "lm" and aim is None)
     if first is not None:
-        start, solved = first
-        state = _state(kin, goal, start)
+        start, solved, state = first
         it, used = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64)
-        rest = np.flatnonzero(~(solved & _reached(state[:, -3], state[:, -2])))
+        rest = np.flatnonzero(~solved)
         if rest.size:
             state[rest], it[rest], used[rest] = _solve(
                 kin, goal.take(rest), start[rest], method=method, restarts=restarts, rng=rng
