@@ -93,15 +93,11 @@ class Ours(Peer):
         self.jac = lambda q: jacobian(chain, q)
         self.solvers = {
             "ours LM": lambda T, q0: solve_ik(kin, T, seed=q0).q,
-            APPROX_LABEL: lambda T, q0: (
-                solve_ik(kin, T, seed=q0, method="approx", restarts=4).q
-            ),
+            APPROX_LABEL: lambda T, q0: solve_ik(kin, T, seed=q0, method="approx", restarts=4).q,
         }
         if assembly is not None:  # the same arm as an assembly (its tool's path as a chain)
             whole = kinematics(assembly)
-            self.solvers["ours LM on the assembly"] = lambda T, q0: (
-                solve_ik(whole, T, seed=q0).q
-            )
+            self.solvers["ours LM on the assembly"] = lambda T, q0: solve_ik(whole, T, seed=q0).q
 
 
 class Toolbox(Peer):
@@ -409,6 +405,131 @@ def run_arm(name: str, targets: int, batch: int, rng: np.random.Generator) -> No
     print(table(rows))
 
 
+# -- the closed form (app.kinematics.analytic) -------------------------------------------
+def _median_us(fn: Callable[[int], object], n: int) -> float:
+    """Median µs of fn(i) over i < n, after one warm-up pass."""
+    for i in range(min(n, 20)):
+        fn(i)
+    times = []
+    for i in range(n):
+        t = time.perf_counter()
+        fn(i)
+        times.append(time.perf_counter() - t)
+    return float(np.median(times)) * 1e6
+
+
+def run_closed_form(targets: int, rng: np.random.Generator) -> None:
+    """The closed form beside LM and the toolbox's analytic Puma solver
+    (``ikine_a``), every answer checked by our FK, our tolerances and the limits."""
+    from app.kinematics.analytic import closed_form, closed_form_solutions
+    from app.kinematics.ik import _goal
+
+    chain = load_chain(ROBOTS_DIR / "puma560.chain.json")
+    kin = kinematics(chain)
+    t = time.perf_counter()
+    cf = closed_form(kin)
+    first = time.perf_counter() - t
+    assert cf is not None and cf.kind == "spherical wrist"
+    goal_q = random_q(kin, targets, rng)
+    goals = chain.forward(goal_q)
+    q0 = np.clip(np.zeros(chain.dof), chain.limits[:, 0], chain.limits[:, 1])
+    print(
+        f"\n== closed form: {chain.name} ({cf.kind}; detected, compiled or loaded "
+        f"and self-tested in {first * 1e3:.0f} ms on first use) =="
+    )
+    rows = [["per target", "solved (our check)", "median µs", "ratio"]]
+    results: list[tuple[str, int, float]] = []
+    seeds = q0[None]
+    one = [_goal(T, 1, batched=False) for T in goals]
+    results.append(
+        (
+            "closed form: 8 branches, compiled (no check)",
+            -1,
+            _median_us(
+                lambda i: cf.solver.candidates(one[i].p[:, 0], one[i].R[:, 0], seeds), targets
+            ),
+        )
+    )
+    sets = [closed_form_solutions(kin, T, seed=q0) for T in goals]
+    ok = sum(bool(len(s)) and check(chain, s[0], T) for s, T in zip(sets, goals, strict=True))
+    results.append(
+        (
+            "closed form: every solution, checked by FK, within limits",
+            ok,
+            _median_us(lambda i: closed_form_solutions(kin, goals[i], seed=q0), targets),
+        )
+    )
+    answers = [solve_ik(kin, T, seed=q0).q for T in goals]
+    ok = sum(check(chain, q, T) for q, T in zip(answers, goals, strict=True))
+    results.append(
+        (
+            "solve_ik (closed form first)",
+            ok,
+            _median_us(lambda i: solve_ik(kin, goals[i], seed=q0), targets),
+        )
+    )
+    answers = [solve_ik(kin, T, seed=q0, closed_form=False).q for T in goals]
+    ok = sum(check(chain, q, T) for q, T in zip(answers, goals, strict=True))
+    results.append(
+        (
+            "solve_ik, closed_form=False (LM)",
+            ok,
+            _median_us(lambda i: solve_ik(kin, goals[i], seed=q0, closed_form=False), targets),
+        )
+    )
+    batch = solve_ik_batch(kin, goals, seeds=q0)
+    t = time.perf_counter()
+    batch = solve_ik_batch(kin, goals, seeds=q0)
+    per = (time.perf_counter() - t) / targets * 1e6
+    ok = sum(check(chain, q, T) for q, T in zip(batch.q, goals, strict=True))
+    results.append((f"solve_ik_batch, {targets} at once (closed form first)", ok, per))
+    try:
+        robot = toolbox_model("puma560", chain)
+        answers = [robot.ikine_a(T).q for T in goals]
+        ok = sum(check(chain, q, T) for q, T in zip(answers, goals, strict=True))
+        results.append(
+            (
+                "rtb Puma560.ikine_a (analytic, one solution)",
+                ok,
+                _median_us(lambda i: robot.ikine_a(goals[i]), targets),
+            )
+        )
+    except ImportError as e:
+        print(f"(roboticstoolbox-python not available: {e})")
+    base = results[1][2]
+    for label, ok, us in results:
+        rows.append(
+            [
+                label,
+                "—" if ok < 0 else f"{ok}/{targets} ({100 * ok / targets:.1f}%)",
+                f"{us:.1f}",
+                f"{us / base:.2f}",
+            ]
+        )
+    print(table(rows))
+    full = chain.with_limits(np.tile([-np.pi, np.pi], (chain.dof, 1)))
+    spread = [len(closed_form_solutions(full, T)) for T in goals]
+    print(
+        "solutions per random target: own limits "
+        + ", ".join(f"{k}: {c}" for k, c in enumerate(np.bincount([len(s) for s in sets])) if c)
+        + "; full-turn limits "
+        + ", ".join(f"{k}: {c}" for k, c in enumerate(np.bincount(spread)) if c)
+    )
+    rows = [["the library's other arms", "kind", "solved (our check)", "median µs per target"]]
+    for name in ("puma.json", "scara.json", "gantry.json"):
+        model = load_assembly(ROBOTS_DIR / name)
+        k = kinematics(model)
+        other = closed_form(k)
+        qs = random_q(k, targets, rng)
+        Ts = k.forward(qs)[:, 0]
+        found = [closed_form_solutions(k, T) for T in Ts]
+        path = k._paths[0][0]
+        ok = sum(bool(len(f)) and check(path, f[0], T) for f, T in zip(found, Ts, strict=True))
+        us = _median_us(lambda i, k=k, Ts=Ts: closed_form_solutions(k, Ts[i]), targets)
+        rows.append([name, other.kind, f"{ok}/{targets}", f"{us:.1f}"])
+    print(table(rows))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="40 IK targets, 200,000 FK configs")
@@ -422,6 +543,7 @@ def main() -> None:
     )
     for name in ("puma560", "panda", "arm7"):
         run_arm(name, targets, batch, rng)
+    run_closed_form(targets, rng)
 
 
 if __name__ == "__main__":
