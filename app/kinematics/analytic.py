@@ -53,6 +53,7 @@ conditions only by rounding is refused rather than answered wrongly.
 from __future__ import annotations
 
 import math
+import time
 import weakref
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -64,7 +65,7 @@ from numpy.typing import ArrayLike, NDArray
 from app.engine.errors import ModelError
 from app.engine.model import Assembly
 from app.engine.transforms import Array
-from app.kinematics.chain import Chain, forward
+from app.kinematics.chain import FORMAT, Chain, chain_from_dict, forward
 from app.kinematics.ik import _errors, _Goal, _goal, _reached, _state, distinct, random_q
 from app.kinematics.jacobian import Kinematics, ToolSpec, kinematics
 
@@ -214,12 +215,12 @@ def _across(w: Array) -> Array:
 # -- the spherical wrist, compiled: one target at a time, its 8 branches ------------------
 # The same subproblems as the _Axis methods above, written on scalars for numba
 # (numpy's per-call overhead would be most of the time for one target).
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _d3(a: Array, b: Array) -> float:
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _x3(a: Array, b: Array) -> Array:
     out = np.empty(3)
     out[0] = a[1] * b[2] - a[2] * b[1]
@@ -756,3 +757,22 @@ def closed_form_solutions(
     Q, ok, gap, _ = cf.solve(goal, np.asarray(s, dtype=np.float64)[None])
     found = Q[0][ok[0]]
     return distinct(kin, found[np.argsort(gap[0][ok[0]], kind="stable")])
+
+
+def warm_up() -> float:
+    """Compile (or load from numba's disk cache) the closed form's kernels, so
+    the first solve (a page's first drag) does not pay for it: detects a small
+    Puma-like chain. Returns the seconds it took."""
+    start = time.perf_counter()
+    links = [
+        {"d": 0.6, "a": 0.0, "alpha": math.pi / 2},
+        {"d": 0.0, "a": 0.4, "alpha": 0.0},
+        {"d": 0.15, "a": 0.02, "alpha": -math.pi / 2},
+        {"d": 0.4, "a": 0.0, "alpha": math.pi / 2},
+        {"d": 0.0, "a": 0.0, "alpha": -math.pi / 2},
+        {"d": 0.0, "a": 0.0, "alpha": 0.0},
+    ]
+    chain = chain_from_dict({"format": FORMAT, "convention": "dh", "links": links})
+    if closed_form(chain) is None:  # the kernels ran in its self-test
+        raise ModelError("the closed form's warm-up arm was not detected")
+    return time.perf_counter() - start
