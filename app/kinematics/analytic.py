@@ -35,8 +35,9 @@ slide by q_j along w_j), and three kinds of arm are solved by formula:
   ``q = D⁺ (p − p0)``, one solution.
 
 The subproblems are Paden and Kahan's (rotate a point onto a point about one
-axis, about two meeting axes, or to a given distance from a point), worked
-on arrays: N targets and their 2, 4 or 8 branches at once. Every candidate is
+axis, about two meeting axes, or to a given distance from a point; turn a
+vector to a given dot product): for the spherical wrist in a numba kernel
+over N targets and their 8 branches, for planar arms in numpy over arrays. Every candidate is
 then checked by forward kinematics with the same strict test as
 :func:`app.kinematics.ik.solve_ik` (``TOL.ik_position`` m, ``TOL.ik_orientation``
 rad) and against the joint limits: a revolute joint is taken by whole turns to
@@ -66,7 +67,16 @@ from app.engine.errors import ModelError
 from app.engine.model import Assembly
 from app.engine.transforms import Array
 from app.kinematics.chain import FORMAT, Chain, chain_from_dict, forward
-from app.kinematics.ik import _errors, _Goal, _goal, _reached, _state, distinct, random_q
+from app.kinematics.ik import (
+    _errors,
+    _Goal,
+    _goal,
+    _project,
+    _reached,
+    _state,
+    distinct,
+    random_q,
+)
 from app.kinematics.jacobian import Kinematics, ToolSpec, kinematics
 
 KINDS = ("spherical wrist", "planar", "cartesian")
@@ -141,45 +151,6 @@ class _Axis:
         phi = np.arccos(np.clip(cos, -1.0, 1.0))
         return base[..., None] + np.stack([phi, -phi], axis=-1)
 
-    def to_plane(self, a: Array, b: Array, h: Array, fallback: Array) -> Array:
-        """Paden-Kahan 4: the two turns (..., 2) about w with ``(R a) · b = h``
-        (a (3,), b (..., 3)); the nearest where there is none, ``fallback``
-        where every turn gives the same."""
-        aw = _dot(a, self.w)
-        ap = a - aw * self.w
-        A = _dot(b, ap)
-        B = _dot(b, self.K @ a)
-        C = h - aw * _dot(b, self.w)
-        size = np.sqrt(A * A + B * B)
-        free = size <= DEGENERATE * np.maximum(np.sqrt(_dot(b, b)), 1e-300)
-        base = np.where(free, fallback, np.arctan2(B, A))
-        phi = np.where(free, 0.0, np.arccos(np.clip(C / np.where(free, 1.0, size), -1.0, 1.0)))
-        return base[..., None] + np.stack([phi, -phi], axis=-1)
-
-
-def _two_axes(
-    a: _Axis, b: _Axis, u: Array, v: Array, fallback_a: Array, fallback_b: Array
-) -> tuple[Array, Array]:
-    """Paden-Kahan 2: the two pairs (θa, θb), each (..., 2), with
-    ``R(wa, θa) · R(wb, θb) · u = v`` for meeting axes (u, v from the meeting point).
-
-    z = R(wb, θb) u = R(wa, -θa) v keeps u's part along wb and v's along wa:
-    ``z = α wa + β wb ± γ (wa × wb)``. Out of reach γ² < 0 is taken as 0 (the
-    nearest); ``fallback_a`` / ``fallback_b`` where an angle is free."""
-    c = float(a.w @ b.w)
-    n = np.cross(a.w, b.w)
-    ub, va = _dot(u, b.w), _dot(v, a.w)
-    den = c * c - 1.0
-    alpha = (c * ub - va) / den
-    beta = (c * va - ub) / den
-    g2 = (_dot(u, u) - alpha**2 - beta**2 - 2.0 * c * alpha * beta) / float(n @ n)
-    gamma = np.sqrt(np.maximum(g2, 0.0))
-    z0 = alpha[..., None] * a.w + beta[..., None] * b.w
-    z = z0[..., None, :] + np.stack([gamma, -gamma], axis=-1)[..., None] * n  # (..., 2, 3)
-    tb = b.angle(u[..., None, :], z, fallback_b[..., None])
-    ta = a.angle(z, v[..., None, :], fallback_a[..., None])
-    return ta, tb
-
 
 def _meet(a: _Axis, b: _Axis, scale: float) -> Array | None:
     """The point where two axis lines meet, or None (parallel, or apart)."""
@@ -213,8 +184,10 @@ def _across(w: Array) -> Array:
 
 
 # -- the spherical wrist, compiled: one target at a time, its 8 branches ------------------
-# The same subproblems as the _Axis methods above, written on scalars for numba
-# (numpy's per-call overhead would be most of the time for one target).
+# Paden and Kahan's subproblems on scalars for numba (numpy's per-call overhead
+# would be most of the time for one target): 1 as _Axis.angle, 3 as
+# _Axis.to_distance, 4 (_plane1: the turn that gives a dot product) and 2
+# (_two1: two meeting axes).
 @njit(cache=True)
 def _d3(a: Array, b: Array) -> float:
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
@@ -634,18 +607,19 @@ def _nearest_turns(
             total = 0.0
             for j in range(J):
                 q = Q[i, k, j]
-                if revolute[j]:
-                    q = (q + math.pi) % two_pi - math.pi
-                    if not free[j]:
-                        best, found = q, False
-                        for m in range(-2, 3):
-                            v = q + m * two_pi
-                            if lo[j] - 1e-12 <= v <= hi[j] + 1e-12 and (
-                                not found or abs(v - seeds[i, j]) < abs(best - seeds[i, j])
-                            ):
-                                best, found = v, True
-                        q = best
-                        inside[i, k] &= found
+                if revolute[j] and free[j]:
+                    if not -math.pi <= q < math.pi:
+                        q = (q + math.pi) % two_pi - math.pi
+                elif revolute[j]:  # whole turns of the value itself: a seed's stays exact
+                    best, found = q, False
+                    for m in range(-3, 4):
+                        v = q + m * two_pi
+                        if lo[j] - 1e-12 <= v <= hi[j] + 1e-12 and (
+                            not found or abs(v - seeds[i, j]) < abs(best - seeds[i, j])
+                        ):
+                            best, found = v, True
+                    q = best
+                    inside[i, k] &= found
                 elif not lo[j] - 1e-12 <= q <= hi[j] + 1e-12:
                     inside[i, k] = False
                 out[i, k, j] = q
@@ -693,7 +667,7 @@ def _confirmed(cf: ClosedForm) -> bool:
     for position_only in (False, True):
         if cf.handles(position_only):
             target = T[:, 0, :3, 3] if position_only else T[:, 0]
-            ok = cf.solve(_goal(target, 1, batched=True), q + 0.1)[1]
+            ok = cf.solve(_goal(target, 1, batched=True), _project(cf.kin, q + 0.1))[1]
             if not ok.any(axis=1).all():
                 return False
     return True
@@ -739,7 +713,8 @@ def closed_form_solutions(
     """Every solution of one target by formula (m, J), m up to 8: each within
     the limits and on the target by forward kinematics, told apart modulo 2 pi
     where a joint can make a full turn, nearest ``seed`` first (default: the
-    assembly's joint values, or zeros). Empty where the target has none;
+    assembly's joint values, or zeros; put within the limits as solve_ik does,
+    and kept by joints off the tool's path). Empty where the target has none;
     ModelError when the arm has no closed form."""
     kin = model if isinstance(model, Kinematics) else kinematics(model, tool)
     cf = closed_form(kin)
@@ -754,7 +729,8 @@ def closed_form_solutions(
         s = kin.model.joint_values() if isinstance(kin.model, Assembly) else np.zeros(kin.dof)
     else:
         s = kin.check_q(seed).reshape(-1)
-    Q, ok, gap, _ = cf.solve(goal, np.asarray(s, dtype=np.float64)[None])
+    s = _project(kin, np.asarray(s, dtype=np.float64))  # as solve_ik takes a seed
+    Q, ok, gap, _ = cf.solve(goal, s[None])
     found = Q[0][ok[0]]
     return distinct(kin, found[np.argsort(gap[0][ok[0]], kind="stable")])
 

@@ -13,6 +13,7 @@ from hypothesis import strategies as st
 
 from app.engine.errors import ModelError
 from app.engine.files import ROBOTS_DIR
+from app.engine.model import Assembly, Limb, Shape
 from app.formats import load_assembly
 from app.kinematics.analytic import closed_form, closed_form_solutions
 from app.kinematics.chain import FORMAT, chain_from_dict, chain_to_assembly, load_chain
@@ -388,3 +389,32 @@ def test_without_a_solution_within_limits_the_numeric_solver_still_answers():
     alone = solve_ik(puma, target, restarts=20, closed_form=False)
     assert within_limits(puma, result.q) and not result.success and not alone.success
     assert result.position_error <= alone.position_error + 1e-6
+
+
+def test_joints_off_the_tools_path_keep_the_seeds_values():
+    """An assembly with a joint that does not carry the tool (a flag on the
+    base, first in the joint vector): the closed form solves the tool's path
+    and leaves that joint at the seed's value."""
+    chain = load_chain(ROBOTS_DIR / "puma560.chain.json")
+    puma = chain_to_assembly(chain)
+    base = puma.limbs[0]
+    shapes = dict(puma.shapes)
+    shapes["flag"] = Shape.create("flag", [[0, 0, 0], [0, 0, 0.05], [0.1, 0, 0]], [[0, 1], [1, 2]])
+    flag = Limb(
+        "flag", "flag", parent=base.name, parent_points=(1, 2), points=(0, 1), limits=(-1.0, 1.0)
+    )
+    arm = Assembly.create("puma and a flag", shapes, [base, flag, *puma.limbs[1:]])
+    kin = kinematics(arm)
+    assert arm.joint_names[0] == "flag"
+    cf = closed_form(kin)
+    assert cf.kind == "spherical wrist" and cf.columns.tolist() == [1, 2, 3, 4, 5, 6]
+    rng = np.random.default_rng(19)
+    q = random_q(kin, 6, rng)
+    for qk, target in zip(q, tool_pose(arm, q), strict=True):
+        seed = random_q(kin, 1, rng)[0]
+        sols = closed_form_solutions(arm, target, seed=seed)
+        assert len(sols) >= 1 and np.all(sols[:, 0] == seed[0])
+        assert_reached(arm, sols, np.repeat(target[None], len(sols), 0))
+        assert np.abs(wrapped(sols[:, 1:] - qk[1:])).max(axis=1).min() < 1e-6
+        result = solve_ik(arm, target, seed=seed)
+        assert result.success and result.iterations == 0 and result.q[0] == seed[0]
