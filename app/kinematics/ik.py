@@ -24,6 +24,10 @@ For a redundant arm a secondary :class:`Aim` (keep joints near values: the
 current pose, or one axis near zero) is pursued in the null space of the
 Jacobian once the target is reached. Several tools (the feet of a hexapod)
 are solved at once by stacking their errors and Jacobians.
+
+Where the arm has a closed form (app.kinematics.analytic: six axes with a
+spherical wrist, planar arms and SCARA, gantries), :func:`solve_ik` and
+:func:`solve_ik_batch` answer with it first and seed LM with it otherwise.
 """
 
 from __future__ import annotations

@@ -418,3 +418,56 @@ def test_joints_off_the_tools_path_keep_the_seeds_values():
         assert np.abs(wrapped(sols[:, 1:] - qk[1:])).max(axis=1).min() < 1e-6
         result = solve_ik(arm, target, seed=seed)
         assert result.success and result.iterations == 0 and result.q[0] == seed[0]
+
+
+@st.composite
+def structured_chains(draw):
+    """Random D-H chains of 1 to 7 joints, revolute or prismatic, whose
+    lengths and twists are often exactly 0 or a right angle (so that axes meet
+    or are parallel, and some arms have a closed form) and otherwise anything."""
+    n = draw(st.integers(1, 7))
+    special = st.sampled_from([0.0, 0.0, math.pi / 2, -math.pi / 2])
+    any_length = st.floats(-0.5, 0.5, allow_nan=False)
+    any_angle = st.floats(-3.0, 3.0, allow_nan=False)
+    links = []
+    for _ in range(n):
+        joint = draw(st.sampled_from(["revolute", "revolute", "revolute", "prismatic"]))
+        link = {
+            "joint": joint,
+            "a": draw(st.one_of(st.just(0.0), any_length)),
+            "alpha": draw(st.one_of(special, any_angle)),
+            "offset": draw(st.floats(-1.0, 1.0, allow_nan=False)),
+        }
+        if joint == "revolute":
+            link["d"] = draw(st.one_of(st.just(0.0), any_length))
+            link["limits"] = [-math.pi, math.pi]
+        else:
+            link["theta"] = draw(st.one_of(special, any_angle))
+            link["limits"] = [-0.5, 0.5]
+        links.append(link)
+    return dh_chain(links)
+
+
+@settings(max_examples=60, deadline=None)
+@given(chain=structured_chains(), seed=st.integers(0, 2**31 - 1))
+def test_any_chain_is_either_refused_or_answered_rightly(chain, seed):
+    """Detection never fails on an arbitrary chain; where it answers, every
+    solution is on the target by plain posing and within limits, and the
+    pose's own joint values are among them."""
+    cf = closed_form(chain)
+    if cf is None:
+        return
+    kin = kinematics(chain)
+    rng = np.random.default_rng(seed)
+    for q in random_q(kin, 3, rng):
+        T = chain.forward(q)
+        for position_only in (False, True):
+            if not cf.handles(position_only):
+                continue
+            target = T[:3, 3] if position_only else T
+            sols = closed_form_solutions(chain, target, seed=q)
+            assert 1 <= len(sols) <= cf.branches
+            assert_reached(chain, sols, np.repeat(np.asarray(target)[None], len(sols), 0))
+            assert within_limits(chain, sols)
+            if not position_only:
+                assert np.abs(wrapped(sols - q)).max(axis=1).min() < 1e-6
