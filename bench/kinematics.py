@@ -3,6 +3,7 @@
     .venv/bin/pip install -e '.[bench]'            # roboticstoolbox-python, pin, ikpy
     .venv/bin/python -m bench.kinematics            # 200 IK targets per arm
     .venv/bin/python -m bench.kinematics --quick    # 40 targets, fewer FK configurations
+    .venv/bin/python -m bench.kinematics --closed-form   # only the closed form's tables
 
 Three arms: the Puma 560 (robots/puma560.chain.json, standard D-H), the
 seven-axis Franka Panda (robots/panda.chain.json, modified D-H) and the
@@ -418,6 +419,26 @@ def _median_us(fn: Callable[[int], object], n: int) -> float:
     return float(np.median(times)) * 1e6
 
 
+def _first_use(empty_cache: bool) -> float:
+    """Seconds app.kinematics.analytic.warm_up() takes in a fresh process: with
+    an empty numba cache (compiling) or with the module's own (loading)."""
+    import os
+    import subprocess
+    import sys
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache) if empty_cache else None
+        out = subprocess.run(
+            [sys.executable, "-c", "from app.kinematics.analytic import warm_up; print(warm_up())"],
+            capture_output=True,
+            text=True,
+            check=True,
+            env=env,
+        )
+    return float(out.stdout.split()[-1])
+
+
 def run_closed_form(targets: int, rng: np.random.Generator) -> None:
     """The closed form beside LM and the toolbox's analytic Puma solver
     (``ikine_a``), every answer checked by our FK, our tolerances and the limits."""
@@ -426,16 +447,15 @@ def run_closed_form(targets: int, rng: np.random.Generator) -> None:
 
     chain = load_chain(ROBOTS_DIR / "puma560.chain.json")
     kin = kinematics(chain)
-    t = time.perf_counter()
     cf = closed_form(kin)
-    first = time.perf_counter() - t
     assert cf is not None and cf.kind == "spherical wrist"
     goal_q = random_q(kin, targets, rng)
     goals = chain.forward(goal_q)
     q0 = np.clip(np.zeros(chain.dof), chain.limits[:, 0], chain.limits[:, 1])
+    compiled, loaded = _first_use(empty_cache=True), _first_use(empty_cache=False)
     print(
-        f"\n== closed form: {chain.name} ({cf.kind}; detected, compiled or loaded "
-        f"and self-tested in {first * 1e3:.0f} ms on first use) =="
+        f"\n== closed form: {chain.name} ({cf.kind}); first use in a new process "
+        f"(analytic.warm_up): {compiled:.1f} s compiling, {loaded:.2f} s from numba's cache =="
     )
     rows = [["per target", "solved (our check)", "median µs", "ratio"]]
     results: list[tuple[str, int, float]] = []
@@ -478,9 +498,7 @@ def run_closed_form(targets: int, rng: np.random.Generator) -> None:
         )
     )
     batch = solve_ik_batch(kin, goals, seeds=q0)
-    t = time.perf_counter()
-    batch = solve_ik_batch(kin, goals, seeds=q0)
-    per = (time.perf_counter() - t) / targets * 1e6
+    per = best(lambda: solve_ik_batch(kin, goals, seeds=q0), 3) / targets * 1e6
     ok = sum(check(chain, q, T) for q, T in zip(batch.q, goals, strict=True))
     results.append((f"solve_ik_batch, {targets} at once (closed form first)", ok, per))
     try:
@@ -533,6 +551,7 @@ def run_closed_form(targets: int, rng: np.random.Generator) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="40 IK targets, 200,000 FK configs")
+    parser.add_argument("--closed-form", action="store_true", help="only the closed-form tables")
     args = parser.parse_args()
     targets, batch = (40, 200_000) if args.quick else (200, 1_000_000)
     rng = np.random.default_rng(2026)
@@ -541,7 +560,7 @@ def main() -> None:
         f"success = our FK within {TOL.ik_position:g} m and {TOL.ik_orientation:g} rad, "
         "within limits"
     )
-    for name in ("puma560", "panda", "arm7"):
+    for name in () if args.closed_form else ("puma560", "panda", "arm7"):
         run_arm(name, targets, batch, rng)
     run_closed_form(targets, rng)
 
