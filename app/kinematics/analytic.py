@@ -1,0 +1,754 @@
+"""Closed-form inverse kinematics where it exists (book 9.3.3).
+
+The arm is read from its geometry, never its name: the path to the tool is
+written as a chain (:func:`app.kinematics.chain.assembly_to_chain` for an
+assembly) and posed once at q = 0, which gives every joint's world axis line
+(unit direction ``w_j`` through ``r_j``) and the tool's pose ``M``. The chain
+then moves exactly as the product of exponentials
+``T(q) = e^(ξ1 q1) · ... · e^(ξJ qJ) · M`` (a turn by q_j about line j, or a
+slide by q_j along w_j), and three kinds of arm are solved by formula:
+
+- **spherical wrist** (six revolute axes; the Puma, most industrial arms):
+  axes 4 and 5 meet in a point c and axis 6 passes through it. Then c is
+  fixed by joints 4-6 for every q (each turns about a line through c), so it
+  is found from the target alone, ``c = T_target · M⁻¹ · c(0)``, and the arm
+  decouples. Position (q1..q3): when axes 1 and 2 meet in a shoulder point s,
+  ``|c − s|`` depends on q3 alone (two elbow solutions), then q1, q2 turn
+  the elbow's wrist point onto c about two meeting axes (two shoulder
+  solutions: lefty and righty); when instead axes 2 and 3 are parallel
+  (shoulder offset from the waist, as on most industrial arms), q1 puts c in
+  the plane that the parallel axes sweep (two solutions), then q3 and q2 as
+  a planar two-link arm. Orientation (q4..q6): ``R(w4,q4)·R(w5,q5)·R(w6,q6)
+  = (R1 R2 R3)ᵀ · R_target · M_Rᵀ``; q4, q5 point axis 6 (two solutions: the
+  wrist flip), then q6 turns about it. Up to 2 × 2 × 2 = 8 solutions.
+  Shoulder offsets (d), link lengths and elbow offsets (a2, a3, d4 of the
+  Puma's D-H table) are all in the axis lines; the axes need not be at right
+  angles.
+- **planar** (SCARA, planar arms): every revolute axis parallel to one
+  direction w and at most one slide, along w. Slides along w commute with
+  turns about lines parallel to w, so the slide is the height along w; two
+  revolute axes place a point by the law of cosines (elbow left and right:
+  2 solutions), a third turns the tool about w. For a position target the
+  revolute joints at the end whose axes pass through the tool point (a SCARA's
+  wrist) do not move it: they keep the seed's values.
+- **cartesian** (gantry): up to three slides along independent directions:
+  ``q = D⁺ (p − p0)``, one solution.
+
+The subproblems are Paden and Kahan's (rotate a point onto a point about one
+axis, about two meeting axes, or to a given distance from a point; turn a
+vector to a given dot product): for the spherical wrist in a numba kernel
+over N targets and their 8 branches, for planar arms in numpy over arrays. Every candidate is
+then checked by forward kinematics with the same strict test as
+:func:`app.kinematics.ik.solve_ik` (``TOL.ik_position`` m, ``TOL.ik_orientation``
+rad) and against the joint limits: a revolute joint is taken by whole turns to
+the value within its limits nearest the seed (a joint without limits wraps
+into [-pi, pi)). Where a branch is undetermined (wrist axes 4 and 6 in line,
+q5 = 0 on the Puma: only q4 + q6 matters) the seed's value is kept for the
+first of the pair.
+
+Detection also solves a few random poses of the arm (within its limits) and
+accepts the arm only when every one is reached, so an arm that meets the
+conditions only by rounding is refused rather than answered wrongly.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import weakref
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+from numpy.typing import ArrayLike, NDArray
+
+from app.engine.errors import ModelError
+from app.engine.model import Assembly
+from app.engine.transforms import Array
+from app.kinematics.chain import FORMAT, Chain, chain_from_dict, forward
+from app.kinematics.ik import (
+    _errors,
+    _Goal,
+    _goal,
+    _project,
+    _reached,
+    _state,
+    distinct,
+    random_q,
+)
+from app.kinematics.jacobian import Kinematics, ToolSpec, kinematics
+
+KINDS = ("spherical wrist", "planar", "cartesian")
+#: Two axis lines closer than this (times the arm's size, at least 1 m) meet.
+MEET = 1e-9
+#: |w_a × w_b| below this makes two unit axis directions parallel.
+PARALLEL = 1e-9
+#: A point this close (relative) to the axis it turns about leaves the angle free.
+DEGENERATE = 1e-9
+#: Random poses solved when an arm is detected, each of which must be reached.
+SELF_TEST = 12
+
+
+# -- small vector helpers over (..., 3) arrays ---------------------------------------
+def _dot(a: Array, b: Array) -> Array:
+    return np.einsum("...i,...i->...", a, b)
+
+
+def _skew(w: Array) -> Array:
+    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+
+
+@dataclass(frozen=True, eq=False)
+class _Axis:
+    """One axis line of the arm at q = 0: unit direction w (3,) through r (3,),
+    K = [w]x and K² for turns by Rodrigues' formula."""
+
+    w: Array
+    r: Array
+    K: Array
+    K2: Array
+
+    @staticmethod
+    def of(w: Array, r: Array) -> _Axis:
+        K = _skew(w)
+        return _Axis(w, r, K, K @ K)
+
+    def turn(self, v: Array, theta: Array) -> Array:
+        """Vectors v (..., 3) turned by theta (...) about w."""
+        c, s = np.cos(theta)[..., None], np.sin(theta)[..., None]
+        return v + s * (v @ self.K.T) + (1.0 - c) * (v @ self.K2.T)
+
+    def matrix(self, theta: Array) -> Array:
+        """Rotations (..., 3, 3) by theta about w."""
+        s, c = np.sin(theta)[..., None, None], np.cos(theta)[..., None, None]
+        return np.eye(3) + s * self.K + (1.0 - c) * self.K2
+
+    def angle(self, u: Array, v: Array, fallback: Array) -> Array:
+        """Paden-Kahan 1: the turn about w taking vector u (..., 3) onto v
+        (their parts across w); ``fallback`` (broadcast) where either part is
+        (nearly) zero, as the angle is then free."""
+        uw, vw = _dot(u, self.w), _dot(v, self.w)
+        num = _dot(u @ self.K.T, v)  # w · (u × v)
+        den = _dot(u, v) - uw * vw
+        uu = _dot(u, u) - uw * uw
+        vv = _dot(v, v) - vw * vw
+        free = (uu <= DEGENERATE**2 * np.maximum(_dot(u, u), 1e-300)) | (
+            vv <= DEGENERATE**2 * np.maximum(_dot(v, v), 1e-300)
+        )
+        return np.where(free, fallback, np.arctan2(num, den))
+
+    def to_distance(self, u: Array, v: Array, delta: Array) -> Array:
+        """Paden-Kahan 3: the two turns (..., 2) about w after which u (from a
+        point on the axis) is ``delta`` from v (from the same point). Out of
+        reach, both give the nearest approach (the arccos clipped)."""
+        uw, vw = _dot(u, self.w), _dot(v, self.w)
+        up, vp = u - uw[..., None] * self.w, v - vw[..., None] * self.w
+        a2, b2 = _dot(up, up), _dot(vp, vp)
+        d2 = delta * delta - (uw - vw) ** 2
+        base = np.arctan2(_dot(up @ self.K.T, vp), _dot(up, vp))
+        cos = (a2 + b2 - d2) / np.maximum(2.0 * np.sqrt(a2 * b2), 1e-300)
+        phi = np.arccos(np.clip(cos, -1.0, 1.0))
+        return base[..., None] + np.stack([phi, -phi], axis=-1)
+
+
+def _meet(a: _Axis, b: _Axis, scale: float) -> Array | None:
+    """The point where two axis lines meet, or None (parallel, or apart)."""
+    n = np.cross(a.w, b.w)
+    nn = float(n @ n)
+    if nn <= PARALLEL**2:
+        return None
+    d = b.r - a.r
+    if abs(float(d @ n)) / math.sqrt(nn) > MEET * scale:
+        return None
+    # closest points a.r + s a.w, b.r + t b.w
+    c = float(a.w @ b.w)
+    s = (float(d @ a.w) - c * float(d @ b.w)) / (1.0 - c * c)
+    t = (c * float(d @ a.w) - float(d @ b.w)) / (1.0 - c * c)
+    return 0.5 * (a.r + s * a.w + b.r + t * b.w)
+
+
+def _through(a: _Axis, p: Array, scale: float) -> bool:
+    d = p - a.r
+    return float(np.linalg.norm(d - (d @ a.w) * a.w)) <= MEET * scale
+
+
+def _parallel(a: _Axis, b: _Axis) -> bool:
+    return float(np.linalg.norm(np.cross(a.w, b.w))) <= PARALLEL
+
+
+def _across(w: Array) -> Array:
+    """A unit vector across w."""
+    x = np.cross(w, np.eye(3)[int(np.argmin(np.abs(w)))])
+    return x / np.linalg.norm(x)
+
+
+# -- the spherical wrist, compiled: one target at a time, its 8 branches ------------------
+# Paden and Kahan's subproblems on scalars for numba (numpy's per-call overhead
+# would be most of the time for one target): 1 as _Axis.angle, 3 as
+# _Axis.to_distance, 4 (_plane1: the turn that gives a dot product) and 2
+# (_two1: two meeting axes).
+@njit(cache=True)
+def _d3(a: Array, b: Array) -> float:
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+@njit(cache=True)
+def _x3(a: Array, b: Array) -> Array:
+    out = np.empty(3)
+    out[0] = a[1] * b[2] - a[2] * b[1]
+    out[1] = a[2] * b[0] - a[0] * b[2]
+    out[2] = a[0] * b[1] - a[1] * b[0]
+    return out
+
+
+@njit(cache=True)
+def _turn3(w: Array, v: Array, t: float) -> Array:
+    c, s = math.cos(t), math.sin(t)
+    k = _x3(w, v)
+    wv = _d3(w, v) * (1.0 - c)
+    return v * c + k * s + w * wv
+
+
+@njit(cache=True)
+def _rot3(w: Array, t: float) -> Array:
+    c, s = math.cos(t), math.sin(t)
+    v = 1.0 - c
+    x, y, z = w[0], w[1], w[2]
+    R = np.empty((3, 3))
+    R[0, 0], R[0, 1], R[0, 2] = c + x * x * v, x * y * v - z * s, x * z * v + y * s
+    R[1, 0], R[1, 1], R[1, 2] = y * x * v + z * s, c + y * y * v, y * z * v - x * s
+    R[2, 0], R[2, 1], R[2, 2] = z * x * v - y * s, z * y * v + x * s, c + z * z * v
+    return R
+
+
+@njit(cache=True)
+def _mm3(A: Array, B: Array) -> Array:
+    C = np.zeros((3, 3))
+    for i in range(3):
+        for j in range(3):
+            C[i, j] = A[i, 0] * B[0, j] + A[i, 1] * B[1, j] + A[i, 2] * B[2, j]
+    return C
+
+
+@njit(cache=True)
+def _mtm3(A: Array, B: Array) -> Array:
+    """Aᵀ B."""
+    C = np.zeros((3, 3))
+    for i in range(3):
+        for j in range(3):
+            C[i, j] = A[0, i] * B[0, j] + A[1, i] * B[1, j] + A[2, i] * B[2, j]
+    return C
+
+
+@njit(cache=True)
+def _mv3(A: Array, v: Array) -> Array:
+    out = np.empty(3)
+    for i in range(3):
+        out[i] = A[i, 0] * v[0] + A[i, 1] * v[1] + A[i, 2] * v[2]
+    return out
+
+
+@njit(cache=True)
+def _angle1(w: Array, u: Array, v: Array, fallback: float) -> float:
+    uw, vw = _d3(u, w), _d3(v, w)
+    uu, vv = _d3(u, u), _d3(v, v)
+    if uu - uw * uw <= DEGENERATE**2 * max(uu, 1e-300) or vv - vw * vw <= DEGENERATE**2 * max(
+        vv, 1e-300
+    ):
+        return fallback
+    return math.atan2(_d3(w, _x3(u, v)), _d3(u, v) - uw * vw)
+
+
+@njit(cache=True)
+def _distance1(w: Array, u: Array, v: Array, delta: float) -> tuple[float, float]:
+    uw, vw = _d3(u, w), _d3(v, w)
+    up, vp = u - uw * w, v - vw * w
+    a2, b2 = _d3(up, up), _d3(vp, vp)
+    d2 = delta * delta - (uw - vw) ** 2
+    base = math.atan2(_d3(w, _x3(up, vp)), _d3(up, vp))
+    cos = (a2 + b2 - d2) / max(2.0 * math.sqrt(a2 * b2), 1e-300)
+    phi = math.acos(min(1.0, max(-1.0, cos)))
+    return base + phi, base - phi
+
+
+@njit(cache=True)
+def _plane1(w: Array, a: Array, b: Array, h: float, fallback: float) -> tuple[float, float]:
+    aw = _d3(a, w)
+    A = _d3(b, a - aw * w)
+    B = _d3(b, _x3(w, a))
+    C = h - aw * _d3(b, w)
+    size = math.sqrt(A * A + B * B)
+    if size <= DEGENERATE * max(math.sqrt(_d3(b, b)), 1e-300):
+        return fallback, fallback
+    base = math.atan2(B, A)
+    phi = math.acos(min(1.0, max(-1.0, C / size)))
+    return base + phi, base - phi
+
+
+@njit(cache=True)
+def _two1(
+    wa: Array, wb: Array, u: Array, v: Array, fallback: float
+) -> tuple[float, float, float, float]:
+    """(θa, θb) of both solutions with R(wa, θa) R(wb, θb) u = v."""
+    c = _d3(wa, wb)
+    n = _x3(wa, wb)
+    ub, va = _d3(u, wb), _d3(v, wa)
+    den = c * c - 1.0
+    alpha = (c * ub - va) / den
+    beta = (c * va - ub) / den
+    g2 = (_d3(u, u) - alpha * alpha - beta * beta - 2.0 * c * alpha * beta) / _d3(n, n)
+    gamma = math.sqrt(max(g2, 0.0))
+    z0 = alpha * wa + beta * wb
+    zp, zm = z0 + gamma * n, z0 - gamma * n
+    return (
+        _angle1(wa, zp, v, fallback),
+        _angle1(wb, u, zp, fallback),
+        _angle1(wa, zm, v, fallback),
+        _angle1(wb, u, zm, fallback),
+    )
+
+
+@njit(cache=True)
+def _wrist_branches(
+    w: Array,
+    r: Array,
+    centre: Array,
+    in_tool: Array,
+    MR: Array,
+    shoulder: Array,
+    meet: bool,
+    across: Array,
+    p: Array,
+    R: Array,
+    seed: Array,
+) -> Array:
+    """The 8 branches (N, 8, 6) of a spherical-wrist arm: see :class:`_Wrist`."""
+    n_targets = p.shape[0]
+    out = np.empty((n_targets, 8, 6))
+    t1, t2, t3 = np.empty(4), np.empty(4), np.empty(4)
+    w0, w1, w2, w3, w4, w5 = w[0], w[1], w[2], w[3], w[4], w[5]
+    r0, r1, r2 = r[0], r[1], r[2]
+    arm = centre - r2
+    for n in range(n_targets):
+        c = _mv3(R[n], in_tool) + p[n]
+        if meet:
+            s = shoulder
+            cs = c - s
+            ea, eb = _distance1(w2, arm, s - r2, math.sqrt(_d3(cs, cs)))
+            for e in range(2):
+                te = ea if e == 0 else eb
+                elbow = r2 + _turn3(w2, arm, te)
+                a1, b1, a2, b2 = _two1(w0, w1, elbow - s, cs, seed[n, 0])
+                t1[e], t2[e], t3[e] = a1, b1, te
+                t1[2 + e], t2[2 + e], t3[2 + e] = a2, b2, te
+        else:
+            cr = c - r0
+            sa, sb = _plane1(w0, w1, cr, _d3(w1, centre - r0), seed[n, 0])
+            for sh in range(2):
+                ts = sa if sh == 0 else sb
+                c1 = r0 + _turn3(w0, cr, -ts)
+                d = c1 - r1
+                ea, eb = _distance1(w2, arm, r1 - r2, math.sqrt(_d3(d, d)))
+                for e in range(2):
+                    te = ea if e == 0 else eb
+                    elbow = r2 + _turn3(w2, arm, te)
+                    t1[2 * sh + e] = ts
+                    t2[2 * sh + e] = _angle1(w1, elbow - r1, d, seed[n, 1])
+                    t3[2 * sh + e] = te
+        RM = np.empty((3, 3))
+        for i in range(3):
+            for j in range(3):
+                RM[i, j] = R[n, i, 0] * MR[j, 0] + R[n, i, 1] * MR[j, 1] + R[n, i, 2] * MR[j, 2]
+        for a in range(4):
+            R3 = _mm3(_mm3(_rot3(w0, t1[a]), _rot3(w1, t2[a])), _rot3(w2, t3[a]))
+            G = _mtm3(R3, RM)
+            aim = _mv3(G, w5)
+            f4a, f5a, f4b, f5b = _two1(w3, w4, w5, aim, seed[n, 3])
+            for f in range(2):
+                t4 = f4a if f == 0 else f4b
+                t5 = f5a if f == 0 else f5b
+                H = _mtm3(_mm3(_rot3(w3, t4), _rot3(w4, t5)), G)
+                t6 = _angle1(w5, across, _mv3(H, across), seed[n, 5])
+                k = 2 * a + f
+                out[n, k, 0], out[n, k, 1], out[n, k, 2] = t1[a], t2[a], t3[a]
+                out[n, k, 3], out[n, k, 4], out[n, k, 5] = t4, t5, t6
+    return out
+
+
+# -- the three kinds of arm ------------------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class _Wrist:
+    """Six revolute axes, the last three meeting in the wrist centre."""
+
+    axes: tuple[_Axis, ...]
+    M: Array  # (4, 4) the tool at q = 0
+    centre: Array  # (3,) wrist centre at q = 0
+    in_tool: Array  # (3,) the wrist centre in tool coordinates
+    shoulder: Array | None  # (3,) where axes 1 and 2 meet, or None (axes 2, 3 parallel)
+    across: Array  # (3,) a unit vector across axis 6
+    w: Array  # (6, 3) the axes' directions
+    r: Array  # (6, 3) a point on each
+    branches = 8
+    poses, positions = True, False
+
+    def candidates(self, p: Array, R: Array | None, seed: Array) -> Array:
+        """p (N, 3), R (N, 3, 3), seed (N, 6) -> every branch (N, 8, 6)."""
+        meet = self.shoulder is not None
+        return _wrist_branches(
+            self.w,
+            self.r,
+            self.centre,
+            self.in_tool,
+            np.ascontiguousarray(self.M[:3, :3]),
+            self.shoulder if meet else np.zeros(3),
+            meet,
+            self.across,
+            np.ascontiguousarray(p),
+            np.ascontiguousarray(R),
+            np.ascontiguousarray(seed, dtype=np.float64),
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class _Planar:
+    """Revolute axes parallel to w, at most one slide along w (SCARA, planar arms).
+
+    Pose targets (two or three revolute joints): the first two place a point
+    on the third's axis (or the tool point when there are two), the third
+    turns the tool about w. Position targets: the two revolute joints left
+    once those at the end whose axes pass through the tool point are taken
+    out (they keep the seed's values) place the tool point."""
+
+    axes: tuple[_Axis, ...]
+    M: Array
+    w: Array
+    slide: int | None
+    turning: int | None  # pose targets: the revolute joint that turns the tool
+    placing: tuple[int, ...]  # pose targets: the two that place a point
+    placing_point: tuple[int, ...]  # position targets: the two that place the tool point
+    across: Array
+    poses: bool
+    positions: bool
+    branches = 2
+
+    def candidates(self, p: Array, R: Array | None, seed: Array) -> Array:
+        """p (N, 3), R (N, 3, 3) or None, seed (N, J) -> both branches (N, 2, J)."""
+        pose = R is not None and self.turning is not None
+        i, j = self.placing if R is not None else self.placing_point
+        a, b = self.axes[i], self.axes[j]
+        q = np.repeat(seed[:, None], 2, axis=1)
+        if pose:
+            point = self.axes[self.turning].r  # on the turning axis: that turn keeps it
+            in_tool = self.M[:3, :3].T @ (point - self.M[:3, 3])
+            target = np.einsum("nij,j->ni", R, in_tool) + p
+        else:
+            point, target = self.M[:3, 3], p
+        h = _dot(target - point, self.w)
+        if self.slide is not None:
+            q[:, :, self.slide] = (h / float(self.axes[self.slide].w @ self.w))[:, None]
+        level = target - h[:, None] * self.w  # the target brought to the arm's height
+        tj = b.to_distance(point - b.r, a.r - b.r, np.linalg.norm(level - a.r, axis=1))  # (N, 2)
+        moved = b.r + b.turn(point - b.r, tj)  # (N, 2, 3)
+        ti = a.angle(moved - a.r, (level - a.r)[:, None], seed[:, i, None])
+        q[:, :, i], q[:, :, j] = ti, tj
+        if pose:
+            k = self.axes[self.turning]
+            H = np.swapaxes(a.matrix(ti) @ b.matrix(tj), -1, -2) @ (R @ self.M[:3, :3].T)[:, None]
+            q[:, :, self.turning] = k.angle(
+                self.across, H @ self.across, seed[:, self.turning, None]
+            )
+        return q
+
+
+@dataclass(frozen=True, eq=False)
+class _Cartesian:
+    """Up to three slides along independent directions (a gantry)."""
+
+    M: Array
+    inverse: Array  # (J, 3) pseudo-inverse of the slide directions
+    branches = 1
+    poses = positions = True
+
+    def candidates(self, p: Array, R: Array | None, seed: Array) -> Array:
+        return ((p - self.M[:3, 3]) @ self.inverse.T)[:, None]
+
+
+_Solver = _Wrist | _Planar | _Cartesian
+
+
+def _detect(chain: Chain) -> tuple[str, _Solver] | None:
+    """The kind of ``chain`` and its solver, from the axis lines at q = 0."""
+    J = chain.dof
+    T0, w, r = forward(chain, np.zeros(J), with_axes=True, check=False)
+    axes = tuple(_Axis.of(w[j] / np.linalg.norm(w[j]), r[j]) for j in range(J))
+    scale = max(1.0, float(np.abs(r).max()), float(np.abs(T0[:3, 3]).max()))
+    slides = tuple(np.flatnonzero(chain.prismatic).tolist())
+    turns = tuple(np.flatnonzero(~chain.prismatic).tolist())
+    if J == 6 and not slides:
+        centre = _meet(axes[3], axes[4], scale)
+        if centre is None or not _through(axes[5], centre, scale) or _parallel(axes[4], axes[5]):
+            return None
+        shoulder = _meet(axes[0], axes[1], scale)
+        if shoulder is None and not (
+            _parallel(axes[1], axes[2]) and not _parallel(axes[0], axes[1])
+        ):
+            return None
+        in_tool = T0[:3, :3].T @ (centre - T0[:3, 3])
+        return "spherical wrist", _Wrist(
+            axes,
+            T0,
+            centre,
+            in_tool,
+            shoulder,
+            _across(axes[5].w),
+            np.stack([a.w for a in axes]),
+            np.ascontiguousarray(r),
+        )
+    if turns:
+        up = axes[turns[0]].w
+        if len(slides) > 1 or not all(_parallel(axes[j], axes[turns[0]]) for j in range(J)):
+            return None
+        kept = []  # revolute joints at the end whose axes pass through the tool point
+        for j in reversed(turns):  # slides along w keep the tool point on these axes
+            if not _through(axes[j], T0[:3, 3], scale):
+                break
+            kept.append(j)
+        point = tuple(j for j in turns if j not in kept)
+        poses, positions = len(turns) in (2, 3), len(point) == 2
+        if not (poses or positions):
+            return None
+        return "planar", _Planar(
+            axes,
+            T0,
+            up,
+            slides[0] if slides else None,
+            turns[2] if len(turns) == 3 else None,
+            turns[:2],
+            point if positions else (),
+            _across(up),
+            poses,
+            positions,
+        )
+    D = w.T  # (3, J) slide directions
+    if J <= 3 and np.linalg.matrix_rank(D, tol=PARALLEL) == J:
+        return "cartesian", _Cartesian(T0, np.linalg.pinv(D))
+    return None
+
+
+# -- the arm's closed form ---------------------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class ClosedForm:
+    """The closed form of one tool of an arm: kind (one of :data:`KINDS`),
+    the :class:`Kinematics` it answers for, the tool's path as a chain and the
+    columns of q that path takes (None: all, in order; the other joints keep
+    the seed's values)."""
+
+    kind: str
+    kin: Kinematics
+    chain: Chain
+    columns: NDArray[np.int64] | None
+    solver: _Solver
+
+    @property
+    def branches(self) -> int:
+        """Candidates per target: 8 (spherical wrist), 2 (planar) or 1 (cartesian)."""
+        return self.solver.branches
+
+    def handles(self, position_only: bool) -> bool:
+        """Whether targets of this kind (positions, or full poses) have a closed form."""
+        return self.solver.positions if position_only else self.solver.poses
+
+    def candidates(self, goal: _Goal, seeds: Array) -> tuple[Array, NDArray[np.bool_], Array]:
+        """Every branch (N, B, J) for the targets of ``goal`` from seeds (N, J),
+        each revolute joint taken by whole turns to the value within its limits
+        nearest the seed (without limits: into [-pi, pi)); whether every joint
+        of the branch is then within its limits (N, B); its distance from the
+        seed (N, B), joints that can make a full turn compared modulo 2 pi."""
+        cols = self.columns
+        sub = seeds if cols is None else seeds[:, cols]
+        Q = self.solver.candidates(goal.p[:, 0], None if goal.R is None else goal.R[:, 0], sub)
+        if cols is not None:
+            full = np.repeat(seeds[:, None], Q.shape[1], axis=1)
+            full[..., cols] = Q
+            Q = full
+        kin = self.kin
+        lo, hi = kin.limits[:, 0], kin.limits[:, 1]
+        return _nearest_turns(Q, seeds, lo, hi, ~kin.prismatic, kin.free, kin.periodic)
+
+    def solve(self, goal: _Goal, seeds: Array) -> tuple[Array, NDArray[np.bool_], Array, Array]:
+        """Candidates (N, B, J); which are solutions (N, B): within limits and on
+        the target by forward kinematics (the strict IK check); their distance
+        from the seed (N, B); and the IK solver's packed state at each (N, B, W):
+        forward kinematics, error and Jacobian (app.kinematics.ik._state)."""
+        Q, inside, gap = self.candidates(goal, seeds)
+        n, b, J = Q.shape
+        state = _state(self.kin, goal.repeat(b), Q.reshape(n * b, J))
+        ok = inside & _reached(state[:, -3], state[:, -2]).reshape(n, b)
+        return Q, ok, gap, state.reshape(n, b, -1)
+
+
+@njit(cache=True)
+def _nearest_turns(
+    Q: Array, seeds: Array, lo: Array, hi: Array, revolute: Array, free: Array, periodic: Array
+) -> tuple[Array, Array, Array]:
+    """Each revolute joint of the candidates Q (N, B, J) by whole turns to the
+    value within its limits nearest the seed (N, J) (joints without limits
+    into [-pi, pi)); whether every joint is then within its limits (N, B);
+    and the distance from the seed (N, B), joints that can make a full turn
+    compared modulo 2 pi."""
+    n, b, J = Q.shape
+    out = np.empty_like(Q)
+    inside = np.ones((n, b), dtype=np.bool_)
+    gap = np.zeros((n, b))
+    two_pi = 2.0 * math.pi
+    for i in range(n):
+        for k in range(b):
+            total = 0.0
+            for j in range(J):
+                q = Q[i, k, j]
+                if revolute[j] and free[j]:
+                    if not -math.pi <= q < math.pi:
+                        q = (q + math.pi) % two_pi - math.pi
+                elif revolute[j]:  # whole turns of the value itself: a seed's stays exact
+                    best, found = q, False
+                    for m in range(-3, 4):
+                        v = q + m * two_pi
+                        if lo[j] - 1e-12 <= v <= hi[j] + 1e-12 and (
+                            not found or abs(v - seeds[i, j]) < abs(best - seeds[i, j])
+                        ):
+                            best, found = v, True
+                    q = best
+                    inside[i, k] &= found
+                elif not lo[j] - 1e-12 <= q <= hi[j] + 1e-12:
+                    inside[i, k] = False
+                out[i, k, j] = q
+                d = q - seeds[i, j]
+                if periodic[j]:
+                    d = (d + math.pi) % two_pi - math.pi
+                total += d * d
+            gap[i, k] = math.sqrt(total)
+    return out, inside, gap
+
+
+_FOUND: weakref.WeakKeyDictionary[Kinematics, ClosedForm | None] = weakref.WeakKeyDictionary()
+
+
+def closed_form(
+    model: Chain | Assembly | Kinematics, tool: ToolSpec | Sequence[ToolSpec] = None
+) -> ClosedForm | None:
+    """The closed form of the arm's tool, or None where there is none (several
+    tools, seven axes, axes that meet no condition of the module docstring).
+
+    Detected once per :class:`Kinematics` from its geometry and confirmed on
+    ``SELF_TEST`` random poses within the limits (each must be reached)."""
+    kin = model if isinstance(model, Kinematics) else kinematics(model, tool)
+    if kin in _FOUND:
+        return _FOUND[kin]
+    found = None
+    if len(kin.tools) == 1:
+        if isinstance(kin.model, Chain):
+            path: tuple[Chain, NDArray[np.int64] | None] | None = (kin.model, None)
+        else:
+            path = kin._paths[0] if kin._paths else None
+        detected = None if path is None else _detect(path[0])
+        if detected is not None:
+            found = ClosedForm(detected[0], kin, path[0], path[1], detected[1])
+            if not _confirmed(found):
+                found = None
+    _FOUND[kin] = found
+    return found
+
+
+def _confirmed(cf: ClosedForm) -> bool:
+    rng = np.random.default_rng(0)
+    q = random_q(cf.kin, SELF_TEST, rng)
+    T = cf.kin.forward(q, check=False)
+    for position_only in (False, True):
+        if cf.handles(position_only):
+            target = T[:, 0, :3, 3] if position_only else T[:, 0]
+            ok = cf.solve(_goal(target, 1, batched=True), _project(cf.kin, q + 0.1))[1]
+            if not ok.any(axis=1).all():
+                return False
+    return True
+
+
+def first_answer(
+    kin: Kinematics, goal: _Goal, seeds: Array
+) -> tuple[Array, NDArray[np.bool_], Array] | None:
+    """For :func:`app.kinematics.ik.solve_ik`: None when the arm has no closed
+    form for these targets; else per problem the closed-form solution nearest
+    its seed (N, J), which problems have one (N,), and the IK state there (N, W).
+    A problem without one gets instead the seed the numeric solver should start
+    from: the candidate closest to the target once put within the limits (an
+    arm stretched toward a target out of its reach), or its own seed when that
+    is as close (its state row is then not meaningful)."""
+    cf = closed_form(kin)
+    if cf is None or not cf.handles(goal.R is None):
+        return None
+    Q, ok, gap, state = cf.solve(goal, seeds)
+    rows = np.arange(len(Q))
+    pick = np.argmin(np.where(ok, gap, np.inf), axis=1)
+    best, state = Q[rows, pick], state[rows, pick]
+    solved = ok[rows, pick]
+    if not solved.all():
+        lost = np.flatnonzero(~solved)
+        lo, hi = kin.limits[:, 0], kin.limits[:, 1]
+        starts = np.concatenate([seeds[lost, None], np.clip(Q[lost], lo, hi)], axis=1)
+        n, b, J = starts.shape
+        T = kin.forward(starts.reshape(n * b, J), check=False)
+        e = _errors(T, goal.take(lost).repeat(b))[0]
+        cost = np.einsum("ni,ni->n", e, e).reshape(n, b)
+        best[lost] = starts[np.arange(n), np.argmin(cost, axis=1)]
+    return best, solved, state
+
+
+def closed_form_solutions(
+    model: Chain | Assembly | Kinematics,
+    target: ArrayLike,
+    tool: ToolSpec = None,
+    *,
+    seed: ArrayLike | None = None,
+) -> Array:
+    """Every solution of one target by formula (m, J), m up to 8: each within
+    the limits and on the target by forward kinematics, told apart modulo 2 pi
+    where a joint can make a full turn, nearest ``seed`` first (default: the
+    assembly's joint values, or zeros; put within the limits as solve_ik does,
+    and kept by joints off the tool's path). Empty where the target has none;
+    ModelError when the arm has no closed form."""
+    kin = model if isinstance(model, Kinematics) else kinematics(model, tool)
+    cf = closed_form(kin)
+    goal = _goal(target, len(kin.tools), batched=False)
+    if cf is None or not cf.handles(goal.R is None):
+        what = "position" if goal.R is None else "pose"
+        raise ModelError(
+            f"this arm has no closed-form inverse kinematics for a {what} target (it takes "
+            "a six-axis spherical wrist, parallel axes or slides; see docs/kinematics.md)"
+        )
+    if seed is None:
+        s = kin.model.joint_values() if isinstance(kin.model, Assembly) else np.zeros(kin.dof)
+    else:
+        s = kin.check_q(seed).reshape(-1)
+    s = _project(kin, np.asarray(s, dtype=np.float64))  # as solve_ik takes a seed
+    Q, ok, gap, _ = cf.solve(goal, s[None])
+    found = Q[0][ok[0]]
+    return distinct(kin, found[np.argsort(gap[0][ok[0]], kind="stable")])
+
+
+def warm_up() -> float:
+    """Compile (or load from numba's disk cache) the closed form's kernels, so
+    the first solve (a page's first drag) does not pay for it: detects a small
+    Puma-like chain. Returns the seconds it took."""
+    start = time.perf_counter()
+    links = [
+        {"d": 0.6, "a": 0.0, "alpha": math.pi / 2},
+        {"d": 0.0, "a": 0.4, "alpha": 0.0},
+        {"d": 0.15, "a": 0.02, "alpha": -math.pi / 2},
+        {"d": 0.4, "a": 0.0, "alpha": math.pi / 2},
+        {"d": 0.0, "a": 0.0, "alpha": -math.pi / 2},
+        {"d": 0.0, "a": 0.0, "alpha": 0.0},
+    ]
+    chain = chain_from_dict({"format": FORMAT, "convention": "dh", "links": links})
+    if closed_form(chain) is None:  # the kernels ran in its self-test
+        raise ModelError("the closed form's warm-up arm was not detected")
+    return time.perf_counter() - start
