@@ -245,6 +245,21 @@ def write_text_atomic(path: Path | str, text: str) -> None:
         os.close(dir_fd)
 
 
+def write_bytes_atomic(path: Path | str, data: bytes) -> None:
+    """Write ``data``: temporary file, fsync, rename; the old file stays whole."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
 def save_assembly(assembly: Assembly, path: Path | str) -> None:
     """Save the self-contained form of ``assembly`` atomically."""
     write_json_atomic(path, assembly_to_dict(assembly))

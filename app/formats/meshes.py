@@ -1,0 +1,364 @@
+"""Solids through trimesh: a part's body, the posed robot as one mesh (docs/format.md, "Meshes").
+
+A part is drawn solid by its ``mesh`` where it has one (mesh files, read by
+trimesh with their ``scale`` and ``transform``; box, cylinder and sphere
+primitives); otherwise by its skeleton: a tube along every line and a small
+sphere on every point. Tubes and spheres are *instances* of one template each
+(a unit cylinder, a unit sphere) placed by batched 4x4 transforms, so the
+viewer (app/server/viewer.py) can pose thousands of them with one array
+product, and a solid is built by one ``einsum``, never a Python loop over points.
+
+Conventions (docs/conventions.md): metres, z up, ``p_world = T_limb @ p_shape``.
+The template cylinder has radius 1 and runs along z from -1/2 to 1/2; the
+template sphere has radius 1; an instance transform scales it (radius r,
+length |b - a|), turns +z onto the segment and moves it to the midpoint.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+import trimesh
+from numpy.typing import ArrayLike, NDArray
+
+from app.engine.errors import ModelError
+from app.engine.files import write_bytes_atomic
+from app.engine.model import Assembly, Shape
+from app.engine.pose import compiled, limb_transforms, world_points
+from app.engine.tolerances import TOL
+from app.engine.transforms import Array
+
+#: Solid file types written through trimesh (the suffix picks the type).
+SOLID_SUFFIXES = (".glb", ".gltf", ".stl", ".obj", ".ply")
+#: Default tube radius as a fraction of the robot's largest extent.
+RADIUS_FRACTION = 0.012
+#: Sides of a tube and subdivisions of a sphere's icosahedron (detail of the templates).
+TUBE_SECTIONS = 12
+SPHERE_SUBDIVISIONS = 1
+#: A point's sphere is this many times the tube radius.
+SPHERE_FACTOR = 1.6
+#: Largest radius accepted (metres): a typo like 5 instead of 0.005 is refused.
+MAX_RADIUS = 10.0
+PALETTE = ("#4a90d9", "#e07b39", "#50a860", "#c94f7c", "#8a6fd1", "#c9a227", "#3bb3b3")
+
+
+@cache
+def tube_template(sections: int = TUBE_SECTIONS) -> trimesh.Trimesh:
+    """The unit tube: radius 1, along z from -1/2 to 1/2, capped."""
+    return trimesh.creation.cylinder(radius=1.0, height=1.0, sections=sections)
+
+
+@cache
+def sphere_template(subdivisions: int = SPHERE_SUBDIVISIONS) -> trimesh.Trimesh:
+    """The unit sphere: radius 1 about the origin (an icosphere)."""
+    return trimesh.creation.icosphere(subdivisions=subdivisions, radius=1.0)
+
+
+def rotations_z_to(directions: ArrayLike) -> Array:
+    """(N, 3, 3) the smallest rotation taking +z onto each unit direction (N, 3).
+
+    Rodrigues about ``z × d``: ``R = I + K + K² / (1 + d_z)``; for ``d`` opposite
+    to z (``1 + d_z`` below TOL.parallel), half a turn about x.
+    """
+    d = np.asarray(directions, dtype=np.float64).reshape(-1, 3)
+    K = np.zeros((len(d), 3, 3))
+    # z × d = (-d_y, d_x, 0); K = [z × d]_x
+    K[:, 0, 2], K[:, 1, 2] = d[:, 0], d[:, 1]
+    K[:, 2, 0], K[:, 2, 1] = -d[:, 0], -d[:, 1]
+    c = d[:, 2]
+    opposite = 1.0 + c <= TOL.parallel
+    factor = np.where(opposite, 0.0, 1.0 / np.where(opposite, 1.0, 1.0 + c))
+    R = np.eye(3) + K + (K @ K) * factor[:, None, None]
+    R[opposite] = np.diag([1.0, -1.0, -1.0])
+    return R
+
+
+@dataclass(frozen=True)
+class Instances:
+    """Copies of one template: ``rotations`` (N, 3, 3), ``scales`` (N, 3),
+    ``positions`` (N, 3); instance i maps a template point x to
+    ``rotations[i] @ (scales[i] * x) + positions[i]``. ``owner`` (N,) is the
+    limb of each (for colours and posing)."""
+
+    rotations: Array
+    scales: Array
+    positions: Array
+    owner: NDArray[np.int64]
+
+    def __len__(self) -> int:
+        return len(self.positions)
+
+    def matrices(self) -> Array:
+        """(N, 4, 4) the instance transforms (scale folded into the rotation block)."""
+        M = np.zeros((len(self), 4, 4))
+        M[:, :3, :3] = self.rotations * self.scales[:, None, :]
+        M[:, :3, 3] = self.positions
+        M[:, 3, 3] = 1.0
+        return M
+
+    def posed(self, transforms: Array) -> Instances:
+        """The instances carried by their owners' rigid transforms ``transforms`` (L, 4, 4)."""
+        T = transforms[self.owner]
+        return Instances(
+            T[:, :3, :3] @ self.rotations,
+            self.scales,
+            np.einsum("nij,nj->ni", T[:, :3, :3], self.positions) + T[:, :3, 3],
+            self.owner,
+        )
+
+
+def tube_instances(a: Array, b: Array, radius: float, owner: ArrayLike) -> Instances:
+    """Tubes from ``a`` to ``b`` (K, 3) of ``radius``; zero-length segments are left out."""
+    a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    owner = np.asarray(owner, dtype=np.int64)
+    span = b - a
+    length = np.linalg.norm(span, axis=1)
+    keep = length > TOL.length
+    span, length, a, owner = span[keep], length[keep], a[keep], owner[keep]
+    scales = np.column_stack([np.full(len(length), radius), np.full(len(length), radius), length])
+    return Instances(
+        rotations_z_to(span / length[:, None]),
+        scales,
+        a + span / 2,
+        owner,
+    )
+
+
+def sphere_instances(points: Array, radius: float, owner: ArrayLike) -> Instances:
+    """A sphere of ``radius`` on every point (P, 3)."""
+    points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    return Instances(
+        np.broadcast_to(np.eye(3), (len(points), 3, 3)).copy(),
+        np.full((len(points), 3), radius),
+        points.copy(),
+        np.asarray(owner, dtype=np.int64),
+    )
+
+
+def instanced_mesh(template: trimesh.Trimesh, instances: Instances) -> tuple[Array, NDArray]:
+    """Every instance of ``template`` as one vertex and face array (no loop over instances).
+
+    Returns vertices (N·V, 3) and faces (N·F, 3) int64.
+    """
+    V = np.asarray(template.vertices)
+    F = np.asarray(template.faces, dtype=np.int64)
+    n = len(instances)
+    verts = (
+        np.einsum("nij,vj->nvi", instances.rotations * instances.scales[:, None, :], V)
+        + instances.positions[:, None, :]
+    )
+    faces = F[None] + (np.arange(n, dtype=np.int64) * len(V))[:, None, None]
+    return verts.reshape(-1, 3), faces.reshape(-1, 3)
+
+
+def default_radius(assembly: Assembly, q: ArrayLike | None = None) -> float:
+    """Tube radius from the robot's size: RADIUS_FRACTION of its largest extent (metres)."""
+    points = world_points(assembly, limb_transforms(assembly, q))
+    extent = float(np.ptp(points, axis=0).max()) if len(points) else 0.0
+    return RADIUS_FRACTION * (extent if extent > TOL.length else 1.0)
+
+
+def check_radius(radius: float) -> float:
+    """A tube radius in metres: finite, positive and at most MAX_RADIUS, or a ModelError."""
+    r = float(radius)
+    if not np.isfinite(r) or r <= 0 or r > MAX_RADIUS:
+        raise ModelError(f"radius must be a positive number of metres up to {MAX_RADIUS:g}, "
+                         f"not {radius!r}")
+    return r
+
+
+def _rgba(color: str) -> NDArray[np.uint8]:
+    return np.array([int(color[k : k + 2], 16) for k in (1, 3, 5)] + [255], dtype=np.uint8)
+
+
+def limb_colors(assembly: Assembly) -> list[str]:
+    """Each limb's colour: its shape's, or the palette by position (as the pictures use)."""
+    return [
+        assembly.shapes[limb.shape].color or PALETTE[i % len(PALETTE)]
+        for i, limb in enumerate(assembly.limbs)
+    ]
+
+
+# -- a part's own body -------------------------------------------------------
+def has_mesh(shape: Shape) -> bool:
+    """Whether ``shape`` carries a ``mesh`` (its body) rather than only a skeleton."""
+    return bool(getattr(shape, "mesh", ()))
+
+
+def part_body(shape: Shape, *, base: Path | None = None) -> trimesh.Trimesh | None:
+    """The part's ``mesh`` (app.engine.model.MeshItem s) in its shape coordinates, or None.
+
+    A mesh file is read by trimesh relative to its item's ``base`` (the folder
+    of the file that named it), else ``base``; it is scaled by ``scale`` and
+    placed by ``transform``. A primitive (box, cylinder along z, sphere; all
+    centred) is built and placed by its ``transform``. A file that cannot be
+    read is a ModelError naming it.
+    """
+    items = getattr(shape, "mesh", ())
+    if not items:
+        return None
+    pieces = [mesh_item_body(item, base) for item in items]
+    return trimesh.util.concatenate(pieces) if len(pieces) > 1 else pieces[0]
+
+
+def mesh_item_body(item: object, base: Path | None = None) -> trimesh.Trimesh:
+    """One MeshItem as a trimesh in the shape's coordinates (see :func:`part_body`)."""
+    kind = item.kind  # type: ignore[attr-defined]
+    size = item.size  # type: ignore[attr-defined]
+    T = np.asarray(item.transform, dtype=np.float64)  # type: ignore[attr-defined]
+    if kind == "box":
+        out = trimesh.creation.box(extents=np.asarray(size, dtype=np.float64))
+    elif kind == "cylinder":
+        out = trimesh.creation.cylinder(radius=float(size[0]), height=float(size[1]),
+                                        sections=24)
+    elif kind == "sphere":
+        out = trimesh.creation.icosphere(subdivisions=2, radius=float(size[0]))
+    else:
+        folder = item.base or base  # type: ignore[attr-defined]
+        out = load_mesh_file(_resolve(str(item.file), folder))  # type: ignore[attr-defined]
+        S = np.diag([*np.asarray(item.scale, dtype=np.float64), 1.0])  # type: ignore[attr-defined]
+        T = T @ S
+    out.apply_transform(T)
+    return out
+
+
+def _resolve(file: str, base: Path | str | None) -> Path:
+    path = Path(file)
+    return path if path.is_absolute() or base is None else Path(base) / path
+
+
+def load_mesh_file(path: Path | str) -> trimesh.Trimesh:
+    """One mesh from a file trimesh reads (a scene is flattened into one mesh)."""
+    try:
+        loaded = trimesh.load(str(path), force="mesh", process=False)
+    except Exception as e:  # trimesh raises many kinds for a bad file
+        raise ModelError(f"mesh file '{path}' could not be read: {e}") from None
+    if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
+        raise ModelError(f"mesh file '{path}' holds no triangles")
+    return loaded
+
+
+# -- the posed robot as one solid --------------------------------------------
+def robot_solid(
+    assembly: Assembly,
+    q: ArrayLike | None = None,
+    *,
+    radius: float | None = None,
+    base: Path | None = None,
+) -> trimesh.Trimesh:
+    """The robot posed at ``q`` (default its values) as one mesh in world coordinates, metres.
+
+    Parts with a ``mesh`` contribute it (carried by T_limb); every other limb
+    contributes a tube along each of its lines and a sphere of SPHERE_FACTOR
+    times ``radius`` on each of its points (``radius`` default
+    :func:`default_radius`). Faces are coloured by their limb.
+    """
+    T = limb_transforms(assembly, q)
+    r = default_radius(assembly, q) if radius is None else check_radius(radius)
+    colors = np.stack([_rgba(c) for c in limb_colors(assembly)])
+    skeleton = skeleton_instances(assembly, r, base=base)
+    pieces: list[tuple[Array, NDArray, NDArray]] = []
+    kinds = ((tube_template(), skeleton.tubes), (sphere_template(), skeleton.spheres))
+    for template, inst in kinds:
+        if len(inst):
+            v, f = instanced_mesh(template, inst.posed(T))
+            per = len(template.faces)
+            pieces.append((v, f, np.repeat(colors[inst.owner], per, axis=0)))
+    for i, body in skeleton.bodies:
+        v = trimesh.transform_points(np.asarray(body.vertices), T[i])
+        f = np.asarray(body.faces, dtype=np.int64)
+        pieces.append((v, f, np.repeat(colors[i][None], len(f), axis=0)))
+    if not pieces:
+        raise ModelError(f"assembly '{assembly.name}' has nothing to draw solid (no points)")
+    offsets = np.cumsum([0] + [len(v) for v, _, _ in pieces[:-1]])
+    return trimesh.Trimesh(
+        vertices=np.concatenate([v for v, _, _ in pieces]),
+        faces=np.concatenate([f + o for (_, f, _), o in zip(pieces, offsets, strict=True)]),
+        face_colors=np.concatenate([c for _, _, c in pieces]),
+        process=False,
+    )
+
+
+@dataclass(frozen=True)
+class Skeleton:
+    """What a robot is drawn solid with, in each limb's shape coordinates.
+
+    tubes, spheres : template instances for the limbs without a mesh (owner = limb);
+    bodies : (limb index, mesh in shape coordinates) for the limbs with one.
+    """
+
+    tubes: Instances
+    spheres: Instances
+    bodies: tuple[tuple[int, trimesh.Trimesh], ...]
+
+
+def skeleton_instances(assembly: Assembly, radius: float, *, base: Path | None = None) -> Skeleton:
+    """Tubes and spheres (shape coordinates) for mesh-less limbs, and each other limb's body.
+
+    The tubes and spheres of all limbs are built in one pass over the flat
+    point array of app.engine.pose; only the mesh bodies are a loop over parts
+    (each distinct shape's mesh is read once).
+    """
+    c = compiled(assembly)
+    bodies_by_shape: dict[str, trimesh.Trimesh] = {}
+    bodies: list[tuple[int, trimesh.Trimesh]] = []
+    skeletal = np.ones(len(assembly.limbs), dtype=bool)
+    for i, limb in enumerate(assembly.limbs):
+        shape = assembly.shapes[limb.shape]
+        if not has_mesh(shape):
+            continue
+        if limb.shape not in bodies_by_shape:
+            bodies_by_shape[limb.shape] = part_body(shape, base=base)  # type: ignore[assignment]
+        bodies.append((i, bodies_by_shape[limb.shape]))
+        skeletal[i] = False
+    lines = [
+        assembly.shapes[limb.shape].lines + c.offsets[i]
+        for i, limb in enumerate(assembly.limbs)
+        if skeletal[i]
+    ]
+    lines_all = np.concatenate(lines) if lines else np.zeros((0, 2), dtype=np.int64)
+    P = c.local_points
+    point_keep = skeletal[c.point_owner]
+    return Skeleton(
+        tubes=tube_instances(P[lines_all[:, 0]], P[lines_all[:, 1]], radius,
+                             c.point_owner[lines_all[:, 0]]),
+        spheres=sphere_instances(P[point_keep], radius * SPHERE_FACTOR, c.point_owner[point_keep]),
+        bodies=tuple(bodies),
+    )
+
+
+def export_solid(
+    assembly: Assembly,
+    path: Path | str,
+    q: ArrayLike | None = None,
+    *,
+    radius: float | None = None,
+    base: Path | None = None,
+) -> trimesh.Trimesh:
+    """Write the posed robot's solid to ``path`` (.glb .gltf .stl .obj .ply); returns the mesh.
+
+    The write is atomic (a temporary file in the same folder, then a rename);
+    a glTF's buffers go into the .gltf itself (base64), so it stands alone.
+    """
+    path = Path(path)
+    kind = path.suffix.lower()
+    if kind not in SOLID_SUFFIXES:
+        raise ModelError(f"a solid is written as {', '.join(SOLID_SUFFIXES)}, not '{path.name}'")
+    mesh = robot_solid(assembly, q, radius=radius, base=base)
+    write_bytes_atomic(path, solid_bytes(mesh, kind))
+    return mesh
+
+
+def solid_bytes(mesh: trimesh.Trimesh, kind: str) -> bytes:
+    """``mesh`` encoded as ``kind`` (a suffix of SOLID_SUFFIXES), through trimesh."""
+    kind = kind.lower().lstrip(".")
+    if kind == "gltf":
+        files = trimesh.Scene(mesh).export(file_type="gltf", embed_buffers=True)
+        return files["model.gltf"]
+    if kind == "obj":
+        return mesh.export(file_type="obj", include_color=True).encode("utf-8")
+    out = mesh.export(file_type=kind)
+    return out if isinstance(out, bytes) else out.encode("utf-8")

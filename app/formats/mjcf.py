@@ -1,0 +1,260 @@
+"""MJCF (MuJoCo's XML) export: each limb a body whose frame is T_limb (docs/format.md, "MJCF").
+
+A body is placed in its parent body (or the worldbody, for a root) by its
+transform at ``value = datum`` (the limb's attach transform A, twist included,
+or a root's own transform), written ``pos`` + ``quat`` (w x y z). A revolute
+limb gets a ``hinge`` and a prismatic one a ``slide`` joint, with ``pos`` and
+``axis`` in the body's own frame (the hinge point Q0 and direction Q0→Q1,
+the parent's hinge line seen from the limb) and ``ref = datum``: MuJoCo moves
+a joint by ``qpos - qpos0`` and ``qpos0 = ref``, so at ``qpos`` = the limb's
+values every body's frame is T_limb. A fixed limb has no joint; several roots
+are several bodies of the worldbody. A mimic becomes
+``<equality><joint joint1=limb joint2=source polycoef="a0 a1 0 0 0"/>``
+(MuJoCo's ``y - y0 = a0 + a1 (x - x0)`` with y0, x0 the refs, so
+``a1 = multiplier`` and ``a0 = offset + multiplier·x0 - y0``).
+
+Geoms: a part's mesh as mesh assets (STL files written beside the XML, in
+``NAME_meshes/``; primitives as box, cylinder and sphere geoms), otherwise a
+capsule along every line and a sphere on every point (radius as for solids,
+app.formats.meshes). A geom's colour is its limb's. Numbers are written with
+17 significant digits, so MuJoCo reads back the same doubles.
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+import trimesh
+from numpy.typing import ArrayLike
+
+from app.engine.errors import ModelError
+from app.engine.files import write_bytes_atomic, write_text_atomic
+from app.engine.model import Assembly
+from app.engine.pose import compiled
+from app.engine.tolerances import TOL
+from app.engine.transforms import invert
+from app.formats.meshes import (
+    SPHERE_FACTOR,
+    check_radius,
+    default_radius,
+    has_mesh,
+    limb_colors,
+    mesh_item_body,
+)
+
+#: The name MuJoCo gives its world body: a limb may only take it as a root at the identity.
+WORLD = "world"
+
+
+def _num(x: float) -> str:
+    return repr(float(x)) if x != 0 else "0"
+
+
+def _vec(values: ArrayLike) -> str:
+    return " ".join(_num(x) for x in np.asarray(values, dtype=np.float64).ravel())
+
+
+def quaternion_wxyz(R: ArrayLike) -> np.ndarray:
+    """(4,) unit quaternion w x y z of a rotation matrix (3, 3) (Shepperd's method)."""
+    R = np.asarray(R, dtype=np.float64)
+    t = np.trace(R)
+    if t > 0:
+        s = 2.0 * np.sqrt(1.0 + t)
+        q = [0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s]
+    else:
+        i = int(np.argmax(np.diag(R)))
+        j, k = (i + 1) % 3, (i + 2) % 3
+        s = 2.0 * np.sqrt(1.0 + R[i, i] - R[j, j] - R[k, k])
+        q = np.zeros(4)
+        q[0] = (R[k, j] - R[j, k]) / s
+        q[1 + i] = 0.25 * s
+        q[1 + j] = (R[j, i] + R[i, j]) / s
+        q[1 + k] = (R[k, i] + R[i, k]) / s
+    q = np.asarray(q, dtype=np.float64)
+    return q / np.linalg.norm(q)
+
+
+def joint_name(assembly: Assembly, i: int) -> str:
+    """The MJCF joint name of limb ``i``: its ``joint_name`` (another format's) or its name."""
+    limb = assembly.limbs[i]
+    return getattr(limb, "joint_name", None) or limb.name
+
+
+def _rgba(color: str) -> str:
+    return " ".join(_num(int(color[k : k + 2], 16) / 255) for k in (1, 3, 5)) + " 1"
+
+
+def mjcf_tree(
+    assembly: Assembly,
+    *,
+    radius: float | None = None,
+    mesh_dir: str | None = None,
+    base: Path | None = None,
+) -> tuple[ET.Element, dict[str, bytes]]:
+    """The MJCF document of ``assembly`` and the mesh files it names (relative path -> bytes).
+
+    ``mesh_dir`` is the folder (relative to the XML) the mesh files go in;
+    ``base`` resolves the parts' relative mesh paths.
+    """
+    c = compiled(assembly)
+    r = default_radius(assembly) if radius is None else check_radius(radius)
+    colors = limb_colors(assembly)
+    root = ET.Element("mujoco", model=assembly.name)
+    ET.SubElement(root, "compiler", angle="radian", autolimits="false")
+    asset = ET.Element("asset")
+    world = ET.SubElement(root, "worldbody")
+    files: dict[str, bytes] = {}
+    mesh_names: dict[str, list[str]] = {}
+    bodies: list[ET.Element | None] = [None] * len(assembly.limbs)
+    folder = mesh_dir or "meshes"
+    for i in assembly.order:
+        limb = assembly.limbs[i]
+        A = c.attach[i]
+        if limb.parent is None:
+            if limb.name == WORLD:
+                if np.max(np.abs(A - np.eye(4))) > TOL.orthonormal:
+                    raise ModelError(
+                        f"limb '{WORLD}' is MuJoCo's world body and must sit at the identity; "
+                        "rename it or remove its transform"
+                    )
+                bodies[i] = world
+                _geoms(world, assembly, i, r, colors[i], asset, files, mesh_names, folder, base)
+                continue
+            parent_el = world
+        else:
+            parent_el = bodies[assembly.index[limb.parent]]
+        body = ET.SubElement(parent_el, "body", name=limb.name, pos=_vec(A[:3, 3]),
+                             quat=_vec(quaternion_wxyz(A[:3, :3])))
+        bodies[i] = body
+        if limb.parent is not None and limb.joint != "fixed":
+            _joint(body, assembly, i, A)
+        if not _geoms(body, assembly, i, r, colors[i], asset, files, mesh_names, folder, base):
+            ET.SubElement(body, "inertial", pos="0 0 0", mass="0.001",
+                          diaginertia="1e-06 1e-06 1e-06")
+    if len(asset):
+        root.insert(1, asset)
+    equality = _mimics(assembly)
+    if len(equality):
+        root.append(equality)
+    return root, files
+
+
+def _joint(body: ET.Element, assembly: Assembly, i: int, A: np.ndarray) -> None:
+    """The limb's hinge or slide, in the body's frame: pos = A⁻¹ P0, axis = Rᵀ v."""
+    limb = assembly.limbs[i]
+    parent_shape = assembly.shapes[assembly.limb(limb.parent).shape]
+    P0, P1 = parent_shape.points[list(limb.parent_points)]
+    v = (P1 - P0) / np.linalg.norm(P1 - P0)
+    inv = invert(A)
+    attrs = {
+        "name": joint_name(assembly, i),
+        "type": "hinge" if limb.joint == "revolute" else "slide",
+        "pos": _vec(inv[:3, :3] @ P0 + inv[:3, 3]),
+        "axis": _vec(inv[:3, :3] @ v),
+        "ref": _num(limb.datum),
+    }
+    if limb.limits is not None:
+        attrs.update(limited="true", range=_vec(limb.limits))
+    else:
+        attrs["limited"] = "false"
+    ET.SubElement(body, "joint", attrs)
+
+
+def _mimics(assembly: Assembly) -> ET.Element:
+    equality = ET.Element("equality")
+    for i, limb in enumerate(assembly.limbs):
+        mimic = getattr(limb, "mimic", None)
+        if mimic is None or not (limb.parent is not None and limb.joint != "fixed"):
+            continue
+        j = assembly.index[mimic.limb]
+        source = assembly.limbs[j]
+        a1 = float(mimic.multiplier)
+        a0 = float(mimic.offset) + a1 * source.datum - limb.datum
+        ET.SubElement(equality, "joint", joint1=joint_name(assembly, i),
+                      joint2=joint_name(assembly, j), polycoef=_vec([a0, a1, 0, 0, 0]))
+    return equality
+
+
+def _geoms(
+    body: ET.Element,
+    assembly: Assembly,
+    i: int,
+    r: float,
+    color: str,
+    asset: ET.Element,
+    files: dict[str, bytes],
+    mesh_names: dict[str, list[str]],
+    folder: str,
+    base: Path | None,
+) -> int:
+    """Add limb i's geoms to ``body``; returns how many."""
+    limb = assembly.limbs[i]
+    shape = assembly.shapes[limb.shape]
+    rgba = _rgba(color)
+    count = 0
+    if has_mesh(shape):
+        if limb.shape not in mesh_names:
+            mesh_names[limb.shape] = []
+            for k, item in enumerate(shape.mesh):
+                name = f"{limb.shape}_{k}"
+                if item.kind == "file":
+                    body_mesh: trimesh.Trimesh = mesh_item_body(item, base)
+                    path = f"{folder}/{_safe(name)}.stl"
+                    files[path] = body_mesh.export(file_type="stl")
+                    ET.SubElement(asset, "mesh", name=name, file=path)
+                mesh_names[limb.shape].append(name)
+        for item, name in zip(shape.mesh, mesh_names[limb.shape], strict=True):
+            T = np.asarray(item.transform, dtype=np.float64)
+            if item.kind == "file":  # the STL is already in shape coordinates
+                ET.SubElement(body, "geom", type="mesh", mesh=name, rgba=rgba)
+            else:
+                size = {"box": lambda s: np.asarray(s) / 2, "cylinder": lambda s: [s[0], s[1] / 2],
+                        "sphere": lambda s: [s[0]]}[item.kind](item.size)
+                ET.SubElement(body, "geom", type=item.kind, size=_vec(size), pos=_vec(T[:3, 3]),
+                              quat=_vec(quaternion_wxyz(T[:3, :3])), rgba=rgba)
+            count += 1
+        return count
+    P = shape.points
+    for a, b in shape.lines:
+        if np.linalg.norm(P[b] - P[a]) <= TOL.length:
+            continue
+        ET.SubElement(body, "geom", type="capsule", fromto=_vec([P[a], P[b]]), size=_num(r),
+                      rgba=rgba)
+        count += 1
+    for p in P:
+        ET.SubElement(body, "geom", type="sphere", pos=_vec(p), size=_num(r * SPHERE_FACTOR),
+                      rgba=rgba)
+        count += 1
+    return count
+
+
+def _safe(name: str) -> str:
+    return "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in name) or "mesh"
+
+
+def mjcf_string(assembly: Assembly, *, radius: float | None = None,
+                mesh_dir: str | None = None, base: Path | None = None) -> tuple[str, dict]:
+    """The MJCF text of ``assembly`` and its mesh files (relative path -> bytes)."""
+    root, files = mjcf_tree(assembly, radius=radius, mesh_dir=mesh_dir, base=base)
+    ET.indent(root)
+    return ET.tostring(root, encoding="unicode") + "\n", files
+
+
+def export_mjcf(assembly: Assembly, path: Path | str, *, radius: float | None = None,
+                base: Path | None = None) -> list[Path]:
+    """Write ``assembly`` as MJCF to ``path`` (.xml) and its meshes beside it, in
+    ``STEM_meshes/``; every file atomically. Returns the files written."""
+    path = Path(path)
+    if path.suffix.lower() != ".xml":
+        raise ModelError(f"an MJCF file is written as .xml, not '{path.name}'")
+    text, files = mjcf_string(assembly, radius=radius, mesh_dir=f"{path.stem}_meshes", base=base)
+    written = []
+    for rel, data in files.items():
+        target = path.parent / rel
+        target.parent.mkdir(parents=True, exist_ok=True)
+        write_bytes_atomic(target, data)
+        written.append(target)
+    write_text_atomic(path, text)
+    return [path, *written]
