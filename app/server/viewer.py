@@ -8,6 +8,10 @@ one frame pose per changed limb; a change of structure rebuilds the tree.
 Past TREE_LIMIT limbs the frames stay (for extensions) but the picture is one
 line set and one point cloud in world coordinates (``/wire``), re-sent on each
 move: a thousand small scene objects are too many for a browser to draw.
+Solids (app/server/solids.py: each part's mesh, or a tube on every line and
+a sphere on every point) are batched meshes in world coordinates, posed with
+one array product per move whatever the size; the GUI's "Draw" dropdown (and
+:meth:`Viewer.set_draw`) switches between lines, solids and both.
 viser's GUI has a slider per movable joint (degrees for revolute, metres
 for prismatic, limits respected) and undo/redo buttons; they go through the
 session like every other edit. Poses cross to viser as ``wxyz`` + position.
@@ -33,7 +37,9 @@ from app.engine.errors import ModelError
 from app.engine.model import Assembly
 from app.engine.pose import compiled, limb_transforms, world_points
 from app.engine.transforms import invert
+from app.formats.meshes import has_mesh
 from app.server.scene import global_lines, joint_ranges, limb_colors, posed_points
+from app.server.solids import DRAW_MODES, SolidLayer
 from app.server.state import COALESCE_SECONDS, Change, EditSession
 
 ROOT = "/robot"
@@ -101,7 +107,13 @@ class Viewer:
         self._flat = False
         self._sliders: dict[str, tuple[object, bool]] = {}
         self.gui_folder = None
+        self._line_handles: list = []
+        self._solids: SolidLayer | None = None
+        self._transforms = np.zeros((0, 4, 4))
+        self._draw: str | None = None  # None until chosen: "both" for robots with meshes
         self._add_history_buttons()
+        self._draw_menu = self.server.gui.add_dropdown("Draw", DRAW_MODES, initial_value="lines")
+        self._draw_menu.on_update(self._draw_callback)
         self._unsubscribe = session.subscribe(self._on_change)
         with session.lock:
             self._rebuild(session.current())
@@ -114,6 +126,34 @@ class Viewer:
     def node_name(self, limb: str) -> str:
         """The scene path of limb ``limb`` (for children added by other modules)."""
         return self._names[self.session.assembly.index[limb]]
+
+    @property
+    def draw(self) -> str:
+        """What the view draws now: ``"lines"``, ``"solids"`` or ``"both"``."""
+        return self._draw_menu.value
+
+    def set_draw(self, mode: str) -> None:
+        """Draw the skeleton's lines, the solids, or both (ModelError for another mode)."""
+        if mode not in DRAW_MODES:
+            raise ModelError(f"draw must be one of {', '.join(DRAW_MODES)}, not {mode!r}")
+        with self.session.lock:
+            self._draw = mode
+            if self._draw_menu.value != mode:
+                self._draw_menu.value = mode
+            self._apply_draw()
+        self.server.flush()
+
+    def _apply_draw(self) -> None:
+        mode = self._draw_menu.value
+        with self.server.atomic():
+            for handle in self._line_handles:
+                handle.visible = mode != "solids"
+            if self._solids is not None:
+                self._solids.show(mode != "lines", self._transforms)
+
+    def _draw_callback(self, event: viser.GuiEvent) -> None:
+        if event.client is not None and event.target.value != self._draw:
+            self.set_draw(event.target.value)
 
     def close(self) -> None:
         self._unsubscribe()
@@ -153,7 +193,10 @@ class Viewer:
                 self._root.remove()
             for handle in self._wire:
                 handle.remove()
+            if self._solids is not None:
+                self._solids.remove()
             self._wire = self._add_wire(change) if self._flat else []
+            line_handles = list(self._wire)
             self._root = scene.add_frame(ROOT, show_axes=False)
             frames = []
             for i in a.order:
@@ -164,27 +207,35 @@ class Viewer:
                 shape = a.shapes[limb.shape]
                 rgb = _rgb(colors[i])
                 if not self._flat and len(shape.lines):
-                    scene.add_line_segments(
+                    line_handles.append(scene.add_line_segments(
                         f"{names[i]}/lines",
                         shape.points[shape.lines].astype(np.float32),
                         rgb,
                         thickness=3.0,
                         thickness_units="screen",
-                    )
+                    ))
                 if not self._flat and len(shape.points):
-                    scene.add_point_cloud(
+                    line_handles.append(scene.add_point_cloud(
                         f"{names[i]}/points",
                         shape.points.astype(np.float32),
                         rgb,
                         point_size=0.02,
                         point_shape="circle",
                         precision="float32",
-                    )
+                    ))
                 frames.append((i, frame))
             self._frames = [f for _, f in sorted(frames, key=lambda x: x[0])]
             self._names = names
             self._local = local
             self._values = a.joint_values()
+            self._transforms = change.transforms
+            self._line_handles = line_handles
+            mode = self._draw or ("both" if any(has_mesh(s) for s in a.shapes.values())
+                                  else "lines")
+            self._solids = SolidLayer(scene, a, change.transforms, visible=mode != "lines")
+            if self._draw_menu.value != mode:
+                self._draw_menu.value = mode
+            self._apply_draw()
             self._rebuild_sliders(a)
         self.server.flush()
 
@@ -204,6 +255,9 @@ class Viewer:
                 world = posed_points(change)
                 lines.points = world[self._lines].astype(np.float32)
                 points.points = world.astype(np.float32)
+            self._transforms = change.transforms
+            if self._solids is not None:
+                self._solids.pose(change.transforms)
             for j in np.flatnonzero(values != self._values):
                 if a.joint_names[j] not in self._sliders:
                     continue
