@@ -58,21 +58,21 @@ def sphere_template(subdivisions: int = SPHERE_SUBDIVISIONS) -> trimesh.Trimesh:
 
 
 def rotations_z_to(directions: ArrayLike) -> Array:
-    """(N, 3, 3) the smallest rotation taking +z onto each unit direction (N, 3).
+    """(N, 3, 3) a rotation taking +z onto each unit direction (N, 3).
 
-    Rodrigues about ``z × d``: ``R = I + K + K² / (1 + d_z)``; for ``d`` opposite
-    to z (``1 + d_z`` below TOL.parallel), half a turn about x.
+    For ``d_z >= 0`` the smallest one, Rodrigues about ``z × d``:
+    ``R = I + K + K² / (1 + d_z)``. For ``d_z < 0``, half a turn about x
+    (z onto -z) and then the smallest rotation taking -z onto d, so the
+    denominator is never below 1 and R stays orthonormal to rounding.
     """
     d = np.asarray(directions, dtype=np.float64).reshape(-1, 3)
+    sign = np.where(d[:, 2] >= 0, 1.0, -1.0)
+    e_cross_d = sign[:, None] * np.column_stack([-d[:, 1], d[:, 0], np.zeros(len(d))])
     K = np.zeros((len(d), 3, 3))
-    # z × d = (-d_y, d_x, 0); K = [z × d]_x
-    K[:, 0, 2], K[:, 1, 2] = d[:, 0], d[:, 1]
-    K[:, 2, 0], K[:, 2, 1] = -d[:, 0], -d[:, 1]
-    c = d[:, 2]
-    opposite = 1.0 + c <= TOL.parallel
-    factor = np.where(opposite, 0.0, 1.0 / np.where(opposite, 1.0, 1.0 + c))
-    R = np.eye(3) + K + (K @ K) * factor[:, None, None]
-    R[opposite] = np.diag([1.0, -1.0, -1.0])
+    K[:, 0, 1], K[:, 0, 2], K[:, 1, 2] = -e_cross_d[:, 2], e_cross_d[:, 1], -e_cross_d[:, 0]
+    K -= np.swapaxes(K, 1, 2)
+    R = np.eye(3) + K + (K @ K) / (1.0 + np.abs(d[:, 2]))[:, None, None]
+    R[sign < 0] = R[sign < 0] * np.array([1.0, -1.0, -1.0])  # R · diag(1, -1, -1)
     return R
 
 
