@@ -16,6 +16,7 @@ length |b - a|), turns +z onto the segment and moves it to the midpoint.
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
@@ -26,11 +27,13 @@ from numpy.typing import ArrayLike, NDArray
 
 from app.engine.errors import ModelError
 from app.engine.files import write_bytes_atomic
-from app.engine.model import Assembly, Shape
+from app.engine.model import Assembly
 from app.engine.pose import compiled, limb_transforms, world_points
 from app.engine.tolerances import TOL
 from app.engine.transforms import Array
+from app.views.bodies import has_mesh, part_body
 
+_log = logging.getLogger(__name__)
 #: Solid file types written through trimesh (the suffix picks the type).
 SOLID_SUFFIXES = (".glb", ".gltf", ".stl", ".obj", ".ply")
 #: Default tube radius as a fraction of the robot's largest extent.
@@ -182,65 +185,6 @@ def limb_colors(assembly: Assembly) -> list[str]:
     ]
 
 
-# -- a part's own body -------------------------------------------------------
-def has_mesh(shape: Shape) -> bool:
-    """Whether ``shape`` carries a ``mesh`` (its body) rather than only a skeleton."""
-    return bool(getattr(shape, "mesh", ()))
-
-
-def part_body(shape: Shape, *, base: Path | None = None) -> trimesh.Trimesh | None:
-    """The part's ``mesh`` (app.engine.model.MeshItem s) in its shape coordinates, or None.
-
-    A mesh file is read by trimesh relative to its item's ``base`` (the folder
-    of the file that named it), else ``base``; it is scaled by ``scale`` and
-    placed by ``transform``. A primitive (box, cylinder along z, sphere; all
-    centred) is built and placed by its ``transform``. A file that cannot be
-    read is a ModelError naming it.
-    """
-    items = getattr(shape, "mesh", ())
-    if not items:
-        return None
-    pieces = [mesh_item_body(item, base) for item in items]
-    return trimesh.util.concatenate(pieces) if len(pieces) > 1 else pieces[0]
-
-
-def mesh_item_body(item: object, base: Path | None = None) -> trimesh.Trimesh:
-    """One MeshItem as a trimesh in the shape's coordinates (see :func:`part_body`)."""
-    kind = item.kind  # type: ignore[attr-defined]
-    size = item.size  # type: ignore[attr-defined]
-    T = np.asarray(item.transform, dtype=np.float64)  # type: ignore[attr-defined]
-    if kind == "box":
-        out = trimesh.creation.box(extents=np.asarray(size, dtype=np.float64))
-    elif kind == "cylinder":
-        out = trimesh.creation.cylinder(radius=float(size[0]), height=float(size[1]),
-                                        sections=24)
-    elif kind == "sphere":
-        out = trimesh.creation.icosphere(subdivisions=2, radius=float(size[0]))
-    else:
-        folder = item.base or base  # type: ignore[attr-defined]
-        out = load_mesh_file(_resolve(str(item.file), folder))  # type: ignore[attr-defined]
-        S = np.diag([*np.asarray(item.scale, dtype=np.float64), 1.0])  # type: ignore[attr-defined]
-        T = T @ S
-    out.apply_transform(T)
-    return out
-
-
-def _resolve(file: str, base: Path | str | None) -> Path:
-    path = Path(file)
-    return path if path.is_absolute() or base is None else Path(base) / path
-
-
-def load_mesh_file(path: Path | str) -> trimesh.Trimesh:
-    """One mesh from a file trimesh reads (a scene is flattened into one mesh)."""
-    try:
-        loaded = trimesh.load(str(path), force="mesh", process=False)
-    except Exception as e:  # trimesh raises many kinds for a bad file
-        raise ModelError(f"mesh file '{path}' could not be read: {e}") from None
-    if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
-        raise ModelError(f"mesh file '{path}' holds no triangles")
-    return loaded
-
-
 # -- the posed robot as one solid --------------------------------------------
 def robot_solid(
     assembly: Assembly,
@@ -300,7 +244,8 @@ def skeleton_instances(assembly: Assembly, radius: float, *, base: Path | None =
 
     The tubes and spheres of all limbs are built in one pass over the flat
     point array of app.engine.pose; only the mesh bodies are a loop over parts
-    (each distinct shape's mesh is read once).
+    (each distinct shape's mesh is read once). A part whose mesh file cannot be
+    read is drawn by its skeleton, with a warning in the log naming the file.
     """
     c = compiled(assembly)
     bodies_by_shape: dict[str, trimesh.Trimesh] = {}
@@ -311,7 +256,13 @@ def skeleton_instances(assembly: Assembly, radius: float, *, base: Path | None =
         if not has_mesh(shape):
             continue
         if limb.shape not in bodies_by_shape:
-            bodies_by_shape[limb.shape] = part_body(shape, base=base)  # type: ignore[assignment]
+            try:
+                bodies_by_shape[limb.shape] = part_body(shape, base=base)  # type: ignore[assignment]
+            except ModelError as e:  # drawn by its skeleton instead
+                _log.warning("%s; drawing shape '%s' by its lines", e, limb.shape)
+                bodies_by_shape[limb.shape] = None  # type: ignore[assignment]
+        if bodies_by_shape[limb.shape] is None:
+            continue
         bodies.append((i, bodies_by_shape[limb.shape]))
         skeletal[i] = False
     lines = [

@@ -35,14 +35,8 @@ from app.engine.model import Assembly
 from app.engine.pose import compiled
 from app.engine.tolerances import TOL
 from app.engine.transforms import invert
-from app.formats.meshes import (
-    SPHERE_FACTOR,
-    check_radius,
-    default_radius,
-    has_mesh,
-    limb_colors,
-    mesh_item_body,
-)
+from app.formats.meshes import SPHERE_FACTOR, check_radius, default_radius, limb_colors
+from app.views.bodies import has_mesh, mesh_item_body
 
 #: The name MuJoCo gives its world body: a limb may only take it as a root at the identity.
 WORLD = "world"

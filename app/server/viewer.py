@@ -37,10 +37,10 @@ from app.engine.errors import ModelError
 from app.engine.model import Assembly
 from app.engine.pose import compiled, limb_transforms, world_points
 from app.engine.transforms import invert
-from app.formats.meshes import has_mesh
 from app.server.scene import global_lines, joint_ranges, limb_colors, posed_points
 from app.server.solids import DRAW_MODES, SolidLayer
 from app.server.state import COALESCE_SECONDS, Change, EditSession
+from app.views.bodies import has_mesh
 
 ROOT = "/robot"
 WIRE = "/wire"

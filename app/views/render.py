@@ -5,6 +5,8 @@ two back ends, :func:`render_svg` and :func:`render_png` (Pillow, drawn at
 twice the size and filtered down for smooth lines). A picture shows each
 part's lines in its colour, its points, optional point indices, hinge
 markers (a ring at each hinge's primary point and a stroke along its line),
+a part's mesh by its outline edges (app.views.bodies: feature and boundary
+edges, thinner, in the part's colour),
 the world axes (x red, y green, z blue) and a ground grid at z = 0. The
 robot is fitted to the picture with a margin. Conventions:
 docs/conventions.md ("Projections").
@@ -13,6 +15,7 @@ docs/conventions.md ("Projections").
 from __future__ import annotations
 
 import io
+import logging
 from dataclasses import dataclass, field
 from xml.sax.saxutils import escape, quoteattr
 
@@ -21,11 +24,13 @@ from numpy.typing import ArrayLike
 from PIL import Image, ImageDraw, ImageFont
 
 from app.engine.errors import ModelError
-from app.engine.model import Assembly
+from app.engine.model import Assembly, Shape
 from app.engine.pose import compiled, solve
 from app.engine.transforms import Array
+from app.views.bodies import part_outline
 from app.views.projection import View, project
 
+_log = logging.getLogger(__name__)
 PALETTE = ("#4a90d9", "#e07b39", "#50a860", "#c94f7c", "#8a6fd1", "#c9a227", "#3bb3b3")
 AXIS_COLORS = ("#e53935", "#43a047", "#1e88e5")
 GRID_COLOR = "#d9dde3"
@@ -130,6 +135,10 @@ def drawing(
         lines = assembly.shapes[limb.shape].lines
         if len(lines):
             add(pose.points_of(i)[lines], limb_colors[i], 2.0, limb.name)
+        outline = readable_outline(assembly.shapes[limb.shape])
+        if len(outline):
+            T = pose.transforms[i]
+            add(outline @ T[:3, :3].T + T[:3, 3], limb_colors[i], 1.0, limb.name)
     ring_world = np.zeros((0, 3))
     if hinges and len(c.joint_limb):
         Tp = pose.transforms[c.parent[c.joint_limb]]
@@ -184,6 +193,16 @@ def drawing(
         rings=to_screen(ring_xy[ring_vis]),
         labels=labels,
     )
+
+
+def readable_outline(shape: Shape) -> Array:
+    """The outline edges of the part's body (E, 2, 3), shape coordinates; none (and a
+    warning in the log) when its mesh cannot be read: the skeleton is drawn anyway."""
+    try:
+        return part_outline(shape)
+    except ModelError as e:
+        _log.warning("%s; drawing the part's lines only", e)
+        return np.zeros((0, 2, 3))
 
 
 def svg_from_drawing(d: Drawing) -> str:
