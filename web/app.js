@@ -89,6 +89,7 @@ function receive(msg) {
   Object.assign(st, {
     revision: msg.revision, file: msg.file, dirty: msg.dirty, can_undo: msg.can_undo,
     can_redo: msg.can_redo, values: msg.values, points: decodePoints(msg.points),
+    outlines: msg.outlines ? decodePoints(msg.outlines) : null,
   });
   if (full) {
     st.assembly = msg.assembly;
@@ -124,6 +125,7 @@ function indexGeometry() {
   st.pointColors = Array.from(owner, (i) => g.colors[i]);
   st.lineColors = g.lines.map(([a]) => g.colors[owner[a]]);
   st.flatLines = g.lines.flat();
+  st.outlineColors = (g.outline_owner || []).map((i) => g.colors[i]);
 }
 
 function limbOf(name) {
@@ -485,6 +487,7 @@ function drawScene() {
   const scene = {
     points: st.points, lines: st.flatLines, lineColors: st.lineColors,
     pointColors: st.pointColors, labels: false,
+    segments: st.outlines ? { points: st.outlines, colors: st.outlineColors } : null,
   };
   const drawn = drawWire($("projection"), scene, view, fit);
   fit = drawn.fit;

@@ -47,7 +47,9 @@ export function extentOf(points) {
 /**
  * Draw a wire picture on canvas.
  * scene: {points: flat world points, lines: flat index pairs, lineColors: [colour per line],
- *         pointColors: [colour per point], labels: bool, marks: {index: colour}}
+ *         pointColors: [colour per point], labels: bool, marks: {index: colour},
+ *         segments: optional {points: flat world end points, two a segment, colors: [per segment]}
+ *         drawn thin under the lines (a part mesh's outline edges)}
  * fit: reuse a previous fit (keeps the scale still while joints move), or null to fit anew.
  * Returns {fit, screen: Float64Array(2N) of screen positions (NaN if behind the eye),
  *          xy: the projected points (2N), visible: Uint8Array(N)}.
@@ -58,12 +60,14 @@ export function drawWire(canvas, scene, view, fit = null) {
   const pts = scene.points;
   const n = pts.length / 3;
   const axes = axisPoints(scene.extent ?? extentOf(pts));
-  const all = new Float64Array(pts.length + axes.length);
-  all.set(pts); all.set(axes, pts.length);
+  const extra = scene.segments?.points ?? [];
+  const all = new Float64Array(pts.length + axes.length + extra.length);
+  all.set(pts); all.set(axes, pts.length); all.set(extra, pts.length + axes.length);
   const { xy, visible } = project(all, view);
   if (!fit) fit = fitTo(xy, visible, w, h);
-  const screen = new Float64Array(2 * (n + 4));
-  for (let i = 0; i < n + 4; i++) {
+  const total = all.length / 3;
+  const screen = new Float64Array(2 * total);
+  for (let i = 0; i < total; i++) {
     const [sx, sy] = visible[i] ? toScreen(fit, w, h, xy[2 * i], xy[2 * i + 1]) : [NaN, NaN];
     screen[2 * i] = sx; screen[2 * i + 1] = sy;
   }
@@ -77,6 +81,9 @@ export function drawWire(canvas, scene, view, fit = null) {
     ctx.lineTo(screen[2 * b], screen[2 * b + 1]); ctx.stroke();
   };
   for (let k = 0; k < 3; k++) segment(n, n + 1 + k, AXIS_COLORS[k], 2);
+  for (let k = 0; k < extra.length / 6; k++) {
+    segment(n + 4 + 2 * k, n + 5 + 2 * k, scene.segments.colors[k] || "#4a90d9", 1);
+  }
   const lines = scene.lines;
   for (let k = 0; k < lines.length / 2; k++) {
     segment(lines[2 * k], lines[2 * k + 1], scene.lineColors[k] || "#4a90d9", 2);

@@ -6,20 +6,53 @@ global point indices; a *pose* part (sent on every change) carries the
 world points ``(P, 3)`` as base64 float32 (x0 y0 z0 x1 ...: a Float32Array),
 in limb file order and each limb's shape-point order (app.engine.pose.world_points).
 The page projects them itself with the conventions of docs/conventions.md ("Projections").
+A robot with part meshes adds their outline edges (app.views.bodies): the
+geometry part gives each outline segment's limb (``outline_owner``), the pose
+part the segments' world end points (``outlines``, base64 float32, two points a
+segment).
 """
 
 from __future__ import annotations
 
 import base64
 import json
+import weakref
 
 import numpy as np
 
 from app.engine.files import assembly_to_dict
-from app.engine.model import Assembly
+from app.engine.model import Assembly, Structure
 from app.engine.pose import compiled, world_points
 from app.server.state import Change
-from app.views.render import PALETTE
+from app.views.render import PALETTE, readable_outline
+
+_OUTLINES: weakref.WeakKeyDictionary[Structure, tuple[np.ndarray, np.ndarray]] = (
+    weakref.WeakKeyDictionary()
+)
+
+
+def outline_layout(assembly: Assembly) -> tuple[np.ndarray, np.ndarray]:
+    """Every part mesh's outline in its limb's shape coordinates, (E, 2, 3), and the
+    limb of each segment (E,); cached per structure (a joint move reuses it)."""
+    found = _OUTLINES.get(assembly.structure)
+    if found is None:
+        local, owner = [], []
+        for i, limb in enumerate(assembly.limbs):
+            edges = readable_outline(assembly.shapes[limb.shape])
+            local.append(edges)
+            owner.append(np.full(len(edges), i, dtype=np.int64))
+        found = (np.concatenate(local) if local else np.zeros((0, 2, 3)),
+                 np.concatenate(owner) if owner else np.zeros(0, dtype=np.int64))
+        _OUTLINES[assembly.structure] = found
+    return found
+
+
+def posed_outlines(assembly: Assembly, transforms: np.ndarray) -> np.ndarray:
+    """(2E, 3) the outline segments' end points in world coordinates (one einsum)."""
+    local, owner = outline_layout(assembly)
+    T = transforms[owner]
+    world = np.einsum("eij,ekj->eki", T[:, :3, :3], local) + T[:, None, :3, 3]
+    return world.reshape(-1, 3)
 
 
 def assembly_json(assembly: Assembly) -> dict:
@@ -55,6 +88,7 @@ def geometry(assembly: Assembly) -> dict:
         "offsets": compiled(assembly).offsets.tolist(),
         "lines": global_lines(assembly).tolist(),
         "joints": joint_ranges(assembly),
+        "outline_owner": outline_layout(assembly)[1].tolist(),
     }
 
 
@@ -83,6 +117,8 @@ def message(change: Change, *, full: bool) -> str:
         "values": dict(zip(a.joint_names, a.joint_values().tolist(), strict=True)),
         "points": encode_points(posed_points(change)),
     }
+    if len(outline_layout(change.layout)[1]):
+        out["outlines"] = encode_points(posed_outlines(change.layout, change.transforms))
     if full:
         out["assembly"] = assembly_json(a)
         out["geometry"] = geometry(a)
