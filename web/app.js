@@ -434,7 +434,7 @@ function rebuildSliders() {
     const row = document.createElement("div");
     row.className = "joint";
     const label = document.createElement("label");
-    label.textContent = j.name;
+    label.textContent = j.joint_name && j.joint_name !== j.name ? `${j.name} [${j.joint_name}]` : j.name;
     const input = document.createElement("input");
     Object.assign(input, {
       type: "range", min: deg ? j.min / DEG : j.min, max: deg ? j.max / DEG : j.max,

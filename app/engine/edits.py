@@ -3,8 +3,8 @@
 Pure functions ``(Assembly, ...) -> Assembly``; each returns a new, validated
 assembly (through :meth:`Assembly.create`) or raises ModelError with one
 sentence, leaving the old one untouched. Renaming a limb renames it in its
-children's ``parent`` and in the keyframes; removing a limb removes the limbs
-hung on it too. Keyframes are kept through every edit.
+children's ``parent``, in the mimics that follow it and in the keyframes;
+removing a limb removes the limbs hung on it too. Keyframes are kept through every edit.
 """
 
 from __future__ import annotations
@@ -63,9 +63,11 @@ def update_limb(assembly: Assembly, name: str, changes: Mapping[str, object]) ->
     for lb in assembly.limbs:
         if lb.name == name:
             limbs.append(new)
-        elif lb.parent == name and new.name != name:
-            limbs.append(replace(lb, parent=new.name))
         else:
+            if lb.parent == name and new.name != name:
+                lb = replace(lb, parent=new.name)
+            if lb.mimic is not None and lb.mimic.limb == name and new.name != name:
+                lb = replace(lb, mimic=replace(lb.mimic, limb=new.name))
             limbs.append(lb)
     if new.name != name and new.name in assembly.index:
         raise ModelError(f"limb '{new.name}' already exists; choose another name")

@@ -17,7 +17,7 @@ from pathlib import Path
 
 from app.engine.drive import Drive
 from app.engine.errors import ModelError, check_fields
-from app.engine.model import Assembly, Limb, Shape
+from app.engine.model import MESH_PRIMITIVES, Assembly, Limb, MeshItem, Mimic, Shape
 
 FORMAT = "robot-builder.assembly"
 VERSION = 1
@@ -39,20 +39,75 @@ _LIMB_KEYS = {
     "limits",
     "transform",
     "drive",
+    "twist",
+    "mimic",
+    "joint_name",
 }
+_MIMIC_KEYS = {"limb", "multiplier", "offset"}
 _TOP_KEYS = {"format", "version", "name", "shapes", "limbs", "keyframes"}
-_SHAPE_KEYS = {"points", "lines", "color"}
+_SHAPE_KEYS = {"points", "lines", "color", "mesh"}
+_MESH_KEYS = {"file", "scale", "transform", *MESH_PRIMITIVES}
+#: Most mesh items one shape may list.
+MAX_MESH_ITEMS = 1000
 _SAFE_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.\- ]{0,99}$")
 
 
 # -- dict <-> model ----------------------------------------------------------
-def shape_from_dict(name: str, data: object) -> Shape:
+def mesh_from_dict(name: str, data: object, base: Path | str | None = None) -> tuple[MeshItem, ...]:
+    """A shape's ``mesh`` (one item or a list) -> mesh items; a file's path is kept
+    as written and ``base`` (the folder of the file naming it) kept beside it."""
+    items = data if isinstance(data, list) else [data]
+    if len(items) > MAX_MESH_ITEMS:
+        raise ModelError(f"shape '{name}': mesh has over {MAX_MESH_ITEMS} items")
+    out = []
+    for k, item in enumerate(items):
+        where = f"shape '{name}': mesh item {k}"
+        if not isinstance(item, Mapping):
+            raise ModelError(f"{where} must be an object (a file, box, cylinder or sphere)")
+        check_fields(item, _MESH_KEYS, where)
+        kinds = [key for key in ("file", *MESH_PRIMITIVES) if key in item]
+        if len(kinds) != 1:
+            raise ModelError(f"{where} must have exactly one of file, box, cylinder or sphere")
+        kind = kinds[0]
+        if kind != "file" and "scale" in item:
+            raise ModelError(f"{where}: scale is only for a mesh file")
+        out.append(MeshItem.create(
+            where, kind, transform=item.get("transform"),
+            file=item.get("file") if kind == "file" else None,
+            scale=item.get("scale", [1.0, 1.0, 1.0]),
+            size=item.get(kind) if kind != "file" else (),
+            base=None if base is None or kind != "file" else str(base),
+        ))
+    return tuple(out)
+
+
+def mesh_path(item: MeshItem) -> Path:
+    """Where a mesh file item points: its path resolved against the folder of the
+    file that named it (as written when that is unknown, e.g. built in memory)."""
+    if item.kind != "file" or item.file is None:
+        raise ModelError(f"a {item.kind} mesh item has no file")
+    path = Path(item.file)
+    return path if path.is_absolute() or item.base is None else Path(item.base) / path
+
+
+def shape_from_dict(name: str, data: object, base: Path | str | None = None) -> Shape:
+    """A shape from its JSON object; ``base`` is the folder of the file it came from."""
     if not isinstance(data, Mapping):
         raise ModelError(f"shape '{name}' must be an object with points and lines")
     check_fields(data, _SHAPE_KEYS, f"shape '{name}'")
     if "points" not in data:
         raise ModelError(f"shape '{name}' has no points")
-    return Shape.create(name, data["points"], data.get("lines", []), data.get("color"))
+    mesh = mesh_from_dict(name, data["mesh"], base) if "mesh" in data else ()
+    return Shape.create(name, data["points"], data.get("lines", []), data.get("color"), mesh)
+
+
+def _mimic(where: str, value: object) -> Mimic | None:
+    if value is None:
+        return None
+    if not isinstance(value, Mapping) or not isinstance(value.get("limb"), str):
+        raise ModelError(f'{where}: mimic must be {{"limb": NAME, "multiplier", "offset"}}')
+    check_fields(value, _MIMIC_KEYS, f"{where}: mimic")
+    return Mimic(value["limb"], value.get("multiplier", 1.0), value.get("offset", 0.0))
 
 
 def _pair(where: str, field: str, value: object) -> tuple[int, int] | None:
@@ -104,13 +159,19 @@ def limb_from_dict(data: object, position: int) -> Limb:
         limits=limits,
         transform=transform,
         drive=None if drive is None else Drive.from_dict(drive, f"{where}: drive"),
+        twist=data.get("twist", 0.0),
+        mimic=_mimic(where, data.get("mimic")),
+        joint_name=data.get("joint_name"),
     )
 
 
-def assembly_from_dict(data: object, *, library: Path | None = PARTS_DIR) -> Assembly:
-    """Build and check an assembly from its JSON object (SPEC.md).
+def assembly_from_dict(
+    data: object, *, library: Path | None = PARTS_DIR, base: Path | str | None = None
+) -> Assembly:
+    """Build and check an assembly from its JSON object (docs/format.md).
 
-    Shapes that ``shapes`` leaves out are read from ``library`` (``parts/``).
+    Shapes that ``shapes`` leaves out are read from ``library`` (``parts/``);
+    ``base`` is the folder of the file it came from (mesh paths are relative to it).
     """
     if not isinstance(data, Mapping):
         raise ModelError("an assembly file must hold a JSON object")
@@ -126,7 +187,7 @@ def assembly_from_dict(data: object, *, library: Path | None = PARTS_DIR) -> Ass
     raw_shapes = data.get("shapes", {})
     if not isinstance(raw_shapes, Mapping):
         raise ModelError("shapes must be an object of named shapes")
-    shapes = {str(k): shape_from_dict(str(k), v) for k, v in raw_shapes.items()}
+    shapes = {str(k): shape_from_dict(str(k), v, base) for k, v in raw_shapes.items()}
     limbs_data = data.get("limbs")
     if not isinstance(limbs_data, list):
         raise ModelError("limbs must be a list")
@@ -161,17 +222,39 @@ def limb_to_dict(limb: Limb) -> dict:
         out["transform"] = [list(map(float, row)) for row in limb.transform]
     if limb.drive is not None:
         out["drive"] = limb.drive.to_dict()
+    if limb.twist:
+        out["twist"] = float(limb.twist)
+    if limb.mimic is not None:
+        out["mimic"] = {"limb": limb.mimic.limb, "multiplier": float(limb.mimic.multiplier),
+                        "offset": float(limb.mimic.offset)}
+    if limb.joint_name is not None:
+        out["joint_name"] = limb.joint_name
     return out
 
 
-def assembly_to_dict(assembly: Assembly) -> dict:
-    """The self-contained JSON object: every shape used is embedded."""
+def shape_to_dict(shape: Shape, relative_to: Path | str | None = None) -> dict:
+    """A shape's JSON object; with ``relative_to`` (the folder the file goes to),
+    mesh file paths are rewritten relative to it so they still find their files."""
+    out = shape.to_dict()
+    if relative_to is not None and shape.mesh:
+        items = [m.to_dict() for m in shape.mesh]
+        for m, d in zip(shape.mesh, items, strict=True):
+            if m.kind == "file" and m.base is not None and not Path(m.file).is_absolute():
+                d["file"] = Path(os.path.relpath(mesh_path(m).resolve(),
+                                                 Path(relative_to).resolve())).as_posix()
+        out["mesh"] = items[0] if len(items) == 1 else items
+    return out
+
+
+def assembly_to_dict(assembly: Assembly, relative_to: Path | str | None = None) -> dict:
+    """The self-contained JSON object: every shape used is embedded. Mesh files
+    are referred to as written, or relative to ``relative_to`` when given."""
     used = dict.fromkeys(limb.shape for limb in assembly.limbs)
     out = {
         "format": FORMAT,
         "version": VERSION,
         "name": assembly.name,
-        "shapes": {k: assembly.shapes[k].to_dict() for k in used},
+        "shapes": {k: shape_to_dict(assembly.shapes[k], relative_to) for k in used},
         "limbs": [limb_to_dict(limb) for limb in assembly.limbs],
     }
     if assembly.keyframes:
@@ -206,7 +289,7 @@ def read_json(path: Path | str) -> object:
 def load_assembly(path: Path | str, *, library: Path | None = PARTS_DIR) -> Assembly:
     """Load and check an assembly file; errors name the file."""
     try:
-        return assembly_from_dict(read_json(path), library=library)
+        return assembly_from_dict(read_json(path), library=library, base=Path(path).parent)
     except ModelError as e:
         raise e if e.source else e.with_source(str(path)) from None
 
@@ -215,7 +298,7 @@ def load_shape(path: Path | str) -> Shape:
     """Load one part file; its id is the file name without ``.json``."""
     path = Path(path)
     try:
-        return shape_from_dict(path.stem, read_json(path))
+        return shape_from_dict(path.stem, read_json(path), path.parent)
     except ModelError as e:
         raise e if e.source else e.with_source(str(path)) from None
 
@@ -246,12 +329,13 @@ def write_text_atomic(path: Path | str, text: str) -> None:
 
 
 def save_assembly(assembly: Assembly, path: Path | str) -> None:
-    """Save the self-contained form of ``assembly`` atomically."""
-    write_json_atomic(path, assembly_to_dict(assembly))
+    """Save the self-contained form of ``assembly`` atomically (mesh paths made
+    relative to the file's folder)."""
+    write_json_atomic(path, assembly_to_dict(assembly, Path(path).parent))
 
 
 def save_shape(shape: Shape, path: Path | str) -> None:
-    write_json_atomic(path, shape.to_dict())
+    write_json_atomic(path, shape_to_dict(shape, Path(path).parent))
 
 
 def safe_path(folder: Path, name: str, suffix: str = ".json") -> Path:

@@ -33,17 +33,98 @@ def _frozen(array: NDArray) -> NDArray:
     return array
 
 
+MESH_PRIMITIVES = ("box", "cylinder", "sphere")
+
+
+@dataclass(frozen=True, eq=False)
+class MeshItem:
+    """One piece of a part's body (docs/format.md, "twist, mimic, mesh").
+
+    ``kind`` is ``"file"`` (``file``: the path as written, relative to the
+    folder ``base`` of the file that names it; ``scale`` (3,) per axis) or a
+    primitive: ``"box"`` (``size`` = x, y, z edge lengths, centred),
+    ``"cylinder"`` (``size`` = radius, length; axis z, centred) or
+    ``"sphere"`` (``size`` = radius,). ``transform`` (4, 4) places the
+    (scaled) mesh in the shape's coordinates. Metres throughout.
+    """
+
+    kind: str
+    transform: NDArray[np.float64]
+    file: str | None = None
+    scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    size: tuple[float, ...] = ()
+    base: str | None = None
+
+    @classmethod
+    def create(
+        cls,
+        where: str,
+        kind: str,
+        *,
+        transform: object = None,
+        file: str | None = None,
+        scale: object = (1.0, 1.0, 1.0),
+        size: object = (),
+        base: str | None = None,
+    ) -> MeshItem:
+        """Check and build one mesh item; ``where`` names it in error messages."""
+        T = np.eye(4) if transform is None else check_transform(transform, f"{where}: transform")
+        if kind == "file":
+            if not isinstance(file, str) or not file.strip():
+                raise ModelError(f"{where}: file must be a non-empty path")
+            sc = _numbers(scale, 3, f"{where}: scale")
+            if any(x == 0 for x in sc):
+                raise ModelError(f"{where}: scale must not be zero on any axis")
+            return cls("file", _frozen(np.array(T, dtype=np.float64)), file, sc, (), base)
+        if kind not in MESH_PRIMITIVES:
+            raise ModelError(
+                f"{where}: unknown mesh kind '{kind}' (use a file, box, cylinder or sphere)"
+            )
+        n = {"box": 3, "cylinder": 2, "sphere": 1}[kind]
+        dims = _numbers(size, n, f"{where}: {kind}")
+        if any(x <= 0 for x in dims):
+            raise ModelError(f"{where}: {kind} sizes must be positive")
+        return cls(kind, _frozen(np.array(T, dtype=np.float64)), None, (1.0, 1.0, 1.0), dims)
+
+    def to_dict(self) -> dict:
+        """The file form: ``{"file", "scale", "transform"}`` or ``{"box": [...], "transform"}``."""
+        out: dict
+        if self.kind == "file":
+            out = {"file": self.file, "scale": list(self.scale)}
+        elif self.kind == "sphere":
+            out = {"sphere": self.size[0]}
+        else:
+            out = {self.kind: list(self.size)}
+        out["transform"] = self.transform.tolist()
+        return out
+
+
+def _numbers(value: object, n: int, field: str) -> tuple[float, ...]:
+    """``n`` finite numbers from a number (n == 1) or a list of n numbers."""
+    items = [value] if n == 1 and not isinstance(value, list | tuple) else value
+    if not isinstance(items, list | tuple) or len(items) != n:
+        raise ModelError(f"{field} must be {'a number' if n == 1 else f'{n} numbers'}")
+    return tuple(_number(x, field) for x in items)
+
+
 @dataclass(frozen=True, eq=False)
 class Shape:
-    """A part: ``points`` (M, 3) float metres, ``lines`` (K, 2) int 0-based, a colour."""
+    """A part: ``points`` (M, 3) float metres, ``lines`` (K, 2) int 0-based, a colour,
+    and ``mesh``, its solid body (:class:`MeshItem` s, empty for none)."""
 
     points: NDArray[np.float64]
     lines: NDArray[np.int64]
     color: str | None = None
+    mesh: tuple[MeshItem, ...] = ()
 
     @classmethod
     def create(
-        cls, name: str, points: object, lines: object = (), color: str | None = None
+        cls,
+        name: str,
+        points: object,
+        lines: object = (),
+        color: str | None = None,
+        mesh: Iterable[MeshItem] = (),
     ) -> Shape:
         """Check and build a shape; ``name`` is only used in error messages."""
         where = f"shape '{name}'"
@@ -77,13 +158,29 @@ class Shape:
             raise ModelError(f"{where}: line {same[0]} joins point {L[same[0], 0]} to itself")
         if color is not None and not (isinstance(color, str) and _COLOR.match(color)):
             raise ModelError(f"{where}: color must be written #rrggbb, not {color!r}")
-        return cls(_frozen(P), _frozen(L), color)
+        mesh = tuple(mesh)
+        if not all(isinstance(m, MeshItem) for m in mesh):
+            raise ModelError(f"{where}: mesh must be a list of mesh items")
+        return cls(_frozen(P), _frozen(L), color, mesh)
 
     def to_dict(self) -> dict:
         out: dict = {"points": self.points.tolist(), "lines": self.lines.tolist()}
         if self.color is not None:
             out["color"] = self.color
+        if self.mesh:
+            items = [m.to_dict() for m in self.mesh]
+            out["mesh"] = items[0] if len(items) == 1 else items
         return out
+
+
+@dataclass(frozen=True)
+class Mimic:
+    """A value that follows another limb's: ``multiplier · value(limb) + offset``
+    (radians or metres, as the joints' kind)."""
+
+    limb: str
+    multiplier: float = 1.0
+    offset: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -92,7 +189,12 @@ class Limb:
 
     ``parent_points`` (P0, P1) index the parent's shape, ``points`` (Q0, Q1) this
     limb's shape; ``value`` and ``datum`` are radians (revolute) or metres
-    (prismatic); the joint moves by ``value - datum``.
+    (prismatic); the joint moves by ``value - datum``. ``twist`` (radians)
+    turns the attached limb about the hinge line before the joint moves it.
+    A ``mimic`` limb's value follows another limb's (it is kept equal to
+    ``multiplier · value(source) + offset``; its limits are not enforced).
+    ``joint_name`` is the joint's name in another format (URDF), accepted
+    beside the limb name wherever a joint is named.
     """
 
     name: str
@@ -106,11 +208,19 @@ class Limb:
     limits: tuple[float, float] | None = None
     transform: tuple[tuple[float, ...], ...] | None = None
     drive: Drive | None = None
+    twist: float = 0.0
+    mimic: Mimic | None = None
+    joint_name: str | None = None
+
+    @property
+    def moves(self) -> bool:
+        """A joint that moves: a non-root limb whose joint is not fixed (mimics too)."""
+        return self.parent is not None and self.joint != "fixed"
 
     @property
     def movable(self) -> bool:
-        """A joint the user can move: a non-root limb whose joint is not fixed."""
-        return self.parent is not None and self.joint != "fixed"
+        """A joint the user can move: one that moves and does not follow another (mimic)."""
+        return self.moves and self.mimic is None
 
 
 class Structure:
@@ -124,7 +234,8 @@ class Structure:
 
 
 #: Cached properties that depend on the structure only, carried over by with_values.
-_STRUCTURAL = ("index", "parent_index", "joint_names", "joint_index", "depth", "order")
+_STRUCTURAL = ("index", "parent_index", "joint_names", "joint_index", "depth", "order",
+               "mimics", "joint_aliases")
 
 
 @dataclass(frozen=True, eq=False)
@@ -156,7 +267,41 @@ class Assembly:
                   for k, v in (keyframes or {}).items()}
         assembly = cls(str(name), dict(shapes), tuple(limbs), dict(meta or {}), frames)
         assembly._validate()
+        if any(lb.mimic is not None for lb in assembly.limbs):
+            assembly = cls(assembly.name, assembly.shapes, assembly._follow(assembly.limbs),
+                           assembly.meta, assembly.keyframes)
         return assembly
+
+    def _follow(self, limbs: tuple[Limb, ...]) -> tuple[Limb, ...]:
+        """``limbs`` with every mimic's value set from its source's (sources are not mimics)."""
+        by_name = {lb.name: lb for lb in limbs}
+        return tuple(
+            lb if lb.mimic is None else replace(
+                lb, value=lb.mimic.multiplier * by_name[lb.mimic.limb].value + lb.mimic.offset
+            )
+            for lb in limbs
+        )
+
+    @cached_property
+    def mimics(self) -> tuple[int, ...]:
+        """Positions of the limbs whose value follows another's (``mimic``), file order."""
+        return tuple(i for i, lb in enumerate(self.limbs) if lb.mimic is not None and lb.moves)
+
+    @cached_property
+    def joint_aliases(self) -> dict[str, str]:
+        """Joint name (another format's, e.g. URDF) -> limb name, where it differs."""
+        return {lb.joint_name: lb.name for lb in self.limbs
+                if lb.joint_name is not None and lb.joint_name != lb.name}
+
+    def limb_name(self, name: str) -> str:
+        """The limb named ``name``, or whose ``joint_name`` is ``name``."""
+        if name in self.index:
+            return name
+        found = self.joint_aliases.get(name)
+        if found is None:
+            extra = " (nor a joint of that name)" if self.joint_aliases else ""
+            raise ModelError(f"there is no limb '{name}'{extra}")
+        return found
 
     # -- derived structure ---------------------------------------------------
     @cached_property
@@ -174,7 +319,8 @@ class Assembly:
 
     @cached_property
     def joint_names(self) -> tuple[str, ...]:
-        """The movable limbs (revolute or prismatic), in file order: the joint vector."""
+        """The movable limbs (revolute or prismatic, not mimics), in file order: the
+        joint vector (a mimic follows its source and is not free)."""
         return tuple(lb.name for lb in self.limbs if lb.movable)
 
     @cached_property
@@ -205,21 +351,30 @@ class Assembly:
 
     # -- edits (each returns a new, validated assembly) ---------------------
     def with_values(self, values: Mapping[str, float]) -> Assembly:
-        """Set joint values by limb name; unknown, fixed or out-of-limit values are refused.
+        """Set joint values by limb name (or joint name, :meth:`limb_name`); unknown,
+        fixed, mimic or out-of-limit values are refused; mimics follow their sources.
 
         Only the changed values are checked (nothing else changed), and the new
         assembly shares this one's :class:`Structure` and structural caches, so
         a slider tick costs O(changed joints), not a full validation.
         """
         limbs = list(self.limbs)
-        for name, value in values.items():
+        for given, value in values.items():
+            name = self.limb_name(given)
             limb = self.limb(name)
             if not limb.movable:
+                if limb.moves:
+                    raise ModelError(
+                        f"limb '{name}' follows limb '{limb.mimic.limb}' (mimic) and has no "
+                        "value of its own to set"
+                    )
                 kind = "a root" if limb.parent is None else "a fixed joint"
                 raise ModelError(f"limb '{name}' is {kind} and has no value to set")
             moved = replace(limb, value=_number(value, f"limb '{name}': value"))
             _check_value(moved)
             limbs[self.index[name]] = moved
+        if self.mimics:
+            limbs = list(self._follow(tuple(limbs)))
         new = Assembly(self.name, self.shapes, tuple(limbs), self.meta, self.keyframes,
                        self.structure)
         for key in _STRUCTURAL:
@@ -278,8 +433,22 @@ class Assembly:
             if limb.name in seen:
                 raise ModelError(f"limb '{limb.name}' appears twice; limb names must be unique")
             seen.add(limb.name)
+        aliases: dict[str, str] = {}
         for limb in self.limbs:
             self._validate_limb(limb)
+            j = limb.joint_name
+            if j is None or j == limb.name:
+                continue
+            if j in aliases:
+                raise ModelError(
+                    f"limb '{limb.name}': joint_name '{j}' is also the joint_name of limb "
+                    f"'{aliases[j]}'; joint names must be unique"
+                )
+            if j in seen:
+                raise ModelError(
+                    f"limb '{limb.name}': joint_name '{j}' is already the name of limb '{j}'"
+                )
+            aliases[j] = limb.name
         self._check_acyclic()
         self._validate_keyframes()
 
@@ -311,13 +480,20 @@ class Assembly:
             raise ModelError(
                 f"{where}: unknown joint type '{limb.joint}' (use revolute, prismatic or fixed)"
             )
-        for name in ("value", "datum"):
+        for name in ("value", "datum", "twist"):
             _number(getattr(limb, name), f"{where}: {name}")
+        if limb.joint_name is not None and (
+            not isinstance(limb.joint_name, str) or not limb.joint_name.strip()
+        ):
+            raise ModelError(f"{where}: joint_name must be a non-empty string")
         if limb.limits is not None:
             lo, hi = (_number(x, f"{where}: limits") for x in limb.limits)
             if lo > hi:
                 raise ModelError(f"{where}: limits [{lo}, {hi}] have the lower above the upper")
-        _check_value(limb)
+        if limb.mimic is None:
+            _check_value(limb)
+        else:
+            self._check_mimic(limb)
         if limb.drive is not None:
             if not isinstance(limb.drive, Drive):
                 raise ModelError(f"{where}: drive must be a Drive")
@@ -343,6 +519,31 @@ class Assembly:
             ("points", limb.points, limb.shape),
         ):
             self._check_hinge(where, label, pair, shape_name)
+
+    def _check_mimic(self, limb: Limb) -> None:
+        where = f"limb '{limb.name}': mimic"
+        m = limb.mimic
+        if not isinstance(m, Mimic):
+            raise ModelError(f"{where} must be a Mimic")
+        if not limb.moves:
+            raise ModelError(f"{where} is only for a revolute or prismatic joint")
+        _number(m.multiplier, f"{where} multiplier")
+        _number(m.offset, f"{where} offset")
+        if m.limb not in self.index:
+            raise ModelError(f"{where} names unknown limb '{m.limb}'")
+        source = self.limb(m.limb)
+        if m.limb == limb.name or source.mimic is not None:
+            raise ModelError(
+                f"{where} names limb '{m.limb}', which is itself a mimic (follow its source)"
+            )
+        if not source.moves:
+            raise ModelError(f"{where} names limb '{m.limb}', which has no joint that moves")
+        if source.joint != limb.joint:
+            raise ModelError(
+                f"{where} names limb '{m.limb}', a {source.joint} joint; this is {limb.joint}"
+            )
+        if limb.drive is not None:
+            raise ModelError(f"limb '{limb.name}': a mimic follows another limb and has no drive")
 
     def _check_hinge(self, where: str, label: str, pair: object, shape_name: str) -> None:
         if pair is None:

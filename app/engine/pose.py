@@ -22,7 +22,7 @@ from numpy.typing import ArrayLike, NDArray
 from app.engine.errors import ModelError
 from app.engine.model import Assembly, Structure
 from app.engine.tolerances import TOL
-from app.engine.transforms import Array, rotation_about_axis, transform_from
+from app.engine.transforms import Array, rotation_about_axis, rotation_about_line, transform_from
 
 _REVOLUTE, _PRISMATIC = 0, 1
 
@@ -70,6 +70,9 @@ class Compiled:
     unfinished at each pointer-doubling pass (for choosing the cheaper way)
     swing, fold : (J, 4, 4) the joint's local transform ``J·A`` is
     ``A + α swing + β fold`` (see :func:`local_joint_transforms`)
+    moving : the same for every joint that moves, the J free ones first (in
+    joint-vector order) then the mimics; its ``source``, ``gain`` and
+    ``offset`` give each one's value ``gain · q[source] + offset``
     """
 
     attach: Array
@@ -86,6 +89,41 @@ class Compiled:
     doubling_sizes: tuple[int, ...]
     swing: Array
     fold: Array
+    moving: Moving
+
+
+@dataclass(frozen=True, eq=False)
+class Moving:
+    """Every joint that moves (K = J free + mimics), for posing and Jacobians.
+
+    limb, kind, datum, hinge_point, hinge_dir, swing, fold : as in :class:`Compiled`,
+    (K, ...); source : (K,) the column of q each follows; gain, offset : (K,),
+    so the values are ``q[:, source] * gain + offset`` (1 and 0 for a free joint);
+    free : J, the free joints (the first J rows).
+    """
+
+    limb: NDArray[np.int64]
+    kind: NDArray[np.int64]
+    datum: Array
+    hinge_point: Array
+    hinge_dir: Array
+    swing: Array
+    fold: Array
+    source: NDArray[np.int64]
+    gain: Array
+    offset: Array
+    free: int
+
+    def values(self, q: Array) -> Array:
+        """(..., J) joint vectors -> (..., K) the value of every moving joint."""
+        return q[..., self.source] * self.gain + self.offset
+
+    def spread(self, columns: Array) -> Array:
+        """(..., K) per moving joint -> (..., J): each mimic's column, times its
+        gain, added to its source's (the chain rule for a Jacobian)."""
+        E = np.zeros((len(self.source), self.free))
+        E[np.arange(len(self.source)), self.source] = self.gain
+        return columns @ E
 
 
 _CACHE: weakref.WeakKeyDictionary[Structure, Compiled] = weakref.WeakKeyDictionary()
@@ -113,29 +151,44 @@ def _compile(assembly: Assembly) -> Compiled:
         Q = assembly.shapes[limb.shape].points[list(limb.points)]
         attach[i] = attach_transform(P[0], P[1], Q[0], Q[1])
         hinge[i] = P[0], (P[1] - P[0]) / np.linalg.norm(P[1] - P[0])
+        if limb.twist:
+            attach[i] = rotation_about_line(hinge[i, 0], hinge[i, 1], limb.twist) @ attach[i]
     joints = assembly.joint_index
+    J = len(joints)
+    mimics = np.array(assembly.mimics, dtype=np.int64)
+    every = np.concatenate([joints, mimics]).astype(np.int64)
     kinds = np.array(
-        [_PRISMATIC if assembly.limbs[i].joint == "prismatic" else _REVOLUTE for i in joints],
+        [_PRISMATIC if assembly.limbs[i].joint == "prismatic" else _REVOLUTE for i in every],
         dtype=np.int64,
     )
-    datum = np.array([assembly.limbs[i].datum for i in joints], dtype=np.float64)
+    datum = np.array([assembly.limbs[i].datum for i in every], dtype=np.float64)
+    column = {name: k for k, name in enumerate(assembly.joint_names)}
+    follow = [assembly.limbs[i].mimic for i in mimics]
+    source = np.concatenate([np.arange(J), [column[m.limb] for m in follow]]).astype(np.int64)
+    gain = np.concatenate([np.ones(J), [m.multiplier for m in follow]]).astype(np.float64)
+    offset = np.concatenate([np.zeros(J), [m.offset for m in follow]]).astype(np.float64)
+    sf = _swing_and_fold(attach[every], hinge[every, 0], hinge[every, 1], kinds)
+    moving = Moving(every, kinds, datum, hinge[every, 0], hinge[every, 1], sf["swing"],
+                    sf["fold"], source, gain, offset, J)
     depth_max = int(assembly.depth.max()) if L else 0
     shape_points = [assembly.shapes[limb.shape].points for limb in assembly.limbs]
     counts = np.array([len(p) for p in shape_points], dtype=np.int64)
     return Compiled(
         attach=attach,
-        hinge_point=hinge[joints, 0],
-        hinge_dir=hinge[joints, 1],
+        hinge_point=moving.hinge_point[:J],
+        hinge_dir=moving.hinge_dir[:J],
         joint_limb=joints,
-        kind=kinds,
-        datum=datum,
+        kind=kinds[:J],
+        datum=datum[:J],
         parent=assembly.parent_index,
         point_owner=np.repeat(np.arange(L), counts),
         local_points=np.concatenate(shape_points) if L else np.zeros((0, 3)),
         offsets=np.concatenate([[0], np.cumsum(counts)]),
         levels=tuple(np.flatnonzero(assembly.depth == k) for k in range(1, depth_max + 1)),
         doubling_sizes=_doubling_sizes(assembly.parent_index),
-        **_swing_and_fold(attach[joints], hinge[joints, 0], hinge[joints, 1], kinds),
+        swing=moving.swing[:J],
+        fold=moving.fold[:J],
+        moving=moving,
     )
 
 
@@ -175,17 +228,19 @@ def compiled(assembly: Assembly) -> Compiled:
     return _compiled(assembly)
 
 
-def local_joint_transforms(c: Compiled, d: Array) -> Array:
+def local_joint_transforms(c: Compiled | Moving, d: Array, attach: Array | None = None) -> Array:
     """``J·A`` of every joint for moves ``d`` (J, n) = value - datum: (J, n, 4, 4).
 
     ``A + α swing + β fold`` with α = sin d, β = 1 - cos d = 2 sin²(d/2)
     (revolute) or α = d, β = 0 (prismatic): two fused updates, no matrix built
-    and multiplied per joint and value set.
+    and multiplied per joint and value set. ``c`` a :class:`Compiled` (the free
+    joints) or its :class:`Moving` (every joint that moves; then ``attach``,
+    the (L, 4, 4) attach transforms, is needed).
     """
     revolute = (c.kind == _REVOLUTE)[:, None]
     alpha = np.where(revolute, np.sin(d), d)[..., None, None]
     beta = np.where(revolute, 2.0 * np.sin(0.5 * d) ** 2, 0.0)[..., None, None]
-    A = c.attach[c.joint_limb, None]
+    A = attach[c.limb, None] if isinstance(c, Moving) else c.attach[c.joint_limb, None]
     return A + alpha * c.swing[:, None] + beta * c.fold[:, None]
 
 
@@ -239,8 +294,9 @@ def _pose_q(assembly: Assembly, q: Array) -> Array:
     c = _compiled(assembly)
     local = np.empty((len(c.attach), len(q), 4, 4))
     local[...] = c.attach[:, None]
-    if len(c.joint_limb):
-        local[c.joint_limb] = local_joint_transforms(c, (q - c.datum).T)
+    m = c.moving
+    if len(m.limb):
+        local[m.limb] = local_joint_transforms(m, (m.values(q) - m.datum).T, c.attach)
     return compose_tree(local, c)
 
 

@@ -21,16 +21,20 @@ from app.kinematics.chain import FORMAT as CHAIN_FORMAT
 from app.kinematics.chain import chain_from_dict, chain_to_assembly
 
 
-def assembly_from_dict(data: object, *, library: Path | None = PARTS_DIR) -> Assembly:
-    """Build and check an assembly from a robot file's JSON object (assembly or chain)."""
+def assembly_from_dict(
+    data: object, *, library: Path | None = PARTS_DIR, base: Path | str | None = None
+) -> Assembly:
+    """Build and check an assembly from a robot file's JSON object (assembly or chain);
+    ``base`` is the folder of the file (mesh paths are relative to it)."""
     if isinstance(data, Mapping) and data.get("format") == CHAIN_FORMAT:
         return chain_to_assembly(chain_from_dict(data))
-    return files.assembly_from_dict(data, library=library)
+    return files.assembly_from_dict(data, library=library, base=base)
 
 
 def load_assembly(path: Path | str, *, library: Path | None = PARTS_DIR) -> Assembly:
     """Load and check a robot file (assembly or chain); errors name the file."""
     try:
-        return assembly_from_dict(files.read_json(path), library=library)
+        return assembly_from_dict(files.read_json(path), library=library,
+                                  base=Path(path).parent)
     except ModelError as e:
         raise e if e.source else e.with_source(str(path)) from None

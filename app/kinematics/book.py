@@ -47,15 +47,17 @@ def book_limb_transforms(
     for i in assembly.order.tolist():  # assemble at the datum, parents first
         if c.parent[i] >= 0:
             T[i] = T[c.parent[i]] @ c.attach[i]
-    joint_of = {int(limb): k for k, limb in enumerate(c.joint_limb)}
+    m = c.moving  # the free joints, then the mimics (each follows a free one)
+    joint_of = {int(limb): k for k, limb in enumerate(m.limb)}
+    values = m.values(q)
     for i in assembly.order.tolist():
         k = joint_of.get(i)
         if k is None:
             continue
         Tp = T[c.parent[i]]
-        p0 = Tp[:3, :3] @ c.hinge_point[k] + Tp[:3, 3]
-        axis = Tp[:3, :3] @ c.hinge_dir[k]
-        d = q[k] - c.datum[k]
-        G = rotation_about_line(p0, axis, d) if c.kind[k] == 0 else translation(d * axis)
+        p0 = Tp[:3, :3] @ m.hinge_point[k] + Tp[:3, 3]
+        axis = Tp[:3, :3] @ m.hinge_dir[k]
+        d = values[k] - m.datum[k]
+        G = rotation_about_line(p0, axis, d) if m.kind[k] == 0 else translation(d * axis)
         T[subtree[i]] = G @ T[subtree[i]]  # the owner and everything attached to it
     return T

@@ -582,6 +582,11 @@ def assembly_to_chain(assembly: Assembly, limb: str, point: ArrayLike = (0.0, 0.
     F = c.attach[path[0]]
     for i in path[1:]:
         j = joint_of.get(i)
+        if j is None and assembly.limbs[i].moves:
+            raise ModelError(
+                f"limb '{assembly.limbs[i].name}' follows another limb (mimic); a chain "
+                "has only free joints"
+            )
         if j is None:  # a fixed joint
             F = F @ c.attach[i]
             continue

@@ -126,7 +126,7 @@ class Kinematics:
     tools: tuple[str, ...]
     _limbs: NDArray[np.int64] | None = None  # (K,) tool limbs (assemblies)
     _points: Array | None = None  # (K, 3) tool points, limb coordinates
-    _carries: NDArray[np.bool_] | None = None  # (K, J) joint j moves tool k
+    _carries: NDArray[np.bool_] | None = None  # (K, J + mimics) joint j moves tool k
 
     @property
     def dof(self) -> int:
@@ -198,20 +198,22 @@ class Kinematics:
                 jac[:, k][..., slice(None) if cols is None else cols] = jk[:, 0]
             return np.stack(frames, axis=1), jac
         c = compiled(self.model)
+        m = c.moving  # every joint that moves: the free ones, then the mimics
         limbs = pose_batch(self.model, q)
         T = self._tool_frames(limbs)
         # World hinge: P0 and v are in the parent's shape coordinates.
-        Tp = limbs[:, c.parent[c.joint_limb]]
-        axes = np.einsum("njab,jb->nja", Tp[..., :3, :3], c.hinge_dir)
-        points = np.einsum("njab,jb->nja", Tp[..., :3, :3], c.hinge_point) + Tp[..., :3, 3]
+        Tp = limbs[:, c.parent[m.limb]]
+        axes = np.einsum("njab,jb->nja", Tp[..., :3, :3], m.hinge_dir)
+        points = np.einsum("njab,jb->nja", Tp[..., :3, :3], m.hinge_point) + Tp[..., :3, 3]
         jac = np.stack(
             [
-                geometric_jacobian(axes, points, self.prismatic, T[:, k, :3, 3]) * carries
+                geometric_jacobian(axes, points, m.kind == 1, T[:, k, :3, 3]) * carries
                 for k, carries in enumerate(self._carries)
             ],
             axis=1,
         )
-        return T, jac
+        # a mimic's column, times its multiplier, belongs to the joint it follows
+        return T, m.spread(jac) if len(m.limb) > self.dof else jac
 
 
 _Path = tuple[Chain, NDArray[np.int64] | None]
@@ -262,11 +264,11 @@ def kinematics(model: Chain | Assembly, tools: ToolSpec | Sequence[ToolSpec] = N
     resolved = [_as_tool(s) for s in specs]
     found = [t.resolve(model) for t in resolved]
     c = compiled(model)
-    carries = np.zeros((len(found), len(c.joint_limb)), dtype=bool)
+    carries = np.zeros((len(found), len(c.moving.limb)), dtype=bool)  # free joints, mimics
     for k, (limb, _) in enumerate(found):
         i = limb
         while i >= 0:
-            carries[k] |= c.joint_limb == i
+            carries[k] |= c.moving.limb == i
             i = c.parent[i]
     return Kinematics(
         model=model,

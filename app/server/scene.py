@@ -94,7 +94,8 @@ FREE_RANGE = {"revolute": np.pi, "prismatic": 1.0}
 
 
 def joint_ranges(assembly: Assembly) -> list[dict]:
-    """Each movable joint's slider: name, kind, value and range (radians or metres).
+    """Each movable joint's slider: name, joint_name (another format's, or None),
+    kind, value and range (radians or metres). Mimics have none (they follow).
 
     The range is the joint's limits, or FREE_RANGE each way, widened to hold
     the current value; the page and viser's GUI both use it.
@@ -106,6 +107,7 @@ def joint_ranges(assembly: Assembly) -> list[dict]:
         lo, hi = limb.limits if limb.limits is not None else (-free, free)
         out.append({
             "name": name,
+            "joint_name": limb.joint_name,
             "kind": limb.joint,
             "value": limb.value,
             "min": min(lo, limb.value),

@@ -247,8 +247,10 @@ class Viewer:
             for joint in joint_ranges(a):
                 degrees = joint["kind"] == "revolute"
                 scale = (lambda x: float(np.degrees(x))) if degrees else float
+                alias = joint["joint_name"]
+                label = joint["name"] + (f" [{alias}]" if alias and alias != joint["name"] else "")
                 handle = self.server.gui.add_slider(
-                    joint["name"] + (" (°)" if degrees else " (m)"),
+                    label + (" (°)" if degrees else " (m)"),
                     min=scale(joint["min"]),
                     max=scale(joint["max"]),
                     step=0.1 if degrees else 0.001,
