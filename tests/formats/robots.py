@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from app.engine.model import Assembly, Limb, Shape
+from app.engine.model import Assembly, Limb, MeshItem, Mimic, Shape
 
 #: An L-shaped bar: hinge points 0 -> 1 along z, a side arm to 2, a point off the lines.
 BAR = Shape.create("bar", [[0, 0, 0], [0, 0, 0.3], [0.2, 0, 0.3], [0.1, 0.05, 0.15]],
@@ -58,3 +58,65 @@ def opposite_hinge() -> Assembly:
 
 
 TEST_ROBOTS = {"tree": tree, "several_roots": several_roots, "opposite_hinge": opposite_hinge}
+
+
+def twisted() -> Assembly:
+    """Twists on a revolute, a prismatic and a fixed joint (frames no two points fix)."""
+    limbs = [
+        Limb("base", "bar"),
+        Limb("turn", "crook", "base", (1, 2), (0, 1), "revolute", 0.4, 0.1, (-2.0, 2.0),
+             twist=0.8),
+        Limb("slide", "bar", "turn", (1, 2), (0, 3), "prismatic", 0.02, 0.0, (-0.1, 0.1),
+             twist=-1.3),
+        Limb("tip", "crook", "slide", (2, 3), (2, 0), "fixed", twist=2.9),
+    ]
+    return Assembly.create("twisted", {"bar": BAR, "crook": CROOK}, limbs)
+
+
+def gripper() -> Assembly:
+    """A wrist and two fingers, the second a mimic of the first (multiplier -1, an offset),
+    and a revolute mimic with its own datum (MuJoCo's polycoef counts from the refs)."""
+    limbs = [
+        Limb("palm", "bar"),
+        Limb("wrist", "crook", "palm", (1, 2), (0, 1), "revolute", 0.2, 0.3, (-1.0, 1.0)),
+        Limb("left", "bar", "wrist", (1, 2), (0, 1), "prismatic", 0.01, 0.0, (0.0, 0.04)),
+        Limb("right", "bar", "wrist", (2, 1), (0, 1), "prismatic", 0.0, 0.005, (-0.04, 0.0),
+             mimic=Mimic("left", -1.0, 0.002), joint_name="right_finger_joint"),
+        Limb("thumb", "crook", "palm", (0, 2), (1, 2), "revolute", 0.0, -0.2,
+             mimic=Mimic("wrist", 0.5, 0.1)),
+    ]
+    return Assembly.create("gripper", {"bar": BAR, "crook": CROOK}, limbs)
+
+
+TEST_ROBOTS.update(twisted=twisted, gripper=gripper)
+
+
+def meshed(folder) -> Assembly:
+    """Parts with every kind of body: a mesh file (OBJ, scaled and placed), a box, a
+    cylinder and a sphere; the file is written into ``folder``."""
+    import trimesh
+
+    mesh = trimesh.creation.annulus(r_min=0.5, r_max=1.0, height=0.4, sections=16)
+    (folder / "ring.obj").write_text(mesh.export(file_type="obj"))
+    T = np.eye(4)
+    T[:3, 3] = [0.0, 0.0, 0.15]
+    ring = MeshItem.create("ring", "file", file="ring.obj", scale=[0.1, 0.1, 0.2],
+                           transform=T, base=str(folder))
+    box = MeshItem.create("box", "box", size=[0.05, 0.04, 0.3], transform=T)
+    cyl = MeshItem.create("cyl", "cylinder", size=[0.03, 0.2],
+                          transform=[[1, 0, 0, 0.1], [0, 0, -1, 0], [0, 1, 0, 0.3], [0, 0, 0, 1]])
+    ball = MeshItem.create("ball", "sphere", size=[0.04])
+    shapes = {
+        "ringed": Shape.create("ringed", BAR.points, BAR.lines, "#50a860", (ring,)),
+        "boxed": Shape.create("boxed", BAR.points, BAR.lines, "#c94f7c", (box, ball)),
+        "pipe": Shape.create("pipe", CROOK.points, CROOK.lines, None, (cyl,)),
+        "bar": BAR,
+    }
+    limbs = [
+        Limb("base", "ringed"),
+        Limb("upper", "boxed", "base", (1, 2), (0, 1), "revolute", 0.5, 0.0, (-2.0, 2.0)),
+        Limb("fore", "pipe", "upper", (1, 2), (0, 1), "revolute", -0.3, 0.0, twist=0.4),
+        Limb("hand", "bar", "fore", (1, 2), (0, 1), "prismatic", 0.05, 0.0, (0.0, 0.1)),
+        Limb("ring2", "ringed", "hand", (1, 2), (1, 0), "fixed"),
+    ]
+    return Assembly.create("meshed", shapes, limbs)

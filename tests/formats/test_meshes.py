@@ -150,3 +150,67 @@ def test_bad_radius_and_suffix_are_refused_and_nothing_is_written(tmp_path: Path
     with pytest.raises(ModelError, match=r"\.glb"):
         export_solid(a, tmp_path / "x.step")
     assert not list(tmp_path.iterdir())
+
+
+def test_part_meshes_are_posed_by_their_limbs(tmp_path: Path):
+    from tests.formats.robots import meshed
+
+    a = meshed(tmp_path).with_values({"upper": 0.9, "fore": 0.2, "hand": 0.03})
+    T = solve(a).transforms
+    mesh = robot_solid(a)
+    V = np.asarray(mesh.vertices)
+    # The OBJ read by trimesh, scaled, placed by its transform, then by T_limb: by hand.
+    ring = trimesh.load(tmp_path / "ring.obj", force="mesh", process=False)
+    item = a.shapes["ringed"].mesh[0]
+    local = (np.asarray(ring.vertices) * item.scale) @ item.transform[:3, :3].T \
+        + item.transform[:3, 3]
+    for limb in ("base", "ring2"):
+        Ti = T[a.index[limb]]
+        world = local @ Ti[:3, :3].T + Ti[:3, 3]
+        assert np.linalg.norm(world[:, None] - V[None], axis=2).min(axis=1).max() < 1e-12
+    # The box's eight corners, at ±size/2 in the item's frame.
+    box = a.shapes["boxed"].mesh[0]
+    corners = np.array(np.meshgrid(*[[-0.5, 0.5]] * 3)).reshape(3, -1).T * box.size
+    Tb = T[a.index["upper"]] @ box.transform
+    world = corners @ Tb[:3, :3].T + Tb[:3, 3]
+    assert np.linalg.norm(world[:, None] - V[None], axis=2).min(axis=1).max() < 1e-12
+    # the part without a mesh ("hand") still has its tubes and spheres
+    n_hand = len(a.shapes["bar"].lines) * len(tube_template().faces) + len(
+        a.shapes["bar"].points) * len(sphere_template().faces)
+    bodies = 2 * len(ring.faces) + 12 + 320 + 96  # ring twice, box, sphere, cylinder (24 sides)
+    assert len(mesh.faces) == n_hand + bodies
+
+
+def test_a_missing_mesh_file_falls_back_to_the_lines(tmp_path: Path, caplog):
+    from tests.formats.robots import meshed
+
+    a = meshed(tmp_path)
+    (tmp_path / "ring.obj").unlink()
+    mesh = robot_solid(a)
+    assert "ring.obj" in caplog.text
+    per_bar = len(a.shapes["ringed"].lines) * len(tube_template().faces) + len(
+        a.shapes["ringed"].points) * len(sphere_template().faces)
+    hand = len(a.shapes["bar"].lines) * len(tube_template().faces) + len(
+        a.shapes["bar"].points) * len(sphere_template().faces)
+    assert len(mesh.faces) == 2 * per_bar + hand + 12 + 320 + 96
+
+
+def test_outline_edges_of_a_box_are_its_twelve_edges_and_an_open_mesh_keeps_its_rim():
+    from app.views.bodies import outline_edges
+
+    box = trimesh.creation.box(extents=[1, 2, 3])
+    edges = outline_edges(box)
+    assert len(edges) == 12
+    lengths = np.sort(np.linalg.norm(edges[:, 1] - edges[:, 0], axis=1))
+    assert_close(lengths, np.repeat([1.0, 2.0, 3.0], 4))
+    # an STL-like soup (vertices repeated per face) gives the same outline
+    soup = trimesh.Trimesh(box.triangles.reshape(-1, 3), np.arange(36).reshape(-1, 3),
+                           process=False)
+    assert len(outline_edges(soup)) == 12
+    # a smooth sphere has no feature edges; a cut-open one has only its rim
+    sphere = trimesh.creation.icosphere(subdivisions=3)
+    assert len(outline_edges(sphere)) == 0
+    keep = sphere.triangles_center[:, 2] < 0.5
+    cap = trimesh.Trimesh(sphere.vertices, sphere.faces[keep])
+    rim = outline_edges(cap)
+    assert len(rim) > 0 and np.all(np.abs(rim[..., 2] - 0.5) < 0.2)

@@ -157,3 +157,67 @@ def test_geoms_are_capsules_on_lines_and_spheres_on_points():
         kinds = sorted(int(model.geom_type[g]) for g in geoms)
         assert kinds.count(int(mujoco.mjtGeom.mjGEOM_CAPSULE)) == len(shape.lines)
         assert kinds.count(int(mujoco.mjtGeom.mjGEOM_SPHERE)) == len(shape.points)
+
+
+def test_mimics_are_equality_constraints_that_hold_at_our_values():
+    a = TEST_ROBOTS["gripper"]()
+    model = load(a)
+    assert model.neq == 2
+    data = mujoco.MjData(model)
+    rng = np.random.default_rng(5)
+    for _ in range(10):
+        b = a.with_joint_vector(random_values(a, rng))
+        for i, limb in enumerate(b.limbs):
+            if limb.parent is not None and limb.joint != "fixed":
+                j = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, joint_name(b, i))
+                data.qpos[model.jnt_qposadr[j]] = limb.value
+        mujoco.mj_forward(model, data)
+        rows = data.efc_type[: data.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY
+        assert rows.sum() == 2
+        assert np.abs(data.efc_pos[: data.nefc][rows]).max() < 1e-12
+        assert frame_error(model, b) < 1e-9
+    # a finger out of step breaks its constraint by exactly the difference
+    j = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "right_finger_joint")
+    data.qpos[model.jnt_qposadr[j]] += 0.003
+    mujoco.mj_forward(model, data)
+    rows = data.efc_type[: data.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY
+    assert np.sort(np.abs(data.efc_pos[: data.nefc][rows]))[-1] == pytest.approx(0.003)
+
+
+def test_part_meshes_are_written_beside_the_xml_and_placed_in_the_body(tmp_path: Path):
+    from app.formats.meshes import robot_solid
+    from tests.formats.robots import meshed
+
+    src = tmp_path / "src"
+    src.mkdir()
+    a = meshed(src)
+    out = tmp_path / "out" / "meshed.xml"
+    out.parent.mkdir()
+    written = export_mjcf(a, out)
+    assert {p.relative_to(out.parent).as_posix() for p in written} == {
+        "meshed.xml", "meshed_meshes/ringed_0.stl"}
+    model = mujoco.MjModel.from_xml_path(str(out))
+    data = mujoco.MjData(model)
+    b = a.with_values({"upper": 1.0, "fore": -0.7, "hand": 0.08})
+    for name in b.joint_names:
+        j = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
+        data.qpos[model.jnt_qposadr[j]] = b.limb(name).value
+    mujoco.mj_kinematics(model, data)
+    assert frame_error(model, b) < 1e-9
+    # The mesh geoms' vertices in the world are the solid export's (MuJoCo re-centres a
+    # mesh in its geom frame; geom_xpos/xmat undo that).
+    solid = np.asarray(robot_solid(b).vertices)
+    for g in np.flatnonzero(model.geom_type == mujoco.mjtGeom.mjGEOM_MESH):
+        m = model.geom_dataid[g]
+        v = model.mesh_vert[model.mesh_vertadr[m]: model.mesh_vertadr[m] + model.mesh_vertnum[m]]
+        world = v @ data.geom_xmat[g].reshape(3, 3).T + data.geom_xpos[g]
+        nearest = np.linalg.norm(world[:, None] - solid[None], axis=2).min(axis=1)
+        assert nearest.max() < 1e-6  # STL stores float32
+    # Primitives keep their size and pose: the box's centre is T_limb · T_item · 0.
+    T = limb_transforms(b)
+    box = next(g for g in range(model.ngeom) if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX)
+    item = b.shapes["boxed"].mesh[0]
+    assert np.allclose(model.geom_size[box], np.array(item.size) / 2)
+    expected = T[b.index["upper"]] @ item.transform
+    assert np.abs(data.geom_xpos[box] - expected[:3, 3]).max() < 1e-9
+    assert np.abs(data.geom_xmat[box].reshape(3, 3) - expected[:3, :3]).max() < 1e-9
