@@ -6,12 +6,15 @@ cycles) is checked by the model, whose sentence the API returns.
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Annotated, Any
 
 from fastapi import Body
 from pydantic import BaseModel, ConfigDict, Field
 
 from app.engine.edits import LIMB_FIELDS
+from app.engine.errors import ModelError
+from app.engine.files import mesh_from_dict
 from app.engine.model import Limb, Shape
 from app.server.scene import assembly_json
 from app.server.state import Change
@@ -26,14 +29,36 @@ class Strict(BaseModel):
 
 
 class ShapeBody(Strict):
-    """A part: points (metres), lines (0-based index pairs), an optional #rrggbb colour."""
+    """A part: points (metres), lines (0-based index pairs), an optional #rrggbb colour
+    and an optional ``mesh`` (docs/format.md: one item or a list; a file item names a
+    mesh uploaded to the parts folder's ``meshes/``, as ``meshes/NAME.stl``)."""
 
     points: list[Point] = Field(max_length=10_000)
     lines: list[Pair] = Field(default_factory=list, max_length=20_000)
     color: str | None = None
+    mesh: dict[str, Any] | list[dict[str, Any]] | None = Field(None, max_length=100)
 
-    def to_shape(self, name: str) -> Shape:
-        return Shape.create(name, self.points, self.lines, self.color)
+    def to_shape(self, name: str, *, base: Path | None = None) -> Shape:
+        """The shape; mesh files resolve against ``base`` (the parts folder) and must
+        stay inside it (a request never names a file elsewhere on the disk)."""
+        mesh = () if self.mesh is None else mesh_from_dict(name, self.mesh, base)
+        for item in mesh:
+            if item.kind == "file":
+                inside_folder(base, item.file, f"shape '{name}': mesh file")
+        return Shape.create(name, self.points, self.lines, self.color, mesh)
+
+
+def inside_folder(folder: Path | None, file: str | None, what: str) -> Path:
+    """``folder / file`` when it stays inside ``folder`` (no absolute path, no ``..``
+    out of it), else a ModelError naming ``what``."""
+    if folder is None or not file:
+        raise ModelError(f"{what} cannot be used here (there is no folder for meshes)")
+    root = Path(folder).resolve()
+    path = (root / file).resolve()
+    if Path(file).is_absolute() or not path.is_relative_to(root):
+        raise ModelError(f"{what} '{file}' must be a path inside the parts folder, "
+                         "such as meshes/NAME.stl")
+    return path
 
 
 class LimbBody(Strict):

@@ -49,12 +49,15 @@ class SolidLayer:
         r = default_radius(assembly) if radius is None else radius
         skeleton = skeleton_instances(assembly, r)
         rgb = _rgb(limb_colors(assembly))
-        batches: list[tuple[str, np.ndarray, np.ndarray, Instances]] = []
-        for name, template, inst in (
-            ("tubes", tube_template(), skeleton.tubes),
-            ("spheres", sphere_template(), skeleton.spheres),
+        # (name, vertices, faces, instances, round): a round template (the sphere) looks
+        # the same however it turns, so a move only pushes its positions.
+        batches: list[tuple[str, np.ndarray, np.ndarray, Instances, bool]] = []
+        for name, template, inst, round_ in (
+            ("tubes", tube_template(), skeleton.tubes, False),
+            ("spheres", sphere_template(), skeleton.spheres, True),
         ):
-            batches.append((name, np.asarray(template.vertices), np.asarray(template.faces), inst))
+            batches.append((name, np.asarray(template.vertices), np.asarray(template.faces),
+                            inst, round_))
         by_shape: dict[int, tuple[object, list[int]]] = {}
         for i, body in skeleton.bodies:
             by_shape.setdefault(id(body), (body, []))[1].append(i)
@@ -62,9 +65,10 @@ class SolidLayer:
             n = len(owners)
             inst = Instances(np.tile(np.eye(3), (n, 1, 1)), np.ones((n, 3)), np.zeros((n, 3)),
                              np.asarray(owners, dtype=np.int64))
-            batches.append((f"mesh{k}", np.asarray(body.vertices), np.asarray(body.faces), inst))
-        self._batches: list[tuple[viser.BatchedMeshHandle, Instances]] = []
-        for name, V, F, inst in batches:
+            batches.append((f"mesh{k}", np.asarray(body.vertices), np.asarray(body.faces), inst,
+                            False))
+        self._batches: list[tuple[viser.BatchedMeshHandle, Instances, bool]] = []
+        for name, V, F, inst, round_ in batches:
             if not len(inst):
                 continue
             wxyz, position = self._poses(inst.posed(transforms))
@@ -79,7 +83,7 @@ class SolidLayer:
                 lod="off",
                 visible=visible,
             )
-            self._batches.append((handle, inst))
+            self._batches.append((handle, inst, round_))
         self._visible = visible
         self._stale = False
 
@@ -91,7 +95,7 @@ class SolidLayer:
     @property
     def instances(self) -> int:
         """How many template instances the layer draws (tubes, spheres, part meshes)."""
-        return sum(len(inst) for _, inst in self._batches)
+        return sum(len(inst) for _, inst, _ in self._batches)
 
     @property
     def visible(self) -> bool:
@@ -102,7 +106,7 @@ class SolidLayer:
         if visible and self._stale:
             self._stale = False
             self.pose(transforms, force=True)
-        for handle, _ in self._batches:
+        for handle, _, _ in self._batches:
             handle.visible = visible
         self._visible = visible
 
@@ -111,12 +115,17 @@ class SolidLayer:
         if not (self._visible or force):
             self._stale = True
             return
-        for handle, inst in self._batches:
+        for handle, inst, round_ in self._batches:
+            if round_:
+                T = transforms[inst.owner]
+                position = np.einsum("nij,nj->ni", T[:, :3, :3], inst.positions) + T[:, :3, 3]
+                handle.batched_positions = position.astype(np.float32)
+                continue
             wxyz, position = self._poses(inst.posed(transforms))
             handle.batched_wxyzs = wxyz
             handle.batched_positions = position
 
     def remove(self) -> None:
-        for handle, _ in self._batches:
+        for handle, _, _ in self._batches:
             handle.remove()
         self._batches = []

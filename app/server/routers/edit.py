@@ -5,7 +5,7 @@ from __future__ import annotations
 from fastapi import APIRouter, Path
 
 from app.engine import edits
-from app.server.deps import SessionDep
+from app.server.deps import LibraryDep, SessionDep
 from app.server.schemas import AddLimb, LimbPatch, ShapeBody, State
 
 router = APIRouter(prefix="/api", tags=["edit"])
@@ -13,8 +13,10 @@ NamePath = Path(min_length=1, max_length=100)
 
 
 @router.put("/shapes/{name}", response_model=State, summary="Add or replace a shape")
-def put_shape(session: SessionDep, body: ShapeBody, name: str = NamePath) -> State:
-    shape = body.to_shape(name)
+def put_shape(session: SessionDep, library: LibraryDep, body: ShapeBody,
+              name: str = NamePath) -> State:
+    """A ``mesh`` file is one uploaded to the parts folder (``meshes/NAME.stl``)."""
+    shape = body.to_shape(name, base=library.parts)
     return State.of(session.commit(lambda a: edits.put_shape(a, name, shape)))
 
 
@@ -24,10 +26,11 @@ def delete_shape(session: SessionDep, name: str = NamePath) -> State:
 
 
 @router.post("/limbs", response_model=State, summary="Add a limb (and its shape)")
-def add_limb(session: SessionDep, body: AddLimb) -> State:
+def add_limb(session: SessionDep, library: LibraryDep, body: AddLimb) -> State:
     """Hang a limb on its parent's hinge: ``parent_points`` index the parent's shape,
     ``points`` the limb's own; ``new_shape`` adds the shape it uses in the same step."""
-    shape = body.new_shape.to_shape(body.shape) if body.new_shape is not None else None
+    shape = (body.new_shape.to_shape(body.shape, base=library.parts)
+             if body.new_shape is not None else None)
     new = body.to_limb()
     return State.of(session.commit(lambda a: edits.add_limb(a, new, shape)))
 

@@ -89,7 +89,7 @@ def read_part(library: LibraryDep, name: str = FileName) -> ShapeBody:
 @router.put("/parts/{name}", response_model=ShapeBody, summary="Save a part as parts/NAME.json")
 def save_part(library: LibraryDep, body: ShapeBody, name: str = FileName) -> ShapeBody:
     path = safe_path(library.parts, name)
-    shape = body.to_shape(path.stem)
+    shape = body.to_shape(path.stem, base=library.parts)
     library.parts.mkdir(parents=True, exist_ok=True)
     save_shape(shape, path)
     return ShapeBody(**shape.to_dict())
