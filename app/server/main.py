@@ -29,11 +29,14 @@ from app.server.ik_service import KinematicsService
 from app.server.routers import (
     assembly,
     edit,
+    export,
     kinematics,
     library,
     live,
+    meshes,
     motion,
     render,
+    view,
     viser_proxy,
 )
 from app.server.state import EditSession
@@ -43,7 +46,8 @@ WEB_DIR = Path(__file__).resolve().parents[2] / "web"
 #: Largest request body accepted (bytes).
 MAX_BODY = 4 * 2**20
 ROUTERS = [assembly.router, edit.router, library.router, render.router, live.router,
-           motion.router, kinematics.router, viser_proxy.router]
+           motion.router, kinematics.router, viser_proxy.router, export.router, meshes.router,
+           view.router]
 
 
 class BodyLimit:

@@ -1,4 +1,4 @@
-"""The robot and part libraries (robots/, parts/), export and import.
+"""The robot and part libraries (robots/, parts/) and import (export: routers/export.py).
 
 File names come from the request path and go through app.engine.files.safe_path,
 so they never leave their folder; saves are atomic (write_json_atomic).
@@ -9,7 +9,6 @@ from __future__ import annotations
 from pathlib import Path as FilePath
 
 from fastapi import APIRouter, HTTPException, Path
-from fastapi.responses import JSONResponse
 
 from app.engine.errors import ModelError
 from app.engine.files import (
@@ -93,16 +92,6 @@ def save_part(library: LibraryDep, body: ShapeBody, name: str = FileName) -> Sha
     library.parts.mkdir(parents=True, exist_ok=True)
     save_shape(shape, path)
     return ShapeBody(**shape.to_dict())
-
-
-@router.get("/export", summary="Download the assembly, self-contained")
-def export(session: SessionDep) -> JSONResponse:
-    a = session.assembly
-    stem = "".join(ch if ch.isalnum() or ch in "-_" else "-" for ch in a.name) or "robot"
-    return JSONResponse(
-        assembly_to_dict(a),
-        headers={"Content-Disposition": f'attachment; filename="{stem}.json"'},
-    )
 
 
 @router.post("/import", response_model=State, summary="Import an assembly (undoable)")

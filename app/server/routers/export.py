@@ -1,0 +1,70 @@
+"""Download the edited robot in a format: ``GET /api/export?format=FORMAT``.
+
+FORMAT is one of EXPORT_FORMATS (``json``, ``urdf``, ``xml`` for MJCF, and the
+solids ``glb``, ``gltf``, ``stl``, ``obj``, ``ply``; docs/format.md). The
+robot is written into a temporary folder by the format's writer (the formats
+registry, keyed by file extension); a format that writes one file answers
+that file, one that writes files beside it (meshes) answers a zip of them all.
+``radius`` (metres) sizes the tubes and spheres of parts without a mesh.
+"""
+
+from __future__ import annotations
+
+import io
+import tempfile
+import zipfile
+from pathlib import Path
+from typing import Annotated
+
+from fastapi import APIRouter, Query, Response
+
+from app.engine.errors import ModelError
+from app.formats.exports import export_file, export_suffixes
+from app.server.deps import SessionDep
+
+router = APIRouter(prefix="/api", tags=["export"])
+
+MEDIA = {
+    ".json": "application/json",
+    ".urdf": "application/xml",
+    ".xml": "application/xml",
+    ".glb": "model/gltf-binary",
+    ".gltf": "model/gltf+json",
+    ".stl": "model/stl",
+    ".obj": "model/obj",
+    ".ply": "application/octet-stream",
+    ".zip": "application/zip",
+}
+
+
+def _stem(name: str) -> str:
+    return "".join(ch if ch.isalnum() or ch in "-_" else "-" for ch in name) or "robot"
+
+
+@router.get("/export", summary="Download the robot as JSON, URDF, MJCF or a solid",
+            response_class=Response)
+def export(
+    session: SessionDep,
+    format: Annotated[str, Query(max_length=8, description="json, urdf, xml (MJCF), glb, "
+                                 "gltf, stl, obj or ply")] = "json",
+    radius: Annotated[float | None, Query(gt=0, description="tube radius, metres")] = None,
+) -> Response:
+    suffix = "." + format.lower().lstrip(".")
+    if suffix not in export_suffixes():
+        known = ", ".join(s[1:] for s in export_suffixes())
+        raise ModelError(f"format must be one of {known}, not {format!r}")
+    assembly = session.assembly
+    stem = _stem(assembly.name)
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        written = export_file(assembly, folder / f"{stem}{suffix}", radius=radius)
+        if len(written) == 1:
+            body, name = written[0].read_bytes(), written[0].name
+        else:
+            buffer = io.BytesIO()
+            with zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as z:
+                for path in written:
+                    z.write(path, path.relative_to(folder).as_posix())
+            body, name = buffer.getvalue(), f"{stem}{suffix.replace('.', '-')}.zip"
+    return Response(body, media_type=MEDIA[Path(name).suffix],
+                    headers={"Content-Disposition": f'attachment; filename="{name}"'})

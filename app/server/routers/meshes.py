@@ -1,0 +1,89 @@
+"""Mesh files for parts: upload one into the parts folder's ``meshes/``, read one back.
+
+The part designer uploads an STL, OBJ, PLY or glTF (GLB) file; it is read by
+trimesh first (a file it cannot read, or one without triangles, is refused
+with a sentence and nothing is written), then saved atomically as
+``meshes/NAME`` beside the part files, and a part names it as
+``{"file": "meshes/NAME"}`` (docs/format.md, "A shape's mesh"). The answer
+gives what the designer draws and picks on: the mesh's distinct vertices
+(metres, the file's own coordinates) and its outline edges.
+File names go through app.engine.files.safe_path, so they never leave the folder.
+"""
+
+from __future__ import annotations
+
+import io
+from pathlib import Path
+
+import numpy as np
+import trimesh
+from fastapi import APIRouter, HTTPException, UploadFile
+from fastapi import Path as PathParam
+from pydantic import BaseModel
+
+from app.engine.errors import ModelError
+from app.engine.files import safe_path, write_bytes_atomic
+from app.server.deps import LibraryDep
+from app.views.bodies import checked_mesh, load_mesh_file, outline_edges
+
+router = APIRouter(prefix="/api", tags=["meshes"])
+#: Mesh files a part may be given, by suffix (what trimesh reads among them).
+MESH_SUFFIXES = (".stl", ".obj", ".ply", ".glb", ".gltf")
+MESH_FOLDER = "meshes"
+#: Most vertices sent back for picking (a finer mesh sends an even sample of them).
+MAX_PICK_VERTICES = 20_000
+
+
+class MeshInfo(BaseModel):
+    """A mesh file as the designer sees it: ``file`` to put in a part's mesh item,
+    ``vertices`` (V, 3) to pick hinge points on, ``outline`` (E, 2, 3) to draw."""
+
+    file: str
+    triangles: int
+    vertices: list[tuple[float, float, float]]
+    outline: list[tuple[tuple[float, float, float], tuple[float, float, float]]]
+
+
+def _suffix(name: str) -> str:
+    suffix = Path(name).suffix.lower()
+    if suffix not in MESH_SUFFIXES:
+        raise ModelError(f"mesh file '{name}' must end in {', '.join(MESH_SUFFIXES)}")
+    return suffix
+
+
+def mesh_info(mesh: trimesh.Trimesh, file: str) -> MeshInfo:
+    merged = trimesh.Trimesh(np.asarray(mesh.vertices), np.asarray(mesh.faces), process=False)
+    merged.merge_vertices()
+    V = np.asarray(merged.vertices)
+    if len(V) > MAX_PICK_VERTICES:
+        V = V[np.linspace(0, len(V) - 1, MAX_PICK_VERTICES).astype(np.int64)]
+    return MeshInfo(file=file, triangles=len(mesh.faces), vertices=V.round(9).tolist(),
+                    outline=outline_edges(merged).round(9).tolist())
+
+
+@router.post("/meshes", response_model=MeshInfo, summary="Upload a mesh file for a part")
+async def upload_mesh(library: LibraryDep, file: UploadFile) -> MeshInfo:
+    """Multipart form field ``file``: an STL, OBJ, PLY, GLB or self-contained glTF."""
+    name = Path(file.filename or "").name
+    suffix = _suffix(name)
+    folder = library.parts / MESH_FOLDER
+    path = safe_path(folder, Path(name).stem, suffix=suffix)
+    data = await file.read()
+    try:
+        loaded = trimesh.load(io.BytesIO(data), file_type=suffix[1:], force="mesh",
+                              process=False)
+    except Exception as e:  # trimesh raises many kinds of error for a bad file
+        raise ModelError(f"mesh file '{name}' could not be read: {e}") from None
+    mesh = checked_mesh(loaded, name)
+    folder.mkdir(parents=True, exist_ok=True)
+    write_bytes_atomic(path, data)
+    return mesh_info(mesh, f"{MESH_FOLDER}/{path.name}")
+
+
+@router.get("/meshes/{name}", response_model=MeshInfo, summary="Read an uploaded mesh file")
+def read_mesh(library: LibraryDep, name: str = PathParam(min_length=1, max_length=105)) -> MeshInfo:
+    path = safe_path(library.parts / MESH_FOLDER, Path(name).stem, suffix=_suffix(name))
+    if not path.is_file():
+        where = f"{library.parts.name}/{MESH_FOLDER}/"
+        raise HTTPException(404, f"there is no mesh '{name}' in {where}")
+    return mesh_info(load_mesh_file(path), f"{MESH_FOLDER}/{path.name}")

@@ -1,0 +1,42 @@
+"""The 3D view's draw mode: the skeleton's lines, the solids, or both (app/server/viewer.py)."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from fastapi import APIRouter, HTTPException, Request
+from pydantic import BaseModel
+
+from app.server.solids import DRAW_MODES
+from app.server.viewer import Viewer
+
+router = APIRouter(prefix="/api", tags=["view"])
+
+
+class Draw(BaseModel):
+    """What the 3D view draws: ``lines``, ``solids`` or ``both``."""
+
+    draw: Literal["lines", "solids", "both"]
+
+
+class DrawState(Draw):
+    modes: tuple[str, ...] = DRAW_MODES
+
+
+def _viewer(request: Request) -> Viewer:
+    viewer = request.app.state.viewer
+    if viewer is None:
+        raise HTTPException(404, "this server has no 3D view")
+    return viewer
+
+
+@router.get("/view", response_model=DrawState, summary="What the 3D view draws")
+def read_view(request: Request) -> DrawState:
+    return DrawState(draw=_viewer(request).draw)
+
+
+@router.put("/view", response_model=DrawState, summary="Draw lines, solids or both")
+def set_view(request: Request, body: Draw) -> DrawState:
+    viewer = _viewer(request)
+    viewer.set_draw(body.draw)
+    return DrawState(draw=viewer.draw)
