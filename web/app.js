@@ -4,7 +4,7 @@
 // to every open page. Nothing here changes the robot on its own. See docs/builder.md.
 
 import { project } from "./projection.js";
-import { canvasPoint, drawWire, extentOf, orbit, pick } from "./draw.js";
+import { canvasPoint, drawWire, extentOf, orbit, pick, screenOf } from "./draw.js";
 
 const $ = (id) => document.getElementById(id);
 const DEG = Math.PI / 180;
@@ -80,6 +80,25 @@ function sendValues(values, gesture) {
   if (!socket || socket.readyState !== WebSocket.OPEN) return;
   sent = { time: performance.now(), revision: st.revision };
   socket.send(JSON.stringify({ type: "values", values, gesture }));
+}
+
+/** Fetch url and save what it answers under the server's file name (a sentence on refusal). */
+async function download(url) {
+  const r = await fetch(url);
+  if (!r.ok) {
+    const text = await r.text();
+    let detail = `${r.status} ${r.statusText}`;
+    try { detail = JSON.parse(text).detail || detail; } catch { /* not JSON */ }
+    throw new Error(detail);
+  }
+  const name = /filename="([^"]+)"/.exec(r.headers.get("content-disposition") || "")?.[1] || "robot";
+  const link = document.createElement("a");
+  link.href = URL.createObjectURL(await r.blob());
+  link.download = name;
+  document.body.append(link);
+  link.click();
+  link.remove();
+  setTimeout(() => URL.revokeObjectURL(link.href), 10_000);
 }
 
 // ---- receiving state -------------------------------------------------------------------
@@ -186,6 +205,8 @@ function wireToolbar() {
     }
     await call("POST", "/api/import", data);
   });
+  $("export-format").onchange = () => { $("export").href = `/api/export?format=${$("export-format").value}`; };
+  $("export").onclick = (e) => { e.preventDefault(); act("exported", () => download($("export").href)); };
   // The keys do not wait for the buttons to be enabled: the server decides (and says
   // "there is nothing to undo" when so), so quick presses are never lost.
   const undo = () => act("", () => call("POST", "/api/undo"));
@@ -518,12 +539,19 @@ function wireView() {
   });
   for (const id of ["view-kind", "view-distance", "view-azimuth", "view-elevation"]) $(id).oninput = read;
   $("view-reset").onclick = () => setView(defaultView());
+  // What viser draws (lines, solids, both): the server's viewer keeps it.
+  call("GET", "/api/view").then((v) => { $("draw-mode").value = v.draw; })
+    .catch(() => { $("draw-mode").parentElement.hidden = true; });
+  $("draw-mode").onchange = () => act("", () => call("PUT", "/api/view", { draw: $("draw-mode").value }));
   orbit($("projection"), () => view, setView);
   setView(view);
 }
 
 // ---- part designer -----------------------------------------------------------------------
 const part = { points: [[0, 0, 0], [0, 0, 0.3]], lines: [[0, 1]], color: "#4a90d9" };
+// The part's body: item (its mesh field, as in the file) and info (from /api/meshes:
+// vertices to pick, outline edges to draw), or null. Drawn under the points.
+let partMesh = null;
 let partView = { kind: "perspective", distance: 3, azimuth: 30 * DEG, elevation: 20 * DEG };
 let lineStart = null;
 let partDrawn = null;
@@ -603,11 +631,55 @@ function drawPart() {
   part.color = $("part-color").value;
   const marks = lineStart === null ? {} : { [lineStart]: PICK_COLORS[0] };
   partView = { ...partView, distance: Math.max(partView.distance, 2 * extentOf(part.points.flat()) + 0.5) };
-  partDrawn = drawWire($("part-preview"), shapeScene(part, marks), partView);
+  const scene = shapeScene(part, marks);
+  if (partMesh?.info) {
+    const outline = partMesh.info.outline.flat(2);
+    scene.segments = { points: outline, colors: partMesh.info.outline.map(() => "#9aa3ad") };
+    scene.extent = Math.max(extentOf(part.points.flat()), extentOf(partMesh.info.vertices.flat()));
+    partView = { ...partView, distance: Math.max(partView.distance, 2 * scene.extent + 0.5) };
+  }
+  partDrawn = drawWire($("part-preview"), scene, partView);
+  partDrawn.vertices = partMesh?.info
+    ? screenOf($("part-preview"), partMesh.info.vertices.flat(), partView, partDrawn.fit) : null;
+  builder.partDrawn = partDrawn;
 }
 
 function partBody() {
-  return { points: part.points, lines: part.lines, color: $("part-color").value };
+  const body = { points: part.points, lines: part.lines, color: $("part-color").value };
+  if (partMesh) body.mesh = partMesh.item;
+  return body;
+}
+
+function showPartMesh() {
+  $("part-mesh-name").textContent = partMesh
+    ? `${partMesh.info ? partMesh.info.file : "mesh"}${partMesh.info ? ` (${partMesh.info.triangles} triangles)` : ""}`
+    : "";
+  $("part-mesh-remove").hidden = !partMesh;
+  $("part-pick-row").hidden = !partMesh?.info;
+  drawPart();
+}
+
+/** A mesh item's placing of a file point in the shape: its transform after its scale. */
+function placer(item) {
+  const T = item.transform || [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]];
+  const k = item.scale || [1, 1, 1];
+  return (p) => [0, 1, 2].map((r) => T[r][0] * k[0] * p[0] + T[r][1] * k[1] * p[1] + T[r][2] * k[2] * p[2] + T[r][3]);
+}
+
+/** The part's mesh field from a loaded shape: shown when it is one uploaded file. */
+async function loadPartMesh(shape) {
+  partMesh = null;
+  if (shape.mesh) {
+    partMesh = { item: shape.mesh, info: null };
+    const items = Array.isArray(shape.mesh) ? shape.mesh : [shape.mesh];
+    const file = items.length === 1 ? items[0].file : null;
+    if (file && file.startsWith("meshes/")) {
+      const info = await call("GET", `/api/meshes/${encodeURIComponent(file.slice(7))}`);
+      const place = placer(items[0]);
+      partMesh.info = { ...info, vertices: info.vertices.map(place), outline: info.outline.map((e) => e.map(place)) };
+    }
+  }
+  showPartMesh();
 }
 
 function wirePart() {
@@ -619,8 +691,31 @@ function wirePart() {
   $("part-add-line").onclick = () => act("", async () => join(parseInt($("line-a").value, 10), parseInt($("line-b").value, 10)));
   $("part-color").oninput = drawPart;
   const o = orbit($("part-preview"), () => partView, (v) => { partView = v; drawPart(); });
+  $("part-mesh").onclick = () => $("part-mesh-file").click();
+  $("part-mesh-file").onchange = () => act("mesh uploaded", async () => {
+    const file = $("part-mesh-file").files[0];
+    $("part-mesh-file").value = "";
+    if (!file) return;
+    const form = new FormData();
+    form.append("file", file);
+    const r = await fetch("/api/meshes", { method: "POST", body: form });
+    const data = await r.json();
+    if (!r.ok) throw new Error(data.detail || `${r.status} ${r.statusText}`);
+    partMesh = { item: { file: data.file }, info: data };
+    showPartMesh();
+  });
+  $("part-mesh-remove").onclick = () => { partMesh = null; $("part-pick-vertex").checked = false; showPartMesh(); };
   $("part-preview").addEventListener("click", (e) => {
     if (o.wasDrag() || !partDrawn) return;
+    if ($("part-pick-vertex").checked && partDrawn.vertices) {
+      const v = pick(partDrawn.vertices, ...canvasPoint($("part-preview"), e));
+      if (v >= 0) {
+        part.points.push([...partMesh.info.vertices[v]]);
+        renderPartTables();
+        status(`vertex ${v} added as point ${part.points.length - 1}`);
+      }
+      return;
+    }
     const i = pick(partDrawn.screen, ...canvasPoint($("part-preview"), e));
     if (i < 0) return;
     if (lineStart === null || lineStart === i) { lineStart = lineStart === i ? null : i; drawPart(); return; }
@@ -630,6 +725,8 @@ function wirePart() {
   });
   $("part-clear").onclick = () => {
     Object.assign(part, { points: [[0, 0, 0]], lines: [] });
+    partMesh = null;
+    showPartMesh();
     renderPartTables();
   };
   $("part-open").onclick = () => act("part loaded", async () => {
@@ -640,6 +737,7 @@ function wirePart() {
     part.lines = shape.lines.map((l) => [...l]);
     $("part-color").value = shape.color || "#4a90d9";
     $("part-name").value = name;
+    await loadPartMesh(shape);
     renderPartTables();
   });
   $("part-save").onclick = () => act("part saved in parts/", async () => {

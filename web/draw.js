@@ -25,6 +25,18 @@ function toScreen(fit, w, h, u, v) {
   return [w / 2 + (u - fit.cx) * fit.scale, h / 2 - (v - fit.cy) * fit.scale];
 }
 
+/** Screen positions (Float64Array(2N), NaN behind the eye) of flat world points drawn on
+ * canvas with view and the fit drawWire returned: for picking things it did not draw as points. */
+export function screenOf(canvas, points, view, fit) {
+  const { xy, visible } = project(points, view);
+  const out = new Float64Array(xy.length);
+  for (let i = 0; i < visible.length; i++) {
+    const [sx, sy] = visible[i] ? toScreen(fit, canvas.width, canvas.height, xy[2 * i], xy[2 * i + 1]) : [NaN, NaN];
+    out[2 * i] = sx; out[2 * i + 1] = sy;
+  }
+  return out;
+}
+
 /** The world axes' end points (flat, 4 points: origin, x, y, z ends) for a robot of this extent. */
 export function axisPoints(extent) {
   const a = 0.15 * (extent || 1);

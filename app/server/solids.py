@@ -26,6 +26,10 @@ from app.formats.meshes import (
 )
 
 SOLIDS = "/solids"
+#: three.js material of the solids: toon shading compiles and draws far faster than the
+#: standard (physically based) one where WebGL runs on the CPU (SwiftShader: ~3 s
+#: against ~25 s of a blocked page when solids first show, measured in headless Chromium).
+MATERIAL = "toon3"
 #: What the 3D view draws: the skeleton's lines, the solids, or both.
 DRAW_MODES = ("lines", "solids", "both")
 
@@ -81,6 +85,9 @@ class SolidLayer:
                 batched_scales=inst.scales.astype(np.float32),
                 batched_colors=rgb[inst.owner],
                 lod="off",
+                material=MATERIAL,
+                cast_shadow=False,
+                receive_shadow=False,
                 visible=visible,
             )
             self._batches.append((handle, inst, round_))
