@@ -76,7 +76,7 @@ def mesh_from_dict(name: str, data: object, base: Path | str | None = None) -> t
             file=item.get("file") if kind == "file" else None,
             scale=item.get("scale", [1.0, 1.0, 1.0]),
             size=item.get(kind) if kind != "file" else (),
-            base=None if base is None or kind != "file" else str(base),
+            base=None if base is None or kind != "file" else str(Path(base).resolve()),
         ))
     return tuple(out)
 

@@ -294,10 +294,12 @@ class Assembly:
                 if lb.joint_name is not None and lb.joint_name != lb.name}
 
     def limb_name(self, name: str) -> str:
-        """The limb named ``name``, or whose ``joint_name`` is ``name``."""
-        if name in self.index:
+        """The limb a joint is set by: the movable limb named ``name``, else the limb
+        whose ``joint_name`` is ``name``, else the limb named ``name`` (a URDF may
+        name a joint like another, fixed, link)."""
+        if name in self.index and self.limbs[self.index[name]].movable:
             return name
-        found = self.joint_aliases.get(name)
+        found = self.joint_aliases.get(name, name if name in self.index else None)
         if found is None:
             extra = " (nor a joint of that name)" if self.joint_aliases else ""
             raise ModelError(f"there is no limb '{name}'{extra}")
@@ -443,10 +445,6 @@ class Assembly:
                 raise ModelError(
                     f"limb '{limb.name}': joint_name '{j}' is also the joint_name of limb "
                     f"'{aliases[j]}'; joint names must be unique"
-                )
-            if j in seen:
-                raise ModelError(
-                    f"limb '{limb.name}': joint_name '{j}' is already the name of limb '{j}'"
                 )
             aliases[j] = limb.name
         self._check_acyclic()

@@ -33,6 +33,12 @@ def attach_rotation(u: ArrayLike, v: ArrayLike) -> Array:
     About ``u × v`` by the angle with cosine ``u·v`` and sine ``|u × v|``; the
     identity when parallel; when opposite, half a turn about ``unit(u × e)``
     with ``e`` the coordinate axis of u's smallest component (first on a tie).
+
+    Near opposite (``u·v < 0``) the axis from a short cross product carries a
+    rounding error of about 1e-16 / |u × v| along u, which Rodrigues would turn
+    into as much error in ``R u``; there the same rotation is built from the
+    frames ``[u, n × u, n]`` and ``[v, n × v, n]`` (n made exactly normal to
+    u), so ``R u = v`` to rounding however close to opposite they are.
     """
     u = np.asarray(u, dtype=np.float64)
     v = np.asarray(v, dtype=np.float64)
@@ -45,6 +51,13 @@ def attach_rotation(u: ArrayLike, v: ArrayLike) -> Array:
         e = np.eye(3)[int(np.argmin(np.abs(u)))]
         axis = np.cross(u, e)
         return rotation_about_axis(axis / np.linalg.norm(axis), np.pi)
+    if c < 0:
+        n = axis / s
+        n = n - np.dot(n, u) * u
+        n /= np.linalg.norm(n)
+        Fu = np.column_stack([u, np.cross(n, u), n])
+        Fv = np.column_stack([v, np.cross(n, v), n])
+        return Fv @ Fu.T
     return rotation_about_axis(axis / s, np.arctan2(s, c))
 
 

@@ -186,6 +186,15 @@ def test_ik_moves_only_the_free_joints_and_the_mimic_follows():
     assert_close(found[:3, 3], target[:3, 3], atol=1e-6)
 
 
+def test_a_joint_named_like_a_fixed_link_sets_the_joint():
+    a = gripper()
+    limbs = [*a.limbs, Limb("tip", "s", "left", (1, 2), (0, 1), "fixed")]
+    a = Assembly.create("g", a.shapes, [replace(lb, joint_name="tip") if lb.name == "wrist"
+                                        else lb for lb in limbs])
+    assert a.with_values({"tip": 0.25}).limb("wrist").value == 0.25
+    assert a.with_values({"wrist": 0.5}).limb("wrist").value == 0.5
+
+
 def test_renaming_a_source_renames_it_in_its_mimics():
     a = update_limb(gripper(), "left", {"name": "finger"})
     assert a.limb("right").mimic.limb == "finger"
@@ -199,7 +208,6 @@ def test_renaming_a_source_renames_it_in_its_mimics():
     ({"mimic": Mimic("wrist", float("nan"))}, "multiplier is not a finite number"),
     ({"mimic": Mimic("wrist"), "joint": "fixed"}, "only for a revolute or prismatic joint"),
     ({"twist": float("inf")}, "twist is not a finite number"),
-    ({"joint_name": "wrist"}, "joint_name 'wrist' is already the name of limb 'wrist'"),
     ({"joint_name": "right_joint"}, "joint_name 'right_joint' is also the joint_name of limb"),
 ])
 def test_bad_mimics_twists_and_joint_names_are_refused_by_name(change, message):
@@ -293,3 +301,28 @@ def test_library_robots_are_unchanged_by_the_new_fields():
         for row, T in zip(q, pose_batch(a, q), strict=True):
             values = dict(zip(a.joint_names, row, strict=True))
             assert_close(T, reference_transforms(a, values), atol=1e-9, what=path.name)
+
+
+# -- attach, near opposite directions (what a URDF yaw of 3.14159 gives) ----------
+@SETTINGS
+@given(st.floats(2e-12, 3.0), st.integers(0, 2**32 - 1))
+def test_attach_takes_u_onto_v_to_rounding_even_nearly_opposite(angle_from_opposite, seed):
+    from app.engine.pose import attach_rotation
+    from app.engine.transforms import rotation_about_axis
+
+    rng = np.random.default_rng(seed)
+    u = rng.normal(size=3)
+    u /= np.linalg.norm(u)
+    w = rng.normal(size=3)
+    w -= (w @ u) * u
+    w /= np.linalg.norm(w)
+    v = -np.cos(angle_from_opposite) * u + np.sin(angle_from_opposite) * w
+    R = attach_rotation(u, v)
+    assert_close(R @ u, v, atol=2e-15)
+    assert_close(R.T @ R, np.eye(3), atol=4e-15)
+    assert np.linalg.det(R) > 0
+    n = np.cross(u, v) / np.linalg.norm(np.cross(u, v))
+    assert_close(R @ n, n, atol=1e-15 / angle_from_opposite + 1e-15)  # a turn about u × v
+    if angle_from_opposite > 0.1:  # well conditioned: the same as Rodrigues about u × v
+        theta = np.arctan2(np.linalg.norm(np.cross(u, v)), u @ v)
+        assert_close(R, rotation_about_axis(n, theta), atol=1e-14)
