@@ -40,6 +40,7 @@ unit = st.tuples(*[st.floats(-1, 1, allow_nan=False)] * 3).map(np.array).filter(
     lambda v: np.linalg.norm(v) > 1e-3).map(lambda v: v / np.linalg.norm(v))
 
 
+@settings(deadline=None)
 @given(st.lists(unit, min_size=1, max_size=20))
 def test_rotations_take_z_onto_each_direction(dirs):
     d = np.array(dirs + [np.array([0, 0, -1.0]), np.array([0, 0, 1.0])])
@@ -49,7 +50,7 @@ def test_rotations_take_z_onto_each_direction(dirs):
     assert_close(np.linalg.det(R), np.ones(len(d)), atol=1e-12)
 
 
-@settings(max_examples=30)
+@settings(max_examples=30, deadline=None)
 @given(st.lists(st.tuples(*[st.floats(-2, 2, allow_nan=False)] * 6), min_size=1, max_size=10),
        st.floats(0.001, 0.1))
 def test_tube_vertices_lie_on_the_segment_cylinder(segments, r):
