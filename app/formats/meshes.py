@@ -313,3 +313,11 @@ def solid_bytes(mesh: trimesh.Trimesh, kind: str) -> bytes:
         return mesh.export(file_type="obj", include_color=True).encode("utf-8")
     out = mesh.export(file_type=kind)
     return out if isinstance(out, bytes) else out.encode("utf-8")
+
+
+def write_solid(assembly: Assembly, path: Path | str, *, radius: float | None = None,
+                **_: object) -> str:
+    """The registry's writer for the solid suffixes: :func:`export_solid` at the
+    assembly's values, and a one-line summary."""
+    mesh = export_solid(assembly, path, radius=radius)
+    return f"one solid, {len(mesh.faces):,} triangles, {Path(path).stat().st_size:,} bytes"

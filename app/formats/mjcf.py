@@ -252,3 +252,12 @@ def export_mjcf(assembly: Assembly, path: Path | str, *, radius: float | None = 
         written.append(target)
     write_text_atomic(path, text)
     return [path, *written]
+
+
+def write_mjcf(assembly: Assembly, path: Path | str, *, radius: float | None = None,
+               **_: object) -> str:
+    """The registry's writer for ``.xml``: :func:`export_mjcf`, and a one-line summary."""
+    written = export_mjcf(assembly, path, radius=radius)
+    joints = sum(lb.parent is not None and lb.joint != "fixed" for lb in assembly.limbs)
+    meshes = f", {len(written) - 1} mesh files beside it" if len(written) > 1 else ""
+    return f"MJCF, {len(assembly.limbs)} bodies, {joints} joints{meshes}"

@@ -89,7 +89,7 @@ def test_an_export_with_meshes_is_a_zip_that_mujoco_opens(folders, tmp_path):
 def test_bad_export_requests_are_refused(folders):
     with client_for(TEST_ROBOTS["tree"](), folders) as api:
         refused(api.get("/api/export", params={"format": "step"}), 400,
-                "format must be one of json")
+                "format must be one of glb, gltf, json")
         assert api.get("/api/export", params={"format": "stl", "radius": -1}).status_code == 422
         r = api.get("/api/export")  # JSON stays the default
         assert r.json()["name"] == "test tree"

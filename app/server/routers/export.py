@@ -19,7 +19,7 @@ from typing import Annotated
 from fastapi import APIRouter, Query, Response
 
 from app.engine.errors import ModelError
-from app.formats.exports import export_file, export_suffixes
+from app.formats.exports import WRITERS, export_assembly
 from app.server.deps import SessionDep
 
 router = APIRouter(prefix="/api", tags=["export"])
@@ -50,14 +50,16 @@ def export(
     radius: Annotated[float | None, Query(gt=0, description="tube radius, metres")] = None,
 ) -> Response:
     suffix = "." + format.lower().lstrip(".")
-    if suffix not in export_suffixes():
-        known = ", ".join(s[1:] for s in export_suffixes())
+    if suffix not in WRITERS:
+        known = ", ".join(s[1:] for s in sorted(WRITERS))
         raise ModelError(f"format must be one of {known}, not {format!r}")
     assembly = session.assembly
     stem = _stem(assembly.name)
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
-        written = export_file(assembly, folder / f"{stem}{suffix}", radius=radius)
+        main = folder / f"{stem}{suffix}"
+        export_assembly(assembly, main, **({} if radius is None else {"radius": radius}))
+        written = [main, *sorted(p for p in folder.rglob("*") if p.is_file() and p != main)]
         if len(written) == 1:
             body, name = written[0].read_bytes(), written[0].name
         else:
