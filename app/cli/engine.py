@@ -1,4 +1,4 @@
-"""Engine commands: ``check``, ``pose``, ``render`` and ``export``."""
+"""Engine commands: ``check``, ``pose`` and ``render`` (``export``: app/cli/formats.py)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,6 @@ import sys
 from pathlib import Path
 
 from app.engine.errors import ModelError
-from app.engine.files import assembly_to_dict, write_json_atomic
 from app.engine.model import Assembly
 from app.engine.pose import solve
 from app.formats import load_assembly
@@ -112,13 +111,6 @@ def _render(args: argparse.Namespace) -> int:
     return 0
 
 
-def _export(args: argparse.Namespace) -> int:
-    assembly = load_assembly(args.file)
-    write_json_atomic(args.out, assembly_to_dict(assembly))
-    print(f"wrote {args.out}: self-contained, {len(assembly_to_dict(assembly)['shapes'])} shapes")
-    return 0
-
-
 def add_view_options(parser: argparse.ArgumentParser, *, default: str) -> None:
     """``--view``, ``--distance``, ``--azimuth``, ``--elevation`` (degrees) and ``--size``."""
     parser.add_argument("--view", choices=VIEWS, default=default)
@@ -194,8 +186,3 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-grid", action="store_true", help="leave out the ground grid")
     p.add_argument("--out", required=True, help="FILE.png or FILE.svg")
     p.set_defaults(run=_render)
-
-    p = sub.add_parser("export", help="write a self-contained copy (every shape embedded)")
-    p.add_argument("file")
-    p.add_argument("--out", required=True)
-    p.set_defaults(run=_export)

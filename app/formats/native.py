@@ -32,7 +32,13 @@ def assembly_from_dict(
 
 
 def load_assembly(path: Path | str, *, library: Path | None = PARTS_DIR) -> Assembly:
-    """Load and check a robot file (assembly or chain); errors name the file."""
+    """Load and check a robot file (assembly or chain, or another tool's format by
+    its extension, e.g. a URDF); errors name the file."""
+    from app.formats.registry import READERS  # registry imports the format modules
+
+    reader = READERS.get(Path(path).suffix.lower())
+    if reader is not None:
+        return reader(Path(path)).assembly
     try:
         return assembly_from_dict(files.read_json(path), library=library,
                                   base=Path(path).parent)

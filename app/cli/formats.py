@@ -1,0 +1,88 @@
+"""Format commands: ``import`` (another tool's robot file -> an assembly) and
+``export`` (an assembly -> the format its ``--out`` extension names).
+
+The formats and their extensions are in :mod:`app.formats.registry`;
+docs/format.md describes each mapping.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from app.cli.engine import add_set_option, apply_settings
+from app.formats import (
+    READERS,
+    WRITERS,
+    export_assembly,
+    import_robot,
+    load_assembly,
+    writer_for,
+)
+
+
+def _positive(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a positive number of metres")
+    return value
+
+
+def _import(args: argparse.Namespace) -> int:
+    imported = import_robot(args.file)  # everything checked before anything is written
+    a = apply_settings(imported.assembly, args.set)
+    for warning in imported.warnings:
+        print(f"warning: {warning}", file=sys.stderr)
+    summary = export_assembly(a, args.out)
+    print(f"wrote {args.out}: '{a.name}', {len(a.limbs)} limbs, {len(a.joint_names)} joints "
+          f"({len(a.mimics)} mimics); {summary}")
+    return 0
+
+
+def _export(args: argparse.Namespace) -> int:
+    writer_for(args.out)  # an unknown extension is refused before anything is read
+    assembly = apply_settings(load_assembly(args.file), args.set)
+    options = {} if args.radius is None else {"radius": args.radius}
+    summary = export_assembly(assembly, args.out, **options)
+    print(f"wrote {args.out}: {summary}")
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "import",
+        help="read another tool's robot file (URDF) into an assembly file",
+        description=(
+            "Read ROBOT (" + ", ".join(sorted(READERS)) + ") and write it to --out (its "
+            "extension names the format, usually .json). Every URDF link becomes a limb "
+            "named after it; joint names are kept. A mesh that cannot be found is a "
+            "warning; a bad file writes nothing and exits 1."
+        ),
+    )
+    p.add_argument("file", metavar="ROBOT")
+    p.add_argument("--out", required=True, help="robots/NAME.json")
+    add_set_option(p)
+    p.set_defaults(run=_import)
+
+    p = sub.add_parser(
+        "export",
+        help="write the robot in the format the --out extension names",
+        description=(
+            "Write FILE (any robot file) to --out; the extension names the format ("
+            + ", ".join(sorted(WRITERS)) + "). .json is self-contained (every shape "
+            "embedded); .urdf has a link per limb whose frame is the limb's frame."
+        ),
+    )
+    p.add_argument("file")
+    p.add_argument("--out", required=True, help="X.json, X.urdf, ...")
+    add_set_option(p)
+    p.add_argument("--radius", type=_positive, default=None,
+                   help="tube and sphere radius (m) for parts without a mesh "
+                        "(default 1%% of the robot's size)")
+    p.set_defaults(run=_export)
+
+
+__all__ = ["register"]

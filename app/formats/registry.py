@@ -1,0 +1,70 @@
+"""Robot formats by file extension: who reads and who writes each (docs/format.md).
+
+``WRITERS`` maps an extension (lower case, with its dot) to a function
+``write(assembly, path, **options) -> str`` that writes the file (atomically)
+and returns a one-line summary; ``READERS`` maps an extension to
+``read(path) -> Imported`` (the assembly and its warnings). A format module
+adds its own lines here; :func:`writer_for` and :func:`reader_for` refuse an
+unknown extension with a sentence naming the known ones.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+from app.engine.errors import ModelError
+from app.engine.files import assembly_to_dict, write_json_atomic
+from app.engine.model import Assembly
+from app.formats.urdf import Imported, read_urdf
+from app.formats.urdf_export import write_urdf
+
+Writer = Callable[..., str]
+Reader = Callable[[Path], Imported]
+
+
+def write_json(assembly: Assembly, path: Path | str, **_: object) -> str:
+    """The self-contained assembly file (every shape embedded; mesh paths made
+    relative to the file's folder)."""
+    data = assembly_to_dict(assembly, Path(path).parent)
+    write_json_atomic(path, data)
+    return f"self-contained, {len(data['shapes'])} shapes"
+
+
+WRITERS: dict[str, Writer] = {
+    ".json": write_json,
+    ".urdf": write_urdf,
+}
+
+READERS: dict[str, Reader] = {
+    ".urdf": read_urdf,
+}
+
+
+def _lookup(table: dict, path: Path | str, verb: str, does: str) -> Callable:
+    suffix = Path(path).suffix.lower()
+    if suffix not in table:
+        shown = f"extension '{suffix}'" if suffix else "no extension"
+        raise ModelError(f"cannot {verb} '{path}': it has {shown}, and robot-builder {does} "
+                         f"{', '.join(sorted(table))} (the format follows the extension)")
+    return table[suffix]
+
+
+def writer_for(path: Path | str) -> Writer:
+    """The writer for ``path``'s extension, or a ModelError naming the known ones."""
+    return _lookup(WRITERS, path, "export to", "writes")
+
+
+def reader_for(path: Path | str) -> Reader:
+    """The reader for ``path``'s extension, or a ModelError naming the known ones."""
+    return _lookup(READERS, path, "import", "reads")
+
+
+def export_assembly(assembly: Assembly, path: Path | str, **options: object) -> str:
+    """Write ``assembly`` to ``path`` in the format its extension names."""
+    return writer_for(path)(assembly, Path(path), **options)
+
+
+def import_robot(path: Path | str) -> Imported:
+    """Read another tool's robot file (by its extension) into an assembly."""
+    return reader_for(path)(Path(path))

@@ -1,0 +1,230 @@
+"""URDF out: an assembly written as a URDF robot (docs/format.md, "URDF").
+
+Each limb is a link named after it whose frame is the limb's own frame T_limb
+for the same joint values (the URDF joint value is the limb's ``value``). A
+URDF joint turns about an axis through its child's origin, so:
+
+- a prismatic joint, a fixed one, or a revolute joint whose hinge line passes
+  through the limb's origin is one joint: origin ``M``, the limb's local
+  transform at value 0 (``J(-datum) · A_twist``), axis ``M_R^T v``;
+- any other revolute joint gets an intermediate link ``LIMB__hinge`` at the
+  hinge point P0 (turned with the joint, about v in the parent's axes), and a
+  fixed joint ``LIMB__fixed`` from it to the limb with origin
+  ``Rz_v(-datum) · Trans(-P0) · A_twist``.
+
+Roots: one root at the identity is the URDF root link; otherwise a base link
+(``base_link``, or a free variant) holds every root by a fixed joint at its
+``transform``. Revolute joints with limits are ``revolute``, without
+``continuous``; URDF needs limits on a prismatic joint, so one without gets
++-:data:`UNLIMITED_SLIDE`; ``effort`` and ``velocity`` (which URDF requires
+and the assembly does not have) are :data:`EFFORT` and :data:`VELOCITY`.
+Mimics are carried as ``<mimic>``. Visuals: the part's mesh (files by a path
+relative to the URDF, boxes, cylinders, spheres), or for a part without one
+a cylinder along every line and a sphere on every point.
+"""
+
+from __future__ import annotations
+
+import os
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+
+from app.engine.errors import ModelError
+from app.engine.files import mesh_path, write_text_atomic
+from app.engine.model import Assembly, Limb, MeshItem
+from app.engine.pose import attach_rotation, compiled, solve
+from app.engine.transforms import Array, rotation_about_line, transform_from, translation
+from app.formats.urdf import matrix_rpy
+
+#: Limits (metres, each way) written for a prismatic joint that has none.
+UNLIMITED_SLIDE = 1000.0
+#: The ``effort`` and ``velocity`` every ``<limit>`` must carry (the assembly has none).
+EFFORT, VELOCITY = 100.0, 10.0
+#: A hinge line this close (metres) to the limb's origin passes through it.
+ON_LINE = 1e-12
+
+
+def _num(x: float) -> str:
+    """Shortest text that reads back as the same double (0 for -0)."""
+    x = float(x)
+    return "0" if x == 0 else repr(x)
+
+
+def _vec(v: Array) -> str:
+    return " ".join(_num(x) for x in v)
+
+
+def _origin(parent: ET.Element, T: Array) -> None:
+    ET.SubElement(parent, "origin", xyz=_vec(T[:3, 3]), rpy=_vec(matrix_rpy(T[:3, :3])))
+
+
+def _unique(name: str, taken: set[str]) -> str:
+    out, k = name, 1
+    while out in taken:
+        out, k = f"{name}_{k}", k + 1
+    taken.add(out)
+    return out
+
+
+def robot_size(assembly: Assembly) -> float:
+    """The diagonal (metres) of the posed robot's points, at least 1 mm."""
+    P = solve(assembly).points
+    return max(float(np.linalg.norm(P.max(axis=0) - P.min(axis=0))) if len(P) else 0.0, 1e-3)
+
+
+def assembly_to_urdf(assembly: Assembly, folder: Path | str | None = None,
+                     *, radius: float | None = None) -> str:
+    """URDF text for ``assembly``; mesh file paths are written relative to
+    ``folder`` (where the URDF goes; absolute when None). ``radius`` (metres)
+    of the tubes and spheres drawn for parts without a mesh (default 1% of the
+    robot's size)."""
+    c = compiled(assembly)
+    robot = ET.Element("robot", name=assembly.name)
+    links: set[str] = {lb.name for lb in assembly.limbs}
+    joints: set[str] = set()
+    joint_name = urdf_joint_names(assembly, joints)
+    r = radius if radius is not None else 0.01 * robot_size(assembly)
+    if not r > 0:
+        raise ModelError(f"radius must be a positive number of metres, not {r!r}")
+    roots = [lb for lb in assembly.limbs if lb.parent is None]
+    base = None
+    if len(roots) > 1 or roots[0].transform is not None:
+        base = _unique("base_link", links)
+        ET.SubElement(robot, "link", name=base)
+    for limb in assembly.limbs:
+        _link(robot, assembly, limb, folder, r)
+    for i, limb in enumerate(assembly.limbs):
+        if limb.parent is None:
+            if base is not None:
+                T = np.eye(4) if limb.transform is None else np.asarray(limb.transform, float)
+                _joint(robot, _unique(f"{base}_to_{limb.name}", joints), "fixed", base,
+                       limb.name, T)
+            continue
+        _limb_joint(robot, assembly, c, i, limb, joint_name, links, joints)
+    ET.indent(robot)
+    return ('<?xml version="1.0"?>\n<!-- written by robot-builder: each limb a link whose '
+            'frame is the limb\'s own frame (docs/format.md, "URDF") -->\n'
+            + ET.tostring(robot, encoding="unicode") + "\n")
+
+
+def urdf_joint_names(assembly: Assembly, taken: set[str] | None = None) -> dict[str, str]:
+    """Limb -> the URDF joint name the export gives it: its ``joint_name`` or
+    ``LIMB_joint``, unique (names in ``taken`` are avoided and the new ones added)."""
+    taken = set() if taken is None else taken
+    out = {}
+    for lb in assembly.limbs:  # kept names first, so a default never takes one
+        if lb.parent is not None and lb.joint_name is not None:
+            out[lb.name] = _unique(lb.joint_name, taken)
+    for lb in assembly.limbs:
+        if lb.parent is not None and lb.name not in out:
+            out[lb.name] = _unique(f"{lb.name}_joint", taken)
+    return out
+
+
+def _limb_joint(robot: ET.Element, assembly: Assembly, c, i: int, limb: Limb,
+                joint_name: dict[str, str], links: set[str], joints: set[str]) -> None:
+    A = c.attach[i]  # A_twist, in the parent's shape coordinates
+    k = np.flatnonzero(c.moving.limb == i)
+    name = joint_name[limb.name]
+    if not len(k):
+        _joint(robot, name, "fixed", limb.parent, limb.name, A)
+        return
+    k = int(k[0])
+    p0, v = c.moving.hinge_point[k], c.moving.hinge_dir[k]
+    kind = "prismatic" if limb.joint == "prismatic" else "revolute"
+    if kind == "prismatic":
+        M = translation(-limb.datum * v) @ A
+    else:
+        M = rotation_about_line(p0, v, -limb.datum) @ A
+    t = M[:3, 3]
+    if kind == "prismatic" or np.linalg.norm(np.cross(t - p0, v)) <= ON_LINE:
+        _joint(robot, name, kind, limb.parent, limb.name, M, M[:3, :3].T @ v, limb, joint_name)
+        return
+    hinge = _unique(f"{limb.name}__hinge", links)
+    ET.SubElement(robot, "link", name=hinge)
+    _joint(robot, name, kind, limb.parent, hinge, translation(p0), v, limb, joint_name)
+    rest = rotation_about_line(np.zeros(3), v, -limb.datum) @ translation(-p0) @ A
+    _joint(robot, _unique(f"{limb.name}__fixed", joints), "fixed", hinge, limb.name, rest)
+
+
+def _joint(robot: ET.Element, name: str, kind: str, parent: str, child: str, origin: Array,
+           axis: Array | None = None, limb: Limb | None = None,
+           joint_name: dict[str, str] | None = None) -> None:
+    if kind == "revolute" and limb is not None and limb.limits is None:
+        kind = "continuous"
+    el = ET.SubElement(robot, "joint", name=name, type=kind)
+    _origin(el, origin)
+    ET.SubElement(el, "parent", link=parent)
+    ET.SubElement(el, "child", link=child)
+    if kind == "fixed" or limb is None:
+        return
+    ET.SubElement(el, "axis", xyz=_vec(axis))
+    if kind != "continuous":
+        lo, hi = limb.limits if limb.limits is not None else (-UNLIMITED_SLIDE, UNLIMITED_SLIDE)
+        ET.SubElement(el, "limit", lower=_num(lo), upper=_num(hi), effort=_num(EFFORT),
+                      velocity=_num(VELOCITY))
+    if limb.mimic is not None:
+        ET.SubElement(el, "mimic", joint=joint_name[limb.mimic.limb],
+                      multiplier=_num(limb.mimic.multiplier), offset=_num(limb.mimic.offset))
+
+
+def _link(robot: ET.Element, assembly: Assembly, limb: Limb, folder: Path | str | None,
+          r: float) -> None:
+    el = ET.SubElement(robot, "link", name=limb.name)
+    shape = assembly.shapes[limb.shape]
+    color = shape.color or "#888888"
+    rgba = " ".join(_num(int(color[k:k + 2], 16) / 255) for k in (1, 3, 5)) + " 1"
+    visuals = [_mesh_visual(m, folder) for m in shape.mesh] if shape.mesh else \
+        _skeleton_visuals(shape.points, shape.lines, r)
+    for n, (T, geometry) in enumerate(visuals):
+        vis = ET.SubElement(el, "visual")
+        _origin(vis, T)
+        g = ET.SubElement(vis, "geometry")
+        g.append(geometry)
+        mat = ET.SubElement(vis, "material", name=f"{limb.name}_{n}")
+        ET.SubElement(mat, "color", rgba=rgba)
+
+
+def _mesh_visual(item: MeshItem, folder: Path | str | None) -> tuple[Array, ET.Element]:
+    if item.kind == "file":
+        path = mesh_path(item)
+        if path.is_absolute() and folder is not None:
+            filename = os.path.relpath(path.resolve(), Path(folder).resolve())
+        else:
+            filename = str(path)
+        g = ET.Element("mesh", filename=Path(filename).as_posix(), scale=_vec(item.scale))
+    elif item.kind == "box":
+        g = ET.Element("box", size=_vec(item.size))
+    elif item.kind == "cylinder":
+        g = ET.Element("cylinder", radius=_num(item.size[0]), length=_num(item.size[1]))
+    else:
+        g = ET.Element("sphere", radius=_num(item.size[0]))
+    return item.transform, g
+
+
+def _skeleton_visuals(points: Array, lines: Array, r: float) -> list[tuple[Array, ET.Element]]:
+    """A cylinder (radius r) along every line and a sphere (radius 1.5 r) on every point."""
+    out = []
+    for a, b in lines:
+        d = points[b] - points[a]
+        length = float(np.linalg.norm(d))
+        if length <= 1e-12:
+            continue
+        T = transform_from(attach_rotation([0, 0, 1], d / length), (points[a] + points[b]) / 2)
+        out.append((T, ET.Element("cylinder", radius=_num(r), length=_num(length))))
+    for p in points:
+        out.append((translation(p), ET.Element("sphere", radius=_num(1.5 * r))))
+    return out
+
+
+def write_urdf(assembly: Assembly, path: Path | str, *, radius: float | None = None,
+               **_: object) -> str:
+    """Write ``assembly`` as URDF to ``path`` atomically; returns a one-line summary."""
+    path = Path(path)
+    text = assembly_to_urdf(assembly, path.parent, radius=radius)
+    write_text_atomic(path, text)
+    root = ET.fromstring(text)
+    return (f"{len(root.findall('link'))} links, {len(root.findall('joint'))} joints "
+            f"({len(assembly.joint_names)} free, {len(assembly.mimics)} mimic)")
