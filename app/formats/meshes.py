@@ -298,6 +298,8 @@ def export_solid(
     kind = path.suffix.lower()
     if kind not in SOLID_SUFFIXES:
         raise ModelError(f"a solid is written as {', '.join(SOLID_SUFFIXES)}, not '{path.name}'")
+    if not path.parent.is_dir():
+        raise ModelError(f"cannot write '{path}': the folder '{path.parent}' does not exist")
     mesh = robot_solid(assembly, q, radius=radius, base=base)
     write_bytes_atomic(path, solid_bytes(mesh, kind))
     return mesh

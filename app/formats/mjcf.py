@@ -243,6 +243,8 @@ def export_mjcf(assembly: Assembly, path: Path | str, *, radius: float | None = 
     path = Path(path)
     if path.suffix.lower() != ".xml":
         raise ModelError(f"an MJCF file is written as .xml, not '{path.name}'")
+    if not path.parent.is_dir():
+        raise ModelError(f"cannot write '{path}': the folder '{path.parent}' does not exist")
     text, files = mjcf_string(assembly, radius=radius, mesh_dir=f"{path.stem}_meshes", base=base)
     written = []
     for rel, data in files.items():

@@ -16,6 +16,8 @@ from pathlib import Path
 from app.engine.errors import ModelError
 from app.engine.files import assembly_to_dict, write_json_atomic
 from app.engine.model import Assembly
+from app.formats.meshes import SOLID_SUFFIXES, write_solid
+from app.formats.mjcf import write_mjcf
 from app.formats.urdf import Imported, read_urdf
 from app.formats.urdf_export import write_urdf
 
@@ -34,6 +36,8 @@ def write_json(assembly: Assembly, path: Path | str, **_: object) -> str:
 WRITERS: dict[str, Writer] = {
     ".json": write_json,
     ".urdf": write_urdf,
+    ".xml": write_mjcf,
+    **dict.fromkeys(SOLID_SUFFIXES, write_solid),
 }
 
 READERS: dict[str, Reader] = {

@@ -19,7 +19,7 @@ from typing import Annotated
 from fastapi import APIRouter, Query, Response
 
 from app.engine.errors import ModelError
-from app.formats.exports import WRITERS, export_assembly
+from app.formats import WRITERS, export_assembly
 from app.server.deps import SessionDep
 
 router = APIRouter(prefix="/api", tags=["export"])
