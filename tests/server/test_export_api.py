@@ -148,3 +148,19 @@ def test_bad_meshes_are_refused_and_nothing_is_written(folders):
 def test_the_draw_mode_needs_a_3d_view(folders):
     with client_for(load_assembly(ARM), folders) as api:
         refused(api.get("/api/view"), 404, "no 3D view")
+
+
+def test_urdf_export_goes_through_the_same_endpoint(folders):
+    a = TEST_ROBOTS["several_roots"]()
+    with client_for(a, folders) as api:
+        r = api.get("/api/export", params={"format": "urdf"})
+    assert r.status_code == 200, r.text
+    name = r.headers["content-disposition"]
+    if r.headers["content-type"] == "application/zip":
+        with zipfile.ZipFile(io.BytesIO(r.content)) as z:
+            text = z.read("two-roots.urdf").decode()
+        assert name == 'attachment; filename="two-roots-urdf.zip"'
+    else:
+        text = r.text
+        assert name == 'attachment; filename="two-roots.urdf"'
+    assert "<robot" in text and all(f'link name="{lb.name}"' in text for lb in a.limbs)
