@@ -20,6 +20,7 @@ Export: every library robot written as each solid format
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import tempfile
 import time
@@ -105,7 +106,9 @@ def main() -> None:
             calls, arrivals, drawn = viewer_times(a, mode, args.moves)
             rows.append([label, mode, f"{drawn:,}", med(calls), p90(calls), med(arrivals),
                          p90(arrivals), f"{statistics.median(arrivals) / FRAME_MS:.2f}"])
-    print(f"viser update of one joint move ({args.moves} moves; goal {FRAME_MS:.1f} ms)")
+    load = ", ".join(f"{x:.1f}" for x in os.getloadavg())
+    print(f"viser update of one joint move ({args.moves} moves; goal {FRAME_MS:.1f} ms; "
+          f"load average {load} on {os.cpu_count()} cores)")
     table(["robot", "draw", "instances", "call ms", "p90", "to viser ms", "p90", "frames"], rows)
 
     print("\nsolid export (best of 3)")
