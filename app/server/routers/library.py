@@ -1,4 +1,4 @@
-"""The robot and part libraries (robots/, parts/), export and import.
+"""The robot and part libraries (robots/, parts/) and import (export: routers/export.py).
 
 File names come from the request path and go through app.engine.files.safe_path,
 so they never leave their folder; saves are atomic (write_json_atomic).
@@ -9,7 +9,6 @@ from __future__ import annotations
 from pathlib import Path as FilePath
 
 from fastapi import APIRouter, HTTPException, Path
-from fastapi.responses import JSONResponse
 
 from app.engine.errors import ModelError
 from app.engine.files import (
@@ -89,20 +88,10 @@ def read_part(library: LibraryDep, name: str = FileName) -> ShapeBody:
 @router.put("/parts/{name}", response_model=ShapeBody, summary="Save a part as parts/NAME.json")
 def save_part(library: LibraryDep, body: ShapeBody, name: str = FileName) -> ShapeBody:
     path = safe_path(library.parts, name)
-    shape = body.to_shape(path.stem)
+    shape = body.to_shape(path.stem, base=library.parts)
     library.parts.mkdir(parents=True, exist_ok=True)
     save_shape(shape, path)
     return ShapeBody(**shape.to_dict())
-
-
-@router.get("/export", summary="Download the assembly, self-contained")
-def export(session: SessionDep) -> JSONResponse:
-    a = session.assembly
-    stem = "".join(ch if ch.isalnum() or ch in "-_" else "-" for ch in a.name) or "robot"
-    return JSONResponse(
-        assembly_to_dict(a),
-        headers={"Content-Disposition": f'attachment; filename="{stem}.json"'},
-    )
 
 
 @router.post("/import", response_model=State, summary="Import an assembly (undoable)")
