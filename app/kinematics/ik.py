@@ -41,6 +41,7 @@ from app.engine.model import Assembly
 from app.engine.rotations import rotation_vector
 from app.engine.tolerances import TOL
 from app.engine.transforms import Array, check_transform
+from app.kinematics import compiled
 from app.kinematics.chain import Chain
 from app.kinematics.jacobian import (
     SINGULAR_CONDITION,
@@ -51,6 +52,12 @@ from app.kinematics.jacobian import (
 )
 
 METHODS = ("lm", "approx")
+#: "compiled": LM in numba (app.kinematics.compiled); "numpy": the vectorised
+#: reference below; "auto": compiled where the kinematics compile (every tool
+#: on a chain) and the method is "lm", else numpy.
+ENGINES = ("auto", "compiled", "numpy")
+#: An aim counts as met when every aimed joint is this near its wanted value (rad or m).
+AIM_MET = 1e-6
 #: Random restarts allowed per problem before giving up.
 RESTARTS = 200
 #: At most FAN starts of one problem run side by side, about FAN_BUDGET in all
@@ -110,7 +117,8 @@ class IKResult:
     and singular describe the Jacobian at q; iterations counts the steps of
     the longest run, restarts the random starts tried (beside or after the
     seed); solutions : every distinct solution found (when asked for all),
-    nearest the seed first.
+    nearest the seed first; aim : how a null-space aim went (:func:`aim_report`),
+    None when none was asked for.
     """
 
     success: bool
@@ -123,9 +131,10 @@ class IKResult:
     manipulability: float
     singular: bool
     solutions: tuple[Array, ...] = field(default=())
+    aim: dict | None = None
 
     def to_dict(self) -> dict:
-        return {
+        out = {
             "success": self.success,
             "q": self.q.tolist(),
             "joint_names": list(self.joint_names),
@@ -137,12 +146,16 @@ class IKResult:
             "singular": self.singular,
             "solutions": [s.tolist() for s in self.solutions],
         }
+        if self.aim is not None:
+            out["aim"] = self.aim
+        return out
 
 
 @dataclass(frozen=True)
 class BatchResult:
     """N problems: success (N,), q (N, J), position_error (N,),
-    orientation_error (N,) or None, iterations (N,), restarts (N,)."""
+    orientation_error (N,) or None, iterations (N,), restarts (N,); aims :
+    one :func:`aim_report` per problem when an aim was given, else None."""
 
     success: NDArray[np.bool_]
     q: Array
@@ -150,6 +163,7 @@ class BatchResult:
     orientation_error: Array | None
     iterations: NDArray[np.int64]
     restarts: NDArray[np.int64]
+    aims: tuple[dict, ...] | None = None
 
 
 # -- targets and errors -----------------------------------------------------------
@@ -586,6 +600,62 @@ def _seed(kin: Kinematics, seed: ArrayLike | None) -> Array:
     return _project(kin, np.zeros(kin.dof))
 
 
+def _compiled_program(kin: Kinematics, method: str, engine: str) -> compiled.Program | None:
+    """The compiled program to solve with, or None for the numpy engine."""
+    if engine not in ENGINES:
+        raise ModelError(f"engine must be one of {', '.join(ENGINES)}, not {engine!r}")
+    if engine == "numpy" or method != "lm":
+        if engine == "compiled" and method != "lm":
+            raise ModelError(f"the compiled engine runs lm, not {method!r}")
+        return None
+    prog = compiled.program(kin)
+    if prog is None and engine == "compiled":
+        raise ModelError("the compiled engine needs every tool on a chain of movable joints")
+    return prog
+
+
+def _seed64(rng: np.random.Generator | int | None) -> int:
+    """A 64-bit seed for the compiled engine's random starts from ``rng``."""
+    if isinstance(rng, np.random.Generator):
+        return int(rng.integers(0, 2**63))
+    if rng is None:
+        return int(np.random.SeedSequence().entropy) & (2**63 - 1)
+    return int(rng) & (2**63 - 1)
+
+
+def _run(
+    kin: Kinematics,
+    goal: _Goal,
+    q0: Array,
+    *,
+    method: str,
+    restarts: int,
+    rng: np.random.Generator | int | None,
+    engine: str,
+) -> tuple[Array, Array, Array, NDArray[np.int64], NDArray[np.int64]]:
+    """Solve every problem from q0 (n, J) on the chosen engine: q (n, J), the
+    position and orientation errors there (n,), iterations and random starts (n,).
+
+    The compiled engine runs each problem's seed for twice the LM iterations,
+    then random starts one after another until one reaches the target; the
+    numpy engine runs starts side by side (:func:`_solve`). Both keep the
+    seed's answer when it reaches, else the first start that does, else the
+    closest configuration found."""
+    if method not in _ENGINES:
+        raise ModelError(f"method must be one of {', '.join(METHODS)}, not {method!r}")
+    if isinstance(restarts, bool) or not isinstance(restarts, int) or restarts < 0:
+        raise ModelError(f"restarts must be a whole number, 0 or more, not {restarts!r}")
+    prog = _compiled_program(kin, method, engine)
+    if prog is None:
+        state, it, used = _solve(kin, goal, q0, method=method, restarts=restarts, rng=rng)
+        return state[:, : kin.dof].copy(), state[:, -3], state[:, -2], it, used
+    q, out, counts = compiled.solve(
+        prog, _project(kin, q0), goal.p, goal.R, restarts=restarts, max_iter=LM_ITERATIONS,
+        tol=(TOL.ik_position, TOL.ik_orientation), seed=_seed64(rng),
+    )
+    return q, out[:, 1], out[:, 2], counts[:, 0], counts[:, 1]
+
+
 def _result(
     kin: Kinematics,
     goal: _Goal,
@@ -594,11 +664,18 @@ def _result(
     restarts: int,
     solutions: tuple[Array, ...] = (),
     state: Array | None = None,
+    aim: dict | None = None,
 ) -> IKResult:
     """The answer at q (J,), judged by forward kinematics there: ``state`` is
     the :func:`_state` at q (1, W) when the caller has it."""
-    state = _state(kin, goal, q[None]) if state is None else state
-    _, _, jac, pos, ori, _ = _unpack(state, kin.dof)
+    prog = compiled.program(kin) if state is None else None
+    if prog is not None:  # forward kinematics and the Jacobian at q, compiled
+        T, jac = compiled.forward_jacobian(prog, q[None])
+        _, pos, ori = _errors(T, goal)
+        jac = _rows(jac, goal)
+    else:
+        state = _state(kin, goal, q[None]) if state is None else state
+        _, _, jac, pos, ori, _ = _unpack(state, kin.dof)
     ok = _reached(pos, ori)
     dex = dexterity_of(jac, threshold=SINGULAR_CONDITION)
     return IKResult(
@@ -612,6 +689,7 @@ def _result(
         manipulability=float(dex.manipulability[0]),
         singular=bool(dex.singular[0]),
         solutions=solutions,
+        aim=aim,
     )
 
 
@@ -625,39 +703,132 @@ def solve_ik(
     aim: Aim | None = None,
     restarts: int = RESTARTS,
     rng: np.random.Generator | int | None = 0,
+    engine: str = "auto",
 ) -> IKResult:
     """Joint values that put the tool(s) on ``target``, checked by forward kinematics.
 
     target : (4, 4) pose or (3,) position (position only), or (K, 4, 4) /
     (K, 3) for K tools. seed : (J,) where to start (default: the assembly's
     own values, or zeros for a chain). aim : a null-space aim for redundant
-    arms. Fast enough to follow a dragged handle: from a nearby seed LM
-    converges in a few iterations.
+    arms (the answer's ``aim`` says how it went). engine : see ``ENGINES``.
+    Fast enough to follow a dragged handle: from a nearby seed LM converges
+    in a few iterations.
     """
     kin = _kinematics(model, tool)
     goal = _goal(target, len(kin.tools), batched=False)
     start = _seed(kin, seed)
-    state, it, used = _solve(kin, goal, start[None], method=method, restarts=restarts, rng=rng)
-    q = state[:, : kin.dof].copy()
+    q, pos, ori, it, used = _run(
+        kin, goal, start[None], method=method, restarts=restarts, rng=rng, engine=engine
+    )
     if aim is not None:
-        return _result(kin, goal, _polish(kin, goal, q, aim)[0], it[0], used[0])
-    return _result(kin, goal, q[0], it[0], used[0], state=state)
+        q, reports = _polish(kin, goal, q, aim, _reached(pos, ori), engine)
+        return _result(kin, goal, q[0], it[0], used[0], aim=reports[0])
+    return _result(kin, goal, q[0], it[0], used[0])
 
 
-def _polish(kin: Kinematics, goal: _Goal, q: Array, aim: Aim) -> Array:
-    """Null-space pursuit of ``aim`` for the reached problems, then an LM finish."""
+def _aim_arrays(kin: Kinematics, aim: Aim) -> tuple[Array, Array]:
     values = np.broadcast_to(np.asarray(aim.values, dtype=np.float64), (kin.dof,))
     weights = np.broadcast_to(np.asarray(aim.weights, dtype=np.float64), (kin.dof,))
     if not (np.all(np.isfinite(values)) and np.all(np.isfinite(weights)) and np.all(weights >= 0)):
         raise ModelError("aim: values must be finite and weights finite and not negative")
-    ok = _check(kin, goal, q)[0]
-    rows = np.flatnonzero(ok)
-    if rows.size:
+    if not np.any(weights > 0):
+        raise ModelError("aim: at least one weight must be above zero")
+    return np.ascontiguousarray(values), np.ascontiguousarray(weights)
+
+
+def _polish(
+    kin: Kinematics, goal: _Goal, q: Array, aim: Aim, reached: NDArray[np.bool_], engine: str
+) -> tuple[Array, tuple[dict, ...]]:
+    """Pursue ``aim`` on the problems whose target was reached: q (n, J) after,
+    and one :func:`aim_report` each.
+
+    Compiled (every tool on a chain): app.kinematics.compiled's projected
+    steps, to a local optimum within the limits, never leaving the target.
+    Otherwise (the numpy engine) the null-space walk of :func:`_null_space`
+    and an LM finish, whose answer is kept only when it still reaches the
+    target; the report says when the aim was given up so."""
+    values, weights = _aim_arrays(kin, aim)
+    rows = np.flatnonzero(reached)
+    q = q.copy()
+    n = len(q)
+    info = np.zeros((n, 4))
+    kept = np.ones(n, dtype=bool)
+    prog = None if engine == "numpy" else compiled.program(kin)
+    if rows.size and prog is not None:
+        info = compiled.aim(
+            prog, q, goal.p, goal.R, values, weights, rows, (TOL.ik_position, TOL.ik_orientation)
+        )
+    elif rows.size:
         moved = _null_space(kin, goal.take(rows), q[rows].copy(), Aim(values, weights))
         finished = _lm(kin, goal.take(rows), moved, LM_ITERATIONS)[0]
         good = _reached(finished[:, -3], finished[:, -2])
         q[rows[good]] = finished[good, : kin.dof]
-    return q
+        kept[rows[~good]] = False
+        info[:, 1] = np.nan  # not checked for a local optimum
+    held = (q <= kin.limits[:, 0] + 1e-12) | (q >= kin.limits[:, 1] - 1e-12)
+    reports = tuple(
+        aim_report(kin, values, weights, q[i], bool(reached[i]), info[i], bool(kept[i]), held[i])
+        for i in range(n)  # one sentence per answer, for its reader
+    )
+    return q, reports
+
+
+def aim_report(
+    kin: Kinematics,
+    values: Array,
+    weights: Array,
+    q: Array,
+    reached: bool,
+    info: Array,
+    kept: bool = True,
+    at_limit: NDArray[np.bool_] | None = None,
+) -> dict:
+    """How an aim went, for the answer: ``{"joint", "wanted", "got", "met", "note",
+    "local_optimum"}``.
+
+    joint : the aimed joint's name (a list of names when the aim weighs
+    several, as :func:`stay_near` does); wanted, got : its wanted and final
+    values (lists alike); met : every aimed joint within ``AIM_MET`` of its
+    wanted value; local_optimum : the projected steps ended with nothing left
+    to gain (None when not checked); note : one sentence saying how it went."""
+    aimed = np.flatnonzero(weights > 0)
+    names = [kin.joint_names[j] for j in aimed]
+    gap = np.abs(q[aimed] - values[aimed])
+    worst = float(gap.max())
+    met = bool(reached and worst <= AIM_MET)
+    one = len(aimed) == 1
+    label = names[0] if one else f"the {len(aimed)} aimed joints"
+    off = f"{worst:.3g} from" if one else f"at most {worst:.3g} from"
+    optimum = None if np.isnan(info[1]) else bool(info[1] == 1.0)
+    limits = [] if at_limit is None else [kin.joint_names[j] for j in np.flatnonzero(at_limit)]
+    held = ""
+    if limits:
+        held = f" ({', '.join(limits)} at {'a limit' if len(limits) == 1 else 'limits'})"
+    if not reached:
+        note = "the target was not reached, so the aim was not pursued (the closest pose is given)"
+        optimum = None
+    elif not kept:
+        note = (f"the aim was given up: pursuing it lost the target, so this answer is "
+                f"the one without it ({label} {off} wanted)")
+    elif met:
+        note = f"{label} {'is' if one else 'are'} at the wanted value while the target is held"
+    elif optimum:
+        note = (f"{label} can come no nearer than {off} wanted on this target within the "
+                f"limits: a local optimum{held}")
+    elif optimum is None:
+        note = f"{label} ended {off} wanted (the numpy walk does not check for an optimum)"
+    else:
+        why = ("the steps ran out" if info[0] >= compiled.AIM_STEPS
+               else "no step along the target gained more (near a singularity)")
+        note = f"{label} ended {off} wanted when {why}: not shown to be a local optimum{held}"
+    return {
+        "joint": names[0] if one else names,
+        "wanted": float(values[aimed[0]]) if one else values[aimed].tolist(),
+        "got": float(q[aimed[0]]) if one else q[aimed].tolist(),
+        "met": met,
+        "local_optimum": optimum,
+        "note": note,
+    }
 
 
 def solve_ik_batch(
@@ -670,8 +841,10 @@ def solve_ik_batch(
     aim: Aim | None = None,
     restarts: int = RESTARTS,
     rng: np.random.Generator | int | None = 0,
+    engine: str = "auto",
 ) -> BatchResult:
-    """Many targets solved together, vectorised over the N problems.
+    """Many targets solved together: compiled, in parallel over the N problems
+    (or vectorised over them on the numpy engine).
 
     targets : (N, 4, 4) / (N, 3), or (N, K, 4, 4) / (N, K, 3) for K tools;
     seeds : (N, J) or (J,) (default as :func:`solve_ik`).
@@ -684,13 +857,16 @@ def solve_ik_batch(
     else:
         s = kin.check_q(seeds)
         start = _project(kin, np.broadcast_to(s, (n, kin.dof)).copy())
-    state, it, used = _solve(kin, goal, start, method=method, restarts=restarts, rng=rng)
-    q = state[:, : kin.dof].copy()
+    q, pos, ori, it, used = _run(
+        kin, goal, start, method=method, restarts=restarts, rng=rng, engine=engine
+    )
+    reports = None
     if aim is not None:
-        q = _polish(kin, goal, q, aim)
-        state = _state(kin, goal, q)
-    ok, pos, ori = _reached(state[:, -3], state[:, -2]), state[:, -3].copy(), state[:, -2].copy()
-    return BatchResult(ok, q, pos, None if goal.R is None else ori, it, used)
+        q, reports = _polish(kin, goal, q, aim, _reached(pos, ori), engine)
+        _, pos, ori = _check(kin, goal, q)
+    ok = _reached(pos, ori)
+    return BatchResult(ok, q, pos.copy(), None if goal.R is None else ori.copy(), it, used,
+                       reports)
 
 
 def all_solutions(
@@ -701,6 +877,7 @@ def all_solutions(
     seed: ArrayLike | None = None,
     starts: int = 256,
     rng: np.random.Generator | int | None = 0,
+    engine: str = "auto",
 ) -> IKResult:
     """Every distinct solution reached from ``starts`` random starts (and the seed).
 
@@ -713,12 +890,15 @@ def all_solutions(
     first = _seed(kin, seed)
     rng = np.random.default_rng(rng)
     q0 = np.vstack([first[None], random_q(kin, max(0, starts), rng)])
-    state, it, _ = _solve(kin, goal.repeat(len(q0)), q0, method="lm", restarts=0, rng=rng)
-    ok = _reached(state[:, -3], state[:, -2])
-    found = distinct(kin, state[ok, : kin.dof])
+    q, pos, ori, it, _ = _run(
+        kin, goal.repeat(len(q0)), q0, method="lm", restarts=0, rng=rng, engine=engine
+    )
+    ok = _reached(pos, ori)
+    found = distinct(kin, q[ok])
     if not len(found):
-        best = _solve(kin, goal, first[None], method="lm", restarts=RESTARTS, rng=rng)[0]
-        return _result(kin, goal, best[0, : kin.dof].copy(), int(it.sum()), len(q0), state=best)
+        best = _run(kin, goal, first[None], method="lm", restarts=RESTARTS, rng=rng,
+                    engine=engine)[0]
+        return _result(kin, goal, best[0], int(it.sum()), len(q0))
     gap = found - first
     gap = np.where(kin.periodic, (gap + np.pi) % (2 * np.pi) - np.pi, gap)
     found = found[np.argsort(np.linalg.norm(gap, axis=1), kind="stable")]
