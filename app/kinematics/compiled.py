@@ -63,9 +63,13 @@ if os.environ.get("NUMBA_CACHE_DIR") and not numba.config.CACHE_DIR:  # numba im
 _BELOW = 1e-2
 #: Batches below this size are solved on the calling thread (no thread start-up).
 PARALLEL_FROM = 8
-#: Null-space aims: steps at most, the longest step (rad or m), and the
-#: projected-gradient size below which the aim is at a local optimum.
-AIM_STEPS, AIM_REACH, AIM_FLAT = 400, 0.2, 1e-9
+#: Null-space aims: steps at most, the longest step (rad or m), and the size of
+#: the aim's gradient projected on the task's null space, relative to the
+#: gradient (or 1), below which the aim is at a local optimum.
+AIM_STEPS, AIM_REACH, AIM_FLAT = 400, 0.2, 1e-6
+#: A joint this near a limit (rad or m) counts as at it: an aim step that would
+#: push it out holds it there.
+AT_LIMIT = 1e-8
 #: Task restoration after an aim step: Gauss-Newton iterations allowed.
 _RESTORE = 12
 #: Weight of joints the aim does not name, relative to the largest weight:
@@ -297,13 +301,16 @@ def _rotvec(R, out):
 
 
 @njit(cache=True)
-def _evaluate(q, prog, gp, gR, pose, M, ax, pt, jac, e, R, w):
-    """Forward kinematics, the stacked Jacobian jac (m, J) and error e (m,) at q:
-    returns (cost Σe², worst position error, worst orientation error).
-    gp (K, 3) and gR (K, 3, 3) the targets; R (3, 3), w (3,) scratch."""
+def _evaluate(q, prog, gp, gR, pose, M, ax, pt, jac, e, R, w, with_jac=True):
+    """Forward kinematics, the stacked Jacobian jac (m, J) (unless not
+    ``with_jac``: then :func:`_jacobian` from M, ax, pt gives it later) and
+    error e (m,) at q: returns (cost Σe², worst position error, worst
+    orientation error). gp (K, 3) and gR (K, 3, 3) the targets; R (3, 3), w (3,)
+    scratch."""
     _forward(q, prog, M, ax, pt)
     rows = 6 if pose else 3
-    _jacobian(prog, M, ax, pt, rows, jac)
+    if with_jac:
+        _jacobian(prog, M, ax, pt, rows, jac)
     cost = 0.0
     pos = 0.0
     ori = 0.0
@@ -438,14 +445,14 @@ def _lm(q, prog, bounds, gp, gR, pose, max_iter, tol_p, tol_o, W):
             for i in range(J):
                 qn[i] = q[i] + x[i]
             _project(qn, bounds)
-            cn, pn, on = _evaluate(qn, prog, gp, gR, pose, M, ax, pt, jac2, e2, R, w)
+            cn, pn, on = _evaluate(qn, prog, gp, gR, pose, M, ax, pt, jac2, e2, R, w, False)
             better = cn < cost
         else:
             better = False
-        if better:
+        if better:  # M, ax, pt are the kept step's: its Jacobian from them
             stalled = cost - cn < 1e-6 * cost
             q[:] = qn
-            jac[:, :] = jac2
+            _jacobian(prog, M, ax, pt, 6 if pose else 3, jac)
             e[:] = e2
             cost, pos, ori = cn, pn, on
             lam *= 0.3
@@ -615,6 +622,10 @@ def _aim_one(q, prog, bounds, gp, gR, pose, values, weights, tol_p, tol_o, W, in
     hinv = np.empty(J)
     held = np.zeros(J, dtype=np.bool_)
     zero_g = np.zeros(J)
+    zero_m = np.zeros(m)
+    ones = np.empty(J)
+    mu2 = np.empty(m)
+    pg = np.empty(J)
     trial = np.empty(J)
     wmax = 0.0
     for j in range(J):
@@ -639,8 +650,8 @@ def _aim_one(q, prog, bounds, gp, gR, pose, values, weights, tol_p, tol_o, W, in
             for j in range(J):
                 if held[j]:
                     continue
-                at_lo = q[j] <= bounds[0, j] + 1e-12 and d[j] < 0
-                at_hi = q[j] >= bounds[1, j] - 1e-12 and d[j] > 0
+                at_lo = q[j] <= bounds[0, j] + AT_LIMIT and d[j] < 0
+                at_hi = q[j] >= bounds[1, j] - AT_LIMIT and d[j] > 0
                 if at_lo or at_hi:
                     held[j] = True
                     more = True
@@ -648,10 +659,19 @@ def _aim_one(q, prog, bounds, gp, gR, pose, values, weights, tol_p, tol_o, W, in
                 break
         if not ok:
             break
+        # the aim's gradient projected on the task's null space (free joints, unweighted)
+        for j in range(J):
+            ones[j] = 0.0 if held[j] else 1.0
+        if not _kkt_step(jac, zero_m, g, ones, S, mu2, rhs, pg):
+            break
+        flat = 0.0
+        big = 1.0
         size = 0.0
         for j in range(J):
+            flat = max(flat, abs(pg[j]))
+            big = max(big, abs(g[j]))
             size = max(size, abs(d[j]))
-        if size <= AIM_FLAT:
+        if flat <= AIM_FLAT * big or size <= 1e-15:
             # flat on this face: let go of the held joint the multipliers push inward most
             worst = 0.0
             k = -1
@@ -660,9 +680,9 @@ def _aim_one(q, prog, bounds, gp, gR, pose, values, weights, tol_p, tol_o, W, in
                     continue
                 r = g[j]
                 for i in range(m):
-                    r -= jac[i, j] * mu[i]
-                push = -r if q[j] <= bounds[0, j] + 1e-12 else r
-                if push > worst + 1e-12 * (1.0 + abs(g[j])):
+                    r -= jac[i, j] * mu2[i]
+                push = -r if q[j] <= bounds[0, j] + AT_LIMIT else r
+                if push > worst + AIM_FLAT * big:
                     worst = push
                     k = j
             if k < 0:
@@ -713,9 +733,21 @@ def _aim_one(q, prog, bounds, gp, gR, pose, values, weights, tol_p, tol_o, W, in
     return f
 
 
-@njit(cache=True, parallel=True)
-def _aim_batch(Q, prog, bounds, GP, GR, pose, values, weights, tol_p, tol_o, rows, info):
+@njit(cache=True)
+def _aim_serial(Q, prog, bounds, GP, GR, pose, values, weights, tol_p, tol_o, rows, info):
     """:func:`_aim_one` on the problems ``rows`` of Q (N, J), in place; info (N, 4)."""
+    J = Q.shape[1]
+    m = GP.shape[1] * (6 if pose else 3)
+    W = _work(prog, J, m)
+    for t in range(len(rows)):
+        n = rows[t]
+        _aim_one(Q[n], prog, bounds, GP[n], GR[n], pose, values, weights, tol_p, tol_o, W,
+                 info[n])
+
+
+@njit(cache=True, parallel=True)
+def _aim_parallel(Q, prog, bounds, GP, GR, pose, values, weights, tol_p, tol_o, rows, info):
+    """:func:`_aim_serial` with the problems spread over threads."""
     J = Q.shape[1]
     m = GP.shape[1] * (6 if pose else 3)
     for t in prange(len(rows)):
@@ -723,6 +755,73 @@ def _aim_batch(Q, prog, bounds, GP, GR, pose, values, weights, tol_p, tol_o, row
         W = _work(prog, J, m)
         _aim_one(Q[n], prog, bounds, GP[n], GR[n], pose, values, weights, tol_p, tol_o, W,
                  info[n])
+
+
+@njit(cache=True)
+def _singular_values(jac, out):
+    """Singular values of jac (m, J) into out (min(m, J),), largest first, by
+    one-sided Jacobi rotations (Hestenes) on the columns of jac or its transpose."""
+    m, n = jac.shape
+    A = jac.copy() if n <= m else jac.T.copy()
+    rows, cols = A.shape
+    for _sweep in range(60):
+        off = 0.0
+        for i in range(cols - 1):
+            for j in range(i + 1, cols):
+                a = 0.0
+                b = 0.0
+                c = 0.0
+                for r in range(rows):
+                    a += A[r, i] * A[r, i]
+                    b += A[r, j] * A[r, j]
+                    c += A[r, i] * A[r, j]
+                if c == 0.0 or abs(c) <= 1e-15 * math.sqrt(a * b):
+                    continue
+                off = max(off, abs(c) / math.sqrt(a * b))
+                zeta = (b - a) / (2.0 * c)
+                t = math.copysign(1.0, zeta) / (abs(zeta) + math.sqrt(1.0 + zeta * zeta))
+                cs = 1.0 / math.sqrt(1.0 + t * t)
+                sn = cs * t
+                for r in range(rows):
+                    x = A[r, i]
+                    y = A[r, j]
+                    A[r, i] = cs * x - sn * y
+                    A[r, j] = sn * x + cs * y
+        if off <= 1e-15:
+            break
+    for j in range(cols):
+        s = 0.0
+        for r in range(rows):
+            s += A[r, j] * A[r, j]
+        out[j] = math.sqrt(s)
+    out[:cols] = np.sort(out[:cols])[::-1]
+
+
+@njit(cache=True)
+def _answer(q, prog, gp, gR, pose, out):
+    """The verdict at q (J,) into out (4,): the worst position and orientation
+    errors, the manipulability (product of the singular values) and the
+    condition number (largest over smallest, inf when it is 0) of the stacked
+    Jacobian (full rows, or the position rows when not ``pose``)."""
+    S = len(prog[3])
+    K = len(prog[0]) - 1
+    rows = 6 if pose else 3
+    M = np.empty((K, 3, 4))
+    ax = np.empty((S, 3))
+    pt = np.empty((S, 3))
+    jac = np.empty((rows * K, len(q)))
+    e = np.empty(rows * K)
+    _, pos, ori = _evaluate(q, prog, gp, gR, pose, M, ax, pt, jac, e, np.empty((3, 3)),
+                            np.empty(3))
+    sv = np.empty(min(rows * K, len(q)))
+    _singular_values(jac, sv)
+    p = 1.0
+    for v in sv:
+        p *= v
+    out[0] = pos
+    out[1] = ori
+    out[2] = p
+    out[3] = sv[0] / sv[-1] if sv[-1] > 0 else np.inf
 
 
 # -- Python side ---------------------------------------------------------------------------
@@ -742,6 +841,18 @@ def forward(prog: Program, Q: Array) -> Array:
     T = np.empty((len(Q), prog.tools, 4, 4))
     _fk_batch(Q, prog.arrays, T)
     return T
+
+
+def answer(prog: Program, q: Array, gp: Array, gR: Array | None) -> tuple[float, ...]:
+    """(position error, orientation error, manipulability, condition number) at
+    q (J,) for targets gp (K, 3), gR (K, 3, 3) or None (position only): the
+    errors as app.kinematics.ik._errors, the rest as
+    app.kinematics.jacobian.dexterity_of on the stacked Jacobian."""
+    out = np.empty(4)
+    pose = gR is not None
+    _answer(np.ascontiguousarray(q, dtype=np.float64), prog.arrays, np.ascontiguousarray(gp),
+            np.ascontiguousarray(gR) if pose else np.zeros((len(gp), 3, 3)), pose, out)
+    return float(out[0]), float(out[1]), float(out[2]), float(out[3])
 
 
 def solve(
@@ -791,7 +902,8 @@ def aim(
     pose = gR is not None
     GR = gR if pose else np.zeros((N, gp.shape[1], 3, 3))
     info = np.zeros((N, 4))
-    _aim_batch(Q, prog.arrays, prog.bounds, np.ascontiguousarray(gp), np.ascontiguousarray(GR),
+    kernel = _aim_parallel if len(rows) >= PARALLEL_FROM else _aim_serial
+    kernel(Q, prog.arrays, prog.bounds, np.ascontiguousarray(gp), np.ascontiguousarray(GR),
                pose, np.ascontiguousarray(values, dtype=np.float64),
                np.ascontiguousarray(weights, dtype=np.float64), float(tol[0]), float(tol[1]),
                np.asarray(rows, dtype=np.int64), info)
@@ -818,11 +930,14 @@ def warm() -> float:
     T, _ = forward_jacobian(prog, Q + 0.1)
     forward(prog, Q)
     gp, gR = T[:, :, :3, 3].copy(), T[:, :, :3, :3].copy()
+    answer(prog, Q[0], gp[0], gR[0])
+    answer(prog, Q[0], gp[0], None)
     for R in (gR, None):
         for n in (1, PARALLEL_FROM):
             Qs, _, _ = solve(prog, Q[:n], gp[:n], None if R is None else R[:n], restarts=1,
                              max_iter=5, tol=(1e-6, 1e-6), seed=0)
-        aim(prog, Qs, gp, R, np.zeros(4), np.ones(4), np.arange(1), (1e-6, 1e-6))
+            aim(prog, Qs, gp[:n], None if R is None else R[:n], np.zeros(4), np.ones(4),
+                np.arange(n), (1e-6, 1e-6))
     _WARM["seconds"] = time.perf_counter() - t
     return _WARM["seconds"]
 

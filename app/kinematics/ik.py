@@ -204,8 +204,14 @@ def _goal(target: ArrayLike, tools: int, batched: bool) -> _Goal:
         raise ModelError("target has a non-finite number")
     if not pose:
         return _Goal(t, None)
-    for T in t.reshape(-1, 4, 4):
-        check_transform(T, "target pose")
+    flat = t.reshape(-1, 4, 4)
+    R = flat[:, :3, :3]
+    bottom = np.abs(flat[:, 3] - [0.0, 0.0, 0.0, 1.0]).max(axis=1)
+    unit = np.abs(np.swapaxes(R, 1, 2) @ R - np.eye(3)).max(axis=(1, 2))
+    bad = (bottom > TOL.orthonormal) | (unit > TOL.orthonormal)
+    bad |= np.linalg.det(R) < 0
+    if bad.any():  # the engine's own check says what is wrong with the first bad one
+        check_transform(flat[int(np.argmax(bad))], "target pose")
     return _Goal(t[..., :3, 3].copy(), t[..., :3, :3].copy())
 
 
@@ -669,25 +675,26 @@ def _result(
     """The answer at q (J,), judged by forward kinematics there: ``state`` is
     the :func:`_state` at q (1, W) when the caller has it."""
     prog = compiled.program(kin) if state is None else None
-    if prog is not None:  # forward kinematics and the Jacobian at q, compiled
-        T, jac = compiled.forward_jacobian(prog, q[None])
-        _, pos, ori = _errors(T, goal)
-        jac = _rows(jac, goal)
+    if prog is not None:  # forward kinematics, the errors and the Jacobian at q, compiled
+        pos, ori, manip, condition = compiled.answer(
+            prog, q, goal.p[0], None if goal.R is None else goal.R[0]
+        )
     else:
         state = _state(kin, goal, q[None]) if state is None else state
-        _, _, jac, pos, ori, _ = _unpack(state, kin.dof)
-    ok = _reached(pos, ori)
-    dex = dexterity_of(jac, threshold=SINGULAR_CONDITION)
+        _, _, jac, pos_, ori_, _ = _unpack(state, kin.dof)
+        dex = dexterity_of(jac, threshold=SINGULAR_CONDITION)
+        pos, ori = float(pos_[0]), float(ori_[0])
+        manip, condition = float(dex.manipulability[0]), float(dex.condition[0])
     return IKResult(
-        success=bool(ok[0]),
+        success=bool(pos <= TOL.ik_position and ori <= TOL.ik_orientation),
         q=q,
         joint_names=kin.joint_names,
-        position_error=float(pos[0]),
-        orientation_error=None if goal.R is None else float(ori[0]),
+        position_error=pos,
+        orientation_error=None if goal.R is None else ori,
         iterations=int(iterations),
         restarts=int(restarts),
-        manipulability=float(dex.manipulability[0]),
-        singular=bool(dex.singular[0]),
+        manipulability=manip,
+        singular=bool(condition > SINGULAR_CONDITION),
         solutions=solutions,
         aim=aim,
     )
@@ -765,7 +772,7 @@ def _polish(
         q[rows[good]] = finished[good, : kin.dof]
         kept[rows[~good]] = False
         info[:, 1] = np.nan  # not checked for a local optimum
-    held = (q <= kin.limits[:, 0] + 1e-12) | (q >= kin.limits[:, 1] - 1e-12)
+    held = (q <= kin.limits[:, 0] + compiled.AT_LIMIT) | (q >= kin.limits[:, 1] - compiled.AT_LIMIT)
     reports = tuple(
         aim_report(kin, values, weights, q[i], bool(reached[i]), info[i], bool(kept[i]), held[i])
         for i in range(n)  # one sentence per answer, for its reader
@@ -819,9 +826,10 @@ def aim_report(
         note = f"{label} ended {off} wanted (the numpy walk does not check for an optimum)"
     else:
         why = ("the steps ran out" if info[0] >= compiled.AIM_STEPS
-               else "no step along the target gained more (near a singularity)")
+               else "no step along the target lowered it further")
         note = f"{label} ended {off} wanted when {why}: not shown to be a local optimum{held}"
     return {
+        "steps": int(info[0]),
         "joint": names[0] if one else names,
         "wanted": float(values[aimed[0]]) if one else values[aimed].tolist(),
         "got": float(q[aimed[0]]) if one else q[aimed].tolist(),
