@@ -28,6 +28,7 @@ import viser
 
 from app.engine.files import ROBOTS_DIR
 from app.formats import load_assembly
+from app.kinematics import compiled
 from app.kinematics.jacobian import kinematics
 from app.server.run import Builder
 from app.server.state import Change
@@ -75,6 +76,7 @@ def run(file: str, q: list[float], direction: tuple, steps: int) -> dict:
         viser_ws = Listener(f"ws://127.0.0.1:{b.viewer.port}", [f"viser-v{viser.__version__}"])
         page_ws = Listener(f"ws://127.0.0.1:{b.port}/api/live")
         time.sleep(1.0)
+        compiled.warmed.wait(600)  # the server warms the IK kernels as it starts
         quiet([viser_ws, page_ws])
         out: dict = {"solved": [], "viser": [], "page": []}
         reached = 0

@@ -3,6 +3,16 @@
     .venv/bin/pip install -e '.[bench]'            # roboticstoolbox-python, pin, ikpy
     .venv/bin/python -m bench.kinematics            # 200 IK targets per arm
     .venv/bin/python -m bench.kinematics --quick    # 40 targets, fewer FK configurations
+    .venv/bin/python -m bench.kinematics --quick --no-cold --drag-steps 0   # shortest
+
+Ours is the compiled engine (app.kinematics.compiled, numba) unless a row says
+"numpy" (the vectorised reference, app.kinematics.ik's numpy engine). First, the
+compile time: the kernels compiled from nothing in a fresh process with an
+empty numba cache (``--no-cold`` skips it), and loaded from the cache in this
+one. At the end, a table of the goals of issue 10, each with our figure, the
+peers' and whether it is met; the dragged handle's latency (handle pose to
+published joints, the real builder on the Puma, bench/ik_drag.py) is measured
+with ``--drag-steps`` steps (0 skips it).
 
 Three arms: the Puma 560 (robots/puma560.chain.json, standard D-H), the
 seven-axis Franka Panda (robots/panda.chain.json, modified D-H) and the
@@ -26,6 +36,10 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
+import subprocess
+import sys
+import tempfile
 import time
 from collections.abc import Callable
 
@@ -37,6 +51,7 @@ from app.engine.rotations import rotation_angle
 from app.engine.tolerances import TOL
 from app.engine.transforms import elementary
 from app.formats import load_assembly
+from app.kinematics import compiled
 from app.kinematics.chain import Chain, assembly_to_chain, load_chain
 from app.kinematics.ik import random_q, solve_ik, solve_ik_batch
 from app.kinematics.jacobian import jacobian, kinematics
@@ -46,6 +61,11 @@ Solver = Callable[[np.ndarray, np.ndarray], np.ndarray]
 #: The book's successive approximation is slow: it gets the first APPROX_TARGETS targets.
 APPROX_TARGETS = 40
 APPROX_LABEL = f"ours approx (book 9.4, 4 restarts; first {APPROX_TARGETS} targets)"
+NUMPY_LABEL = f"ours LM, numpy reference (first {APPROX_TARGETS} targets)"
+OURS_LABEL = "ours LM (compiled)"
+RTB_STRICT = "rtb ik_LM (tol 1e-14)"
+#: Targets of the batched solve, per arm (--quick: a fifth).
+BATCH_TARGETS = 5000
 
 
 def per_call(fn: Callable[[np.ndarray], object], qs: np.ndarray) -> float:
@@ -83,25 +103,43 @@ class Peer:
 
 
 class Ours(Peer):
-    name = "ours"
+    """The compiled engine: FK and Jacobian one configuration a call
+    (app.kinematics.compiled.Single), batches and IK through app.kinematics.ik."""
+
+    name = "ours (compiled)"
 
     def __init__(self, chain: Chain, assembly: Assembly | None = None) -> None:
         self.chain = chain
         kin = kinematics(chain)
-        self.fk = chain.forward
-        self.fk_batch = chain.forward
-        self.jac = lambda q: jacobian(chain, q)
+        prog = compiled.program(kin)
+        one = compiled.Single(prog)
+        self.fk = one.forward
+        self.fk_batch = lambda Q: compiled.forward(prog, Q)
+        self.jac = one.jacobian
         self.solvers = {
-            "ours LM": lambda T, q0: solve_ik(kin, T, seed=q0).q,
+            OURS_LABEL: lambda T, q0: solve_ik(kin, T, seed=q0).q,
+            NUMPY_LABEL: lambda T, q0: solve_ik(kin, T, seed=q0, engine="numpy").q,
             APPROX_LABEL: lambda T, q0: (
                 solve_ik(kin, T, seed=q0, method="approx", restarts=4).q
             ),
         }
         if assembly is not None:  # the same arm as an assembly (its tool's path as a chain)
             whole = kinematics(assembly)
-            self.solvers["ours LM on the assembly"] = lambda T, q0: (
+            self.solvers["ours LM on the assembly (compiled)"] = lambda T, q0: (
                 solve_ik(whole, T, seed=q0).q
             )
+
+
+class OursNumpy(Peer):
+    """The numpy reference: app.kinematics.chain.forward and jacobian."""
+
+    name = "ours (numpy reference)"
+
+    def __init__(self, chain: Chain) -> None:
+        self.fk = chain.forward
+        self.fk_batch = chain.forward
+        self.jac = lambda q: jacobian(chain, q)
+        self.solvers = {}
 
 
 class Toolbox(Peer):
@@ -117,7 +155,7 @@ class Toolbox(Peer):
         self.jac = self.ets.jacob0
         self.solvers = {
             "rtb ik_LM (tol 1e-6)": lambda T, q0: self.ets.ik_LM(T, q0=q0).q,
-            "rtb ik_LM (tol 1e-14)": lambda T, q0: self.ets.ik_LM(T, q0=q0, tol=1e-14).q,
+            RTB_STRICT: lambda T, q0: self.ets.ik_LM(T, q0=q0, tol=1e-14).q,
         }
 
 
@@ -265,7 +303,7 @@ def toolbox_model(name: str, chain: Chain):
 
 
 def peers(name: str, chain: Chain, assembly: Assembly | None) -> list[Peer]:
-    out: list[Peer] = [Ours(chain, assembly)]
+    out: list[Peer] = [Ours(chain, assembly), OursNumpy(chain)]
     try:
         out.append(Toolbox(toolbox_model(name, chain)))
     except ImportError as e:
@@ -304,7 +342,33 @@ def table(rows: list[list[str]]) -> str:
     return "\n".join(lines)
 
 
-def run_arm(name: str, targets: int, batch: int, rng: np.random.Generator) -> None:
+def drag_pairs(chain: Chain, n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """n reachable targets (posed from random joints within limits) and seeds
+    whose tool is 5 mm from each (a random direction, the orientation kept: a
+    few Gauss-Newton steps from the target's joints), the seeds within limits:
+    a handle dragged 5 mm between two frames."""
+    kin = kinematics(chain)
+    lo, hi = chain.limits[:, 0], chain.limits[:, 1]
+    goals, seeds = [], []
+    while len(goals) < n:
+        q = random_q(kin, 1, rng)[0]
+        T = chain.forward(q)
+        step = rng.normal(size=3)
+        want = T[:3, 3] + 0.005 * step / np.linalg.norm(step)
+        s = q.copy()
+        for _ in range(6):
+            Ts, jac = kin.forward_jacobian(s)
+            gap = np.r_[want - Ts[0, 0, :3, 3], np.zeros(3)]
+            s = s + np.linalg.lstsq(jac[0, 0], gap, rcond=None)[0]
+        moved = np.linalg.norm(chain.forward(s)[:3, 3] - T[:3, 3])
+        if np.all((s >= lo) & (s <= hi)) and abs(moved - 0.005) < 1e-4:
+            goals.append(T)
+            seeds.append(s)
+    return np.array(goals), np.array(seeds)
+
+
+def run_arm(name: str, targets: int, batch: int, rng: np.random.Generator) -> dict:
+    """Print the arm's two tables; return the figures the goals need."""
     chain, assembly = arm(name)
     kin = kinematics(chain)
     arms = peers(name, chain, assembly)
@@ -317,6 +381,7 @@ def run_arm(name: str, targets: int, batch: int, rng: np.random.Generator) -> No
     ours_fk = per_call(arms[0].fk, qs)
     ours_batch = batch / best(lambda: arms[0].fk_batch(big), 3)
     ours_jac = per_call(arms[0].jac, qs)
+    figures: dict = {"fk": {}, "jac": {}, "ik": {}}
     rows = [
         [
             "",
@@ -334,6 +399,8 @@ def run_arm(name: str, targets: int, batch: int, rng: np.random.Generator) -> No
         sub = big[:n]
         rate = ours_batch if peer is arms[0] else n / best(lambda p=peer, s=sub: p.fk_batch(s), 3)
         jac = ours_jac if peer is arms[0] else (per_call(peer.jac, qs) if peer.jac else None)
+        figures["fk"][peer.name] = fk
+        figures["jac"][peer.name] = jac
         rows.append(
             [
                 peer.name,
@@ -355,40 +422,56 @@ def run_arm(name: str, targets: int, batch: int, rng: np.random.Generator) -> No
     for peer in arms:
         for label, solve in peer.solvers.items():
             times, ok = [], 0
-            for T in goals[:APPROX_TARGETS] if label == APPROX_LABEL else goals:
+            few = label in (APPROX_LABEL, NUMPY_LABEL)
+            for T in goals[:APPROX_TARGETS] if few else goals:
                 t = time.perf_counter()
                 q = solve(T, q0.copy())
                 times.append(time.perf_counter() - t)
                 ok += check(chain, q, T)
             results.append((label, ok, len(times), float(np.median(times)), max(times)))
+    # Batched: many targets at once, from the same seed, in parallel threads.
+    many = chain.forward(random_q(kin, batch_targets(batch), rng))
     t = time.perf_counter()
-    batch_result = solve_ik_batch(kin, goals, seeds=q0)
+    batch_result = solve_ik_batch(kin, many, seeds=q0)
     elapsed = time.perf_counter() - t
-    ok = sum(check(chain, q, T) for q, T in zip(batch_result.q, goals, strict=True))
+    ok = sum(check(chain, q, T) for q, T in zip(batch_result.q, many, strict=True))
+    label = (f"ours LM batched ({len(many)} at once, {compiled.numba_threads()} threads; "
+             "per target)")
+    results.insert(1, (label, ok, len(many), elapsed / len(many), elapsed))
+    figures["batch"] = (len(many) / elapsed, ok, len(many))
+    # The dragged handle: a reachable target, seeded from joints whose tool is 5 mm away.
+    near, seeds = drag_pairs(chain, targets, rng)
+    times, ok = [], 0
+    for T, seed in zip(near, seeds, strict=True):
+        t = time.perf_counter()
+        q = solve_ik(kin, T, seed=seed, restarts=0).q
+        times.append(time.perf_counter() - t)
+        ok += check(chain, q, T)
+    figures["drag"] = (ok, targets)
     results.insert(
-        1,
+        2,
         (
-            f"ours LM batched ({targets} at once, per target)",
+            "ours LM, reachable target seeded 5 mm away (dragged handle, no restarts)",
             ok,
             targets,
-            elapsed / targets,
-            elapsed,
+            float(np.median(times)),
+            max(times),
         ),
     )
-    # The dragged handle: the target moved 5 mm from a pose whose joint values seed the solve.
+    # The same as before this bench knew better: the target itself moved 5 mm (maybe out of reach).
     shift = rng.normal(size=(targets, 3))
-    near = goals.copy()
-    near[:, :3, 3] += 0.005 * shift / np.linalg.norm(shift, axis=1, keepdims=True)
+    moved = goals.copy()
+    moved[:, :3, 3] += 0.005 * shift / np.linalg.norm(shift, axis=1, keepdims=True)
     times, ok = [], 0
-    for T, seed in zip(near, goal_q, strict=True):
+    for T, seed in zip(moved, goal_q, strict=True):
         t = time.perf_counter()
         q = solve_ik(kin, T, seed=seed, restarts=0).q
         times.append(time.perf_counter() - t)
         ok += check(chain, q, T)
     results.insert(
-        2,
+        3,
         (
-            "ours LM, seeded 5 mm away (dragged handle, no restarts)",
+            "ours LM, target moved 5 mm from a pose (may be out of reach; no restarts)",
             ok,
             targets,
             float(np.median(times)),
@@ -397,31 +480,127 @@ def run_arm(name: str, targets: int, batch: int, rng: np.random.Generator) -> No
     )
     ours_median = results[0][3]
     for label, ok, count, med, worst in results:
+        figures["ik"][label] = (ok, count, med)
         rows.append(
             [
                 label,
                 f"{ok}/{count} ({100 * ok / count:.1f}%)",
-                f"{med * 1e3:.2f}",
+                f"{med * 1e3:.3f}",
                 f"{med / ours_median:.2f}",
                 f"{worst * 1e3:.1f}",
             ]
         )
     print(table(rows))
+    return figures
+
+
+def batch_targets(batch: int) -> int:
+    return BATCH_TARGETS if batch >= 1_000_000 else BATCH_TARGETS // 5
+
+
+def cold_compile() -> float | None:
+    """Seconds to compile every kernel in a fresh process with an empty numba cache."""
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        code = (
+            "import time; t = time.perf_counter(); from app.kinematics import compiled; "
+            "compiled.warm(); print(time.perf_counter() - t)"
+        )
+        out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                             text=True, check=False)
+    if out.returncode:
+        print(out.stderr)
+        return None
+    return float(out.stdout.split()[-1])
+
+
+def server_drag(steps: int) -> dict | None:
+    """The real builder on robots/puma.json: handle pose to published joints (bench/ik_drag.py)."""
+    from bench.ik_drag import ROBOTS, run
+
+    return run(*ROBOTS["Puma (puma.json)"], steps)
+
+
+def goals_table(figs: dict, drag: dict | None, compile_s: tuple) -> str:
+    """Each goal of issue 10 with our figure, the peers' and met / not met."""
+    rows = [["goal", "ours", "peers", "met"]]
+
+    def peer_ms(f: dict, label: str) -> str:
+        hit = f["ik"].get(label)
+        return "—" if hit is None else f"{hit[2] * 1e3:.3f} ms ({hit[0]}/{hit[1]})"
+
+    for name, f in figs.items():
+        if name not in ("puma560", "panda"):
+            continue
+        ok, count, med = f["ik"][OURS_LABEL]
+        rtb = f["ik"].get(RTB_STRICT)
+        met = rtb is not None and ok == count and med <= rtb[2]
+        peers_text = (
+            f"rtb {peer_ms(f, RTB_STRICT)}; rtb tol 1e-6 {peer_ms(f, 'rtb ik_LM (tol 1e-6)')}; "
+            f"pin {peer_ms(f, 'pinocchio CLIK (docs example)')}; "
+            f"ikpy {peer_ms(f, 'ikpy (scipy, orientation all)')}"
+        )
+        rows.append([f"{name}: single solve median <= rtb ik_LM, 100% solved",
+                     f"{med * 1e3:.3f} ms ({ok}/{count})", peers_text,
+                     "met" if met else "NOT met"])
+    for name, need in (("puma560", 20000), ("panda", 5000)):
+        if name in figs:
+            rate, ok, count = figs[name]["batch"]
+            rows.append([f"{name}: batched >= {need:,} targets/s", f"{rate:,.0f}/s ({ok}/{count})",
+                         "—", "met" if rate >= need and ok == count else "NOT met"])
+    for name, f in figs.items():
+        for what, key in (("FK", "fk"), ("Jacobian", "jac")):
+            ours = f[key]["ours (compiled)"]
+            rtb = f[key].get("roboticstoolbox")
+            others = "; ".join(
+                f"{p} {v * 1e6:.1f} µs" for p, v in f[key].items()
+                if p != "ours (compiled)" and v is not None
+            )
+            rows.append([f"{name}: {what} per call <= rtb", f"{ours * 1e6:.2f} µs", others,
+                         "met" if rtb is not None and ours <= rtb else "NOT met"])
+    for name, f in figs.items():
+        ok, count = f["drag"]
+        rows.append([f"{name}: drag seeded 5 mm away solved >= 99.5%",
+                     f"{ok}/{count} ({100 * ok / count:.1f}%)", "—",
+                     "met" if ok >= 0.995 * count else "NOT met"])
+    if drag is not None:
+        med = float(np.median(drag["solved"]))
+        n = len(drag["solved"])
+        rows.append(["puma.json: drag handle to published pose <= 2 ms median",
+                     f"{med:.2f} ms (reached {drag['reached']}/{n})", "—",
+                     "met" if med <= 2.0 else "NOT met"])
+        rows.append(["puma.json: builder drag steps reached >= 99.5%",
+                     f"{drag['reached']}/{n}", "—",
+                     "met" if drag["reached"] >= 0.995 * n else "NOT met"])
+    cold, cached = compile_s
+    rows.append(["compile: first call (fresh cache) / from numba's cache",
+                 f"{'—' if cold is None else f'{cold:.1f} s'} / {cached:.2f} s", "—", "(report)"])
+    return table(rows)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="40 IK targets, 200,000 FK configs")
+    parser.add_argument("--no-cold", action="store_true",
+                        help="skip compiling from an empty cache in a fresh process")
+    parser.add_argument("--drag-steps", type=int, default=100,
+                        help="steps of the builder's handle drag on the Puma (0: skip)")
     args = parser.parse_args()
     targets, batch = (40, 200_000) if args.quick else (200, 1_000_000)
+    cold = None if args.no_cold else cold_compile()
+    t = time.perf_counter()
+    compiled.warm()
+    cached = time.perf_counter() - t
     rng = np.random.default_rng(2026)
     print(
         f"IK targets per arm: {targets}; batched FK over {batch:,} configurations; "
         f"success = our FK within {TOL.ik_position:g} m and {TOL.ik_orientation:g} rad, "
-        "within limits"
+        f"within limits; {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f}"
     )
-    for name in ("puma560", "panda", "arm7"):
-        run_arm(name, targets, batch, rng)
+    figs = {name: run_arm(name, targets, batch, rng) for name in ("puma560", "panda", "arm7")}
+    drag = server_drag(args.drag_steps) if args.drag_steps > 0 else None
+    print(f"\n== goals (issue 10); load average now {os.getloadavg()[0]:.1f} ==")
+    print(goals_table(figs, drag, (cold, cached)))
 
 
 if __name__ == "__main__":

@@ -27,6 +27,7 @@ from __future__ import annotations
 import math
 import os
 import tempfile
+import threading
 import time
 import weakref
 from dataclasses import dataclass
@@ -824,7 +825,59 @@ def _answer(q, prog, gp, gR, pose, out):
     out[3] = sv[0] / sv[-1] if sv[-1] > 0 else np.inf
 
 
+@njit(cache=True)
+def _fk_one(q, prog, T):
+    """One configuration: the first tool's T (4, 4) at q (J,)."""
+    S = len(prog[3])
+    K = len(prog[0]) - 1
+    M = np.empty((K, 3, 4))
+    ax = np.empty((S, 3))
+    pt = np.empty((S, 3))
+    _forward(q, prog, M, ax, pt)
+    for r in range(3):
+        for c in range(4):
+            T[r, c] = M[0, r, c]
+    T[3, 0] = 0.0
+    T[3, 1] = 0.0
+    T[3, 2] = 0.0
+    T[3, 3] = 1.0
+
+
+@njit(cache=True)
+def _jac_one(q, prog, jac):
+    """One configuration: the stacked Jacobian jac (K·6, J) at q (J,)."""
+    S = len(prog[3])
+    K = len(prog[0]) - 1
+    M = np.empty((K, 3, 4))
+    ax = np.empty((S, 3))
+    pt = np.empty((S, 3))
+    _forward(q, prog, M, ax, pt)
+    _jacobian(prog, M, ax, pt, 6, jac)
+
+
 # -- Python side ---------------------------------------------------------------------------
+class Single:
+    """Forward kinematics and the Jacobian of one configuration at a time, with as
+    little Python between the caller and the kernel as can be (for callers at
+    60 Hz or in a loop): ``forward(q) -> (4, 4)`` (the first tool),
+    ``jacobian(q) -> (K·6, J)``. q must be a float64 (J,) array."""
+
+    def __init__(self, prog: Program) -> None:
+        self._arrays = prog.arrays
+        self._rows = 6 * prog.tools
+        self._dof = prog.dof
+
+    def forward(self, q: Array) -> Array:
+        T = np.empty((4, 4))
+        _fk_one(q, self._arrays, T)
+        return T
+
+    def jacobian(self, q: Array) -> Array:
+        jac = np.empty((self._rows, self._dof))
+        _jac_one(q, self._arrays, jac)
+        return jac
+
+
 def forward_jacobian(prog: Program, Q: Array) -> tuple[Array, Array]:
     """T (N, K, 4, 4) and Jacobians (N, K, 6, J) at Q (N, J), as
     Kinematics.forward_jacobian."""
@@ -911,13 +964,31 @@ def aim(
 
 
 _WARM: dict[str, float] = {}
+_WARMING = threading.Lock()
+#: Set once every kernel is compiled (or loaded from the cache) in this process.
+warmed = threading.Event()
 
 
 def warm() -> float:
     """Compile (or load from numba's cache) every kernel, for full poses and
     positions, one problem and a batch: the seconds it took (0 when already warm)."""
-    if _WARM:
-        return 0.0
+    with _WARMING:
+        if _WARM:
+            return 0.0
+        seconds = _warm()
+        _WARM["seconds"] = seconds
+        warmed.set()
+        return seconds
+
+
+def warm_in_background() -> None:
+    """:func:`warm` in a daemon thread (once a process), so that a server starts at
+    once and its first solve finds the kernels ready (or waits for them)."""
+    if not warmed.is_set() and not _WARMING.locked():
+        threading.Thread(target=warm, name="numba-warm", daemon=True).start()
+
+
+def _warm() -> float:
     from app.kinematics.chain import FORMAT, chain_from_dict
     from app.kinematics.jacobian import kinematics
 
@@ -929,6 +1000,9 @@ def warm() -> float:
     Q = np.zeros((PARALLEL_FROM, 4))
     T, _ = forward_jacobian(prog, Q + 0.1)
     forward(prog, Q)
+    one = Single(prog)
+    one.forward(Q[0])
+    one.jacobian(Q[0])
     gp, gR = T[:, :, :3, 3].copy(), T[:, :, :3, :3].copy()
     answer(prog, Q[0], gp[0], gR[0])
     answer(prog, Q[0], gp[0], None)
@@ -938,8 +1012,7 @@ def warm() -> float:
                              max_iter=5, tol=(1e-6, 1e-6), seed=0)
             aim(prog, Qs, gp[:n], None if R is None else R[:n], np.zeros(4), np.ones(4),
                 np.arange(n), (1e-6, 1e-6))
-    _WARM["seconds"] = time.perf_counter() - t
-    return _WARM["seconds"]
+    return time.perf_counter() - t
 
 
 def numba_threads() -> int:

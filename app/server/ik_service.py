@@ -34,6 +34,7 @@ from app.engine.errors import ModelError
 from app.engine.model import Assembly
 from app.engine.rotations import rotation_angle
 from app.engine.transforms import Array
+from app.kinematics import compiled
 from app.kinematics.configurations import configuration_labels
 from app.kinematics.ik import RESTARTS, IKResult, all_solutions, solve_ik
 from app.kinematics.jacobian import Kinematics, Tool, dexterity_of, kinematics, parse_tool
@@ -93,6 +94,8 @@ class KinematicsService:
     """IK for one :class:`EditSession`; thread-safe (the session's lock guards the state)."""
 
     def __init__(self, session: EditSession) -> None:
+        # compile (or load) the IK kernels now, in a thread: the first drag finds them ready
+        compiled.warm_in_background()
         self.session = session
         self._tool = Tool()
         self._cache: tuple[tuple, Kinematics, float] | None = None
