@@ -119,6 +119,8 @@ def _ik(args: argparse.Namespace) -> int:
     if not args.all:
         out["solutions"] = [out["q"]] if result.success else []
     print(json.dumps(out))
+    if result.aim is not None and not result.aim["met"]:
+        print(f"aim not met: {result.aim['note']}", file=sys.stderr)
     if not result.success:
         off = f"{result.position_error:.3g} m"
         if result.orientation_error is not None:

@@ -36,7 +36,7 @@ from app.engine.rotations import rotation_angle
 from app.engine.transforms import Array
 from app.kinematics import compiled
 from app.kinematics.configurations import configuration_labels
-from app.kinematics.ik import RESTARTS, IKResult, all_solutions, solve_ik
+from app.kinematics.ik import RESTARTS, IKResult, all_solutions, keep_joint, solve_ik
 from app.kinematics.jacobian import Kinematics, Tool, dexterity_of, kinematics, parse_tool
 from app.kinematics.workspace import Workspace, colours, workspace_points
 from app.server.state import Change, EditSession
@@ -174,9 +174,11 @@ class KinematicsService:
         gesture: str | None = None,
         origin: str = "ik",
         restarts: int = RESTARTS,
+        keep: tuple[str, float] | None = None,
     ) -> tuple[IKResult, Reading]:
         """Solve for ``target`` (4x4 pose or [x, y, z]) from the current joint values
-        and apply the answer (the closest pose when not reached)."""
+        and apply the answer (the closest pose when not reached); ``keep`` (joint
+        name, value) is a null-space aim, reported in the answer's ``aim``."""
         target = np.asarray(target, dtype=np.float64)
         if position_only and target.shape == (4, 4):
             target = target[:3, 3]
@@ -185,8 +187,9 @@ class KinematicsService:
             kin = self.kinematics(before)
         if kin.dof == 0:
             raise ModelError("the robot has no movable joint")
+        aim = None if keep is None else keep_joint(kin.model, keep[0], float(keep[1]))
         result = solve_ik(kin, target, seed=before.assembly.joint_values(), method=method,
-                          restarts=restarts)
+                          restarts=restarts, aim=aim)
         with self.session.lock:
             self._same_structure(before.structure)
             change = self.session.set_values(

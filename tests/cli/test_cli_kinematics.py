@@ -192,3 +192,21 @@ def test_workspace_json_points_are_reachable_tool_points(capsys, tmp_path):
     shoulder = np.array([0.0, 0.0, 0.66])
     reach = np.hypot(0.15, 0.432 * 2) + 0.12
     assert np.linalg.norm(points - shoulder, axis=1).max() <= reach + 1e-12
+
+
+def test_ik_keep_reports_the_aim(capsys):
+    """The answer carries how the aim went; an aim that cannot be met says so on stderr."""
+    panda = str(ROBOTS_DIR / "panda.chain.json")
+    q = [0.2, 0.3, 1.0, -1.5, 0.3, 1.8, 0.4]
+    code, out, _ = run(capsys, "fk", panda, "--q=" + values(q))
+    target = json.dumps(json.loads(out)["transform"])
+    code, out, err = run(capsys, "ik", panda, "--target-pose", target, "--seed=" + values(q),
+                         "--keep", "q4=1")  # q4 lies within [-3.07, -0.07]
+    aim = json.loads(out)["aim"]
+    assert code == 0 and aim["joint"] == "q4" and aim["wanted"] == 1.0
+    assert not aim["met"] and aim["got"] <= -0.0698 + 1e-9
+    assert "aim not met" in err and aim["note"] in err
+    code, out, err = run(capsys, "ik", panda, "--target-pose", target, "--seed=" + values(q),
+                         "--keep", "q3=0.5")
+    aim = json.loads(out)["aim"]
+    assert code == 0 and aim["met"] and abs(aim["got"] - 0.5) <= 1e-6 and not err

@@ -131,6 +131,22 @@ def test_a_reachable_position_is_reached_and_applied(api):
     assert np.array_equal(values(api), start)
 
 
+def test_an_aim_comes_back_in_the_answer(api):
+    """A position target leaves the six-axis Puma three spare axes: keeping its
+    wrist joint at a value is pursued and the answer says how it went; an unknown
+    joint is refused with a sentence."""
+    joint = api.session.assembly.joint_names[4]
+    target = tool_pose(api.session.assembly, Q_GENERAL)[:3, 3]
+    body = api.post("/api/kinematics/ik", json={"position": target.tolist(),
+                                                "keep_joint": joint, "keep_value": 0.3}).json()
+    assert body["success"] is True
+    aim = body["aim"]
+    assert aim["joint"] == joint and aim["wanted"] == 0.3 and aim["met"] is True
+    assert abs(body["values"][joint] - 0.3) <= 1e-6 and isinstance(aim["note"], str)
+    r = api.post("/api/kinematics/ik", json={"position": target.tolist(), "keep_joint": "nope"})
+    assert r.status_code == 400 and "there is no joint 'nope'" in r.json()["detail"]
+
+
 def test_a_full_pose_is_reached_position_and_orientation(api):
     move(api, [0.2, -0.6, 0.7, 0.1, 0.5, 0.0])  # a nearby seed
     target = tool_pose(api.session.assembly, Q_GENERAL)

@@ -39,7 +39,10 @@ class IKRequest(Strict):
 
     ``position_only`` solves a pose's position alone; ``drag`` answers at once
     from the current joints (no random restarts), as a dragged handle does;
-    requests with the same ``gesture`` id make one undo step.
+    requests with the same ``gesture`` id make one undo step. ``keep_joint``
+    (a joint name) is a null-space aim for a redundant arm: keep that joint near
+    ``keep_value`` (rad or m) while the tool reaches the target; the answer's
+    ``aim`` says how it went.
     """
 
     position: tuple[float, float, float] | None = None
@@ -48,6 +51,8 @@ class IKRequest(Strict):
     method: Literal["lm", "approx"] = "lm"
     drag: bool = False
     gesture: str | None = Field(default=None, max_length=100)
+    keep_joint: str | None = Field(default=None, min_length=1, max_length=100)
+    keep_value: float = Field(default=0.0, allow_inf_nan=False)
 
 
 class ApplySolution(Strict):
@@ -82,7 +87,8 @@ def solve(service: ServiceDep, body: IKRequest) -> dict:
     kwargs = {"restarts": DRAG_RESTARTS} if body.drag else {}
     result, reading = service.solve(
         target, position_only=body.position_only or body.pose is None, method=body.method,
-        gesture=body.gesture, **kwargs,
+        gesture=body.gesture, keep=None if body.keep_joint is None else (
+            body.keep_joint, body.keep_value), **kwargs,
     )
     return {**result.to_dict(),
             "values": dict(zip(result.joint_names, result.q.tolist(), strict=True)),
