@@ -746,18 +746,6 @@ def _aim_serial(Q, prog, bounds, GP, GR, pose, values, weights, tol_p, tol_o, ro
                  info[n])
 
 
-@njit(cache=True, parallel=True)
-def _aim_parallel(Q, prog, bounds, GP, GR, pose, values, weights, tol_p, tol_o, rows, info):
-    """:func:`_aim_serial` with the problems spread over threads."""
-    J = Q.shape[1]
-    m = GP.shape[1] * (6 if pose else 3)
-    for t in prange(len(rows)):
-        n = rows[t]
-        W = _work(prog, J, m)
-        _aim_one(Q[n], prog, bounds, GP[n], GR[n], pose, values, weights, tol_p, tol_o, W,
-                 info[n])
-
-
 @njit(cache=True)
 def _singular_values(jac, out):
     """Singular values of jac (m, J) into out (min(m, J),), largest first, by
@@ -950,13 +938,13 @@ def aim(
 ) -> Array:
     """Pursue an aim on the problems ``rows`` of Q (N, J) in place (each must
     reach its target): info (N, 4) [steps, local optimum 1/0, reach left,
-    joints held at a limit], as :func:`_aim_one`."""
+    joints held at a limit], as :func:`_aim_one`. On the calling thread (a
+    parallel kernel would double the compile time for a rarely batched call)."""
     N = len(Q)
     pose = gR is not None
     GR = gR if pose else np.zeros((N, gp.shape[1], 3, 3))
     info = np.zeros((N, 4))
-    kernel = _aim_parallel if len(rows) >= PARALLEL_FROM else _aim_serial
-    kernel(Q, prog.arrays, prog.bounds, np.ascontiguousarray(gp), np.ascontiguousarray(GR),
+    _aim_serial(Q, prog.arrays, prog.bounds, np.ascontiguousarray(gp), np.ascontiguousarray(GR),
                pose, np.ascontiguousarray(values, dtype=np.float64),
                np.ascontiguousarray(weights, dtype=np.float64), float(tol[0]), float(tol[1]),
                np.asarray(rows, dtype=np.int64), info)
