@@ -45,6 +45,7 @@ from app.engine.model import Assembly
 from app.engine.rotations import rotation_vector
 from app.engine.tolerances import TOL
 from app.engine.transforms import Array, check_transform
+from app.kinematics import compiled
 from app.kinematics.chain import Chain
 from app.kinematics.jacobian import (
     SINGULAR_CONDITION,
@@ -55,6 +56,12 @@ from app.kinematics.jacobian import (
 )
 
 METHODS = ("lm", "approx")
+#: "compiled": LM in numba (app.kinematics.compiled); "numpy": the vectorised
+#: reference below; "auto": compiled where the kinematics compile (every tool
+#: on a chain) and the method is "lm", else numpy.
+ENGINES = ("auto", "compiled", "numpy")
+#: An aim counts as met when every aimed joint is this near its wanted value (rad or m).
+AIM_MET = 1e-6
 #: Random restarts allowed per problem before giving up.
 RESTARTS = 200
 #: At most FAN starts of one problem run side by side, about FAN_BUDGET in all
@@ -114,7 +121,8 @@ class IKResult:
     and singular describe the Jacobian at q; iterations counts the steps of
     the longest run, restarts the random starts tried (beside or after the
     seed); solutions : every distinct solution found (when asked for all),
-    nearest the seed first.
+    nearest the seed first; aim : how a null-space aim went (:func:`aim_report`),
+    None when none was asked for.
     """
 
     success: bool
@@ -127,9 +135,10 @@ class IKResult:
     manipulability: float
     singular: bool
     solutions: tuple[Array, ...] = field(default=())
+    aim: dict | None = None
 
     def to_dict(self) -> dict:
-        return {
+        out = {
             "success": self.success,
             "q": self.q.tolist(),
             "joint_names": list(self.joint_names),
@@ -141,12 +150,16 @@ class IKResult:
             "singular": self.singular,
             "solutions": [s.tolist() for s in self.solutions],
         }
+        if self.aim is not None:
+            out["aim"] = self.aim
+        return out
 
 
 @dataclass(frozen=True)
 class BatchResult:
     """N problems: success (N,), q (N, J), position_error (N,),
-    orientation_error (N,) or None, iterations (N,), restarts (N,)."""
+    orientation_error (N,) or None, iterations (N,), restarts (N,); aims :
+    one :func:`aim_report` per problem when an aim was given, else None."""
 
     success: NDArray[np.bool_]
     q: Array
@@ -154,6 +167,7 @@ class BatchResult:
     orientation_error: Array | None
     iterations: NDArray[np.int64]
     restarts: NDArray[np.int64]
+    aims: tuple[dict, ...] | None = None
 
 
 # -- targets and errors -----------------------------------------------------------
@@ -194,8 +208,14 @@ def _goal(target: ArrayLike, tools: int, batched: bool) -> _Goal:
         raise ModelError("target has a non-finite number")
     if not pose:
         return _Goal(t, None)
-    for T in t.reshape(-1, 4, 4):
-        check_transform(T, "target pose")
+    flat = t.reshape(-1, 4, 4)
+    R = flat[:, :3, :3]
+    bottom = np.abs(flat[:, 3] - [0.0, 0.0, 0.0, 1.0]).max(axis=1)
+    unit = np.abs(np.swapaxes(R, 1, 2) @ R - np.eye(3)).max(axis=(1, 2))
+    bad = (bottom > TOL.orthonormal) | (unit > TOL.orthonormal)
+    bad |= np.linalg.det(R) < 0
+    if bad.any():  # the engine's own check says what is wrong with the first bad one
+        check_transform(flat[int(np.argmax(bad))], "target pose")
     return _Goal(t[..., :3, 3].copy(), t[..., :3, :3].copy())
 
 
@@ -590,6 +610,62 @@ def _seed(kin: Kinematics, seed: ArrayLike | None) -> Array:
     return _project(kin, np.zeros(kin.dof))
 
 
+def _compiled_program(kin: Kinematics, method: str, engine: str) -> compiled.Program | None:
+    """The compiled program to solve with, or None for the numpy engine."""
+    if engine not in ENGINES:
+        raise ModelError(f"engine must be one of {', '.join(ENGINES)}, not {engine!r}")
+    if engine == "numpy" or method != "lm":
+        if engine == "compiled" and method != "lm":
+            raise ModelError(f"the compiled engine runs lm, not {method!r}")
+        return None
+    prog = compiled.program(kin)
+    if prog is None and engine == "compiled":
+        raise ModelError("the compiled engine needs every tool on a chain of movable joints")
+    return prog
+
+
+def _seed64(rng: np.random.Generator | int | None) -> int:
+    """A 64-bit seed for the compiled engine's random starts from ``rng``."""
+    if isinstance(rng, np.random.Generator):
+        return int(rng.integers(0, 2**63))
+    if rng is None:
+        return int(np.random.SeedSequence().entropy) & (2**63 - 1)
+    return int(rng) & (2**63 - 1)
+
+
+def _run(
+    kin: Kinematics,
+    goal: _Goal,
+    q0: Array,
+    *,
+    method: str,
+    restarts: int,
+    rng: np.random.Generator | int | None,
+    engine: str,
+) -> tuple[Array, Array, Array, NDArray[np.int64], NDArray[np.int64]]:
+    """Solve every problem from q0 (n, J) on the chosen engine: q (n, J), the
+    position and orientation errors there (n,), iterations and random starts (n,).
+
+    The compiled engine runs each problem's seed for twice the LM iterations,
+    then random starts one after another until one reaches the target; the
+    numpy engine runs starts side by side (:func:`_solve`). Both keep the
+    seed's answer when it reaches, else the first start that does, else the
+    closest configuration found."""
+    if method not in _ENGINES:
+        raise ModelError(f"method must be one of {', '.join(METHODS)}, not {method!r}")
+    if isinstance(restarts, bool) or not isinstance(restarts, int) or restarts < 0:
+        raise ModelError(f"restarts must be a whole number, 0 or more, not {restarts!r}")
+    prog = _compiled_program(kin, method, engine)
+    if prog is None:
+        state, it, used = _solve(kin, goal, q0, method=method, restarts=restarts, rng=rng)
+        return state[:, : kin.dof].copy(), state[:, -3], state[:, -2], it, used
+    q, out, counts = compiled.solve(
+        prog, _project(kin, q0), goal.p, goal.R, restarts=restarts, max_iter=LM_ITERATIONS,
+        tol=(TOL.ik_position, TOL.ik_orientation), seed=_seed64(rng),
+    )
+    return q, out[:, 1], out[:, 2], counts[:, 0], counts[:, 1]
+
+
 def _result(
     kin: Kinematics,
     goal: _Goal,
@@ -598,24 +674,33 @@ def _result(
     restarts: int,
     solutions: tuple[Array, ...] = (),
     state: Array | None = None,
+    aim: dict | None = None,
 ) -> IKResult:
     """The answer at q (J,), judged by forward kinematics there: ``state`` is
     the :func:`_state` at q (1, W) when the caller has it."""
-    state = _state(kin, goal, q[None]) if state is None else state
-    _, _, jac, pos, ori, _ = _unpack(state, kin.dof)
-    ok = _reached(pos, ori)
-    dex = dexterity_of(jac, threshold=SINGULAR_CONDITION)
+    prog = compiled.program(kin) if state is None else None
+    if prog is not None:  # forward kinematics, the errors and the Jacobian at q, compiled
+        pos, ori, manip, condition = compiled.answer(
+            prog, q, goal.p[0], None if goal.R is None else goal.R[0]
+        )
+    else:
+        state = _state(kin, goal, q[None]) if state is None else state
+        _, _, jac, pos_, ori_, _ = _unpack(state, kin.dof)
+        dex = dexterity_of(jac, threshold=SINGULAR_CONDITION)
+        pos, ori = float(pos_[0]), float(ori_[0])
+        manip, condition = float(dex.manipulability[0]), float(dex.condition[0])
     return IKResult(
-        success=bool(ok[0]),
+        success=bool(pos <= TOL.ik_position and ori <= TOL.ik_orientation),
         q=q,
         joint_names=kin.joint_names,
-        position_error=float(pos[0]),
-        orientation_error=None if goal.R is None else float(ori[0]),
+        position_error=pos,
+        orientation_error=None if goal.R is None else ori,
         iterations=int(iterations),
         restarts=int(restarts),
-        manipulability=float(dex.manipulability[0]),
-        singular=bool(dex.singular[0]),
+        manipulability=manip,
+        singular=bool(condition > SINGULAR_CONDITION),
         solutions=solutions,
+        aim=aim,
     )
 
 
@@ -630,17 +715,19 @@ def solve_ik(
     restarts: int = RESTARTS,
     rng: np.random.Generator | int | None = 0,
     closed_form: bool = True,
+    engine: str = "auto",
 ) -> IKResult:
     """Joint values that put the tool(s) on ``target``, checked by forward kinematics.
 
     target : (4, 4) pose or (3,) position (position only), or (K, 4, 4) /
     (K, 3) for K tools. seed : (J,) where to start (default: the assembly's
     own values, or zeros for a chain). aim : a null-space aim for redundant
-    arms. Fast enough to follow a dragged handle: from a nearby seed LM
-    converges in a few iterations. ``closed_form``: where the arm has one
-    (app.kinematics.analytic) and the method is ``"lm"`` without an aim, the
-    solution by formula nearest the seed is the answer (0 iterations), and
-    without one the closest candidate seeds LM.
+    arms (the answer's ``aim`` says how it went). engine : see ``ENGINES``.
+    ``closed_form``: where the arm has one (app.kinematics.analytic) and the
+    method is ``"lm"`` without an aim, the solution by formula nearest the
+    seed is the answer (0 iterations), and without one the closest candidate
+    seeds LM. Fast enough to follow a dragged handle: from a nearby seed LM
+    converges in a few iterations.
     """
     kin = _kinematics(model, tool)
     goal = _goal(target, len(kin.tools), batched=False)
@@ -650,11 +737,13 @@ def solve_ik(
         if first[1][0]:
             return _result(kin, goal, first[0][0], 0, 0, state=first[2][:1])
         start = first[0][0]
-    state, it, used = _solve(kin, goal, start[None], method=method, restarts=restarts, rng=rng)
-    q = state[:, : kin.dof].copy()
+    q, pos, ori, it, used = _run(
+        kin, goal, start[None], method=method, restarts=restarts, rng=rng, engine=engine
+    )
     if aim is not None:
-        return _result(kin, goal, _polish(kin, goal, q, aim)[0], it[0], used[0])
-    return _result(kin, goal, q[0], it[0], used[0], state=state)
+        q, reports = _polish(kin, goal, q, aim, _reached(pos, ori), engine)
+        return _result(kin, goal, q[0], it[0], used[0], aim=reports[0])
+    return _result(kin, goal, q[0], it[0], used[0])
 
 
 def _closed_form(
@@ -672,20 +761,110 @@ def _closed_form(
     return first_answer(kin, goal, seeds)
 
 
-def _polish(kin: Kinematics, goal: _Goal, q: Array, aim: Aim) -> Array:
-    """Null-space pursuit of ``aim`` for the reached problems, then an LM finish."""
+def _aim_arrays(kin: Kinematics, aim: Aim) -> tuple[Array, Array]:
     values = np.broadcast_to(np.asarray(aim.values, dtype=np.float64), (kin.dof,))
     weights = np.broadcast_to(np.asarray(aim.weights, dtype=np.float64), (kin.dof,))
     if not (np.all(np.isfinite(values)) and np.all(np.isfinite(weights)) and np.all(weights >= 0)):
         raise ModelError("aim: values must be finite and weights finite and not negative")
-    ok = _check(kin, goal, q)[0]
-    rows = np.flatnonzero(ok)
-    if rows.size:
+    if not np.any(weights > 0):
+        raise ModelError("aim: at least one weight must be above zero")
+    return np.ascontiguousarray(values), np.ascontiguousarray(weights)
+
+
+def _polish(
+    kin: Kinematics, goal: _Goal, q: Array, aim: Aim, reached: NDArray[np.bool_], engine: str
+) -> tuple[Array, tuple[dict, ...]]:
+    """Pursue ``aim`` on the problems whose target was reached: q (n, J) after,
+    and one :func:`aim_report` each.
+
+    Compiled (every tool on a chain): app.kinematics.compiled's projected
+    steps, to a local optimum within the limits, never leaving the target.
+    Otherwise (the numpy engine) the null-space walk of :func:`_null_space`
+    and an LM finish, whose answer is kept only when it still reaches the
+    target; the report says when the aim was given up so."""
+    values, weights = _aim_arrays(kin, aim)
+    rows = np.flatnonzero(reached)
+    q = q.copy()
+    n = len(q)
+    info = np.zeros((n, 4))
+    kept = np.ones(n, dtype=bool)
+    prog = None if engine == "numpy" else compiled.program(kin)
+    if rows.size and prog is not None:
+        info = compiled.aim(
+            prog, q, goal.p, goal.R, values, weights, rows, (TOL.ik_position, TOL.ik_orientation)
+        )
+    elif rows.size:
         moved = _null_space(kin, goal.take(rows), q[rows].copy(), Aim(values, weights))
         finished = _lm(kin, goal.take(rows), moved, LM_ITERATIONS)[0]
         good = _reached(finished[:, -3], finished[:, -2])
         q[rows[good]] = finished[good, : kin.dof]
-    return q
+        kept[rows[~good]] = False
+        info[:, 1] = np.nan  # not checked for a local optimum
+    held = (q <= kin.limits[:, 0] + compiled.AT_LIMIT) | (q >= kin.limits[:, 1] - compiled.AT_LIMIT)
+    reports = tuple(
+        aim_report(kin, values, weights, q[i], bool(reached[i]), info[i], bool(kept[i]), held[i])
+        for i in range(n)  # one sentence per answer, for its reader
+    )
+    return q, reports
+
+
+def aim_report(
+    kin: Kinematics,
+    values: Array,
+    weights: Array,
+    q: Array,
+    reached: bool,
+    info: Array,
+    kept: bool = True,
+    at_limit: NDArray[np.bool_] | None = None,
+) -> dict:
+    """How an aim went, for the answer: ``{"joint", "wanted", "got", "met", "note",
+    "local_optimum"}``.
+
+    joint : the aimed joint's name (a list of names when the aim weighs
+    several, as :func:`stay_near` does); wanted, got : its wanted and final
+    values (lists alike); met : every aimed joint within ``AIM_MET`` of its
+    wanted value; local_optimum : the projected steps ended with nothing left
+    to gain (None when not checked); note : one sentence saying how it went."""
+    aimed = np.flatnonzero(weights > 0)
+    names = [kin.joint_names[j] for j in aimed]
+    gap = np.abs(q[aimed] - values[aimed])
+    worst = float(gap.max())
+    met = bool(reached and worst <= AIM_MET)
+    one = len(aimed) == 1
+    label = names[0] if one else f"the {len(aimed)} aimed joints"
+    off = f"{worst:.3g} from" if one else f"at most {worst:.3g} from"
+    optimum = None if np.isnan(info[1]) else bool(info[1] == 1.0)
+    limits = [] if at_limit is None else [kin.joint_names[j] for j in np.flatnonzero(at_limit)]
+    held = ""
+    if limits:
+        held = f" ({', '.join(limits)} at {'a limit' if len(limits) == 1 else 'limits'})"
+    if not reached:
+        note = "the target was not reached, so the aim was not pursued (the closest pose is given)"
+        optimum = None
+    elif not kept:
+        note = (f"the aim was given up: pursuing it lost the target, so this answer is "
+                f"the one without it ({label} {off} wanted)")
+    elif met:
+        note = f"{label} {'is' if one else 'are'} at the wanted value while the target is held"
+    elif optimum:
+        note = (f"{label} can come no nearer than {off} wanted on this target within the "
+                f"limits: a local optimum{held}")
+    elif optimum is None:
+        note = f"{label} ended {off} wanted (the numpy walk does not check for an optimum)"
+    else:
+        why = ("the steps ran out" if info[0] >= compiled.AIM_STEPS
+               else "no step along the target lowered it further")
+        note = f"{label} ended {off} wanted when {why}: not shown to be a local optimum{held}"
+    return {
+        "steps": int(info[0]),
+        "joint": names[0] if one else names,
+        "wanted": float(values[aimed[0]]) if one else values[aimed].tolist(),
+        "got": float(q[aimed[0]]) if one else q[aimed].tolist(),
+        "met": met,
+        "local_optimum": optimum,
+        "note": note,
+    }
 
 
 def solve_ik_batch(
@@ -699,8 +878,10 @@ def solve_ik_batch(
     restarts: int = RESTARTS,
     rng: np.random.Generator | int | None = 0,
     closed_form: bool = True,
+    engine: str = "auto",
 ) -> BatchResult:
-    """Many targets solved together, vectorised over the N problems.
+    """Many targets solved together: compiled, in parallel over the N problems
+    (or vectorised over them on the numpy engine).
 
     targets : (N, 4, 4) / (N, 3), or (N, K, 4, 4) / (N, K, 3) for K tools;
     seeds : (N, J) or (J,) (default as :func:`solve_ik`); ``closed_form`` as
@@ -717,20 +898,25 @@ def solve_ik_batch(
     first = _closed_form(kin, goal, start, closed_form and method == "lm" and aim is None)
     if first is not None:
         start, solved, state = first
+        q, pos, ori = state[:, : kin.dof].copy(), state[:, -3].copy(), state[:, -2].copy()
         it, used = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64)
         rest = np.flatnonzero(~solved)
         if rest.size:
-            state[rest], it[rest], used[rest] = _solve(
-                kin, goal.take(rest), start[rest], method=method, restarts=restarts, rng=rng
+            q[rest], pos[rest], ori[rest], it[rest], used[rest] = _run(
+                kin, goal.take(rest), start[rest], method=method, restarts=restarts, rng=rng,
+                engine=engine,
             )
     else:
-        state, it, used = _solve(kin, goal, start, method=method, restarts=restarts, rng=rng)
-    q = state[:, : kin.dof].copy()
+        q, pos, ori, it, used = _run(
+            kin, goal, start, method=method, restarts=restarts, rng=rng, engine=engine
+        )
+    reports = None
     if aim is not None:
-        q = _polish(kin, goal, q, aim)
-        state = _state(kin, goal, q)
-    ok, pos, ori = _reached(state[:, -3], state[:, -2]), state[:, -3].copy(), state[:, -2].copy()
-    return BatchResult(ok, q, pos, None if goal.R is None else ori, it, used)
+        q, reports = _polish(kin, goal, q, aim, _reached(pos, ori), engine)
+        _, pos, ori = _check(kin, goal, q)
+    ok = _reached(pos, ori)
+    return BatchResult(ok, q, pos.copy(), None if goal.R is None else ori.copy(), it, used,
+                       reports)
 
 
 def all_solutions(
@@ -741,6 +927,7 @@ def all_solutions(
     seed: ArrayLike | None = None,
     starts: int = 256,
     rng: np.random.Generator | int | None = 0,
+    engine: str = "auto",
 ) -> IKResult:
     """Every distinct solution reached from ``starts`` random starts (and the seed).
 
@@ -753,12 +940,15 @@ def all_solutions(
     first = _seed(kin, seed)
     rng = np.random.default_rng(rng)
     q0 = np.vstack([first[None], random_q(kin, max(0, starts), rng)])
-    state, it, _ = _solve(kin, goal.repeat(len(q0)), q0, method="lm", restarts=0, rng=rng)
-    ok = _reached(state[:, -3], state[:, -2])
-    found = distinct(kin, state[ok, : kin.dof])
+    q, pos, ori, it, _ = _run(
+        kin, goal.repeat(len(q0)), q0, method="lm", restarts=0, rng=rng, engine=engine
+    )
+    ok = _reached(pos, ori)
+    found = distinct(kin, q[ok])
     if not len(found):
-        best = _solve(kin, goal, first[None], method="lm", restarts=RESTARTS, rng=rng)[0]
-        return _result(kin, goal, best[0, : kin.dof].copy(), int(it.sum()), len(q0), state=best)
+        best = _run(kin, goal, first[None], method="lm", restarts=RESTARTS, rng=rng,
+                    engine=engine)[0]
+        return _result(kin, goal, best[0], int(it.sum()), len(q0))
     gap = found - first
     gap = np.where(kin.periodic, (gap + np.pi) % (2 * np.pi) - np.pi, gap)
     found = found[np.argsort(np.linalg.norm(gap, axis=1), kind="stable")]
