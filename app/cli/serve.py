@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from app.engine.files import ROBOTS_DIR
@@ -12,6 +13,7 @@ DEFAULT_ROBOT = ROBOTS_DIR / "puma.json"
 
 
 def _serve(args: argparse.Namespace) -> int:
+    from app.server.guard import is_loopback
     from app.server.routers.library import save_name
     from app.server.run import Builder
 
@@ -20,7 +22,11 @@ def _serve(args: argparse.Namespace) -> int:
     # A file from robots/ is saved back there under its name; any other is "save as".
     file = save_name(path) if path.resolve().parent == ROBOTS_DIR.resolve() else None
     builder = Builder(assembly, file=file, host=args.host, port=args.port,
-                      viser_port=args.viser_port)
+                      viser_port=args.viser_port, allow_hosts=args.allow_host)
+    if not is_loopback(args.host):
+        print(f"warning: --host {args.host} lets other machines reach the builder, which "
+              "reads and writes files here; only those with the address below (its access "
+              "token) get in, over plain HTTP", file=sys.stderr, flush=True)
     builder.serve(lambda b: print(
         f"Robot Builder: open {b.url}  ({assembly.name}, {path}; Ctrl+C stops)", flush=True
     ))
@@ -37,7 +43,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "file", nargs="?", help=f"assembly or chain to open (default robots/{DEFAULT_ROBOT.name})"
     )
-    p.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1)")
+    p.add_argument("--host", default="127.0.0.1",
+                   help="address to bind (default 127.0.0.1; any other one needs the access "
+                   "token printed in the address)")
+    p.add_argument(
+        "--allow-host", action="append", default=[], metavar="NAME",
+        help="another Host name to answer to (a reverse proxy's; the bound address, "
+        "127.0.0.1, localhost and ::1 always are); repeatable",
+    )
     p.add_argument("--port", type=int, default=8000, help="port of the page (default 8000)")
     p.add_argument(
         "--viser-port",

@@ -3,7 +3,8 @@
 ``create_app(session, viewer=...)`` only wires things together; the state is
 the :class:`~app.server.state.EditSession`, the 3D view the
 :class:`~app.server.viewer.Viewer` (optional, for API tests without viser).
-Every refused request answers ``{"detail": sentence}``: 400 for a ModelError,
+Every refused request answers ``{"detail": sentence}``: 421/403 for a caller the
+guard refuses (app.server.guard), 400 for a ModelError,
 404 for a missing file, 413 for a body over MAX_BODY, 422 for a malformed
 request, 500 when the disk refuses a save (the old file stays whole).
 """
@@ -11,7 +12,7 @@ request, 500 when the disk refuses a save (the old file stays whole).
 from __future__ import annotations
 
 import contextlib
-from collections.abc import AsyncIterator
+from collections.abc import AsyncIterator, Iterable
 from pathlib import Path
 
 import httpx
@@ -24,6 +25,7 @@ from starlette.types import ASGIApp, Receive, Scope, Send
 from app.engine.errors import ModelError
 from app.engine.files import PARTS_DIR, ROBOTS_DIR
 from app.server.deps import Library
+from app.server.guard import Guard, allowed_hosts
 from app.server.ik_handle import IKHandle
 from app.server.ik_service import KinematicsService
 from app.server.routers import (
@@ -107,8 +109,14 @@ def create_app(
     robots: Path = ROBOTS_DIR,
     parts: Path = PARTS_DIR,
     web: Path = WEB_DIR,
+    hosts: Iterable[str] | None = None,
+    token: str | None = None,
 ) -> FastAPI:
-    """The builder app over ``session``; ``viewer`` adds the 3D view at /viser/."""
+    """The builder app over ``session``; ``viewer`` adds the 3D view at /viser/.
+
+    ``hosts``: the Host names it answers to (default: the loopback names, see
+    app.server.guard); ``token``: an access token every request must carry.
+    """
 
     @contextlib.asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
@@ -148,5 +156,7 @@ def create_app(
         if viewer is not None or router is not viser_proxy.router:  # no viser, no proxy
             app.include_router(router)
     app.add_middleware(BodyLimit)
+    app.add_middleware(Guard, hosts=allowed_hosts("127.0.0.1") if hosts is None else hosts,
+                       token=token)  # outermost: nothing runs for a refused caller
     app.mount("/", StaticFiles(directory=web, html=True), name="web")
     return app

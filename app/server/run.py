@@ -10,13 +10,14 @@ from __future__ import annotations
 
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 
 import uvicorn
 
 from app.engine.files import PARTS_DIR, ROBOTS_DIR
 from app.engine.model import Assembly
+from app.server.guard import TOKEN_PARAM, allowed_hosts, is_loopback, new_token
 from app.server.main import create_app
 from app.server.routers.motion import player_of
 from app.server.state import EditSession
@@ -28,7 +29,12 @@ WS_MAX_SIZE = 64 * 2**20
 
 
 class Builder:
-    """One builder process: session, viser (on ``viser_port``, 0 = any) and the app."""
+    """One builder process: session, viser (on ``viser_port``, 0 = any) and the app.
+
+    ``allow_hosts``: Host names answered besides the bound address and the
+    loopback names (app.server.guard). Bound to a non-loopback ``host``, the
+    app needs an access token (``token``, or a fresh random one), shown in :attr:`url`.
+    """
 
     def __init__(
         self,
@@ -40,10 +46,14 @@ class Builder:
         viser_port: int = 0,
         robots: Path = ROBOTS_DIR,
         parts: Path = PARTS_DIR,
+        allow_hosts: Iterable[str] = (),
+        token: str | None = None,
     ) -> None:
+        self.token = token if token is not None or is_loopback(host) else new_token()
         self.session = EditSession(assembly, file=file)
         self.viewer = Viewer(self.session, host="127.0.0.1", port=viser_port)
-        self.app = create_app(self.session, viewer=self.viewer, robots=robots, parts=parts)
+        self.app = create_app(self.session, viewer=self.viewer, robots=robots, parts=parts,
+                              hosts=allowed_hosts(host, allow_hosts), token=self.token)
         self.timeline = Timeline(self.viewer, player_of(self.app))
         config = uvicorn.Config(
             self.app, host=host, port=port, log_level="warning", ws_max_size=WS_MAX_SIZE
@@ -62,8 +72,11 @@ class Builder:
 
     @property
     def url(self) -> str:
+        """The address to open (with ``?token=...`` when the app needs its token)."""
         shown = "127.0.0.1" if self.host in {"0.0.0.0", "::"} else self.host
-        return f"http://{shown}:{self.port}/"
+        shown = f"[{shown}]" if ":" in shown else shown
+        query = f"?{TOKEN_PARAM}={self.token}" if self.token is not None else ""
+        return f"http://{shown}:{self.port}/{query}"
 
     def serve(self, ready: Callable[[Builder], None] | None = None) -> None:
         """Run until interrupted (Ctrl+C), then stop; ``ready(self)`` is called once the

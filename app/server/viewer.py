@@ -35,6 +35,7 @@ from app.engine.pose import compiled, limb_transforms, world_points
 from app.engine.transforms import invert
 from app.server.scene import global_lines, joint_ranges, limb_colors, posed_points
 from app.server.state import COALESCE_SECONDS, Change, EditSession
+from app.server.viser_gate import admit_only_proxy, new_secret
 
 ROOT = "/robot"
 WIRE = "/wire"
@@ -87,6 +88,9 @@ class Viewer:
             self.server = viser.ViserServer(
                 host=host, port=port, label="Robot Builder", verbose=False
             )
+        #: The secret the proxy shows viser (app.server.viser_gate); nobody else gets in.
+        self.secret = new_secret()
+        admit_only_proxy(self.server, self.secret)
         self.server.gui.configure_theme(show_share_button=False, control_width="medium")
         scene = self.server.scene
         scene.set_up_direction("+z")

@@ -30,6 +30,8 @@ from tests.helpers import assert_close
 DATA = Path(__file__).parents[1] / "data"
 ARM = DATA / "arm.json"
 REPO = Path(__file__).resolve().parents[2]
+#: The live socket at a loopback Host (starlette's test client says "testserver" otherwise).
+LIVE = "ws://127.0.0.1/api/live"
 
 
 def points_of(message: dict) -> np.ndarray:
@@ -58,7 +60,7 @@ def folders(tmp_path):
 def api(folders):
     session = EditSession(load_assembly(folders.robots / "arm.json"), file="arm")
     app = create_app(session, robots=folders.robots, parts=folders.parts)
-    with TestClient(app) as client:
+    with TestClient(app, base_url="http://127.0.0.1") as client:
         client.session = session
         yield client
 
@@ -198,7 +200,7 @@ def test_add_a_limb_with_its_shape_then_pose_it(api):
     names = [lb["name"] for lb in state["assembly"]["limbs"]]
     assert names[-1] == "hand" and "tri" in state["assembly"]["shapes"]
     # Straight arm at shoulder 0.3: the hand's own tip lies 0.6 + 0.6 + 0.3 m out along the bar.
-    with api.websocket_connect("/api/live") as ws:
+    with api.websocket_connect(LIVE) as ws:
         msg = json.loads(ws.receive_text())
     pts = points_of(msg)
     offsets = msg["geometry"]["offsets"]
@@ -418,7 +420,7 @@ def test_model_size_limit(api):
 
 # -- the live websocket ------------------------------------------------------------------
 def test_live_messages_follow_every_edit_in_every_page(api):
-    with api.websocket_connect("/api/live") as a, api.websocket_connect("/api/live") as b:
+    with api.websocket_connect(LIVE) as a, api.websocket_connect(LIVE) as b:
         first = [json.loads(a.receive_text()), json.loads(b.receive_text())]
         assert all("assembly" in m and "geometry" in m for m in first)
         pts = points_of(first[0])
@@ -444,7 +446,7 @@ def test_live_messages_follow_every_edit_in_every_page(api):
 
 
 def test_geometry_lists_lines_by_global_point_index(api):
-    with api.websocket_connect("/api/live") as ws:
+    with api.websocket_connect(LIVE) as ws:
         g = json.loads(ws.receive_text())["geometry"]
     assert g["offsets"] == [0, 3, 7, 11]
     assert g["lines"] == [[0, 1], [1, 2], [3, 4], [3, 5], [5, 6], [7, 8], [7, 9], [9, 10]]
@@ -469,11 +471,11 @@ def test_a_websocket_from_another_site_is_refused(api):
     from starlette.websockets import WebSocketDisconnect
 
     with pytest.raises(WebSocketDisconnect) as refusal, api.websocket_connect(
-        "/api/live", headers={"origin": "http://evil.example"}
+        LIVE, headers={"origin": "http://evil.example"}
     ) as ws:
         ws.receive_text()
     assert refusal.value.code == 1008
-    with api.websocket_connect("/api/live", headers={"origin": "http://testserver"}) as ws:
+    with api.websocket_connect(LIVE, headers={"origin": "http://127.0.0.1"}) as ws:
         assert json.loads(ws.receive_text())["type"] == "state"
 
 

@@ -29,6 +29,7 @@ from app.server.ik_service import KinematicsService
 from app.server.main import create_app
 from app.server.state import EditSession
 from app.server.viewer import Viewer
+from app.server.viser_gate import HEADER
 from tests.helpers import assert_close
 from tests.server.test_api import refused
 from tests.server.test_browser import wait_until
@@ -68,7 +69,7 @@ def fd_manipulability(assembly, q, h=1e-6) -> float:
 def api(tmp_path):
     session = EditSession(load_assembly(PUMA), file="puma")
     app = create_app(session, robots=tmp_path, parts=tmp_path)
-    with TestClient(app) as client:
+    with TestClient(app, base_url="http://127.0.0.1") as client:
         client.session = session
         yield client
 
@@ -328,6 +329,7 @@ def handle():
     session = EditSession(load_assembly(PUMA), file="puma")
     viewer = Viewer(session, port=0)
     h = IKHandle(KinematicsService(session), viewer)
+    h.secret = viewer.secret  # what the proxy shows viser (app.server.viser_gate)
     yield h
     h.close()
     viewer.close()
@@ -373,7 +375,7 @@ def test_a_robot_without_joints_has_no_handle_and_says_so(handle, tmp_path):
     assert handle.control.visible is False
     assert handle.readout.content == "the robot has no movable joint"
     app = create_app(session, robots=tmp_path, parts=tmp_path)
-    with TestClient(app) as client:
+    with TestClient(app, base_url="http://127.0.0.1") as client:
         revision = session.current().revision
         refused(client.get("/api/kinematics/status"), 400, "the robot has no movable joint")
         refused(client.post("/api/kinematics/ik", json={"position": [0, 0, 1]}), 400,
@@ -430,7 +432,8 @@ def test_the_gizmo_answers_viser_client_messages(handle):
     target = tool_pose(session.assembly, [0.35, -0.75, 0.9, 0.2, 0.7, 0.1])
     wxyz = tuple(Rotation.from_matrix(target[:3, :3]).as_quat()[[3, 0, 1, 2]])
     url = f"ws://127.0.0.1:{handle.server.get_port()}"
-    with connect(url, subprotocols=[f"viser-v{viser.__version__}"], max_size=None) as ws:
+    with connect(url, subprotocols=[f"viser-v{viser.__version__}"], max_size=None,
+                 additional_headers={HEADER: handle.secret}) as ws:
         ws.recv(timeout=10)  # the scene: the client is registered
         for message in (
             messages.TransformControlsDragStartMessage(name=HANDLE),

@@ -45,7 +45,8 @@ def client_for(tmp_path, robot: str) -> TestClient:
     robots.mkdir(exist_ok=True)
     shutil.copy(REPO / "robots" / f"{robot}.json", robots / f"{robot}.json")
     session = EditSession(load_assembly(robots / f"{robot}.json"), file=robot)
-    client = TestClient(create_app(session, robots=robots, parts=REPO / "parts"))
+    client = TestClient(create_app(session, robots=robots, parts=REPO / "parts"),
+                        base_url="http://127.0.0.1")
     client.session = session
     client.robots = robots
     return client

@@ -92,11 +92,12 @@ def test_a_structure_change_rebuilds_the_tree_and_sliders(setup):
 
 def test_viser_is_reachable_through_the_app_port(setup):
     app = create_app(setup.session, viewer=setup.viewer)
-    with TestClient(app) as client:
+    with TestClient(app, base_url="http://127.0.0.1") as client:
         page = client.get("/viser/")
         assert page.status_code == 200 and "<html" in page.text.lower()
         assert client.get("/viser", follow_redirects=False).status_code == 307
-        with client.websocket_connect("/viser", subprotocols=[f"viser-v{viser.__version__}"]) as ws:
+        with client.websocket_connect("ws://127.0.0.1/viser",
+                                      subprotocols=[f"viser-v{viser.__version__}"]) as ws:
             assert ws.accepted_subprotocol == f"viser-v{viser.__version__}"
             assert isinstance(ws.receive_bytes(), bytes)  # viser's scene, msgpack-encoded
 

@@ -19,7 +19,7 @@ from fastapi.concurrency import run_in_threadpool
 from pydantic import ValidationError
 
 from app.engine.errors import ModelError
-from app.server.deps import SameOrigin, SessionDep
+from app.server.deps import SessionDep
 from app.server.scene import message
 from app.server.schemas import Values
 from app.server.state import Change, EditSession
@@ -98,7 +98,7 @@ def _id(raw: str) -> object:
         return None
 
 
-@router.websocket("/live", dependencies=[SameOrigin])
+@router.websocket("/live")
 async def live(ws: WebSocket, session: SessionDep) -> None:
     hub: Hub = ws.app.state.hub
     await ws.accept()

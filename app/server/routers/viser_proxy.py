@@ -3,7 +3,8 @@
 The viser client connects to the websocket at its own address without the
 trailing slash (ws://HOST:PORT/viser), so one address serves the page, the
 API and the 3D view. HTTP goes through httpx, the websocket through the
-``websockets`` client; viser's subprotocol (its version) is passed on.
+``websockets`` client; viser's subprotocol (its version) is passed on, and the
+run's secret added (app.server.viser_gate: viser admits nobody else).
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from fastapi import APIRouter, Request, Response, WebSocket, WebSocketDisconnect
 from fastapi.responses import RedirectResponse
 from websockets.asyncio.client import connect
 
-from app.server.deps import SameOrigin
+from app.server.viser_gate import HEADER
 
 router = APIRouter(tags=["viser"], include_in_schema=False)
 #: Largest websocket message passed through (viser's renders can be big).
@@ -48,13 +49,14 @@ async def viser_http(request: Request, path: str) -> Response:
     )
 
 
-@router.websocket("/viser", dependencies=[SameOrigin])
+@router.websocket("/viser")
 async def viser_ws(ws: WebSocket) -> None:
     offered = [p.strip() for p in ws.headers.get("sec-websocket-protocol", "").split(",") if p]
     try:
         upstream = await connect(
             f"ws://{_upstream(ws)}",
             subprotocols=offered or None,  # type: ignore[arg-type]
+            additional_headers={HEADER: ws.app.state.viewer.secret},
             max_size=MAX_MESSAGE,
             compression=None,
             open_timeout=10,
