@@ -43,6 +43,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from app.engine.bounds import DRIVE
 from app.engine.errors import ModelError, check_fields
 from app.engine.motor import Motor, positive
 from app.engine.transforms import Array
@@ -170,7 +171,8 @@ class Drive:
 
     @classmethod
     def from_dict(cls, data: object, where: str = "drive") -> Drive:
-        """Check and build a drive from its JSON object; errors name ``where``."""
+        """Check and build a drive from its JSON object (every figure positive and within
+        app.engine.bounds.DRIVE); errors name ``where``."""
         if not isinstance(data, Mapping):
             raise ModelError(f"{where} must be an object with a motor and a mechanism")
         check_fields(data, _DRIVE_KEYS, where)
@@ -199,17 +201,23 @@ class Drive:
             if x > 1 or (name == "speed_fraction" and x == 1):
                 raise ModelError(f"{where}: {name} must be below 1, not {x:g}")
         jerk = data.get("max_jerk")
+
+        def figure(name: str, default: object, allow_zero: bool = False) -> float:
+            field = f"{where}: {name}"
+            value = data.get(name, default)
+            return DRIVE[name].check(positive(value, field, allow_zero=allow_zero), field)
+
         drive = cls(
             motor=motor,
-            ratio=positive(data.get("ratio", 1.0), f"{where}: ratio"),
+            ratio=figure("ratio", 1.0),
             mechanism=kind,
-            radius=positive(data["radius"], f"{where}: radius") if need == "radius" else None,
-            lead=positive(data["lead"], f"{where}: lead") if need == "lead" else None,
+            radius=figure("radius", None) if need == "radius" else None,
+            lead=figure("lead", None) if need == "lead" else None,
             efficiency=eff,
-            load=positive(data.get("load", 0.0), f"{where}: load", allow_zero=True),
-            standing=positive(data.get("standing", 0.0), f"{where}: standing", allow_zero=True),
+            load=figure("load", 0.0, allow_zero=True),
+            standing=figure("standing", 0.0, allow_zero=True),
             speed_fraction=fraction,
-            max_jerk=None if jerk is None else positive(jerk, f"{where}: max_jerk"),
+            max_jerk=None if jerk is None else figure("max_jerk", None),
         )
         if drive.motor.rotor_inertia + drive.load == 0:
             raise ModelError(f"{where}: needs a load or a motor rotor_inertia (both are zero)")

@@ -15,6 +15,7 @@ import tempfile
 from collections.abc import Mapping
 from pathlib import Path
 
+from app.engine.bounds import check_text
 from app.engine.drive import Drive
 from app.engine.errors import ModelError, check_fields
 from app.engine.model import Assembly, Limb, Shape
@@ -42,6 +43,7 @@ _LIMB_KEYS = {
 }
 _TOP_KEYS = {"format", "version", "name", "shapes", "limbs", "keyframes"}
 _SHAPE_KEYS = {"points", "lines", "color"}
+TMP_SUFFIX = ".tmp"
 _SAFE_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.\- ]{0,99}$")
 
 
@@ -73,6 +75,7 @@ def limb_from_dict(data: object, position: int) -> Limb:
     name = data.get("name")
     if not isinstance(name, str) or not name.strip():
         raise ModelError(f"limb {position} needs a non-empty name")
+    check_text(name, f"limb {position}: name")  # before any sentence quotes it
     where = f"limb '{name}'"
     check_fields(data, _LIMB_KEYS, where)
     shape = data.get("shape")
@@ -107,10 +110,16 @@ def limb_from_dict(data: object, position: int) -> Limb:
     )
 
 
-def assembly_from_dict(data: object, *, library: Path | None = PARTS_DIR) -> Assembly:
+def assembly_from_dict(
+    data: object,
+    *,
+    library: Path | None = PARTS_DIR,
+    extra_shapes: Mapping[str, Shape] | None = None,
+) -> Assembly:
     """Build and check an assembly from its JSON object (SPEC.md).
 
-    Shapes that ``shapes`` leaves out are read from ``library`` (``parts/``).
+    Shapes that ``shapes`` leaves out come from ``extra_shapes``, else are read
+    from ``library`` (``parts/``; never through a link out of it).
     """
     if not isinstance(data, Mapping):
         raise ModelError("an assembly file must hold a JSON object")
@@ -126,16 +135,20 @@ def assembly_from_dict(data: object, *, library: Path | None = PARTS_DIR) -> Ass
     raw_shapes = data.get("shapes", {})
     if not isinstance(raw_shapes, Mapping):
         raise ModelError("shapes must be an object of named shapes")
+    for key in raw_shapes:
+        check_text(key, "a shape name")
     shapes = {str(k): shape_from_dict(str(k), v) for k, v in raw_shapes.items()}
     limbs_data = data.get("limbs")
     if not isinstance(limbs_data, list):
         raise ModelError("limbs must be a list")
     limbs = [limb_from_dict(d, i) for i, d in enumerate(limbs_data)]
     for limb in limbs:
-        if limb.shape not in shapes and library is not None:
-            found = library / f"{limb.shape}.json"
-            if _SAFE_NAME.match(limb.shape) and found.is_file():
-                shapes[limb.shape] = load_shape(found)
+        if limb.shape in shapes:
+            continue
+        if extra_shapes is not None and limb.shape in extra_shapes:
+            shapes[limb.shape] = extra_shapes[limb.shape]
+        elif library is not None and (found := library_file(library, limb.shape)) is not None:
+            shapes[limb.shape] = load_shape(found)
     keyframes = data.get("keyframes", {})
     if not isinstance(keyframes, Mapping) or not all(
         isinstance(v, Mapping) for v in keyframes.values()
@@ -226,12 +239,22 @@ def write_json_atomic(path: Path | str, data: object) -> None:
 
 
 def write_text_atomic(path: Path | str, text: str) -> None:
-    """Write ``text`` (UTF-8): temporary file, fsync, rename; the old file stays whole."""
+    """Write ``text`` (UTF-8): temporary file, fsync, rename; the old file stays whole.
+
+    Refused (ModelError, nothing written) past MAX_FILE_BYTES: what is saved can be read.
+    A save killed part way leaves ``.NAME.*.tmp`` (see :func:`remove_stale_temporaries`).
+    """
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    data = text.encode("utf-8")
+    if len(data) > MAX_FILE_BYTES:
+        raise ModelError(
+            f"the file would be {len(data)} bytes, over the {MAX_FILE_BYTES}-byte limit "
+            "files are read with; make the robot smaller", source=path.name,
+        )
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=TMP_SUFFIX)
     try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)
@@ -269,6 +292,56 @@ def safe_path(folder: Path, name: str, suffix: str = ".json") -> Path:
     return path
 
 
+def library_file(folder: Path, name: str, suffix: str = ".json") -> Path | None:
+    """``folder/name + suffix`` when it is a file inside ``folder`` (a link is followed only
+    when it stays inside), else None."""
+    try:
+        path = safe_path(folder, name, suffix)
+    except ModelError:
+        return None
+    return path if path.is_file() else None
+
+
 def library_names(folder: Path) -> list[str]:
-    """The ids (file names without .json) of the files in a library folder."""
-    return sorted(p.stem for p in folder.glob("*.json") if _SAFE_NAME.match(p.stem))
+    """The ids (file names without .json) of the files in a library folder (links that
+    lead out of it left out)."""
+    return sorted(p.stem for p in folder.glob("*.json")
+                  if _SAFE_NAME.match(p.stem) and library_file(folder, p.stem) is not None)
+
+
+def remove_stale_temporaries(folder: Path) -> list[str]:
+    """Delete the temporary files of saves killed part way (``.NAME.*.tmp``, left by
+    :func:`write_text_atomic`); returns their names. Call it before serving a folder."""
+    gone = []
+    for p in folder.glob(f".*{TMP_SUFFIX}"):
+        if p.is_file() and not p.is_symlink():
+            p.unlink(missing_ok=True)
+            gone.append(p.name)
+    return gone
+
+
+def robots_broken_by(robots: Path, parts: Path, name: str, shape: Shape) -> list[str]:
+    """The robots of ``robots`` that take part ``name`` from ``parts``, load today, and
+    would not load were the part ``shape`` (a hinge point gone, say): their ids, sorted."""
+    broken = []
+    for robot in library_names(robots):
+        try:
+            data = read_json(robots / f"{robot}.json")
+        except ModelError:
+            continue
+        if not isinstance(data, Mapping) or data.get("format", FORMAT) != FORMAT:
+            continue  # a chain file, or not an assembly: it uses no part
+        embedded, limbs = data.get("shapes", {}), data.get("limbs", [])
+        if not isinstance(limbs, list) or (isinstance(embedded, Mapping) and name in embedded):
+            continue
+        if not any(isinstance(lb, Mapping) and lb.get("shape") == name for lb in limbs):
+            continue
+        try:
+            assembly_from_dict(data, library=parts)
+        except ModelError:
+            continue  # broken already, not by this part
+        try:
+            assembly_from_dict(data, library=parts, extra_shapes={name: shape})
+        except ModelError:
+            broken.append(robot)
+    return broken

@@ -10,7 +10,6 @@ refused edit leaves the old one as it was. Conventions: docs/conventions.md.
 
 from __future__ import annotations
 
-import math
 import re
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field, replace
@@ -19,6 +18,7 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import NDArray
 
+from app.engine.bounds import COORDINATE, JOINT, check_text, shown
 from app.engine.drive import Drive
 from app.engine.errors import ModelError
 from app.engine.tolerances import TOL
@@ -46,7 +46,7 @@ class Shape:
         cls, name: str, points: object, lines: object = (), color: str | None = None
     ) -> Shape:
         """Check and build a shape; ``name`` is only used in error messages."""
-        where = f"shape '{name}'"
+        where = f"shape '{shown(str(name))}'"
         try:
             P = np.array(points, dtype=np.float64)
         except (TypeError, ValueError):
@@ -58,9 +58,13 @@ class Shape:
         bad = np.argwhere(~np.isfinite(P))
         if len(bad):
             raise ModelError(f"{where}: point {bad[0][0]} has a non-finite coordinate")
+        far = np.argwhere(np.abs(P) > COORDINATE.hi)
+        if len(far):
+            k, axis = far[0]
+            COORDINATE.check(float(P[k, axis]), f"{where}: point {k} coordinate {'xyz'[axis]}")
         try:
             L = np.array(lines, dtype=np.float64).reshape(-1, 2) if len(lines) else np.zeros((0, 2))
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             raise ModelError(f"{where}: lines must be a list of [i, j] point indices") from None
         if np.any(L != np.round(L)) or not np.all(np.isfinite(L)):
             raise ModelError(f"{where}: lines must be a list of [i, j] whole point indices")
@@ -198,7 +202,7 @@ class Assembly:
         try:
             return self.limbs[self.index[name]]
         except KeyError:
-            raise ModelError(f"there is no limb '{name}'") from None
+            raise ModelError(f"there is no limb '{shown(str(name))}'") from None
 
     def children(self, name: str) -> tuple[str, ...]:
         return tuple(lb.name for lb in self.limbs if lb.parent == name)
@@ -217,7 +221,7 @@ class Assembly:
             if not limb.movable:
                 kind = "a root" if limb.parent is None else "a fixed joint"
                 raise ModelError(f"limb '{name}' is {kind} and has no value to set")
-            moved = replace(limb, value=_number(value, f"limb '{name}': value"))
+            moved = replace(limb, value=JOINT.check(value, f"limb '{name}': value"))
             _check_value(moved)
             limbs[self.index[name]] = moved
         new = Assembly(self.name, self.shapes, tuple(limbs), self.meta, self.keyframes,
@@ -269,12 +273,19 @@ class Assembly:
 
     # -- validation ----------------------------------------------------------
     def _validate(self) -> None:
+        # Names first: every later sentence quotes them (so they must be printable text).
+        check_text(self.name, "the robot's name")
         if not self.limbs:
             raise ModelError(f"assembly '{self.name}' has no limbs")
+        for key in self.shapes:
+            check_text(key, "a shape name")
+        for key in self.keyframes:
+            check_text(key, "a keyframe name")
         seen: set[str] = set()
-        for limb in self.limbs:
+        for i, limb in enumerate(self.limbs):
             if not isinstance(limb.name, str) or not limb.name.strip():
                 raise ModelError("every limb needs a non-empty name")
+            check_text(limb.name, f"limb {i}: name")
             if limb.name in seen:
                 raise ModelError(f"limb '{limb.name}' appears twice; limb names must be unique")
             seen.add(limb.name)
@@ -286,15 +297,13 @@ class Assembly:
     def _validate_keyframes(self) -> None:
         for name, values in self.keyframes.items():
             where = f"keyframe '{name}'"
-            if not name.strip():
-                raise ModelError("every keyframe needs a non-empty name")
             if not isinstance(values, Mapping):
                 raise ModelError(f"{where} must map limb names to joint values")
             for limb_name, value in values.items():
                 limb = self.limb(limb_name) if limb_name in self.index else None
                 if limb is None or not limb.movable:
-                    raise ModelError(f"{where}: '{limb_name}' is not a movable limb")
-                x = _number(value, f"{where}: limb '{limb_name}'")
+                    raise ModelError(f"{where}: '{shown(str(limb_name))}' is not a movable limb")
+                x = JOINT.check(value, f"{where}: limb '{limb_name}'")
                 if limb.limits is not None and not (
                     limb.limits[0] - TOL.limit <= x <= limb.limits[1] + TOL.limit
                 ):
@@ -305,16 +314,17 @@ class Assembly:
 
     def _validate_limb(self, limb: Limb) -> None:
         where = f"limb '{limb.name}'"
-        if limb.shape not in self.shapes:
-            raise ModelError(f"{where}: unknown shape '{limb.shape}'")
+        if not isinstance(limb.shape, str) or limb.shape not in self.shapes:
+            raise ModelError(f"{where}: unknown shape '{shown(str(limb.shape))}'")
         if limb.joint not in JOINT_TYPES:
             raise ModelError(
-                f"{where}: unknown joint type '{limb.joint}' (use revolute, prismatic or fixed)"
+                f"{where}: unknown joint type '{shown(str(limb.joint))}' "
+                "(use revolute, prismatic or fixed)"
             )
         for name in ("value", "datum"):
-            _number(getattr(limb, name), f"{where}: {name}")
+            JOINT.check(getattr(limb, name), f"{where}: {name}")
         if limb.limits is not None:
-            lo, hi = (_number(x, f"{where}: limits") for x in limb.limits)
+            lo, hi = (JOINT.check(x, f"{where}: limits") for x in limb.limits)
             if lo > hi:
                 raise ModelError(f"{where}: limits [{lo}, {hi}] have the lower above the upper")
         _check_value(limb)
@@ -331,12 +341,13 @@ class Assembly:
                 )
         if limb.parent is None:
             if limb.transform is not None:
-                check_transform(limb.transform, f"{where}: transform")
+                T = check_transform(limb.transform, f"{where}: transform")
+                COORDINATE.check_array(T[:3, 3], f"{where}: transform position")
             return
         if limb.transform is not None:
             raise ModelError(f"{where}: only a root may have a transform; this limb has a parent")
-        if limb.parent not in self.index:
-            raise ModelError(f"{where}: unknown parent '{limb.parent}'")
+        if not isinstance(limb.parent, str) or limb.parent not in self.index:
+            raise ModelError(f"{where}: unknown parent '{shown(str(limb.parent))}'")
         parent_shape = self.limb(limb.parent).shape
         for label, pair, shape_name in (
             ("parent_points", limb.parent_points, parent_shape),
@@ -413,7 +424,7 @@ class Assembly:
 def _check_value(limb: Limb) -> None:
     """A limb's value is a finite number within its limits (the limits already checked)."""
     where = f"limb '{limb.name}'"
-    _number(limb.value, f"{where}: value")
+    JOINT.check(limb.value, f"{where}: value")
     if limb.limits is not None:
         lo, hi = limb.limits
         if not lo - TOL.limit <= limb.value <= hi + TOL.limit:
@@ -421,11 +432,3 @@ def _check_value(limb: Limb) -> None:
                 f"{where}: value {limb.value:g} is outside its limits [{lo:g}, {hi:g}]"
             )
 
-
-def _number(value: object, field: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
-        raise ModelError(f"{field} must be a number, not {value!r}")
-    value = float(value)
-    if not math.isfinite(value):
-        raise ModelError(f"{field} is not a finite number")
-    return value

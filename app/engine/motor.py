@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from app.engine.bounds import MOTOR
 from app.engine.errors import ModelError
 from app.engine.transforms import Array
 
@@ -75,18 +76,23 @@ class Motor:
         efficiency: object = None,
         where: str = "motor",
     ) -> Motor:
-        """Check the datasheet figures; errors name ``where`` and the field."""
+        """Check the datasheet figures (positive, within app.engine.bounds.MOTOR);
+        errors name ``where`` and the field."""
         eff = None
         if efficiency is not None:
             eff = positive(efficiency, f"{where}: efficiency")
             if eff > 1:
                 raise ModelError(f"{where}: efficiency must be at most 1, not {eff:g}")
+        def figure(name: str, value: object, allow_zero: bool = False) -> float:
+            field = f"{where}: {name}"
+            return MOTOR[name].check(positive(value, field, allow_zero=allow_zero), field)
+
         return cls(
-            voltage=positive(voltage, f"{where}: voltage"),
-            stall_torque=positive(stall_torque, f"{where}: stall_torque"),
-            no_load_speed=positive(no_load_rpm, f"{where}: no_load_rpm") * RPM,
-            resistance=positive(resistance, f"{where}: resistance"),
-            rotor_inertia=positive(rotor_inertia, f"{where}: rotor_inertia", allow_zero=True),
+            voltage=figure("voltage", voltage),
+            stall_torque=figure("stall_torque", stall_torque),
+            no_load_speed=figure("no_load_rpm", no_load_rpm) * RPM,
+            resistance=figure("resistance", resistance),
+            rotor_inertia=figure("rotor_inertia", rotor_inertia, allow_zero=True),
             efficiency=eff,
         )
 

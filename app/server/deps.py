@@ -19,6 +19,16 @@ class Library:
     robots: Path
     parts: Path
 
+    def shown(self, path: str | Path) -> str:
+        """``path`` as an error may show it: relative to the library (``robots/arm.json``),
+        or only its name when it is elsewhere (no absolute paths leave the server)."""
+        p = Path(path)
+        for folder in (self.robots, self.parts):
+            for base in {folder, folder.resolve()}:
+                if p.is_relative_to(base):
+                    return str(Path(folder.name) / p.relative_to(base))
+        return p.name
+
 
 def get_session(conn: HTTPConnection) -> EditSession:
     return conn.app.state.session

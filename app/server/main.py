@@ -12,6 +12,7 @@ request, 500 when the disk refuses a save (the old file stays whole).
 from __future__ import annotations
 
 import contextlib
+import json
 from collections.abc import AsyncIterator, Iterable
 from pathlib import Path
 
@@ -23,7 +24,7 @@ from fastapi.staticfiles import StaticFiles
 from starlette.types import ASGIApp, Receive, Scope, Send
 
 from app.engine.errors import ModelError
-from app.engine.files import PARTS_DIR, ROBOTS_DIR
+from app.engine.files import PARTS_DIR, ROBOTS_DIR, remove_stale_temporaries
 from app.server.deps import Library
 from app.server.guard import Guard, allowed_hosts
 from app.server.ik_handle import IKHandle
@@ -95,6 +96,14 @@ def _replay(events: list[dict], then: Receive | None = None) -> Receive:
     return receive
 
 
+class Reply(JSONResponse):
+    """JSON with every non-ASCII character escaped: a lone surrogate quoted in an error
+    (from a request) still makes valid UTF-8, where the default encoder would fail (500)."""
+
+    def render(self, content: object) -> bytes:
+        return json.dumps(content, allow_nan=False, separators=(",", ":")).encode("ascii")
+
+
 def _sentence(error: dict) -> str:
     if error.get("type") == "json_invalid":
         return "the request body is not valid JSON"
@@ -128,29 +137,34 @@ def create_app(
         title="Robot Builder",
         summary="Design parts, hang them on hinges, move them: the builder's API.",
         lifespan=lifespan,
+        default_response_class=Reply,
     )
     app.state.session = session
     app.state.viewer = viewer
-    app.state.library = Library(robots=Path(robots), parts=Path(parts))
+    app.state.library = library_ = Library(robots=Path(robots), parts=Path(parts))
+    for folder in (library_.robots, library_.parts):
+        if folder.is_dir():
+            remove_stale_temporaries(folder)  # left by saves killed part way
     app.state.hub = live.Hub(session)
     app.state.kinematics = KinematicsService(session)
     app.state.ik_handle = IKHandle(app.state.kinematics, viewer) if viewer is not None else None
 
     @app.exception_handler(ModelError)
     async def model_error(_: Request, e: ModelError) -> JSONResponse:
-        return JSONResponse({"detail": str(e)}, status_code=400)
+        detail = f"{library_.shown(e.source)}: {e.message}" if e.source else e.message
+        return Reply({"detail": detail}, status_code=400)
 
     @app.exception_handler(OSError)
     async def disk_error(_: Request, e: OSError) -> JSONResponse:
         # A save that failed part way: the old file is whole (atomic writes), the edit kept.
-        where = f" ({e.filename})" if e.filename else ""
-        reason = e.strerror or str(e) or type(e).__name__
-        return JSONResponse({"detail": f"the file could not be written{where}: {reason}"}, 500)
+        where = f" ({library_.shown(e.filename)})" if e.filename else ""
+        reason = e.strerror or type(e).__name__
+        return Reply({"detail": f"the file could not be written{where}: {reason}"}, 500)
 
     @app.exception_handler(RequestValidationError)
     async def bad_request(_: Request, e: RequestValidationError) -> JSONResponse:
         errors = e.errors()
-        return JSONResponse({"detail": _sentence(errors[0]) if errors else "bad request"}, 422)
+        return Reply({"detail": _sentence(errors[0]) if errors else "bad request"}, 422)
 
     for router in ROUTERS:
         if viewer is not None or router is not viser_proxy.router:  # no viser, no proxy

@@ -1,7 +1,10 @@
 """Request and response bodies of the API (pydantic), apart from the domain model.
 
-Types and sizes are checked here; what the values mean (hinges, limits,
-cycles) is checked by the model, whose sentence the API returns.
+Types, sizes and the bounds of app.engine.bounds are checked here (so they are
+in /openapi.json and a request past them is refused with 422 before anything
+runs); what the values mean (hinges, limits, cycles) is checked by the model,
+which checks the same bounds again (files take that way), and whose sentence
+the API returns.
 """
 
 from __future__ import annotations
@@ -9,16 +12,42 @@ from __future__ import annotations
 from typing import Annotated, Any
 
 from fastapi import Body
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field
+from pydantic_core import PydanticCustomError
 
+from app.engine.bounds import COORDINATE, JOINT, MAX_NAME, check_text
 from app.engine.edits import LIMB_FIELDS
+from app.engine.errors import ModelError
 from app.engine.model import Limb, Shape
 from app.server.scene import assembly_json
 from app.server.state import Change
 
-Name = Field(min_length=1, max_length=100)
-Point = tuple[float, float, float]
-Pair = tuple[int, int]
+
+def _text(value: str) -> str:
+    if not value.strip():
+        return value  # blank: the model's sentence says what needs a name
+    try:
+        return check_text(value, "the text")
+    except ModelError as e:
+        raise PydanticCustomError("text", "{sentence}", {"sentence": e.message}) from None
+
+
+#: A name: 1 to MAX_NAME characters of printable Unicode (app.engine.bounds.check_text).
+Text = Annotated[str, Field(min_length=1, max_length=MAX_NAME), AfterValidator(_text)]
+Name = Field(min_length=1, max_length=MAX_NAME)
+#: A coordinate or length in metres, finite and within app.engine.bounds.COORDINATE.
+Coordinate = Annotated[float, Field(ge=COORDINATE.lo, le=COORDINATE.hi, allow_inf_nan=False)]
+#: A joint value, datum or limit (radians or metres) within app.engine.bounds.JOINT.
+JointNumber = Annotated[float, Field(ge=JOINT.lo, le=JOINT.hi, allow_inf_nan=False)]
+#: An entry of a 4x4 transform (rotation entries, a position in metres).
+Entry = Coordinate
+Point = tuple[Coordinate, Coordinate, Coordinate]
+Index = Annotated[int, Field(ge=0, le=1_000_000)]
+Pair = tuple[Index, Index]
+Row = tuple[Entry, Entry, Entry, Entry]
+Matrix = tuple[Row, Row, Row, Row]
+#: A tool: ``LIMB`` or ``LIMB:POINT``.
+Tool = Annotated[str, Field(min_length=1, max_length=MAX_NAME + 10), AfterValidator(_text)]
 
 
 class Strict(BaseModel):
@@ -30,7 +59,7 @@ class ShapeBody(Strict):
 
     points: list[Point] = Field(max_length=10_000)
     lines: list[Pair] = Field(default_factory=list, max_length=20_000)
-    color: str | None = None
+    color: str | None = Field(None, max_length=20)
 
     def to_shape(self, name: str) -> Shape:
         return Shape.create(name, self.points, self.lines, self.color)
@@ -39,16 +68,16 @@ class ShapeBody(Strict):
 class LimbBody(Strict):
     """A limb as in the file format; angles in radians, lengths in metres."""
 
-    name: str = Name
-    shape: str = Name
-    parent: str | None = None
+    name: Text
+    shape: Text
+    parent: Text | None = None
     parent_points: Pair | None = None
     points: Pair | None = None
-    joint: str = "revolute"
-    value: float = 0.0
-    datum: float = 0.0
-    limits: tuple[float, float] | None = None
-    transform: tuple[tuple[float, float, float, float], ...] | None = None
+    joint: str = Field("revolute", max_length=20)
+    value: JointNumber = 0.0
+    datum: JointNumber = 0.0
+    limits: tuple[JointNumber, JointNumber] | None = None
+    transform: Matrix | None = None
 
     def to_limb(self) -> Limb:
         return Limb(**self.model_dump(include=set(LIMB_FIELDS)))
@@ -63,15 +92,15 @@ class AddLimb(LimbBody):
 class LimbPatch(Strict):
     """Fields of a limb to change; leave out what stays. ``name`` renames it."""
 
-    name: str | None = Field(default=None, min_length=1, max_length=100)
-    shape: str | None = Field(default=None, min_length=1, max_length=100)
-    parent: str | None = None
+    name: Text | None = None
+    shape: Text | None = None
+    parent: Text | None = None
     parent_points: Pair | None = None
     points: Pair | None = None
-    joint: str | None = None
-    value: float | None = None
-    datum: float | None = None
-    limits: tuple[float, float] | None = None
+    joint: str | None = Field(None, max_length=20)
+    value: JointNumber | None = None
+    datum: JointNumber | None = None
+    limits: tuple[JointNumber, JointNumber] | None = None
 
 
 #: An assembly in the file format (SPEC.md), checked by app.engine.files.assembly_from_dict.
@@ -81,16 +110,16 @@ AssemblyBody = Annotated[dict[str, Any], Body(description="an assembly in the fi
 class Values(Strict):
     """Joint values by limb name (radians or metres); one ``gesture`` id per slider drag."""
 
-    values: dict[str, float] = Field(min_length=1, max_length=5000)
-    gesture: str | None = Field(default=None, max_length=100)
+    values: dict[Text, JointNumber] = Field(min_length=1, max_length=5000)
+    gesture: Text | None = None
 
 
 class Rename(Strict):
-    name: str = Name
+    name: Text
 
 
 class NewRobot(Strict):
-    name: str = Field(default="untitled", min_length=1, max_length=100)
+    name: Text = "untitled"
 
 
 class State(BaseModel):

@@ -225,8 +225,9 @@ def svg_from_drawing(d: Drawing) -> str:
 
 
 def png_from_drawing(d: Drawing, *, supersample: int = 2) -> bytes:
-    """The drawing as PNG bytes, drawn at ``supersample`` times the size then filtered down."""
-    s = supersample
+    """The drawing as PNG bytes, drawn at ``supersample`` times the size then filtered down
+    (less for a big picture: the canvas stays within MAX_SIZE², about 50 MB and 0.5 s)."""
+    s = max(1, min(supersample, MAX_SIZE // max(d.width, d.height)))
     image = Image.new("RGB", (d.width * s, d.height * s), BACKGROUND)
     draw = ImageDraw.Draw(image)
     for (x0, y0, x1, y1), color, w in zip(d.segments, d.colors, d.widths, strict=True):

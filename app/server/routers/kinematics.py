@@ -15,7 +15,7 @@ from starlette.requests import HTTPConnection
 
 from app.engine.errors import ModelError
 from app.server.ik_service import DRAG_RESTARTS, MAX_WORKSPACE, KinematicsService
-from app.server.schemas import Strict
+from app.server.schemas import Matrix, Point, Strict, Text, Tool
 
 router = APIRouter(prefix="/api/kinematics", tags=["kinematics"])
 
@@ -25,13 +25,12 @@ def get_service(conn: HTTPConnection) -> KinematicsService:
 
 
 ServiceDep = Annotated[KinematicsService, Depends(get_service)]
-Row = tuple[float, float, float, float]
 
 
 class ToolChoice(Strict):
     """``LIMB`` or ``LIMB:POINT`` (0-based point of the limb's shape); null for the default."""
 
-    tool: str | None = Field(default=None, min_length=1, max_length=110)
+    tool: Tool | None = None
 
 
 class IKRequest(Strict):
@@ -42,12 +41,12 @@ class IKRequest(Strict):
     requests with the same ``gesture`` id make one undo step.
     """
 
-    position: tuple[float, float, float] | None = None
-    pose: tuple[Row, Row, Row, Row] | None = None
+    position: Point | None = None
+    pose: Matrix | None = None
     position_only: bool = False
     method: Literal["lm", "approx"] = "lm"
     drag: bool = False
-    gesture: str | None = Field(default=None, max_length=100)
+    gesture: Text | None = None
 
 
 class ApplySolution(Strict):

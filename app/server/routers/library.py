@@ -16,6 +16,7 @@ from app.engine.files import (
     assembly_to_dict,
     library_names,
     load_shape,
+    robots_broken_by,
     safe_path,
     save_assembly,
     save_shape,
@@ -88,8 +89,16 @@ def read_part(library: LibraryDep, name: str = FileName) -> ShapeBody:
 
 @router.put("/parts/{name}", response_model=ShapeBody, summary="Save a part as parts/NAME.json")
 def save_part(library: LibraryDep, body: ShapeBody, name: str = FileName) -> ShapeBody:
+    """Refused when the new part would break a robot of robots/ that uses it (a hinge
+    point it hangs on gone): save it under a new name then."""
     path = safe_path(library.parts, name)
     shape = body.to_shape(path.stem)
+    broken = robots_broken_by(library.robots, library.parts, path.stem, shape)
+    if broken:
+        raise ModelError(
+            f"part '{path.stem}' is used by {', '.join(broken)}, which would no longer load "
+            "with it; save it under a new name"
+        )
     library.parts.mkdir(parents=True, exist_ok=True)
     save_shape(shape, path)
     return ShapeBody(**shape.to_dict())

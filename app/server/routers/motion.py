@@ -32,7 +32,7 @@ from app.motion.plan import Plan
 from app.motion.sizing import drive_analysis
 from app.server.deps import SessionDep
 from app.server.playback import Player
-from app.server.schemas import Name, Rename, State, Strict
+from app.server.schemas import Rename, State, Strict, Text
 from app.server.state import EditSession
 
 router = APIRouter(prefix="/api", tags=["motion"])
@@ -104,7 +104,7 @@ class MotorRequest(Strict):
     ``joint`` (the drive of that joint)."""
 
     drive: dict[str, Any] | None = None
-    joint: str | None = Field(default=None, min_length=1, max_length=100)
+    joint: Text | None = None
 
 
 @router.post("/motor", summary="Motor curves, operating points and the gear-ratio table")
@@ -135,7 +135,7 @@ def read_keyframes(session: SessionDep) -> dict:
 
 
 class KeyframeName(Strict):
-    name: str = Name
+    name: Text
 
 
 @router.post("/keyframes", response_model=State, summary="Save the present pose as a keyframe")
@@ -170,7 +170,7 @@ class MotionRequest(Strict):
     """From the first keyframe through the others to the last; ``linear`` moves the
     tool in straight lines, else straight joint-space moves."""
 
-    keyframes: list[str] = Field(min_length=2, max_length=50)
+    keyframes: list[Text] = Field(min_length=2, max_length=50)
     linear: bool = False
     profile: Literal["trapezoid", "scurve"] = "trapezoid"
     dt: float = Field(default=0.01, ge=0.001, le=1.0)
@@ -227,8 +227,8 @@ def export_json(session: SessionDep, player: PlayerDep) -> Response:
 
 # -- playback -----------------------------------------------------------------
 class Seek(Strict):
-    t: float = Field(allow_inf_nan=False)
-    gesture: str | None = Field(default=None, max_length=100)
+    t: float = Field(ge=-1e6, le=1e6, allow_inf_nan=False, description="seconds")
+    gesture: Text | None = None
 
 
 class Speed(Strict):

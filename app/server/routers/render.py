@@ -23,9 +23,12 @@ class RenderQuery(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     view: Literal["front", "side", "top", "perspective"] = "perspective"
-    distance: float = Field(5.0, description="perspective viewing distance r, metres")
-    azimuth: float = Field(0.0, description="turn of the view about z, degrees")
-    elevation: float = Field(0.0, description="turn of the view about x, degrees")
+    distance: float = Field(5.0, le=1e4, allow_inf_nan=False,
+                            description="perspective viewing distance r, metres")
+    azimuth: float = Field(0.0, ge=-1e4, le=1e4, allow_inf_nan=False,
+                           description="turn of the view about z, degrees")
+    elevation: float = Field(0.0, ge=-1e4, le=1e4, allow_inf_nan=False,
+                             description="turn of the view about x, degrees")
     size: str = Field("800x600", pattern=r"^\d{1,5}x\d{1,5}$", description="WIDTHxHEIGHT")
     indices: bool = Field(False, description="label every point with its index")
     hinges: bool = True
