@@ -33,28 +33,33 @@ def attach_rotation(u: ArrayLike, v: ArrayLike) -> Array:
     About ``u × v`` by the angle with cosine ``u·v`` and sine ``|u × v|``; the
     identity when parallel; when opposite, half a turn about ``unit(u × e)``
     with ``e`` the coordinate axis of u's smallest component (first on a tie).
+    u, v : (..., 3), broadcast; returns (..., 3, 3), one vectorised pass.
     """
     u = np.asarray(u, dtype=np.float64)
     v = np.asarray(v, dtype=np.float64)
+    u, v = np.broadcast_arrays(u, v)
     axis = np.cross(u, v)
-    s = np.linalg.norm(axis)
-    c = float(np.dot(u, v))
-    if s <= TOL.parallel:
-        if c > 0:
-            return np.eye(3)
-        e = np.eye(3)[int(np.argmin(np.abs(u)))]
-        axis = np.cross(u, e)
-        return rotation_about_axis(axis / np.linalg.norm(axis), np.pi)
-    return rotation_about_axis(axis / s, np.arctan2(s, c))
+    s = np.linalg.norm(axis, axis=-1)
+    c = np.einsum("...i,...i->...", u, v)
+    parallel = s <= TOL.parallel
+    e = np.eye(3)[np.argmin(np.abs(u), axis=-1)]
+    flip = np.cross(u, e)  # the half-turn axis, used where u and v are opposite
+    axis = np.where(parallel[..., None], flip, axis)
+    norm = np.linalg.norm(axis, axis=-1)
+    unit = axis / np.where(norm > 0, norm, 1.0)[..., None]
+    R = rotation_about_axis(unit, np.where(parallel, np.pi, np.arctan2(s, c)))
+    return np.where((parallel & (c > 0))[..., None, None], np.eye(3), R)
 
 
 def attach_transform(p0: ArrayLike, p1: ArrayLike, q0: ArrayLike, q1: ArrayLike) -> Array:
-    """A: turns the limb so Q0→Q1 lines up with P0→P1, then moves Q0 onto P0. (4, 4)."""
+    """A: turns the limb so Q0→Q1 lines up with P0→P1, then moves Q0 onto P0.
+
+    Each point (..., 3), broadcast; returns (..., 4, 4)."""
     p0, p1, q0, q1 = (np.asarray(x, dtype=np.float64) for x in (p0, p1, q0, q1))
-    u = (q1 - q0) / np.linalg.norm(q1 - q0)
-    v = (p1 - p0) / np.linalg.norm(p1 - p0)
+    u = (q1 - q0) / np.linalg.norm(q1 - q0, axis=-1, keepdims=True)
+    v = (p1 - p0) / np.linalg.norm(p1 - p0, axis=-1, keepdims=True)
     R = attach_rotation(u, v)
-    return transform_from(R, p0 - R @ q0)
+    return transform_from(R, p0 - np.einsum("...ij,...j->...i", R, q0))
 
 
 @dataclass(frozen=True, eq=False)
@@ -104,15 +109,23 @@ def _compile(assembly: Assembly) -> Compiled:
     L = len(assembly.limbs)
     attach = np.tile(np.eye(4), (L, 1, 1))
     hinge = np.zeros((L, 2, 3))
+    # Gather every child's four hinge points (one Python step per limb, no maths),
+    # then build all attach transforms in one vectorised call.
+    children, P, Q = [], np.zeros((L, 2, 3)), np.zeros((L, 2, 3))
     for i, limb in enumerate(assembly.limbs):
         if limb.parent is None:
             if limb.transform is not None:
                 attach[i] = np.asarray(limb.transform, dtype=np.float64)
             continue
-        P = assembly.shapes[assembly.limb(limb.parent).shape].points[list(limb.parent_points)]
-        Q = assembly.shapes[limb.shape].points[list(limb.points)]
-        attach[i] = attach_transform(P[0], P[1], Q[0], Q[1])
-        hinge[i] = P[0], (P[1] - P[0]) / np.linalg.norm(P[1] - P[0])
+        parent_points = assembly.shapes[assembly.limbs[assembly.index[limb.parent]].shape].points
+        P[i] = parent_points[list(limb.parent_points)]
+        Q[i] = assembly.shapes[limb.shape].points[list(limb.points)]
+        children.append(i)
+    if children:
+        k = np.array(children)
+        attach[k] = attach_transform(P[k, 0], P[k, 1], Q[k, 0], Q[k, 1])
+        hinge[k, 0] = P[k, 0]
+        hinge[k, 1] = (P[k, 1] - P[k, 0]) / np.linalg.norm(P[k, 1] - P[k, 0], axis=1)[:, None]
     joints = assembly.joint_index
     kinds = np.array(
         [_PRISMATIC if assembly.limbs[i].joint == "prismatic" else _REVOLUTE for i in joints],

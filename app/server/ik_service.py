@@ -42,6 +42,11 @@ from app.server.state import Change, EditSession
 
 #: Most workspace samples one request may ask for.
 MAX_WORKSPACE = 20_000
+#: Largest robot the kinematics tools (readings, IK, solutions, workspace) take on:
+#: their time and memory grow with joints x limbs x samples (a 3,000-joint chain's
+#: list of solutions once asked for 48 GB), so past these they answer a sentence.
+MAX_KINEMATICS_JOINTS = 64
+MAX_KINEMATICS_LIMBS = 1000
 #: Condition number from which a reading warns of a nearby singularity.
 NEAR_SINGULAR = 300.0
 #: Random starts a dragged pose may use past its seed: none, so an unreachable
@@ -118,7 +123,15 @@ class KinematicsService:
             return Tool()
 
     def kinematics(self, change: Change) -> Kinematics:
-        """The tool's Kinematics over the change's structure (built once per structure)."""
+        """The tool's Kinematics over the change's structure (built once per structure);
+        ModelError for a robot past MAX_KINEMATICS_JOINTS or MAX_KINEMATICS_LIMBS."""
+        a = change.layout
+        if len(a.joint_names) > MAX_KINEMATICS_JOINTS or len(a.limbs) > MAX_KINEMATICS_LIMBS:
+            raise ModelError(
+                f"the robot has {len(a.joint_names)} joints and {len(a.limbs)} limbs, over the "
+                f"{MAX_KINEMATICS_JOINTS} joints and {MAX_KINEMATICS_LIMBS} limbs the "
+                "kinematics tools take on"
+            )
         tool = self.tool(change.layout)
         key = (id(change.layout), change.structure, tool)
         with self._lock:
@@ -252,6 +265,8 @@ class KinematicsService:
         with self.session.lock:
             change = self.session.current()
             tool = self.tool(change.layout)
+        if self.kinematics(change).dof == 0:
+            raise ModelError("the robot has no movable joint")
         ws = workspace_points(change.layout, samples, tool, rng=rng)
         rgb = colours(ws.manipulability)
         self._tell("workspace", (ws, rgb))

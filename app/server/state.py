@@ -68,15 +68,13 @@ def check_size(assembly: Assembly) -> None:
         )
 
 
-def structure_key(assembly: Assembly) -> tuple:
-    """Everything but the joint values: equal keys mean only sliders moved."""
-    limbs = tuple(
-        (lb.name, lb.shape, lb.parent, lb.parent_points, lb.points, lb.joint, lb.datum,
-         lb.limits, lb.transform)
-        for lb in assembly.limbs
-    )
-    shapes = tuple((k, id(v)) for k, v in assembly.shapes.items())
-    return (assembly.name, limbs, shapes)
+def structure_key(assembly: Assembly) -> object:
+    """Equal keys mean only joint values moved: the assembly's Structure token, which
+    only :meth:`Assembly.with_values` passes on (any other edit makes a new one, so it
+    counts as a change of structure even when it changed nothing but a value).
+    O(1): a key built from every limb's fields cost 0.2 s on 3,000 limbs (mostly the
+    garbage collector, walking the tuples it made)."""
+    return assembly.structure
 
 
 @dataclass(frozen=True, eq=False)

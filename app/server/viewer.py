@@ -5,16 +5,18 @@ on ``base`` is the frame ``/robot/base/arm``, posed relative to its parent
 by its local transform ``J · A`` (app.engine.pose), with its shape's lines and
 points as children in shape coordinates. Moving a joint therefore pushes
 one frame pose per changed limb; a change of structure rebuilds the tree.
-Past TREE_LIMIT limbs the frames stay (for extensions) but the picture is one
-line set and one point cloud in world coordinates (``/wire``), re-sent on each
-move: a thousand small scene objects are too many for a browser to draw.
+Past TREE_LIMIT limbs there are no per-limb frames: the picture is one line
+set and one point cloud in world coordinates (``/wire``), re-sent on each
+move (a thousand small scene objects are too many for a browser to draw, and
+building them cost seconds). Past MAX_SLIDERS joints viser's panel has no
+sliders (a note says to use the page's), for the same reason.
 viser's GUI has a slider per movable joint (degrees for revolute, metres
 for prismatic, limits respected) and undo/redo buttons; they go through the
 session like every other edit. Poses cross to viser as ``wxyz`` + position.
 
 Extension points: :attr:`Viewer.server` is the ViserServer;
 :meth:`Viewer.node_name` gives the scene path of a limb, so a transform
-control or a marker can be parented to it; :attr:`Viewer.gui_folder`
+control or a marker can be parented to it (up to TREE_LIMIT limbs); :attr:`Viewer.gui_folder`
 holds the joint sliders.
 """
 
@@ -45,6 +47,8 @@ MOVED = 1e-12
 REFRAME = ("open", "import", "new")
 #: Robots with more limbs are drawn as one world-space line set (see the module notes).
 TREE_LIMIT = 100
+#: Robots with more joints get no sliders in viser's panel (the page has them all).
+MAX_SLIDERS = 64
 _UNSAFE = re.compile(r"[^A-Za-z0-9_\-]")
 
 
@@ -102,6 +106,7 @@ class Viewer:
         self._local = np.zeros((0, 4, 4))
         self._values = np.zeros(0)
         self._wire: list = []
+        self._root = None
         self._flat = False
         self._sliders: dict[str, tuple[object, bool]] = {}
         self.gui_folder = None
@@ -116,7 +121,11 @@ class Viewer:
         return self.server.get_port()
 
     def node_name(self, limb: str) -> str:
-        """The scene path of limb ``limb`` (for children added by other modules)."""
+        """The scene path of limb ``limb`` (for children added by other modules); a robot
+        past TREE_LIMIT limbs has none (ModelError)."""
+        if self._flat:
+            raise ModelError(f"a robot of over {TREE_LIMIT} limbs is drawn as one wire; "
+                             "its limbs have no scene nodes")
         return self._names[self.session.assembly.index[limb]]
 
     def close(self) -> None:
@@ -149,18 +158,19 @@ class Viewer:
         a = change.assembly
         local = local_transforms(a, change.transforms)
         colors = limb_colors(a)
-        names = node_names(a)
-        scene = self.server.scene
         self._flat = len(a.limbs) > TREE_LIMIT
+        # (a path per limb grows with its depth: a long chain's would cost its length squared)
+        names = [] if self._flat else node_names(a)
+        scene = self.server.scene
         with self.server.atomic():
-            if self._frames:
+            if self._root is not None:
                 self._root.remove()
             for handle in self._wire:
                 handle.remove()
             self._wire = self._add_wire(change) if self._flat else []
             self._root = scene.add_frame(ROOT, show_axes=False)
             frames = []
-            for i in a.order:
+            for i in () if self._flat else a.order:
                 limb = a.limbs[i]
                 frame = scene.add_frame(
                     names[i], show_axes=False, **self._pose(local[i])
@@ -198,7 +208,7 @@ class Viewer:
         moved = np.flatnonzero(np.any(np.abs(local - self._local) > MOVED, axis=(1, 2)))
         values = a.joint_values()
         with self.server.atomic():
-            if len(moved):
+            if len(moved) and not self._flat:
                 wxyz = vtf.SO3.from_matrix(local[moved, :3, :3]).wxyz
                 for k, i in enumerate(moved):
                     self._frames[i].wxyz = wxyz[k]
@@ -248,6 +258,11 @@ class Viewer:
         self._sliders = {}
         self.gui_folder = self.server.gui.add_folder("Joints")
         with self.gui_folder:
+            if len(a.joint_names) > MAX_SLIDERS:
+                self.server.gui.add_markdown(
+                    f"{len(a.joint_names)} joints: move them with the builder page's sliders."
+                )
+                return
             for joint in joint_ranges(a):
                 degrees = joint["kind"] == "revolute"
                 scale = (lambda x: float(np.degrees(x))) if degrees else float

@@ -17,6 +17,7 @@ import pytest
 import viser
 from fastapi.testclient import TestClient
 
+from app.engine.errors import ModelError
 from app.formats import load_assembly
 from app.server.main import create_app
 from app.server.state import EditSession
@@ -117,8 +118,10 @@ def test_a_big_robot_is_drawn_as_one_world_space_wire(setup):
     viewer = Viewer(session, port=0)
     try:
         names = viewer.server.scene._handle_from_node_name
-        assert f"{WIRE}/lines" in names and viewer.node_name("l7") in names
-        assert not any(name.endswith("/lines") and name.startswith("/robot") for name in names)
+        assert f"{WIRE}/lines" in names
+        assert not any(name.startswith("/robot/") for name in names)  # no frame per limb
+        with pytest.raises(ModelError, match="drawn as one wire"):
+            viewer.node_name("l7")
         session.set_values({"l3": 0.4, "l50": -0.2})
         points = solve(session.assembly).points
         assert_close(names[f"{WIRE}/points"].points, points, atol=1e-6)
