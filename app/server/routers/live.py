@@ -5,14 +5,18 @@ the first one after connecting, and every one after a change of structure,
 carries the whole assembly and its geometry. A page that falls behind is
 sent only what supersedes its backlog (see :func:`supersede`). Page to server:
 ``{"type": "values", "values": {limb: value}, "gesture": id, "id": n}``
-moves joints (in order, one at a time); a refused move is answered with
-``{"type": "error", "message": sentence, "id": n}`` and changes nothing.
+moves joints; moves that arrive while one is applied are merged (the newest value
+of each joint wins). A refused move, or a message that is not one (binary, not
+JSON, nested too deeply, over MAX_MESSAGE), is answered with
+``{"type": "error", "message": sentence, "id": n}`` (``ids`` lists every merged
+message) and changes nothing; the socket stays open.
 """
 
 from __future__ import annotations
 
 import asyncio
 import json
+from dataclasses import dataclass, field
 
 from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 from fastapi.concurrency import run_in_threadpool
@@ -79,39 +83,103 @@ async def _send(ws: WebSocket, queue: asyncio.Queue) -> None:
             await ws.send_text(text)
 
 
-def _move(session: EditSession, raw: str) -> str | None:
+#: Longest page-to-server message (characters); a values message is far shorter.
+MAX_MESSAGE = 256 * 1024
+
+
+@dataclass
+class Move:
+    """Joint moves of one page not yet applied: later ones merged in (the newest value
+    of each joint wins), with the newest gesture and every message id merged."""
+
+    values: dict[str, float]
+    gesture: str | None
+    ids: list[object] = field(default_factory=list)
+
+    def merge(self, newer: Move) -> Move:
+        return Move({**self.values, **newer.values}, newer.gesture, self.ids + newer.ids)
+
+
+def parse_move(raw: str | bytes | None) -> Move | str:
+    """A page's message as a Move, or the error message (JSON text) to answer it with."""
+    if not isinstance(raw, str):
+        return _error("the live socket takes JSON text messages, not binary ones", None)
+    if len(raw) > MAX_MESSAGE:
+        return _error(f"the message has {len(raw)} characters, over the limit of "
+                      f"{MAX_MESSAGE}", None)
     try:
         data = json.loads(raw)
-        fields = {k: v for k, v in data.items() if k in {"values", "gesture"}}
-        request = Values.model_validate(fields)
-        session.set_values(request.values, origin="page", gesture=request.gesture)
-    except (ModelError, ValidationError, ValueError, AttributeError) as e:
-        sentence = e.message if isinstance(e, ModelError) else _FORM
-        return json.dumps({"type": "error", "message": sentence, "id": _id(raw)})
-    return None
-
-
-def _id(raw: str) -> object:
+    except RecursionError:
+        return _error("the message is nested too deeply", None)
+    except ValueError:
+        return _error(_FORM, None)
+    ident = data.get("id") if isinstance(data, dict) else None
+    if not isinstance(ident, int | str | None) or isinstance(ident, bool):
+        ident = None
+    if not isinstance(data, dict):
+        return _error(_FORM, None)
     try:
-        return json.loads(raw).get("id")
-    except (ValueError, AttributeError):
-        return None
+        request = Values.model_validate({k: v for k, v in data.items()
+                                         if k in {"values", "gesture"}})
+    except ValidationError as e:
+        first = e.errors()[0] if e.errors() else {}
+        where = ".".join(str(p) for p in first.get("loc", ()))
+        return _error(f"{_FORM}: {where}: {first.get('msg', 'is not valid')}", ident)
+    return Move(dict(request.values), request.gesture, [ident])
+
+
+def _error(sentence: str, ident: object, ids: list | None = None) -> str:
+    out: dict = {"type": "error", "message": sentence, "id": ident}
+    if ids is not None and len(ids) > 1:
+        out["ids"] = ids
+    return json.dumps(out)
+
+
+def _apply(session: EditSession, move: Move) -> str | None:
+    try:
+        session.set_values(move.values, origin="page", gesture=move.gesture)
+    except ModelError as e:
+        return _error(e.message, move.ids[-1], move.ids)
+    return None
 
 
 @router.websocket("/live")
 async def live(ws: WebSocket, session: SessionDep) -> None:
+    """Moves a page sends while one is being applied are merged (newest wins): however
+    fast a page sends, it is never more than one move behind, and no backlog builds."""
     hub: Hub = ws.app.state.hub
     await ws.accept()
     queue = hub.connect()
     sender = asyncio.create_task(_send(ws, queue))
+    pending: list[Move] = []  # at most one
+    wake = asyncio.Event()
+
+    async def mover() -> None:
+        while True:
+            await wake.wait()
+            wake.clear()
+            while pending:
+                move = pending.pop()
+                reply = await run_in_threadpool(_apply, session, move)
+                if reply is not None:
+                    queue.put_nowait((ERROR, reply))  # one sender keeps the messages in order
+
+    worker = asyncio.create_task(mover())
     try:
         while True:
-            raw = await ws.receive_text()
-            reply = await run_in_threadpool(_move, session, raw)
-            if reply is not None:
-                queue.put_nowait((ERROR, reply))  # one sender keeps the messages in order
+            event = await ws.receive()
+            if event["type"] == "websocket.disconnect":
+                break
+            move = parse_move(event.get("text") if "text" in event and event["text"] is not None
+                              else event.get("bytes"))
+            if isinstance(move, str):
+                queue.put_nowait((ERROR, move))
+                continue
+            pending[:] = [pending[0].merge(move) if pending else move]
+            wake.set()
     except WebSocketDisconnect:
         pass
     finally:
         hub.disconnect(queue)
         sender.cancel()
+        worker.cancel()
