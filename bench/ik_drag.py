@@ -31,6 +31,7 @@ from app.formats import load_assembly
 from app.kinematics.jacobian import kinematics
 from app.server.run import Builder
 from app.server.state import Change
+from app.server.viser_gate import HEADER
 from bench.server_latency import FRAME_MS, Listener, quiet, summary
 
 #: Each robot's start and drag direction (a line that stays within reach and limits).
@@ -72,7 +73,8 @@ def run(file: str, q: list[float], direction: tuple, steps: int) -> dict:
         handle = b.app.state.ik_handle
         b.session.set_values(dict(zip(b.session.assembly.joint_names, q, strict=True)))
         published = Published(b)
-        viser_ws = Listener(f"ws://127.0.0.1:{b.viewer.port}", [f"viser-v{viser.__version__}"])
+        viser_ws = Listener(f"ws://127.0.0.1:{b.viewer.port}", [f"viser-v{viser.__version__}"],
+                            {HEADER: b.viewer.secret})
         page_ws = Listener(f"ws://127.0.0.1:{b.port}/api/live")
         time.sleep(1.0)
         quiet([viser_ws, page_ws])

@@ -36,6 +36,7 @@ from app.engine.files import ROBOTS_DIR
 from app.engine.model import Assembly
 from app.formats import load_assembly
 from app.server.run import Builder
+from app.server.viser_gate import HEADER
 from bench.pose import robot
 
 FRAME_MS = 1000 / 60
@@ -50,7 +51,9 @@ CHROMIUM_ARGS = [
 class Listener:
     """A websocket client in its own thread, noting the arrival time of every message."""
 
-    def __init__(self, url: str, subprotocols: list[str] | None = None) -> None:
+    def __init__(self, url: str, subprotocols: list[str] | None = None,
+                 headers: dict[str, str] | None = None) -> None:
+        self.headers = headers or {}
         self.arrivals: list[float] = []
         self._ready = threading.Event()
         self._stop = False
@@ -60,7 +63,8 @@ class Listener:
         self._ready.wait(10)
 
     async def _run(self, url: str, subprotocols: list[str] | None) -> None:
-        async with connect(url, subprotocols=subprotocols, max_size=None, compression=None) as ws:
+        async with connect(url, subprotocols=subprotocols, max_size=None, compression=None,
+                           additional_headers=self.headers) as ws:
             self._ready.set()
             while not self._stop:
                 try:
@@ -90,7 +94,8 @@ def quiet(listeners: list[Listener], seconds: float = 0.3) -> None:
 
 
 def server_side(b: Builder, joint: str, moves: int) -> dict[str, list[float]]:
-    viser_ws = Listener(f"ws://127.0.0.1:{b.viewer.port}", [f"viser-v{viser.__version__}"])
+    viser_ws = Listener(f"ws://127.0.0.1:{b.viewer.port}", [f"viser-v{viser.__version__}"],
+                        {HEADER: b.viewer.secret})  # viser admits the proxy's secret only
     page_ws = Listener(f"ws://127.0.0.1:{b.port}/api/live")
     time.sleep(1.0)
     quiet([viser_ws, page_ws])

@@ -83,7 +83,7 @@ class IKHandle:
         self.position_only.on_update(self._toggle_rotations)
         service.watch(self._on_service)
         session = service.session
-        self._unsubscribe = session.subscribe(self._on_change)
+        self._unsubscribe = session.subscribe(viewer.listener(self._on_change))
         with session.lock:
             self._on_change(session.current())
 

@@ -9,10 +9,11 @@ never works on a stale one while a newer one waits.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import threading
 from collections.abc import Callable
-from typing import Generic, TypeVar
+from typing import Any, Generic, TypeVar
 
 _log = logging.getLogger(__name__)
 T = TypeVar("T")
@@ -74,3 +75,41 @@ class Latest(Generic[T]):
                     self._busy = False
                     self.done += 1
                     self._cond.notify_all()
+
+
+class Deferred:
+    """A session listener run on its own thread, for the newest change only.
+
+    ``Deferred(listener)`` is itself a listener: the session calls it under its lock
+    and it returns at once, so a slow view (viser's scene, the IK gizmo) no longer
+    holds up every commit. Changes that come while the listener runs are merged, the
+    newest wins; when a skipped one changed the structure the change passed on is
+    marked structural (with that change's origin), so the view rebuilds from the newest.
+    """
+
+    def __init__(self, listener: Callable[[Any], None], *, name: str = "deferred") -> None:
+        self._listener = listener
+        self._lock = threading.Lock()
+        self._pending: Any = None
+        self._worker: Latest[None] = Latest(self._run, name=name)
+
+    def __call__(self, change: Any) -> None:
+        with self._lock:
+            older = self._pending
+            if older is not None and older.structural and not change.structural:
+                change = dataclasses.replace(change, structural=True, origin=older.origin)
+            self._pending = change
+        self._worker.submit(None)
+
+    def wait_idle(self, timeout: float | None = None) -> bool:
+        """Block until every change passed on has been handled; false on timeout."""
+        return self._worker.wait_idle(timeout)
+
+    def close(self) -> None:
+        self._worker.close()
+
+    def _run(self, _: None) -> None:
+        with self._lock:
+            change, self._pending = self._pending, None
+        if change is not None:
+            self._listener(change)

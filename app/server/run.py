@@ -26,6 +26,9 @@ from app.server.viewer import Viewer
 
 #: Largest websocket message uvicorn accepts (viser renders come back through the proxy).
 WS_MAX_SIZE = 64 * 2**20
+#: Seconds a page's socket may leave a ping unanswered before it is closed (uvicorn's 20
+#: dropped pages of a busy server; a page whose socket closes connects again).
+WS_PING_TIMEOUT = 60.0
 
 
 class Builder:
@@ -51,12 +54,13 @@ class Builder:
     ) -> None:
         self.token = token if token is not None or is_loopback(host) else new_token()
         self.session = EditSession(assembly, file=file)
-        self.viewer = Viewer(self.session, host="127.0.0.1", port=viser_port)
+        self.viewer = Viewer(self.session, host="127.0.0.1", port=viser_port, deferred=True)
         self.app = create_app(self.session, viewer=self.viewer, robots=robots, parts=parts,
                               hosts=allowed_hosts(host, allow_hosts), token=self.token)
         self.timeline = Timeline(self.viewer, player_of(self.app))
         config = uvicorn.Config(
-            self.app, host=host, port=port, log_level="warning", ws_max_size=WS_MAX_SIZE
+            self.app, host=host, port=port, log_level="warning", ws_max_size=WS_MAX_SIZE,
+            ws_ping_interval=20.0, ws_ping_timeout=WS_PING_TIMEOUT,
         )
         self.server = uvicorn.Server(config)
         self.host = host

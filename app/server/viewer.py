@@ -35,6 +35,7 @@ from app.engine.errors import ModelError
 from app.engine.model import Assembly
 from app.engine.pose import compiled, limb_transforms, world_points
 from app.engine.transforms import invert
+from app.server.latest import Deferred
 from app.server.scene import global_lines, joint_ranges, limb_colors, posed_points
 from app.server.state import COALESCE_SECONDS, Change, EditSession
 from app.server.viser_gate import admit_only_proxy, new_secret
@@ -85,8 +86,14 @@ def _rgb(color: str) -> tuple[int, int, int]:
 class Viewer:
     """viser bound to ``session``: call :meth:`close` to stop it."""
 
-    def __init__(self, session: EditSession, *, host: str = "127.0.0.1", port: int = 0) -> None:
+    def __init__(self, session: EditSession, *, host: str = "127.0.0.1", port: int = 0,
+                 deferred: bool = False) -> None:
+        """``deferred``: follow the session from a thread of its own, newest change first
+        (app.server.latest.Deferred), so drawing never holds up a commit; the server
+        runs it so, tests that read viser's scene right after an edit do not."""
         self.session = session
+        self._deferred: list[Deferred] = []
+        self.deferred = deferred
         # viser prints its own (internal) address; the user opens the app's, so keep it quiet.
         with contextlib.redirect_stdout(io.StringIO()):
             self.server = viser.ViserServer(
@@ -111,7 +118,7 @@ class Viewer:
         self._sliders: dict[str, tuple[object, bool]] = {}
         self.gui_folder = None
         self._add_history_buttons()
-        self._unsubscribe = session.subscribe(self._on_change)
+        self._unsubscribe = session.subscribe(self.listener(self._on_change))
         with session.lock:
             self._rebuild(session.current())
 
@@ -128,8 +135,23 @@ class Viewer:
                              "its limbs have no scene nodes")
         return self._names[self.session.assembly.index[limb]]
 
+    def listener(self, listener: Callable[[Change], None]) -> Callable[[Change], None]:
+        """``listener`` as the viewer runs its own: deferred when the viewer is (for the
+        views other modules add to viser, such as the IK gizmo)."""
+        if not self.deferred:
+            return listener
+        wrapped = Deferred(listener, name="viewer")
+        self._deferred.append(wrapped)
+        return wrapped
+
+    def wait_idle(self, timeout: float | None = 10.0) -> bool:
+        """Block until viser shows every change so far (at once when not deferred)."""
+        return all(d.wait_idle(timeout) for d in self._deferred)
+
     def close(self) -> None:
         self._unsubscribe()
+        for d in self._deferred:
+            d.close()
         self.server.stop()
 
     def _frame_camera(self, assembly: Assembly) -> None:

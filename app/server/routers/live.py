@@ -5,8 +5,9 @@ the first one after connecting, and every one after a change of structure,
 carries the whole assembly and its geometry. A page that falls behind is
 sent only what supersedes its backlog (see :func:`supersede`). Page to server:
 ``{"type": "values", "values": {limb: value}, "gesture": id, "id": n}``
-moves joints; moves that arrive while one is applied are merged (the newest value
-of each joint wins). A refused move, or a message that is not one (binary, not
+moves joints; moves that arrive while one is applied are merged, for each page
+and across pages (the newest value of each joint wins; see :class:`Mover`). A
+refused move, or a message that is not one (binary, not
 JSON, nested too deeply, over MAX_MESSAGE), is answered with
 ``{"type": "error", "message": sentence, "id": n}`` (``ids`` lists every merged
 message) and changes nothing; the socket stays open.
@@ -40,6 +41,7 @@ class Hub:
         self._pages: set[tuple[asyncio.AbstractEventLoop, asyncio.Queue]] = set()
         self._unsubscribe = session.subscribe(self._on_change)
         self._session = session
+        self.mover = Mover(session)
 
     def _on_change(self, change: Change) -> None:
         if not self._pages:
@@ -135,51 +137,93 @@ def _error(sentence: str, ident: object, ids: list | None = None) -> str:
     return json.dumps(out)
 
 
-def _apply(session: EditSession, move: Move) -> str | None:
+class Mover:
+    """Applies the pages' moves: those that arrive while one commit runs are merged, for
+    each page and across pages (the newest value of each joint wins), into the next one.
+
+    However many pages drag and however fast, the session sees at most one commit at a
+    time and nothing queues up. A merged commit the model refuses is retried page by
+    page, so each page hears only of its own refused move (an error on its queue).
+    """
+
+    def __init__(self, session: EditSession) -> None:
+        self._session = session
+        self._pending: list[tuple[asyncio.Queue, Move]] = []
+        self._wake: asyncio.Event | None = None
+        self._task: asyncio.Task | None = None
+
+    def submit(self, queue: asyncio.Queue, move: Move) -> None:
+        """Queue ``move`` of the page whose message queue is ``queue`` (event loop only)."""
+        for k, (q, older) in enumerate(self._pending):
+            if q is queue:
+                self._pending[k] = (q, older.merge(move))
+                break
+        else:
+            self._pending.append((queue, move))
+        if self._task is None or self._task.done():
+            self._wake = asyncio.Event()
+            self._task = asyncio.get_running_loop().create_task(self._run())
+        assert self._wake is not None
+        self._wake.set()
+
+    def forget(self, queue: asyncio.Queue) -> None:
+        self._pending = [(q, m) for q, m in self._pending if q is not queue]
+
+    async def _run(self) -> None:
+        assert self._wake is not None
+        while True:
+            await self._wake.wait()
+            self._wake.clear()
+            while self._pending:
+                batch, self._pending = self._pending, []
+                replies = await run_in_threadpool(_apply, self._session, batch)
+                for queue, reply in replies:
+                    queue.put_nowait((ERROR, reply))  # one sender keeps the messages in order
+
+
+def _apply(session: EditSession, batch: list[tuple[asyncio.Queue, Move]]
+           ) -> list[tuple[asyncio.Queue, str]]:
+    """Commit the batch as one move; if refused, each page's move on its own."""
+    merged = batch[0][1]
+    for _, move in batch[1:]:
+        merged = merged.merge(move)
     try:
-        session.set_values(move.values, origin="page", gesture=move.gesture)
+        session.set_values(merged.values, origin="page", gesture=merged.gesture)
+        return []
     except ModelError as e:
-        return _error(e.message, move.ids[-1], move.ids)
-    return None
+        if len(batch) == 1:
+            return [(batch[0][0], _error(e.message, merged.ids[-1], merged.ids))]
+    replies = []
+    for queue, move in batch:
+        try:
+            session.set_values(move.values, origin="page", gesture=move.gesture)
+        except ModelError as e:
+            replies.append((queue, _error(e.message, move.ids[-1], move.ids)))
+    return replies
 
 
 @router.websocket("/live")
 async def live(ws: WebSocket, session: SessionDep) -> None:
-    """Moves a page sends while one is being applied are merged (newest wins): however
-    fast a page sends, it is never more than one move behind, and no backlog builds."""
+    """Moves are handed to the hub's :class:`Mover` (merged, newest wins): however fast
+    pages send, none is more than one commit behind, and no backlog builds."""
     hub: Hub = ws.app.state.hub
     await ws.accept()
     queue = hub.connect()
     sender = asyncio.create_task(_send(ws, queue))
-    pending: list[Move] = []  # at most one
-    wake = asyncio.Event()
-
-    async def mover() -> None:
-        while True:
-            await wake.wait()
-            wake.clear()
-            while pending:
-                move = pending.pop()
-                reply = await run_in_threadpool(_apply, session, move)
-                if reply is not None:
-                    queue.put_nowait((ERROR, reply))  # one sender keeps the messages in order
-
-    worker = asyncio.create_task(mover())
     try:
         while True:
             event = await ws.receive()
             if event["type"] == "websocket.disconnect":
                 break
-            move = parse_move(event.get("text") if "text" in event and event["text"] is not None
-                              else event.get("bytes"))
+            text = event.get("text")
+            move = parse_move(text if text is not None else event.get("bytes"))
             if isinstance(move, str):
                 queue.put_nowait((ERROR, move))
-                continue
-            pending[:] = [pending[0].merge(move) if pending else move]
-            wake.set()
+            else:
+                hub.mover.submit(queue, move)
     except WebSocketDisconnect:
         pass
     finally:
+        hub.mover.forget(queue)
         hub.disconnect(queue)
         sender.cancel()
-        worker.cancel()
