@@ -19,6 +19,7 @@ from pathlib import Path
 import httpx
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
+from fastapi.openapi.utils import get_openapi
 from fastapi.responses import JSONResponse
 from fastapi.staticfiles import StaticFiles
 from starlette.types import ASGIApp, Receive, Scope, Send
@@ -104,6 +105,31 @@ class Reply(JSONResponse):
         return json.dumps(content, allow_nan=False, separators=(",", ":")).encode("ascii")
 
 
+#: What every refusal answers (400, 403, 404, 413, 421, 422): one sentence.
+REFUSAL = {"type": "object", "properties": {"detail": {"type": "string", "title": "Detail"}},
+           "required": ["detail"], "title": "Refusal"}
+
+
+def _openapi(app: FastAPI) -> dict:
+    """FastAPI's schema, saying what the app answers when it refuses a request: a 422 is
+    ``{"detail": sentence}`` here (not FastAPI's list of errors), and so is a 400."""
+    if app.openapi_schema is None:
+        schema = get_openapi(title=app.title, version=app.version, summary=app.summary,
+                             routes=app.routes)
+        schemas = schema.setdefault("components", {}).setdefault("schemas", {})
+        schemas.pop("ValidationError", None)
+        schemas["HTTPValidationError"] = REFUSAL
+        for item in schema.get("paths", {}).values():
+            for operation in item.values():
+                operation.setdefault("responses", {}).setdefault("400", {
+                    "description": "Refused: the sentence says why",
+                    "content": {"application/json": {"schema": {
+                        "$ref": "#/components/schemas/HTTPValidationError"}}},
+                })
+        app.openapi_schema = schema
+    return app.openapi_schema
+
+
 def _sentence(error: dict) -> str:
     if error.get("type") == "json_invalid":
         return "the request body is not valid JSON"
@@ -166,6 +192,7 @@ def create_app(
         errors = e.errors()
         return Reply({"detail": _sentence(errors[0]) if errors else "bad request"}, 422)
 
+    app.openapi = lambda: _openapi(app)  # type: ignore[method-assign]
     for router in ROUTERS:
         if viewer is not None or router is not viser_proxy.router:  # no viser, no proxy
             app.include_router(router)

@@ -39,13 +39,20 @@ Name = Field(min_length=1, max_length=MAX_NAME)
 Coordinate = Annotated[float, Field(ge=COORDINATE.lo, le=COORDINATE.hi, allow_inf_nan=False)]
 #: A joint value, datum or limit (radians or metres) within app.engine.bounds.JOINT.
 JointNumber = Annotated[float, Field(ge=JOINT.lo, le=JOINT.hi, allow_inf_nan=False)]
-#: An entry of a 4x4 transform (rotation entries, a position in metres).
-Entry = Coordinate
-Point = tuple[Coordinate, Coordinate, Coordinate]
+
+
+def _fixed(item: object, n: int) -> object:
+    """A list of exactly ``n`` items, read as a tuple. (Written as a list with a length,
+    not a tuple schema: prefixItems trips OpenAPI tools, schemathesis among them.)"""
+    return Annotated[list[item], Field(min_length=n, max_length=n),  # type: ignore[valid-type]
+                     AfterValidator(tuple)]
+
+
 Index = Annotated[int, Field(ge=0, le=1_000_000)]
-Pair = tuple[Index, Index]
-Row = tuple[Entry, Entry, Entry, Entry]
-Matrix = tuple[Row, Row, Row, Row]
+#: [x, y, z] in metres; [primary, secondary] point indices; a 4x4 transform by rows.
+Point = _fixed(Coordinate, 3)
+Pair = _fixed(Index, 2)
+Matrix = _fixed(_fixed(Coordinate, 4), 4)
 #: A tool: ``LIMB`` or ``LIMB:POINT``.
 Tool = Annotated[str, Field(min_length=1, max_length=MAX_NAME + 10), AfterValidator(_text)]
 
@@ -76,8 +83,8 @@ class LimbBody(Strict):
     joint: str = Field("revolute", max_length=20)
     value: JointNumber = 0.0
     datum: JointNumber = 0.0
-    limits: tuple[JointNumber, JointNumber] | None = None
-    transform: Matrix | None = None
+    limits: _fixed(JointNumber, 2) | None = None  # type: ignore[valid-type]
+    transform: Matrix | None = None  # type: ignore[valid-type]
 
     def to_limb(self) -> Limb:
         return Limb(**self.model_dump(include=set(LIMB_FIELDS)))
@@ -100,7 +107,7 @@ class LimbPatch(Strict):
     joint: str | None = Field(None, max_length=20)
     value: JointNumber | None = None
     datum: JointNumber | None = None
-    limits: tuple[JointNumber, JointNumber] | None = None
+    limits: _fixed(JointNumber, 2) | None = None  # type: ignore[valid-type]
 
 
 #: An assembly in the file format (SPEC.md), checked by app.engine.files.assembly_from_dict.

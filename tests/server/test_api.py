@@ -177,7 +177,7 @@ def test_put_and_delete_a_shape(api):
         ("put", "/api/shapes/tri", {**TRI, "color": "green"}, 400,
          "shape 'tri': color must be written #rrggbb, not 'green'"),
         ("put", "/api/shapes/tri", {"points": [[0, 0]]}, 422,
-         "points.0.2: Field required"),
+         "points.0: List should have at least 3 items after validation, not 2"),
         ("delete", "/api/shapes/bar", None, 400,
          "shape 'bar' is used by limb 'shoulder'; remove or change it first"),
         ("delete", "/api/shapes/ghost", None, 400, "there is no shape 'ghost'"),
