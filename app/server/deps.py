@@ -5,9 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated
-from urllib.parse import urlsplit
 
-from fastapi import Depends, WebSocket, WebSocketException
+from fastapi import Depends
 from starlette.requests import HTTPConnection
 
 from app.server.state import EditSession
@@ -20,6 +19,16 @@ class Library:
     robots: Path
     parts: Path
 
+    def shown(self, path: str | Path) -> str:
+        """``path`` as an error may show it: relative to the library (``robots/arm.json``),
+        or only its name when it is elsewhere (no absolute paths leave the server)."""
+        p = Path(path)
+        for folder in (self.robots, self.parts):
+            for base in {folder, folder.resolve()}:
+                if p.is_relative_to(base):
+                    return str(Path(folder.name) / p.relative_to(base))
+        return p.name
+
 
 def get_session(conn: HTTPConnection) -> EditSession:
     return conn.app.state.session
@@ -29,14 +38,5 @@ def get_library(conn: HTTPConnection) -> Library:
     return conn.app.state.library
 
 
-def same_origin(ws: WebSocket) -> None:
-    """Refuse a websocket opened by a page of another site (cross-site websocket
-    hijacking: browsers let any page open one). Clients without an Origin pass."""
-    origin = ws.headers.get("origin")
-    if origin and urlsplit(origin).netloc != ws.headers.get("host"):
-        raise WebSocketException(code=1008, reason="cross-origin websocket refused")
-
-
 SessionDep = Annotated[EditSession, Depends(get_session)]
 LibraryDep = Annotated[Library, Depends(get_library)]
-SameOrigin = Depends(same_origin)

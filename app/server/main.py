@@ -3,7 +3,8 @@
 ``create_app(session, viewer=...)`` only wires things together; the state is
 the :class:`~app.server.state.EditSession`, the 3D view the
 :class:`~app.server.viewer.Viewer` (optional, for API tests without viser).
-Every refused request answers ``{"detail": sentence}``: 400 for a ModelError,
+Every refused request answers ``{"detail": sentence}``: 421/403 for a caller the
+guard refuses (app.server.guard), 400 for a ModelError,
 404 for a missing file, 413 for a body over MAX_BODY, 422 for a malformed
 request, 500 when the disk refuses a save (the old file stays whole).
 """
@@ -11,19 +12,22 @@ request, 500 when the disk refuses a save (the old file stays whole).
 from __future__ import annotations
 
 import contextlib
-from collections.abc import AsyncIterator
+import json
+from collections.abc import AsyncIterator, Iterable
 from pathlib import Path
 
 import httpx
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
+from fastapi.openapi.utils import get_openapi
 from fastapi.responses import JSONResponse
 from fastapi.staticfiles import StaticFiles
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from app.engine.errors import ModelError
-from app.engine.files import PARTS_DIR, ROBOTS_DIR
+from app.engine.files import PARTS_DIR, ROBOTS_DIR, remove_stale_temporaries
 from app.server.deps import Library
+from app.server.guard import Guard, allowed_hosts
 from app.server.ik_handle import IKHandle
 from app.server.ik_service import KinematicsService
 from app.server.routers import (
@@ -97,6 +101,39 @@ def _replay(events: list[Message], then: Receive | None = None) -> Receive:
     return receive
 
 
+class Reply(JSONResponse):
+    """JSON with every non-ASCII character escaped: a lone surrogate quoted in an error
+    (from a request) still makes valid UTF-8, where the default encoder would fail (500)."""
+
+    def render(self, content: object) -> bytes:
+        return json.dumps(content, allow_nan=False, separators=(",", ":")).encode("ascii")
+
+
+#: What every refusal answers (400, 403, 404, 413, 421, 422): one sentence.
+REFUSAL = {"type": "object", "properties": {"detail": {"type": "string", "title": "Detail"}},
+           "required": ["detail"], "title": "Refusal"}
+
+
+def _openapi(app: FastAPI) -> dict:
+    """FastAPI's schema, saying what the app answers when it refuses a request: a 422 is
+    ``{"detail": sentence}`` here (not FastAPI's list of errors), and so is a 400."""
+    if app.openapi_schema is None:
+        schema = get_openapi(title=app.title, version=app.version, summary=app.summary,
+                             routes=app.routes)
+        schemas = schema.setdefault("components", {}).setdefault("schemas", {})
+        schemas.pop("ValidationError", None)
+        schemas["HTTPValidationError"] = REFUSAL
+        for item in schema.get("paths", {}).values():
+            for operation in item.values():
+                operation.setdefault("responses", {}).setdefault("400", {
+                    "description": "Refused: the sentence says why",
+                    "content": {"application/json": {"schema": {
+                        "$ref": "#/components/schemas/HTTPValidationError"}}},
+                })
+        app.openapi_schema = schema
+    return app.openapi_schema
+
+
 def _sentence(error: dict) -> str:
     if error.get("type") == "json_invalid":
         return "the request body is not valid JSON"
@@ -111,8 +148,14 @@ def create_app(
     robots: Path = ROBOTS_DIR,
     parts: Path = PARTS_DIR,
     web: Path = WEB_DIR,
+    hosts: Iterable[str] | None = None,
+    token: str | None = None,
 ) -> FastAPI:
-    """The builder app over ``session``; ``viewer`` adds the 3D view at /viser/."""
+    """The builder app over ``session``; ``viewer`` adds the 3D view at /viser/.
+
+    ``hosts``: the Host names it answers to (default: the loopback names, see
+    app.server.guard); ``token``: an access token every request must carry.
+    """
 
     @contextlib.asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
@@ -124,33 +167,41 @@ def create_app(
         title="Robot Builder",
         summary="Design parts, hang them on hinges, move them: the builder's API.",
         lifespan=lifespan,
+        default_response_class=Reply,
     )
     app.state.session = session
     app.state.viewer = viewer
-    app.state.library = Library(robots=Path(robots), parts=Path(parts))
+    app.state.library = library_ = Library(robots=Path(robots), parts=Path(parts))
+    for folder in (library_.robots, library_.parts):
+        if folder.is_dir():
+            remove_stale_temporaries(folder)  # left by saves killed part way
     app.state.hub = live.Hub(session)
     app.state.kinematics = KinematicsService(session)
     app.state.ik_handle = IKHandle(app.state.kinematics, viewer) if viewer is not None else None
 
     @app.exception_handler(ModelError)
     async def model_error(_: Request, e: ModelError) -> JSONResponse:
-        return JSONResponse({"detail": str(e)}, status_code=400)
+        detail = f"{library_.shown(e.source)}: {e.message}" if e.source else e.message
+        return Reply({"detail": detail}, status_code=400)
 
     @app.exception_handler(OSError)
     async def disk_error(_: Request, e: OSError) -> JSONResponse:
         # A save that failed part way: the old file is whole (atomic writes), the edit kept.
-        where = f" ({e.filename})" if e.filename else ""
-        reason = e.strerror or str(e) or type(e).__name__
-        return JSONResponse({"detail": f"the file could not be written{where}: {reason}"}, 500)
+        where = f" ({library_.shown(e.filename)})" if e.filename else ""
+        reason = e.strerror or type(e).__name__
+        return Reply({"detail": f"the file could not be written{where}: {reason}"}, 500)
 
     @app.exception_handler(RequestValidationError)
     async def bad_request(_: Request, e: RequestValidationError) -> JSONResponse:
         errors = e.errors()
-        return JSONResponse({"detail": _sentence(errors[0]) if errors else "bad request"}, 422)
+        return Reply({"detail": _sentence(errors[0]) if errors else "bad request"}, 422)
 
+    app.openapi = lambda: _openapi(app)  # type: ignore[method-assign]
     for router in ROUTERS:
         if viewer is not None or router is not viser_proxy.router:  # no viser, no proxy
             app.include_router(router)
     app.add_middleware(BodyLimit)
+    app.add_middleware(Guard, hosts=allowed_hosts("127.0.0.1") if hosts is None else hosts,
+                       token=token)  # outermost: nothing runs for a refused caller
     app.mount("/", StaticFiles(directory=web, html=True), name="web")
     return app

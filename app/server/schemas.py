@@ -1,7 +1,10 @@
 """Request and response bodies of the API (pydantic), apart from the domain model.
 
-Types and sizes are checked here; what the values mean (hinges, limits,
-cycles) is checked by the model, whose sentence the API returns.
+Types, sizes and the bounds of app.engine.bounds are checked here (so they are
+in /openapi.json and a request past them is refused with 422 before anything
+runs); what the values mean (hinges, limits, cycles) is checked by the model,
+which checks the same bounds again (files take that way), and whose sentence
+the API returns.
 """
 
 from __future__ import annotations
@@ -10,8 +13,10 @@ from pathlib import Path
 from typing import Annotated, Any
 
 from fastapi import Body
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field
+from pydantic_core import PydanticCustomError
 
+from app.engine.bounds import COORDINATE, JOINT, MAX_NAME, check_text
 from app.engine.edits import LIMB_FIELDS
 from app.engine.errors import ModelError
 from app.engine.files import mesh_from_dict
@@ -19,9 +24,39 @@ from app.engine.model import Limb, Shape
 from app.server.scene import assembly_json
 from app.server.state import Change
 
-Name = Field(min_length=1, max_length=100)
-Point = tuple[float, float, float]
-Pair = tuple[int, int]
+
+def _text(value: str) -> str:
+    if not value.strip():
+        return value  # blank: the model's sentence says what needs a name
+    try:
+        return check_text(value, "the text")
+    except ModelError as e:
+        raise PydanticCustomError("text", "{sentence}", {"sentence": e.message}) from None
+
+
+#: A name: 1 to MAX_NAME characters of printable Unicode (app.engine.bounds.check_text).
+Text = Annotated[str, Field(min_length=1, max_length=MAX_NAME), AfterValidator(_text)]
+Name = Field(min_length=1, max_length=MAX_NAME)
+#: A coordinate or length in metres, finite and within app.engine.bounds.COORDINATE.
+Coordinate = Annotated[float, Field(ge=COORDINATE.lo, le=COORDINATE.hi, allow_inf_nan=False)]
+#: A joint value, datum or limit (radians or metres) within app.engine.bounds.JOINT.
+JointNumber = Annotated[float, Field(ge=JOINT.lo, le=JOINT.hi, allow_inf_nan=False)]
+
+
+def _fixed(item: object, n: int) -> object:
+    """A list of exactly ``n`` items, read as a tuple. (Written as a list with a length,
+    not a tuple schema: prefixItems trips OpenAPI tools, schemathesis among them.)"""
+    return Annotated[list[item], Field(min_length=n, max_length=n),  # type: ignore[valid-type]
+                     AfterValidator(tuple)]
+
+
+Index = Annotated[int, Field(ge=0, le=1_000_000)]
+#: [x, y, z] in metres; [primary, secondary] point indices; a 4x4 transform by rows.
+Point = _fixed(Coordinate, 3)
+Pair = _fixed(Index, 2)
+Matrix = _fixed(_fixed(Coordinate, 4), 4)
+#: A tool: ``LIMB`` or ``LIMB:POINT``.
+Tool = Annotated[str, Field(min_length=1, max_length=MAX_NAME + 10), AfterValidator(_text)]
 
 
 class Strict(BaseModel):
@@ -35,7 +70,7 @@ class ShapeBody(Strict):
 
     points: list[Point] = Field(max_length=10_000)
     lines: list[Pair] = Field(default_factory=list, max_length=20_000)
-    color: str | None = None
+    color: str | None = Field(None, max_length=20)
     mesh: dict[str, Any] | list[dict[str, Any]] | None = Field(None, max_length=100)
 
     def to_shape(self, name: str, *, base: Path | None = None) -> Shape:
@@ -64,16 +99,16 @@ def inside_folder(folder: Path | None, file: str | None, what: str) -> Path:
 class LimbBody(Strict):
     """A limb as in the file format; angles in radians, lengths in metres."""
 
-    name: str = Name
-    shape: str = Name
-    parent: str | None = None
+    name: Text
+    shape: Text
+    parent: Text | None = None
     parent_points: Pair | None = None
     points: Pair | None = None
-    joint: str = "revolute"
-    value: float = 0.0
-    datum: float = 0.0
-    limits: tuple[float, float] | None = None
-    transform: tuple[tuple[float, float, float, float], ...] | None = None
+    joint: str = Field("revolute", max_length=20)
+    value: JointNumber = 0.0
+    datum: JointNumber = 0.0
+    limits: _fixed(JointNumber, 2) | None = None  # type: ignore[valid-type]
+    transform: Matrix | None = None  # type: ignore[valid-type]
 
     def to_limb(self) -> Limb:
         return Limb(**self.model_dump(include=set(LIMB_FIELDS)))
@@ -88,15 +123,15 @@ class AddLimb(LimbBody):
 class LimbPatch(Strict):
     """Fields of a limb to change; leave out what stays. ``name`` renames it."""
 
-    name: str | None = Field(default=None, min_length=1, max_length=100)
-    shape: str | None = Field(default=None, min_length=1, max_length=100)
-    parent: str | None = None
+    name: Text | None = None
+    shape: Text | None = None
+    parent: Text | None = None
     parent_points: Pair | None = None
     points: Pair | None = None
-    joint: str | None = None
-    value: float | None = None
-    datum: float | None = None
-    limits: tuple[float, float] | None = None
+    joint: str | None = Field(None, max_length=20)
+    value: JointNumber | None = None
+    datum: JointNumber | None = None
+    limits: _fixed(JointNumber, 2) | None = None  # type: ignore[valid-type]
 
 
 #: An assembly in the file format (docs/format.md), checked by app.engine.files.assembly_from_dict.
@@ -106,16 +141,16 @@ AssemblyBody = Annotated[dict[str, Any], Body(description="an assembly in the fi
 class Values(Strict):
     """Joint values by limb name (radians or metres); one ``gesture`` id per slider drag."""
 
-    values: dict[str, float] = Field(min_length=1, max_length=5000)
-    gesture: str | None = Field(default=None, max_length=100)
+    values: dict[Text, JointNumber] = Field(min_length=1, max_length=5000)
+    gesture: Text | None = None
 
 
 class Rename(Strict):
-    name: str = Name
+    name: Text
 
 
 class NewRobot(Strict):
-    name: str = Field(default="untitled", min_length=1, max_length=100)
+    name: Text = "untitled"
 
 
 class State(BaseModel):

@@ -5,9 +5,11 @@ on ``base`` is the frame ``/robot/base/arm``, posed relative to its parent
 by its local transform ``J · A`` (app.engine.pose), with its shape's lines and
 points as children in shape coordinates. Moving a joint therefore pushes
 one frame pose per changed limb; a change of structure rebuilds the tree.
-Past TREE_LIMIT limbs the frames stay (for extensions) but the picture is one
-line set and one point cloud in world coordinates (``/wire``), re-sent on each
-move: a thousand small scene objects are too many for a browser to draw.
+Past TREE_LIMIT limbs there are no per-limb frames: the picture is one line
+set and one point cloud in world coordinates (``/wire``), re-sent on each
+move (a thousand small scene objects are too many for a browser to draw, and
+building them cost seconds). Past MAX_SLIDERS joints viser's panel has no
+sliders (a note says to use the page's), for the same reason.
 Solids (app/server/solids.py: each part's mesh, or a tube on every line and
 a sphere on every point) are batched meshes in world coordinates, posed with
 one array product per move whatever the size; the GUI's "Draw" dropdown (and
@@ -18,7 +20,7 @@ session like every other edit. Poses cross to viser as ``wxyz`` + position.
 
 Extension points: :attr:`Viewer.server` is the ViserServer;
 :meth:`Viewer.node_name` gives the scene path of a limb, so a transform
-control or a marker can be parented to it; :attr:`Viewer.gui_folder`
+control or a marker can be parented to it (up to TREE_LIMIT limbs); :attr:`Viewer.gui_folder`
 holds the joint sliders.
 """
 
@@ -37,10 +39,12 @@ from app.engine.errors import ModelError
 from app.engine.model import Assembly
 from app.engine.pose import compiled, limb_transforms, world_points
 from app.engine.transforms import invert
+from app.server.latest import Deferred
 from app.server.scene import global_lines, joint_ranges, limb_colors, posed_points
 from app.server.solids import DRAW_MODES, SolidLayer
 from app.server.state import COALESCE_SECONDS, Change, EditSession
 from app.views.bodies import has_mesh
+from app.server.viser_gate import admit_only_proxy, new_secret
 
 ROOT = "/robot"
 WIRE = "/wire"
@@ -50,6 +54,8 @@ MOVED = 1e-12
 REFRAME = ("open", "import", "new")
 #: Robots with more limbs are drawn as one world-space line set (see the module notes).
 TREE_LIMIT = 100
+#: Robots with more joints get no sliders in viser's panel (the page has them all).
+MAX_SLIDERS = 64
 _UNSAFE = re.compile(r"[^A-Za-z0-9_\-]")
 
 
@@ -87,13 +93,22 @@ def _rgb(color: str) -> tuple[int, int, int]:
 class Viewer:
     """viser bound to ``session``: call :meth:`close` to stop it."""
 
-    def __init__(self, session: EditSession, *, host: str = "127.0.0.1", port: int = 0) -> None:
+    def __init__(self, session: EditSession, *, host: str = "127.0.0.1", port: int = 0,
+                 deferred: bool = False) -> None:
+        """``deferred``: follow the session from a thread of its own, newest change first
+        (app.server.latest.Deferred), so drawing never holds up a commit; the server
+        runs it so, tests that read viser's scene right after an edit do not."""
         self.session = session
+        self._deferred: list[Deferred] = []
+        self.deferred = deferred
         # viser prints its own (internal) address; the user opens the app's, so keep it quiet.
         with contextlib.redirect_stdout(io.StringIO()):
             self.server = viser.ViserServer(
                 host=host, port=port, label="Robot Builder", verbose=False
             )
+        #: The secret the proxy shows viser (app.server.viser_gate); nobody else gets in.
+        self.secret = new_secret()
+        admit_only_proxy(self.server, self.secret)
         self.server.gui.configure_theme(show_share_button=False, control_width="medium")
         scene = self.server.scene
         scene.set_up_direction("+z")
@@ -105,6 +120,7 @@ class Viewer:
         self._local = np.zeros((0, 4, 4))
         self._values = np.zeros(0)
         self._wire: list = []
+        self._root = None
         self._flat = False
         self._sliders: dict[str, tuple[viser.GuiSliderHandle[float], bool]] = {}
         self.gui_folder: viser.GuiFolderHandle | None = None
@@ -116,7 +132,7 @@ class Viewer:
         self._add_history_buttons()
         self._draw_menu = self.server.gui.add_dropdown("Draw", DRAW_MODES, initial_value="lines")
         self._draw_menu.on_update(self._draw_callback)
-        self._unsubscribe = session.subscribe(self._on_change)
+        self._unsubscribe = session.subscribe(self.listener(self._on_change))
         with session.lock:
             self._rebuild(session.current())
 
@@ -126,7 +142,11 @@ class Viewer:
         return self.server.get_port()
 
     def node_name(self, limb: str) -> str:
-        """The scene path of limb ``limb`` (for children added by other modules)."""
+        """The scene path of limb ``limb`` (for children added by other modules); a robot
+        past TREE_LIMIT limbs has none (ModelError)."""
+        if self._flat:
+            raise ModelError(f"a robot of over {TREE_LIMIT} limbs is drawn as one wire; "
+                             "its limbs have no scene nodes")
         return self._names[self.session.assembly.index[limb]]
 
     @property
@@ -157,8 +177,23 @@ class Viewer:
         if event.client is not None and event.target.value != self._draw:
             self.set_draw(event.target.value)
 
+    def listener(self, listener: Callable[[Change], None]) -> Callable[[Change], None]:
+        """``listener`` as the viewer runs its own: deferred when the viewer is (for the
+        views other modules add to viser, such as the IK gizmo)."""
+        if not self.deferred:
+            return listener
+        wrapped = Deferred(listener, name="viewer")
+        self._deferred.append(wrapped)
+        return wrapped
+
+    def wait_idle(self, timeout: float | None = 10.0) -> bool:
+        """Block until viser shows every change so far (at once when not deferred)."""
+        return all(d.wait_idle(timeout) for d in self._deferred)
+
     def close(self) -> None:
         self._unsubscribe()
+        for d in self._deferred:
+            d.close()
         self.server.stop()
 
     def _frame_camera(self, assembly: Assembly) -> None:
@@ -187,12 +222,12 @@ class Viewer:
         a = change.assembly
         local = local_transforms(a, change.transforms)
         colors = limb_colors(a)
-        names = node_names(a)
-        scene = self.server.scene
         self._flat = len(a.limbs) > TREE_LIMIT
+        # (a path per limb grows with its depth: a long chain's would cost its length squared)
+        names = [] if self._flat else node_names(a)
+        scene = self.server.scene
         with self.server.atomic():
-            if self._frames:
-                assert self._root is not None  # added with the frames
+            if self._root is not None:
                 self._root.remove()
             for handle in self._wire:
                 handle.remove()
@@ -202,7 +237,7 @@ class Viewer:
             line_handles = list(self._wire)
             self._root = scene.add_frame(ROOT, show_axes=False)
             frames = []
-            for i in a.order:
+            for i in () if self._flat else a.order:
                 limb = a.limbs[i]
                 frame = scene.add_frame(
                     names[i], show_axes=False, **self._pose(local[i])
@@ -248,7 +283,7 @@ class Viewer:
         moved = np.flatnonzero(np.any(np.abs(local - self._local) > MOVED, axis=(1, 2)))
         values = a.joint_values()
         with self.server.atomic():
-            if len(moved):
+            if len(moved) and not self._flat:
                 wxyz = vtf.SO3.from_matrix(local[moved, :3, :3]).wxyz
                 for k, i in enumerate(moved):
                     self._frames[i].wxyz = wxyz[k]
@@ -303,6 +338,11 @@ class Viewer:
         self._sliders = {}
         self.gui_folder = self.server.gui.add_folder("Joints")
         with self.gui_folder:
+            if len(a.joint_names) > MAX_SLIDERS:
+                self.server.gui.add_markdown(
+                    f"{len(a.joint_names)} joints: move them with the builder page's sliders."
+                )
+                return
             for joint in joint_ranges(a):
                 degrees = joint["kind"] == "revolute"
                 scale = (lambda x: float(np.degrees(x))) if degrees else float

@@ -17,6 +17,7 @@ import pytest
 import viser
 from fastapi.testclient import TestClient
 
+from app.engine.errors import ModelError
 from app.formats import load_assembly
 from app.server.main import create_app
 from app.server.state import EditSession
@@ -92,11 +93,12 @@ def test_a_structure_change_rebuilds_the_tree_and_sliders(setup):
 
 def test_viser_is_reachable_through_the_app_port(setup):
     app = create_app(setup.session, viewer=setup.viewer)
-    with TestClient(app) as client:
+    with TestClient(app, base_url="http://127.0.0.1") as client:
         page = client.get("/viser/")
         assert page.status_code == 200 and "<html" in page.text.lower()
         assert client.get("/viser", follow_redirects=False).status_code == 307
-        with client.websocket_connect("/viser", subprotocols=[f"viser-v{viser.__version__}"]) as ws:
+        with client.websocket_connect("ws://127.0.0.1/viser",
+                                      subprotocols=[f"viser-v{viser.__version__}"]) as ws:
             assert ws.accepted_subprotocol == f"viser-v{viser.__version__}"
             assert isinstance(ws.receive_bytes(), bytes)  # viser's scene, msgpack-encoded
 
@@ -116,8 +118,10 @@ def test_a_big_robot_is_drawn_as_one_world_space_wire(setup):
     viewer = Viewer(session, port=0)
     try:
         names = viewer.server.scene._handle_from_node_name
-        assert f"{WIRE}/lines" in names and viewer.node_name("l7") in names
-        assert not any(name.endswith("/lines") and name.startswith("/robot") for name in names)
+        assert f"{WIRE}/lines" in names
+        assert not any(name.startswith("/robot/") for name in names)  # no frame per limb
+        with pytest.raises(ModelError, match="drawn as one wire"):
+            viewer.node_name("l7")
         session.set_values({"l3": 0.4, "l50": -0.2})
         points = solve(session.assembly).points
         assert_close(names[f"{WIRE}/points"].points, points, atol=1e-6)

@@ -15,7 +15,7 @@ from starlette.requests import HTTPConnection
 
 from app.engine.errors import ModelError
 from app.server.ik_service import DRAG_RESTARTS, MAX_WORKSPACE, RESTARTS, KinematicsService
-from app.server.schemas import Strict
+from app.server.schemas import Matrix, Point, Strict, Text, Tool
 
 router = APIRouter(prefix="/api/kinematics", tags=["kinematics"])
 
@@ -25,13 +25,12 @@ def get_service(conn: HTTPConnection) -> KinematicsService:
 
 
 ServiceDep = Annotated[KinematicsService, Depends(get_service)]
-Row = tuple[float, float, float, float]
 
 
 class ToolChoice(Strict):
     """``LIMB`` or ``LIMB:POINT`` (0-based point of the limb's shape); null for the default."""
 
-    tool: str | None = Field(default=None, min_length=1, max_length=110)
+    tool: Tool | None = None
 
 
 class IKRequest(Strict):
@@ -45,14 +44,14 @@ class IKRequest(Strict):
     ``aim`` says how it went.
     """
 
-    position: tuple[float, float, float] | None = None
-    pose: tuple[Row, Row, Row, Row] | None = None
+    position: Point | None = None
+    pose: Matrix | None = None
     position_only: bool = False
     method: Literal["lm", "approx"] = "lm"
     drag: bool = False
-    gesture: str | None = Field(default=None, max_length=100)
-    keep_joint: str | None = Field(default=None, min_length=1, max_length=100)
-    keep_value: float = Field(default=0.0, allow_inf_nan=False)
+    gesture: Text | None = None
+    keep_joint: Text | None = None
+    keep_value: float = Field(default=0.0, allow_inf_nan=False, ge=-1e6, le=1e6)
 
 
 class ApplySolution(Strict):

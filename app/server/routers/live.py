@@ -5,21 +5,26 @@ the first one after connecting, and every one after a change of structure,
 carries the whole assembly and its geometry. A page that falls behind is
 sent only what supersedes its backlog (see :func:`supersede`). Page to server:
 ``{"type": "values", "values": {limb: value}, "gesture": id, "id": n}``
-moves joints (in order, one at a time); a refused move is answered with
-``{"type": "error", "message": sentence, "id": n}`` and changes nothing.
+moves joints; moves that arrive while one is applied are merged, for each page
+and across pages (the newest value of each joint wins; see :class:`Mover`). A
+refused move, or a message that is not one (binary, not
+JSON, nested too deeply, over MAX_MESSAGE), is answered with
+``{"type": "error", "message": sentence, "id": n}`` (``ids`` lists every merged
+message) and changes nothing; the socket stays open.
 """
 
 from __future__ import annotations
 
 import asyncio
 import json
+from dataclasses import dataclass, field
 
 from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 from fastapi.concurrency import run_in_threadpool
 from pydantic import ValidationError
 
 from app.engine.errors import ModelError
-from app.server.deps import SameOrigin, SessionDep
+from app.server.deps import SessionDep
 from app.server.scene import message
 from app.server.schemas import Values
 from app.server.state import Change, EditSession
@@ -36,6 +41,7 @@ class Hub:
         self._pages: set[tuple[asyncio.AbstractEventLoop, asyncio.Queue]] = set()
         self._unsubscribe = session.subscribe(self._on_change)
         self._session = session
+        self.mover = Mover(session)
 
     def _on_change(self, change: Change) -> None:
         if not self._pages:
@@ -79,39 +85,145 @@ async def _send(ws: WebSocket, queue: asyncio.Queue) -> None:
             await ws.send_text(text)
 
 
-def _move(session: EditSession, raw: str) -> str | None:
+#: Longest page-to-server message (characters); a values message is far shorter.
+MAX_MESSAGE = 256 * 1024
+
+
+@dataclass
+class Move:
+    """Joint moves of one page not yet applied: later ones merged in (the newest value
+    of each joint wins), with the newest gesture and every message id merged."""
+
+    values: dict[str, float]
+    gesture: str | None
+    ids: list[object] = field(default_factory=list)
+
+    def merge(self, newer: Move) -> Move:
+        return Move({**self.values, **newer.values}, newer.gesture, self.ids + newer.ids)
+
+
+def parse_move(raw: str | bytes | None) -> Move | str:
+    """A page's message as a Move, or the error message (JSON text) to answer it with."""
+    if not isinstance(raw, str):
+        return _error("the live socket takes JSON text messages, not binary ones", None)
+    if len(raw) > MAX_MESSAGE:
+        return _error(f"the message has {len(raw)} characters, over the limit of "
+                      f"{MAX_MESSAGE}", None)
     try:
         data = json.loads(raw)
-        fields = {k: v for k, v in data.items() if k in {"values", "gesture"}}
-        request = Values.model_validate(fields)
-        session.set_values(request.values, origin="page", gesture=request.gesture)
-    except (ModelError, ValidationError, ValueError, AttributeError) as e:
-        sentence = e.message if isinstance(e, ModelError) else _FORM
-        return json.dumps({"type": "error", "message": sentence, "id": _id(raw)})
-    return None
-
-
-def _id(raw: str) -> object:
+    except RecursionError:
+        return _error("the message is nested too deeply", None)
+    except ValueError:
+        return _error(_FORM, None)
+    ident = data.get("id") if isinstance(data, dict) else None
+    if not isinstance(ident, int | str | None) or isinstance(ident, bool):
+        ident = None
+    if not isinstance(data, dict):
+        return _error(_FORM, None)
     try:
-        return json.loads(raw).get("id")
-    except (ValueError, AttributeError):
-        return None
+        request = Values.model_validate({k: v for k, v in data.items()
+                                         if k in {"values", "gesture"}})
+    except ValidationError as e:
+        first = e.errors()[0] if e.errors() else {}
+        where = ".".join(str(p) for p in first.get("loc", ()))
+        return _error(f"{_FORM}: {where}: {first.get('msg', 'is not valid')}", ident)
+    return Move(dict(request.values), request.gesture, [ident])
 
 
-@router.websocket("/live", dependencies=[SameOrigin])
+def _error(sentence: str, ident: object, ids: list | None = None) -> str:
+    out: dict = {"type": "error", "message": sentence, "id": ident}
+    if ids is not None and len(ids) > 1:
+        out["ids"] = ids
+    return json.dumps(out)
+
+
+class Mover:
+    """Applies the pages' moves: those that arrive while one commit runs are merged, for
+    each page and across pages (the newest value of each joint wins), into the next one.
+
+    However many pages drag and however fast, the session sees at most one commit at a
+    time and nothing queues up. A merged commit the model refuses is retried page by
+    page, so each page hears only of its own refused move (an error on its queue).
+    """
+
+    def __init__(self, session: EditSession) -> None:
+        self._session = session
+        self._pending: list[tuple[asyncio.Queue, Move]] = []
+        self._wake: asyncio.Event | None = None
+        self._task: asyncio.Task | None = None
+
+    def submit(self, queue: asyncio.Queue, move: Move) -> None:
+        """Queue ``move`` of the page whose message queue is ``queue`` (event loop only)."""
+        for k, (q, older) in enumerate(self._pending):
+            if q is queue:
+                self._pending[k] = (q, older.merge(move))
+                break
+        else:
+            self._pending.append((queue, move))
+        if self._task is None or self._task.done():
+            self._wake = asyncio.Event()
+            self._task = asyncio.get_running_loop().create_task(self._run())
+        assert self._wake is not None
+        self._wake.set()
+
+    def forget(self, queue: asyncio.Queue) -> None:
+        self._pending = [(q, m) for q, m in self._pending if q is not queue]
+
+    async def _run(self) -> None:
+        assert self._wake is not None
+        while True:
+            await self._wake.wait()
+            self._wake.clear()
+            while self._pending:
+                batch, self._pending = self._pending, []
+                replies = await run_in_threadpool(_apply, self._session, batch)
+                for queue, reply in replies:
+                    queue.put_nowait((ERROR, reply))  # one sender keeps the messages in order
+
+
+def _apply(session: EditSession, batch: list[tuple[asyncio.Queue, Move]]
+           ) -> list[tuple[asyncio.Queue, str]]:
+    """Commit the batch as one move; if refused, each page's move on its own."""
+    merged = batch[0][1]
+    for _, move in batch[1:]:
+        merged = merged.merge(move)
+    try:
+        session.set_values(merged.values, origin="page", gesture=merged.gesture)
+        return []
+    except ModelError as e:
+        if len(batch) == 1:
+            return [(batch[0][0], _error(e.message, merged.ids[-1], merged.ids))]
+    replies = []
+    for queue, move in batch:
+        try:
+            session.set_values(move.values, origin="page", gesture=move.gesture)
+        except ModelError as e:
+            replies.append((queue, _error(e.message, move.ids[-1], move.ids)))
+    return replies
+
+
+@router.websocket("/live")
 async def live(ws: WebSocket, session: SessionDep) -> None:
+    """Moves are handed to the hub's :class:`Mover` (merged, newest wins): however fast
+    pages send, none is more than one commit behind, and no backlog builds."""
     hub: Hub = ws.app.state.hub
     await ws.accept()
     queue = hub.connect()
     sender = asyncio.create_task(_send(ws, queue))
     try:
         while True:
-            raw = await ws.receive_text()
-            reply = await run_in_threadpool(_move, session, raw)
-            if reply is not None:
-                queue.put_nowait((ERROR, reply))  # one sender keeps the messages in order
+            event = await ws.receive()
+            if event["type"] == "websocket.disconnect":
+                break
+            text = event.get("text")
+            move = parse_move(text if text is not None else event.get("bytes"))
+            if isinstance(move, str):
+                queue.put_nowait((ERROR, move))
+            else:
+                hub.mover.submit(queue, move)
     except WebSocketDisconnect:
         pass
     finally:
+        hub.mover.forget(queue)
         hub.disconnect(queue)
         sender.cancel()
