@@ -20,10 +20,13 @@ const defaultView = () => ({ kind: "perspective", distance: 5, azimuth: 30 * DEG
 let view = defaultView();
 let fit = null; // kept while only joints move, so the picture does not jump
 let selected = null;
-let parts = []; // ids in parts/
+let parts = []; // part names, the workspace's and the library's
+let robotsListing = { workspace: [], library: [], edit_library: false };
+let partsListing = { workspace: [], library: [], edit_library: false };
+let busyCount = 0;
 const builder = {
   state: () => st, view: () => view, project, drawn: { revision: -1, time: 0 },
-  latencies: [], messages: 0, setView: (v) => setView(v),
+  latencies: [], messages: 0, setView: (v) => setView(v), busy: () => busyCount,
   // canvas positions of the drawn points, for clicking them (tests, scripts)
   screens: () => ({
     part: partDrawn ? Array.from(partDrawn.screen) : [],
@@ -42,24 +45,91 @@ export async function call(method, url, body) {
   }
   const r = await fetch(url, init);
   const text = await r.text();
-  const data = text ? JSON.parse(text) : null;
-  if (!r.ok) throw new Error((data && data.detail) || `${r.status} ${r.statusText}`);
+  let data = null;
+  try { data = text ? JSON.parse(text) : null; } catch { data = null; }
+  if (!r.ok) {
+    const e = new Error((data && data.detail) || `the server answered ${r.status} ${r.statusText}`);
+    e.status = r.status;
+    throw e;
+  }
   return data;
 }
 
-function status(text, error = false) {
+/** The status line: one line, fixed height (a click shows the whole text above it).
+ *  kind: false or "ok", true or "error", "working". */
+export function status(text, kind = false) {
   const s = $("status");
   s.textContent = text;
-  s.className = error ? "error" : "ok";
+  s.title = text ? `${text}\n(click to read it all)` : "";
+  s.className = kind === true || kind === "error" ? "error" : kind === "working" ? "working" : "ok";
 }
 
-async function act(what, fn) {
+/** Run fn with the busy mark on (shown at once, so every click has an answer within a frame). */
+export async function withBusy(fn) {
+  busyCount++;
+  document.body.classList.add("busy");
+  $("busy").hidden = false;
   try {
-    await fn();
+    return await fn();
+  } finally {
+    if (--busyCount === 0) {
+      document.body.classList.remove("busy");
+      $("busy").hidden = true;
+    }
+  }
+}
+
+async function act(what, fn, doing = "") {
+  if (doing) status(`${doing}…`, "working");
+  try {
+    await withBusy(fn);
     if (what) status(what);
   } catch (e) {
     status(e.message, true);
   }
+}
+
+// ---- checking input at the field ---------------------------------------------------------
+const SAFE_NAME = /^[A-Za-z0-9][A-Za-z0-9_. -]{0,99}$/;
+
+/** The sentence beside a field (testid-error), or none; marks the field itself too. */
+function fieldError(testid, sentence, inputs = [testid]) {
+  for (const id of inputs) {
+    const input = document.querySelector(`[data-testid="${id}"]`);
+    if (input) input.classList.toggle("invalid", !!sentence);
+  }
+  const err = document.querySelector(`[data-testid="${testid}-error"]`);
+  if (err) { err.textContent = sentence || ""; err.hidden = !sentence; }
+  return sentence;
+}
+
+/** Why a file name cannot be used (the server's rule), or null. */
+function nameProblem(name, what = "file") {
+  const stem = name.endsWith(".json") ? name.slice(0, -5) : name;
+  if (!stem) return `give the ${what} a name`;
+  if (!SAFE_NAME.test(stem) || stem.includes("..")) {
+    return `file name '${name}' is not allowed: use letters, digits, spaces, '_', '-' and '.', ` +
+      "at most 100 characters, no folders";
+  }
+  return null;
+}
+
+/** A checked file name from a field: throws the sentence (and shows it beside the field). */
+function checkedName(testid, name, what) {
+  const problem = nameProblem(name, what);
+  fieldError(testid, problem);
+  if (problem) throw new Error(problem);
+  return name.endsWith(".json") ? name.slice(0, -5) : name;
+}
+
+/** {value} for a finite number, {blank: true} for an empty field, {error: sentence} else. */
+export function parseNumber(text, what) {
+  const t = String(text).trim();
+  if (t === "") return { blank: true };
+  const v = Number(t);
+  if (Number.isNaN(v)) return { error: `${what}: '${t}' is not a number` };
+  if (!Number.isFinite(v)) return { error: `${what}: ${t} is too large to be a number here` };
+  return { value: v };
 }
 
 let socket = null;
@@ -70,7 +140,7 @@ function connect() {
   socket.onmessage = (event) => {
     const msg = JSON.parse(event.data);
     builder.messages++;
-    if (msg.type === "error") status(msg.message, true);
+    if (msg.type === "error") { status(msg.message, true); updateSliders(true); }
     else if (msg.type === "state") receive(msg);
   };
   socket.onclose = () => setTimeout(connect, 1000);
@@ -83,6 +153,17 @@ function sendValues(values, gesture) {
 }
 
 // ---- receiving state -------------------------------------------------------------------
+// What every page says when the session changed this way (from this page or another):
+// the status line follows the session, like every other view.
+const SAID = {
+  open: (m) => (m.file ? `opened ${m.file}.json` : "opened a chain file (Save as keeps it as an assembly)"),
+  new: () => "new robot (not saved yet)",
+  import: () => "imported (not saved yet)",
+  undo: () => "undone", redo: () => "redone",
+  delete: () => "its file was deleted: the robot is not saved anywhere now",
+  rename: (m) => `its file is now ${m.file}.json`,
+};
+
 function receive(msg) {
   window.dispatchEvent(new CustomEvent("builder:state", { detail: msg })); // for web/motion.js
   const full = "assembly" in msg;
@@ -98,8 +179,10 @@ function receive(msg) {
     fit = null;
     rebuild();
   }
+  if (SAID[msg.origin]) status(SAID[msg.origin](msg));
   updateToolbar();
   updateSliders();
+  updatePicture();
   if (sent && msg.revision > sent.revision && msg.origin === "page") {
     const start = sent.time;
     sent = null;
@@ -131,9 +214,15 @@ function limbOf(name) {
 }
 
 // ---- toolbar, library ------------------------------------------------------------------
+function readOnly(file) {
+  return !!file && file.startsWith("library/") && !robotsListing.edit_library;
+}
+
 function updateToolbar() {
   $("dirty").hidden = !st.dirty;
-  $("file").textContent = st.file ? `robots/${st.file}.json` : "(not saved)";
+  $("file").textContent = st.file ? `${st.file}.json${readOnly(st.file) ? " (read-only)" : ""}` : "(not saved)";
+  $("file").title = readOnly(st.file)
+    ? "A shipped robot: Save puts your copy in your workspace" : "The file this robot was opened from or saved as";
   $("undo").disabled = !st.can_undo;
   $("redo").disabled = !st.can_redo;
   if (document.activeElement !== $("robot-name")) $("robot-name").value = st.assembly.name;
@@ -141,10 +230,48 @@ function updateToolbar() {
 }
 
 async function refreshLibrary() {
-  const robots = (await call("GET", "/api/robots")).names;
-  parts = (await call("GET", "/api/parts")).names;
-  fillSelect($("robot-select"), robots.map((n) => [n, n]), st.file);
+  [robotsListing, partsListing] = await Promise.all([call("GET", "/api/robots"), call("GET", "/api/parts")]);
+  parts = partsListing.names;
+  const sel = $("robot-select");
+  const keep = sel.value || st.file;
+  const group = (label, where, names) => {
+    const g = document.createElement("optgroup");
+    g.label = label;
+    g.append(...names.map((n) => new Option(n, `${where}/${n}`)));
+    return g;
+  };
+  sel.replaceChildren(
+    group("Your workspace", "workspace", robotsListing.workspace),
+    group(robotsListing.edit_library ? "Library" : "Library (read-only)", "library", robotsListing.library));
+  if ([...sel.options].some((o) => o.value === keep)) sel.value = keep;
+  else if (st.file && [...sel.options].some((o) => o.value === st.file)) sel.value = st.file;
   fillPartSources();
+  if (st.assembly) updateToolbar();
+}
+
+const splitFile = (value) => [value.slice(0, value.indexOf("/")), value.slice(value.indexOf("/") + 1)];
+
+/** PUT a file; when one of that name exists, ask first and only then overwrite. */
+async function putAsking(url, body, what) {
+  try {
+    return await call("PUT", url, body);
+  } catch (e) {
+    if (e.status !== 409) throw e;
+    if (!confirm(`${e.message}.\n\nReplace the ${what}?`)) throw new Error(`not saved: ${e.message}`);
+    return call("PUT", `${url}&overwrite=true`, body);
+  }
+}
+
+/** Save the robot as name: into the workspace, or back into the library when it came from
+ *  there and the server edits the library. Its own file is replaced without asking. */
+async function saveRobot(name) {
+  const fromLibrary = st.file && st.file.startsWith("library/");
+  const where = fromLibrary && robotsListing.edit_library && st.file === `library/${name}` ? "library" : "workspace";
+  const url = `/api/robots/${encodeURIComponent(name)}?where=${where}`;
+  if (st.file === `${where}/${name}`) await call("PUT", `${url}&overwrite=true`);
+  else await putAsking(url, undefined, "robot");
+  await refreshLibrary();
+  return `saved as ${where}/${name}.json`;
 }
 
 function fillSelect(select, options, keep) {
@@ -154,27 +281,62 @@ function fillSelect(select, options, keep) {
 }
 
 function wireToolbar() {
-  $("open").onclick = () => act("opened", async () => {
-    const name = $("robot-select").value;
-    if (!name) throw new Error("there are no robots in robots/ yet");
+  $("open").onclick = () => act("", async () => {
+    const value = $("robot-select").value;
+    if (!value) throw new Error("there are no robots to open yet");
     if (st.dirty && !confirm("Discard the unsaved changes?")) return;
-    await call("POST", `/api/robots/${encodeURIComponent(name)}/open`);
-  });
-  $("new").onclick = () => act("new robot", () => call("POST", "/api/new", { name: "untitled" }));
-  $("save").onclick = () => act("saved", async () => {
-    const name = st.file || $("save-as-name").value.trim() || st.assembly.name;
-    await call("PUT", `/api/robots/${encodeURIComponent(name)}`);
+    const [where, name] = splitFile(value);
+    await call("POST", `/api/robots/${encodeURIComponent(name)}/open?where=${where}`);
+  }, "opening");
+  $("new").onclick = () => act("", () => call("POST", "/api/new", { name: "untitled" }), "starting a new robot");
+  $("save").onclick = () => {
+    if (!st.file) { $("save-as").click(); return; }
+    act("", async () => status(await saveRobot(splitFile(st.file)[1])), "saving");
+  };
+  $("save-as").onclick = () => act("", async () => {
+    const typed = $("save-as-name").value.trim();
+    const name = checkedName("save-as-name", typed || st.assembly.name, "robot");
+    status(await saveRobot(name));
+  }, "saving");
+  $("save-as-name").oninput = () => fieldError("save-as-name", $("save-as-name").value.trim()
+    ? nameProblem($("save-as-name").value.trim(), "robot") : null);
+  const chosen = () => {
+    const value = $("robot-select").value;
+    if (!value) throw new Error("choose a file first");
+    const [where, name] = splitFile(value);
+    if (where === "library" && !robotsListing.edit_library) {
+      throw new Error(`${name} is a shipped robot (read-only): open it and Save to keep your own copy`);
+    }
+    return [where, name];
+  };
+  $("file-delete").onclick = () => act("", async () => {
+    const [where, name] = chosen();
+    if (!confirm(`Delete ${where}/${name}.json? This cannot be undone.`)) return;
+    await call("DELETE", `/api/robots/${encodeURIComponent(name)}?where=${where}`);
     await refreshLibrary();
-  });
-  $("save-as").onclick = () => act("saved", async () => {
-    const name = $("save-as-name").value.trim() || st.assembly.name;
-    await call("PUT", `/api/robots/${encodeURIComponent(name)}`);
+    status(`deleted ${where}/${name}.json`);
+  }, "deleting");
+  $("file-rename").onclick = () => act("", async () => {
+    const [where, name] = chosen();
+    const to = prompt(`Rename ${where}/${name}.json to`, name);
+    if (!to || to === name) return;
+    const target = checkedName("save-as-name", to.trim(), "robot");
+    const url = `/api/robots/${encodeURIComponent(name)}/rename?where=${where}`;
+    try {
+      await call("POST", url, { name: target });
+    } catch (e) {
+      if (e.status !== 409 || !confirm(`${e.message}.\n\nReplace it?`)) throw e;
+      await call("POST", `${url}&overwrite=true`, { name: target });
+    }
+    $("robot-select").value = "";
     await refreshLibrary();
-  });
+    $("robot-select").value = `${where}/${target}`;
+    status(`renamed to ${where}/${target}.json`);
+  }, "renaming");
   $("robot-name").onchange = () => act("renamed", () =>
     call("PATCH", "/api/assembly", { name: $("robot-name").value }));
   $("import").onclick = () => $("import-file").click();
-  $("import-file").onchange = () => act("imported", async () => {
+  $("import-file").onchange = () => act("", async () => {
     const file = $("import-file").files[0];
     $("import-file").value = "";
     if (!file) return;
@@ -183,11 +345,12 @@ function wireToolbar() {
       throw new Error(`${file.name} is not valid JSON`);
     }
     await call("POST", "/api/import", data);
-  });
+  }, "importing");
   // The keys do not wait for the buttons to be enabled: the server decides (and says
   // "there is nothing to undo" when so), so quick presses are never lost.
-  const undo = () => act("", () => call("POST", "/api/undo"));
-  const redo = () => act("", () => call("POST", "/api/redo"));
+  const undo = () => act("", () => call("POST", "/api/undo"), "undoing");
+  const redo = () => act("", () => call("POST", "/api/redo"), "redoing");
+  $("status").onclick = () => $("status").classList.toggle("expanded");
   $("undo").onclick = undo;
   $("redo").onclick = redo;
   document.addEventListener("keydown", (e) => {
@@ -272,10 +435,26 @@ function fillEditor() {
   fillHingeSelects();
   for (const u of document.querySelectorAll('[data-unit="limb"]')) u.textContent = unitOf(limb);
   $("limb-datum").value = +toShown(limb, limb.datum ?? 0).toFixed(6);
-  $("limb-has-limits").checked = !!limb.limits;
-  const lim = limb.limits || [-Math.PI, Math.PI];
-  $("limb-min").value = +toShown(limb, lim[0]).toFixed(6);
-  $("limb-max").value = +toShown(limb, lim[1]).toFixed(6);
+  $("limb-min").value = limb.limits ? +toShown(limb, limb.limits[0]).toFixed(6) : "";
+  $("limb-max").value = limb.limits ? +toShown(limb, limb.limits[1]).toFixed(6) : "";
+  fieldError("limb-datum", null);
+  fieldError("limb-limits", null, ["limb-min", "limb-max"]);
+}
+
+/** The limb form's numbers, checked: {datum, limits} or throws (the sentence shown beside
+ *  the field). Both limits blank: no limits. */
+function formNumbers(limb) {
+  const datum = parseNumber($("limb-datum").value, "datum");
+  if (fieldError("limb-datum", datum.error)) throw new Error(datum.error);
+  const lo = parseNumber($("limb-min").value, "lower limit");
+  const hi = parseNumber($("limb-max").value, "upper limit");
+  let problem = lo.error || hi.error || null;
+  if (!problem && lo.blank !== hi.blank) problem = "give both limits, or leave both blank for a joint without limits";
+  if (fieldError("limb-limits", problem, ["limb-min", "limb-max"])) throw new Error(problem);
+  return {
+    datum: datum.blank ? 0 : fromShown(limb, datum.value),
+    limits: lo.blank ? null : [fromShown(limb, lo.value), fromShown(limb, hi.value)],
+  };
 }
 
 function fillHingeSelects() {
@@ -294,26 +473,33 @@ function fillHingeSelects() {
 function wireEditor() {
   $("limb-parent").onchange = fillHingeSelects;
   $("limb-shape").onchange = fillHingeSelects;
+  for (const id of ["limb-datum", "limb-min", "limb-max"]) {
+    $(id).oninput = () => { try { formNumbers({ ...limbOf(selected), joint: $("limb-joint").value }); } catch { /* shown */ } };
+  }
   $("limb-apply").onclick = () => act("limb changed", async () => {
     const limb = limbOf(selected);
     const joint = $("limb-joint").value;
     const shown = { ...limb, joint };
     const parent = $("limb-parent").value || null;
+    const { datum, limits } = formNumbers(shown);
     const patch = { name: $("limb-name").value.trim(), shape: $("limb-shape").value, parent };
     if (parent) {
       Object.assign(patch, {
         parent_points: [+$("limb-p0").value, +$("limb-p1").value],
         points: [+$("limb-q0").value, +$("limb-q1").value],
         joint,
-        datum: fromShown(shown, +$("limb-datum").value),
+        datum,
       });
     }
-    patch.limits = $("limb-has-limits").checked
-      ? [fromShown(shown, +$("limb-min").value), fromShown(shown, +$("limb-max").value)]
-      : null;
-    await call("PATCH", `/api/limbs/${encodeURIComponent(limb.name)}`, patch);
+    patch.limits = limits;
+    try {
+      await call("PATCH", `/api/limbs/${encodeURIComponent(limb.name)}`, patch);
+    } catch (e) {
+      fillEditor(); // refused: the form shows the limb as it still is
+      throw e;
+    }
     selected = patch.name;
-  });
+  }, "changing the limb");
   $("limb-delete").onclick = () => act("limb removed", () =>
     call("DELETE", `/api/limbs/${encodeURIComponent(selected)}`));
 }
@@ -326,7 +512,8 @@ let parentScreen = null, partScreen = null;
 function fillPartSources() {
   if (!st.assembly) return;
   const robot = Object.keys(st.assembly.shapes).map((s) => [`robot:${s}`, `${s} (robot)`]);
-  const lib = parts.map((p) => [`parts:${p}`, `${p} (parts/)`]);
+  const mine = new Set(partsListing.workspace);
+  const lib = parts.map((p) => [`parts:${p}`, `${p} (${mine.has(p) ? "yours" : "parts/"})`]);
   fillSelect($("add-shape"), [...robot, ...lib]);
   fillSelect($("part-load"), [...lib, ...robot]);
   if ($("add-shape").value !== addShape.source) loadAddShape().catch((e) => status(e.message, true));
@@ -415,7 +602,7 @@ function wireAddLimb() {
     await call("POST", "/api/limbs", body);
     selected = name;
     $("add-name").value = "";
-  });
+  }, "adding the limb");
 }
 
 // ---- joint sliders ---------------------------------------------------------------------
@@ -424,6 +611,14 @@ let dragging = null; // the slider this page is moving: its value is not overwri
 let gesture = 0;
 const tab = Math.random().toString(36).slice(2, 8);
 
+/** A slider's range on its step grid counted from zero (so 0 and 30° are on it): the
+ *  joint's range widened to whole steps; what is sent is clamped back to the joint's. */
+export function sliderRange(lo, hi, step) {
+  const digits = Math.max(0, -Math.floor(Math.log10(step) + 1e-9));
+  const round = (x) => +x.toFixed(digits);
+  return { min: round(Math.floor(lo / step + 1e-9) * step), max: round(Math.ceil(hi / step - 1e-9) * step), digits };
+}
+
 function rebuildSliders() {
   const joints = st.geometry.joints;
   const key = JSON.stringify(joints.map((j) => [j.name, j.kind, j.min, j.max]));
@@ -431,19 +626,29 @@ function rebuildSliders() {
   sliderKey = key;
   $("joints").replaceChildren(...joints.map((j) => {
     const deg = j.kind === "revolute";
+    const scale = deg ? 1 / DEG : 1;
+    const step = deg ? 0.1 : 0.001;
+    const range = sliderRange(j.min * scale, j.max * scale, step);
+    const clamp = (v) => Math.min(j.max, Math.max(j.min, v)); // radians or metres
     const row = document.createElement("div");
     row.className = "joint";
     const label = document.createElement("label");
     label.textContent = j.name;
     const input = document.createElement("input");
-    Object.assign(input, {
-      type: "range", min: deg ? j.min / DEG : j.min, max: deg ? j.max / DEG : j.max,
-      step: deg ? 0.1 : 0.001,
-    });
+    Object.assign(input, { type: "range", min: range.min, max: range.max, step });
     input.dataset.testid = `slider-${j.name}`;
     input.dataset.joint = j.name;
-    const out = document.createElement("output");
-    out.dataset.testid = `joint-value-${j.name}`;
+    const box = document.createElement("input");
+    Object.assign(box, { inputMode: "decimal", title: `${j.name} (${deg ? "degrees" : "metres"}): type a value, Enter` });
+    box.dataset.testid = `joint-value-${j.name}`;
+    box.dataset.digits = deg ? 1 : 3;
+    const unit = document.createElement("span");
+    unit.className = "unit";
+    unit.textContent = deg ? "°" : "m";
+    const err = document.createElement("span");
+    err.className = "field-error";
+    err.dataset.testid = `joint-value-${j.name}-error`;
+    err.hidden = true;
     const newGesture = () => { gesture++; dragging = input; };
     input.addEventListener("pointerdown", newGesture);
     input.addEventListener("keydown", (e) => { if (!e.repeat) newGesture(); });
@@ -451,24 +656,42 @@ function rebuildSliders() {
     input.addEventListener("blur", () => { dragging = null; });
     input.addEventListener("input", () => {
       dragging = input;
-      const v = deg ? +input.value * DEG : +input.value;
-      out.textContent = deg ? `${(+input.value).toFixed(1)}°` : `${(+input.value).toFixed(3)} m`;
-      sendValues({ [j.name]: v }, `${tab}-${gesture}`);
+      box.value = (+input.value).toFixed(range.digits);
+      fieldError(box.dataset.testid, null);
+      sendValues({ [j.name]: clamp(+input.value / scale) }, `${tab}-${gesture}`);
     });
-    label.append(input, out);
-    row.append(label);
+    box.addEventListener("change", () => {
+      const n = parseNumber(box.value, j.name);
+      let problem = n.error || (n.blank ? `${j.name}: type a value` : null);
+      const v = n.value / scale;
+      if (!problem && (v < j.min - 1e-12 || v > j.max + 1e-12)) {
+        const f = (x) => +(x * scale).toFixed(6);
+        problem = `${j.name}: ${n.value}${unit.textContent} is outside its range [${f(j.min)}, ${f(j.max)}]`;
+      }
+      if (fieldError(box.dataset.testid, problem)) return;
+      gesture++;
+      sendValues({ [j.name]: clamp(v) }, `${tab}-${gesture}`);
+    });
+    box.addEventListener("keydown", (e) => { if (e.key === "Escape") { fieldError(box.dataset.testid, null); updateSliders(true); box.blur(); } });
+    label.append(input, box, unit);
+    row.append(label, err);
     return row;
   }));
 }
 
-function updateSliders() {
+/** Sliders and number boxes from the session's values (a box being typed in is left,
+ *  unless force: the server refused the typed value). */
+function updateSliders(force = false) {
   for (const input of $("joints").querySelectorAll("input[type=range]")) {
     const name = input.dataset.joint;
     const limb = limbOf(name);
     if (!limb || !(name in st.values)) continue;
     const shown = toShown(limb, st.values[name]);
     if (input !== dragging) input.value = shown;
-    input.nextSibling.textContent = unitOf(limb) === "°" ? `${shown.toFixed(1)}°` : `${shown.toFixed(3)} m`;
+    const box = input.nextSibling;
+    if (force || (document.activeElement !== box && !box.classList.contains("invalid"))) {
+      box.value = shown.toFixed(+box.dataset.digits);
+    }
   }
 }
 
@@ -486,7 +709,8 @@ function drawScene() {
     points: st.points, lines: st.flatLines, lineColors: st.lineColors,
     pointColors: st.pointColors, labels: false,
   };
-  const drawn = drawWire($("projection"), scene, view, fit);
+  let drawn = drawWire($("projection"), scene, view, fit);
+  if (fit && !fits(drawn.screen, $("projection"))) drawn = drawWire($("projection"), scene, view, null);
   fit = drawn.fit;
   builder.drawn = {
     revision: st.revision, time: performance.now(), view, xy: drawn.xy, visible: drawn.visible,
@@ -495,9 +719,38 @@ function drawScene() {
   $("projection").dispatchEvent(new CustomEvent("drawn", { detail: builder.drawn })); // overlays
 }
 
+/** Whether the drawn points are all in the canvas and fill a fair part of it (the fit is
+ *  kept while only joints move, so the picture stays still, until the robot leaves it). */
+function fits(screen, canvas) {
+  let lo = [Infinity, Infinity], hi = [-Infinity, -Infinity];
+  for (let i = 0; i < screen.length; i += 2) {
+    if (Number.isNaN(screen[i])) continue;
+    lo = [Math.min(lo[0], screen[i]), Math.min(lo[1], screen[i + 1])];
+    hi = [Math.max(hi[0], screen[i]), Math.max(hi[1], screen[i + 1])];
+  }
+  if (!Number.isFinite(lo[0])) return true;
+  const inside = lo[0] >= 0 && lo[1] >= 0 && hi[0] <= canvas.width && hi[1] <= canvas.height;
+  const big = Math.max((hi[0] - lo[0]) / canvas.width, (hi[1] - lo[1]) / canvas.height) > 0.3;
+  return inside && big;
+}
+
+/** The Picture link: the server's render in the projection pane's view. */
+function updatePicture() {
+  const format = $("picture-format").value;
+  const deg = (a) => +(a / DEG).toFixed(3);
+  const q = new URLSearchParams({
+    view: view.kind, distance: view.distance, azimuth: deg(view.azimuth), elevation: deg(view.elevation),
+    size: "1200x900",
+  });
+  const stem = st.file ? st.file.slice(st.file.indexOf("/") + 1) : (st.assembly ? st.assembly.name : "robot");
+  $("picture").href = `/api/render.${format}?${q}`;
+  $("picture").download = `${stem.replace(/[\\/:*?"<>|]/g, "-")}.${format}`;
+}
+
 function setView(v) {
   view = v;
   fit = null;
+  updatePicture();
   $("view-kind").value = v.kind;
   $("view-distance").value = v.distance;
   $("view-azimuth").value = v.azimuth / DEG;
@@ -515,6 +768,12 @@ function wireView() {
   });
   for (const id of ["view-kind", "view-distance", "view-azimuth", "view-elevation"]) $(id).oninput = read;
   $("view-reset").onclick = () => setView(defaultView());
+  $("picture-format").onchange = updatePicture;
+  $("fit").onclick = () => act("", async () => {
+    fit = null;
+    scheduleDraw();
+    await call("POST", "/api/view/fit");
+  });
   orbit($("projection"), () => view, setView);
   setView(view);
 }
@@ -534,11 +793,15 @@ function renderPartTables() {
     p.forEach((c, k) => {
       const td = document.createElement("td");
       const input = document.createElement("input");
-      Object.assign(input, { type: "number", step: "0.01", value: c });
+      Object.assign(input, { inputMode: "decimal", size: 6, value: c });
       input.dataset.testid = `pt-${i}-${"xyz"[k]}`;
       input.oninput = () => {
-        const v = parseFloat(input.value);
-        if (Number.isFinite(v)) { part.points[i][k] = v; drawPart(); }
+        const n = parseNumber(input.value, `point ${i} ${"xyz"[k]}`);
+        const problem = n.error || (n.blank ? `point ${i} ${"xyz"[k]}: give a number` : null);
+        input.classList.toggle("invalid", !!problem);
+        if (problem) partProblems.set(input.dataset.testid, problem);
+        else { partProblems.delete(input.dataset.testid); part.points[i][k] = n.value; drawPart(); }
+        showPartProblems();
       };
       td.append(input);
       tr.append(td);
@@ -553,6 +816,8 @@ function renderPartTables() {
     tr.append(td);
     return tr;
   });
+  partProblems.clear();
+  showPartProblems();
   $("part-points").tBodies[0].replaceChildren(...rows);
   $("part-lines").tBodies[0].replaceChildren(...part.lines.map(([a, b], k) => {
     const tr = document.createElement("tr");
@@ -572,6 +837,21 @@ function renderPartTables() {
     return tr;
   }));
   drawPart();
+}
+
+const partProblems = new Map(); // field testid -> sentence, for the fields that do not hold a number
+
+function showPartProblems() {
+  const first = partProblems.values().next();
+  const err = document.querySelector('[data-testid="part-points-error"]');
+  err.textContent = first.done ? "" : first.value;
+  err.hidden = first.done;
+}
+
+/** Refuse to use the part while a field is wrong or it has no points (the sentence). */
+function checkPart() {
+  if (partProblems.size) throw new Error(partProblems.values().next().value);
+  if (!part.points.length) throw new Error("a part needs at least one point: add one first");
 }
 
 function deletePoint(i) {
@@ -639,12 +919,20 @@ function wirePart() {
     $("part-name").value = name;
     renderPartTables();
   });
-  $("part-save").onclick = () => act("part saved in parts/", async () => {
-    await call("PUT", `/api/parts/${encodeURIComponent($("part-name").value.trim())}`, partBody());
+  $("part-save").onclick = () => act("", async () => {
+    const name = checkedName("part-name", $("part-name").value.trim(), "part");
+    checkPart();
+    await putAsking(`/api/parts/${encodeURIComponent(name)}?where=workspace`, partBody(), "part");
     await refreshLibrary();
-  });
-  $("part-use").onclick = () => act("part added to the robot", () =>
-    call("PUT", `/api/shapes/${encodeURIComponent($("part-name").value.trim())}`, partBody()));
+    status(`part saved as workspace/parts/${name}.json`);
+  }, "saving the part");
+  $("part-name").oninput = () => fieldError("part-name", nameProblem($("part-name").value.trim(), "part"));
+  $("part-use").onclick = () => act("part added to the robot", async () => {
+    const name = $("part-name").value.trim();
+    if (!name) throw new Error(fieldError("part-name", "give the part a name"));
+    checkPart();
+    await call("PUT", `/api/shapes/${encodeURIComponent(name)}`, partBody());
+  }, "adding the part");
 }
 
 // ---- start -------------------------------------------------------------------------------

@@ -94,12 +94,11 @@ function show(r) {
   $("ik-target").textContent = `${r.tool}: x ${p[0].toFixed(3)}  y ${p[1].toFixed(3)}  z ${p[2].toFixed(3)} m`;
   $("ik-manip-bar").value = r.reference > 0 ? Math.min(1, r.manipulability / r.reference) : 0;
   const cond = r.condition === null ? "∞" : r.condition.toPrecision(3);
-  $("ik-manip").textContent = `${r.manipulability.toPrecision(3)} (condition ${cond})`;
+  $("ik-manip").textContent = r.near_singular ? "near 0" : r.manipulability.toPrecision(3);
+  $("ik-manip").title = `manipulability ${r.manipulability.toPrecision(3)}, condition number ${cond}`;
   const w = $("ik-warning");
   w.hidden = !r.near_singular;
-  w.textContent = r.singular
-    ? "⚠ At a singularity: the tool cannot move in some direction (the wrist lines up, or the arm is stretched out)."
-    : "⚠ Near a singularity: small tool moves need large joint moves here.";
+  w.textContent = `⚠ ${r.singular ? "At" : "Near"} a singularity: ${r.singularity || "the tool cannot move in some direction here"}.`;
   markCurrent();
   redraw();
 }
@@ -112,8 +111,12 @@ async function follow() {
     ik.inFlight = true;
     try {
       if (b.state().structure !== ik.structure) {
+        // another robot (or other limbs): nothing said or drawn for the old one stays
         ik.structure = b.state().structure;
         ik.solutions = [];
+        ik.cloud = null;
+        $("ik-cloud-show").checked = false;
+        say("");
         renderSolutions();
         await loadTools();
       }

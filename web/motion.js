@@ -4,7 +4,7 @@
 // Everything changes through the server's API; state messages come from app.js as the
 // "builder:state" event. See docs/builder.md ("Motors", "Keyframes and motions").
 
-import { call } from "./app.js";
+import { call, withBusy } from "./app.js";
 
 const $ = (id) => document.getElementById(id);
 const RPM = 60 / (2 * Math.PI);
@@ -16,6 +16,7 @@ const DRIVE_FIELDS = ["ratio", "radius", "lead", "efficiency", "load", "standing
 const ms = {
   drives: {}, kinds: {}, keyframes: {}, joints: [], analysis: null, plan: null,
   status: { playing: false, t: 0, duration: 0, speed: 1, plan: 0 }, formEdited: false,
+  refreshed: -1,
 };
 window.motion = ms; // for tests and scripts
 
@@ -27,7 +28,7 @@ function say(text, error = false) {
 
 async function act(what, fn) {
   try {
-    await fn();
+    await withBusy(fn);
     if (what) say(what);
   } catch (e) {
     say(e.message, true);
@@ -51,7 +52,7 @@ function plot(canvas, { series, points = [], bands = [], cursor = null, xlabel, 
   if (y1 === y0) y1 = y0 + 1;
   const pad = 0.05 * (y1 - y0);
   y0 -= y0 < 0 ? pad : 0;
-  y1 += pad;
+  y1 += pad + (points.some((p) => p.above) ? 3 * pad : 0); // room for a peak's label
   const px = (x) => L + ((x - x0) / (x1 - x0)) * (W - L - R);
   const py = (y) => T + (1 - (y - y0) / (y1 - y0)) * (H - T - B);
   ctx.font = "10px system-ui, sans-serif";
@@ -87,7 +88,15 @@ function plot(canvas, { series, points = [], bands = [], cursor = null, xlabel, 
   for (const p of points) {
     ctx.fillStyle = p.color;
     ctx.beginPath(); ctx.arc(px(p.x), py(p.y), 4, 0, 2 * Math.PI); ctx.fill();
-    if (p.label) {
+    if (p.label && p.above) { // a peak: the label centred above it, clear of the curve
+      ctx.textAlign = "center";
+      const w = ctx.measureText(p.label).width;
+      const x = Math.min(Math.max(px(p.x), L + w / 2), W - R - w / 2);
+      ctx.fillStyle = "#fff";
+      ctx.fillRect(x - w / 2 - 2, py(p.y) - 19, w + 4, 12);
+      ctx.fillStyle = p.color;
+      ctx.fillText(p.label, x, py(p.y) - 9);
+    } else if (p.label) {
       ctx.textAlign = px(p.x) > W / 2 ? "right" : "left";
       ctx.fillText(p.label, px(p.x) + (px(p.x) > W / 2 ? -6 : 6), py(p.y) - 5);
     }
@@ -194,7 +203,7 @@ function drawMotor() {
       { x: rpm, y: c.heat, color: "#d62728", label: "heat i²R (W)", dash: [4, 3] },
     ],
     points: [{ x: a.motor.speed_at_max_power * RPM, y: a.motor.max_power, color: "#2ca02c",
-      label: `max ${fmt(a.motor.max_power)} W` },
+      label: `max ${fmt(a.motor.max_power)} W`, above: true },
     ...shown.map((p) => ({ x: p.speed * RPM, y: p.power, color: pointColor(p), label: "" }))],
     xlabel: "motor speed (rpm)", ylabel: "power (W)",
   });
@@ -221,8 +230,11 @@ function drawMotor() {
   $("motor-table").querySelector("tbody").innerHTML = rows.join("") ||
     '<tr><td colspan="8">(give a load and a rotor inertia for the table)</td></tr>';
   $("motor-table").querySelector("thead").innerHTML =
-    `<tr><th>× match</th><th>ratio</th><th>r (mm or mrad)</th><th>peak acc. (${unit[1]})</th>` +
-    `<th>of match</th><th>top speed (${unit[0]})</th><th>hold τ (N·m)</th><th>hold heat (W)</th></tr>`;
+    `<tr><th title="ratio as a multiple of the matched ratio">× match</th><th>ratio</th>` +
+    `<th title="pulley radius, mm (or lead per radian, mrad)">r<br>mm</th>` +
+    `<th title="peak acceleration">peak acc.<br>${unit[1]}</th><th>of match</th>` +
+    `<th>top speed<br>${unit[0]}</th><th title="holding torque">hold τ<br>N·m</th>` +
+    `<th>hold heat<br>W</th></tr>`;
 }
 
 function wireMotor() {
@@ -323,10 +335,11 @@ function showPlan(plan) {
   $("timeline").step = Math.max(plan.duration / 1000, 0.0005);
   $("timeline").disabled = $("play").disabled = false;
   const runs = plan.runs.filter((r) => r.joint);
-  $("motion-summary").textContent =
-    `${plan.segments.map((s) => `${s.start} → ${s.goal} (${s.kind})`).join(", ")}: ` +
-    `${fmt(plan.duration)} s, ${plan.times.length} samples. Limiting: ` +
-    runs.map((r) => `${r.joint} ${r.kind} ${fmt(r.t0)}–${fmt(r.t1)} s`).join("; ");
+  const route = plan.segments.map((s) => `${s.start} → ${s.goal} (${s.kind})`).join(", ");
+  $("motion-summary").textContent = runs.length
+    ? `${route}: ${fmt(plan.duration)} s, ${plan.times.length} samples. Limiting: ` +
+      runs.map((r) => `${r.joint} ${r.kind} ${fmt(r.t0)}–${fmt(r.t1)} s`).join("; ")
+    : `${route}: nothing moves (the robot is already at the goal), ${fmt(plan.duration)} s.`;
   drawPlan();
 }
 
@@ -347,8 +360,21 @@ function drawPlan() {
   }
 }
 
+function clearPlan() {
+  ms.plan = null;
+  ms.planId = 0;
+  $("timeline").disabled = $("play").disabled = true;
+  $("timeline").value = 0;
+  $("motion-summary").textContent = "";
+  for (const id of ["plot-position", "plot-speed"]) {
+    const c = $(id);
+    c.getContext("2d").clearRect(0, 0, c.width, c.height);
+  }
+}
+
 function showStatus(s) {
   ms.status = s;
+  if (s.plan === 0 && ms.plan) clearPlan(); // dropped by the server (another robot)
   if (s.plan > 0 && ms.planId !== s.plan) { // planned in another page
     ms.planId = s.plan;
     call("GET", "/api/motion/plan").then(showPlan).catch(() => {});
@@ -429,10 +455,10 @@ window.addEventListener("builder:state", (e) => {
     if (!fits) $("motion-summary").textContent = "The robot's joints changed: plan the motion again.";
   }
   clearTimeout(refreshTimer); // keyframes and drives may have changed (edit, undo, open)
-  refreshTimer = setTimeout(() => {
-    refreshKeyframes().catch(() => {});
-    refreshDrives().catch(() => {});
-    refreshStatus().catch(() => {});
+  const revision = msg.revision;
+  refreshTimer = setTimeout(async () => {
+    await Promise.all([refreshKeyframes(), refreshDrives(), refreshStatus()].map((p) => p.catch(() => {})));
+    ms.refreshed = Math.max(ms.refreshed, revision); // the panel shows this revision (tests wait on it)
   }, 80);
 });
 

@@ -100,6 +100,7 @@ def _render(args: argparse.Namespace) -> int:
         point_indices=args.indices,
         hinges=not args.no_hinges,
         grid=not args.no_grid,
+        title=None if args.no_title else assembly.name,
     )
     out = Path(args.out)
     if out.suffix.lower() == ".svg":
@@ -119,7 +120,10 @@ def _export(args: argparse.Namespace) -> int:
     return 0
 
 
-def add_view_options(parser: argparse.ArgumentParser, *, default: str) -> None:
+def add_view_options(
+    parser: argparse.ArgumentParser, *, default: str, azimuth: float = 0.0,
+    elevation: float = 0.0,
+) -> None:
     """``--view``, ``--distance``, ``--azimuth``, ``--elevation`` (degrees) and ``--size``."""
     parser.add_argument("--view", choices=VIEWS, default=default)
     parser.add_argument(
@@ -129,26 +133,32 @@ def add_view_options(parser: argparse.ArgumentParser, *, default: str) -> None:
         help="perspective viewing distance r in metres (default 5)",
     )
     parser.add_argument(
-        "--azimuth", type=float, default=0.0, help="turn of the view about z, degrees"
+        "--azimuth", type=float, default=None,
+        help=f"turn of the view about z, degrees (default {azimuth:g} for perspective, "
+        "else 0)",
     )
     parser.add_argument(
         "--elevation",
         type=float,
-        default=0.0,
-        help="turn of the view about x, degrees (positive looks from above)",
+        default=None,
+        help=f"turn of the view about x, degrees (positive looks from above; default "
+        f"{elevation:g} for perspective, else 0)",
     )
     parser.add_argument(
         "--size", default="800x600", help="WIDTHxHEIGHT in pixels (default 800x600)"
     )
+    parser.set_defaults(view_angles=(azimuth, elevation))
 
 
 def view_from_args(args: argparse.Namespace) -> View:
     """The View the options of :func:`add_view_options` describe (angles to radians)."""
+    perspective = args.view == "perspective"
+    azimuth, elevation = args.view_angles if perspective else (0.0, 0.0)
     return View(
         args.view,
         distance=args.distance,
-        azimuth=math.radians(args.azimuth),
-        elevation=math.radians(args.elevation),
+        azimuth=math.radians(azimuth if args.azimuth is None else args.azimuth),
+        elevation=math.radians(elevation if args.elevation is None else args.elevation),
     )
 
 
@@ -188,11 +198,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("file")
     add_set_option(p)
-    add_view_options(p, default="perspective")
+    # the builder page's default view: azimuth 30°, elevation 20°
+    add_view_options(p, default="perspective", azimuth=30.0, elevation=20.0)
     p.add_argument("--indices", action="store_true", help="label every point with its index")
     p.add_argument("--no-hinges", action="store_true", help="leave out the hinge markers")
     p.add_argument("--no-grid", action="store_true", help="leave out the ground grid")
-    p.add_argument("--out", required=True, help="FILE.png or FILE.svg")
+    p.add_argument("-o", "--out", required=True, help="FILE.png or FILE.svg")
+    p.add_argument("--no-title", action="store_true", help="leave out the title")
     p.set_defaults(run=_render)
 
     p = sub.add_parser("export", help="write a self-contained copy (every shape embedded)")

@@ -12,17 +12,26 @@ DEFAULT_ROBOT = ROBOTS_DIR / "puma.json"
 
 
 def _serve(args: argparse.Namespace) -> int:
-    from app.server.routers.library import save_name
+    from app.server.deps import LIBRARY, WORKSPACE, default_workspace
+    from app.server.routers.library import file_label
     from app.server.run import Builder
 
     path = Path(args.file or DEFAULT_ROBOT)
+    workspace = Path(args.workspace).expanduser() if args.workspace else default_workspace()
     assembly = load_assembly(path)
-    # A file from robots/ is saved back there under its name; any other is "save as".
-    file = save_name(path) if path.resolve().parent == ROBOTS_DIR.resolve() else None
+    # A file from the library or the workspace is saved back there; any other is "save as".
+    folder = path.resolve().parent
+    file = None
+    if folder == ROBOTS_DIR.resolve():
+        file = file_label(LIBRARY, path)
+    elif folder == (workspace / "robots").resolve():
+        file = file_label(WORKSPACE, path)
     builder = Builder(assembly, file=file, host=args.host, port=args.port,
-                      viser_port=args.viser_port)
+                      viser_port=args.viser_port, workspace=workspace,
+                      edit_library=args.edit_library)
     builder.serve(lambda b: print(
-        f"Robot Builder: open {b.url}  ({assembly.name}, {path}; Ctrl+C stops)", flush=True
+        f"Robot Builder: open {b.url}  ({assembly.name}, {path}; your files in {workspace}; "
+        "Ctrl+C stops)", flush=True
     ))
     return 0
 
@@ -44,5 +53,16 @@ def register(sub: argparse._SubParsersAction) -> None:
         type=int,
         default=0,
         help="internal port of viser, proxied through --port (default: any free port)",
+    )
+    p.add_argument(
+        "--workspace",
+        metavar="DIR",
+        help="folder for your robots and parts (default $ROBOT_BUILDER_WORKSPACE, else "
+        "~/.local/share/robot-builder)",
+    )
+    p.add_argument(
+        "--edit-library",
+        action="store_true",
+        help="let the page save into, rename and delete the shipped robots/ and parts/",
     )
     p.set_defaults(run=_serve)

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import os
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated
 from urllib.parse import urlsplit
@@ -12,13 +13,41 @@ from starlette.requests import HTTPConnection
 
 from app.server.state import EditSession
 
+#: Where a file lives: the user's workspace, or the library shipped in the repository.
+WORKSPACE, LIBRARY = "workspace", "library"
+PLACES = (WORKSPACE, LIBRARY)
+
+
+def default_workspace() -> Path:
+    """The user's folder for their own robots and parts: ``$ROBOT_BUILDER_WORKSPACE``, else
+    ``$XDG_DATA_HOME/robot-builder`` (``~/.local/share/robot-builder``), outside the
+    repository so the shipped library stays as shipped."""
+    chosen = os.environ.get("ROBOT_BUILDER_WORKSPACE")
+    if chosen:
+        return Path(chosen).expanduser()
+    data = os.environ.get("XDG_DATA_HOME") or Path.home() / ".local" / "share"
+    return Path(data) / "robot-builder"
+
 
 @dataclass(frozen=True)
 class Library:
-    """The folders robots are opened from and saved to, and parts kept in."""
+    """The shipped library (``robots``, ``parts``: read-only from the page unless
+    ``edit_library``) and the user's ``workspace`` (``workspace/robots``,
+    ``workspace/parts``), where the page's saves go."""
 
     robots: Path
     parts: Path
+    workspace: Path = field(default_factory=default_workspace)
+    edit_library: bool = False
+
+    def folder(self, kind: str, where: str) -> Path:
+        """The folder of ``kind`` ("robots" or "parts") in ``where`` (WORKSPACE, LIBRARY)."""
+        if where == LIBRARY:
+            return self.robots if kind == "robots" else self.parts
+        return self.workspace / kind
+
+    def writable(self, where: str) -> bool:
+        return where == WORKSPACE or self.edit_library
 
 
 def get_session(conn: HTTPConnection) -> EditSession:

@@ -126,6 +126,10 @@ class IKHandle:
 
     # -- session -> gizmo and GUI ---------------------------------------------
     def _on_change(self, change: Change) -> None:
+        if change.structural and self.cloud is not None:  # the cloud was another robot's
+            self.cloud.remove()
+            self.cloud = None
+            self.show_cloud.value = False
         try:
             reading = self.service.reading(change)
         except ModelError as e:  # no movable joint: no handle

@@ -53,6 +53,42 @@ REFERENCE_SAMPLES = 2000
 SOLUTION_STARTS = 256
 
 Watcher = Callable[[str, object], None]
+#: Joint columns this parallel (|cos| above) turn about one line.
+LINED_UP = 0.9999
+#: A joint takes part in the lost motion when its share of the null vector is above.
+TAKES_PART = 0.2
+
+
+def tool_joints(jac: Array) -> np.ndarray:
+    """Indices of the Jacobian's (6, J) columns that move the tool at all."""
+    return np.flatnonzero(np.abs(jac).max(axis=0) > 1e-12)
+
+
+def singularity_words(jac: Array, names: list[str]) -> str:
+    """What lines up, for people: the joints whose axes lie on one line (their columns
+    of the (6, J) Jacobian are parallel: turning one is turning the other), else the
+    joints that together cannot move the tool one way (the smallest singular vector),
+    and the tool direction lost (the smallest left singular vector's linear part)."""
+    cols = np.asarray(jac, dtype=np.float64)
+    norms = np.linalg.norm(cols, axis=0)
+    unit = cols / np.where(norms > 0, norms, 1.0)
+    cos = np.abs(unit.T @ unit)
+    pairs = [(names[i], names[k]) for i in range(len(names)) for k in range(i + 1, len(names))
+             if cos[i, k] > LINED_UP]
+    if pairs:
+        said = "; ".join(f"{a} and {b}" for a, b in pairs)
+        return (f"the axes of {said} line up (turning one is turning the other), so the "
+                "tool cannot turn one way; move a joint between them off this pose")
+    u, _, vt = np.linalg.svd(cols)
+    v = np.abs(vt[-1])
+    who = [names[i] for i in np.flatnonzero(v > TAKES_PART * v.max())]
+    lost = u[:3, -1] if cols.shape[0] >= 3 else np.zeros(3)
+    direction = ""
+    if np.linalg.norm(lost) > 0.5:
+        d = lost / np.linalg.norm(lost)
+        direction = f" along ({d[0]:.2f}, {d[1]:.2f}, {d[2]:.2f})"
+    return (f"{', '.join(who)} together cannot move the tool{direction} here (the arm is "
+            "stretched out or folded); move one of them")
 
 
 @dataclass(frozen=True)
@@ -70,6 +106,7 @@ class Reading:
     condition: float
     singular: bool
     reference: float
+    singularity: str = ""
 
     @property
     def near_singular(self) -> bool:
@@ -86,6 +123,7 @@ class Reading:
             "singular": self.singular,
             "near_singular": self.near_singular,
             "reference": self.reference,
+            "singularity": self.singularity if self.near_singular else "",
         }
 
 
@@ -135,11 +173,19 @@ class KinematicsService:
         if kin.dof == 0:
             raise ModelError("the robot has no movable joint")
         T, jac = kin.forward_jacobian(change.assembly.joint_values())
-        dex = dexterity_of(jac[0, 0])
+        # Only the joints on the tool's path move it (a hexapod's other legs do not): a
+        # joint that cannot move the tool is no singularity.
+        moving = tool_joints(jac[0, 0])
+        J = jac[0, 0][:, moving]
+        dex = dexterity_of(J)
         with self._lock:
             reference = self._cache[2] if self._cache and self._cache[1] is kin else 0.0
+        names = change.assembly.joint_names
+        words = ""
+        if float(dex.condition) > NEAR_SINGULAR and len(names) == jac.shape[-1]:
+            words = singularity_words(J, [names[i] for i in moving])
         return Reading(change.revision, kin.tools[0], T[0, 0], float(dex.manipulability),
-                       float(dex.condition), bool(dex.singular), reference)
+                       float(dex.condition), bool(dex.singular), reference, words)
 
     def tools(self) -> dict:
         """Every limb with its point count, and the chosen tool's label."""

@@ -23,7 +23,7 @@ from starlette.types import ASGIApp, Receive, Scope, Send
 
 from app.engine.errors import ModelError
 from app.engine.files import PARTS_DIR, ROBOTS_DIR
-from app.server.deps import Library
+from app.server.deps import Library, default_workspace
 from app.server.ik_handle import IKHandle
 from app.server.ik_service import KinematicsService
 from app.server.routers import (
@@ -34,6 +34,7 @@ from app.server.routers import (
     live,
     motion,
     render,
+    view,
     viser_proxy,
 )
 from app.server.state import EditSession
@@ -43,7 +44,7 @@ WEB_DIR = Path(__file__).resolve().parents[2] / "web"
 #: Largest request body accepted (bytes).
 MAX_BODY = 4 * 2**20
 ROUTERS = [assembly.router, edit.router, library.router, render.router, live.router,
-           motion.router, kinematics.router, viser_proxy.router]
+           motion.router, kinematics.router, view.router, viser_proxy.router]
 
 
 class BodyLimit:
@@ -107,8 +108,14 @@ def create_app(
     robots: Path = ROBOTS_DIR,
     parts: Path = PARTS_DIR,
     web: Path = WEB_DIR,
+    workspace: Path | None = None,
+    edit_library: bool = False,
 ) -> FastAPI:
-    """The builder app over ``session``; ``viewer`` adds the 3D view at /viser/."""
+    """The builder app over ``session``; ``viewer`` adds the 3D view at /viser/.
+
+    ``robots``/``parts`` are the shipped library (read-only unless ``edit_library``);
+    the page saves into ``workspace`` (default :func:`~app.server.deps.default_workspace`).
+    """
 
     @contextlib.asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
@@ -123,7 +130,11 @@ def create_app(
     )
     app.state.session = session
     app.state.viewer = viewer
-    app.state.library = Library(robots=Path(robots), parts=Path(parts))
+    app.state.library = Library(
+        robots=Path(robots), parts=Path(parts),
+        workspace=Path(workspace) if workspace is not None else default_workspace(),
+        edit_library=edit_library,
+    )
     app.state.hub = live.Hub(session)
     app.state.kinematics = KinematicsService(session)
     app.state.ik_handle = IKHandle(app.state.kinematics, viewer) if viewer is not None else None

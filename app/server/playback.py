@@ -11,7 +11,8 @@ Undo: each play, from the press to the pause or the end, is one undoable
 step (its frames share one ``gesture`` id, and the session merges edits of a
 gesture that come less than COALESCE_SECONDS apart), and so is each scrub
 (the page sends one gesture id per drag): undo puts the robot back where it
-stood before play was pressed. Any other edit (a slider, an undo, a
+stood before play was pressed. Opening, New and Import drop the plan (and so does
+any edit after which it no longer fits the joints). Any other edit (a slider, an undo, a
 keyframe) stops the playback at once, and a frame computed before that edit
 is dropped rather than committed after it.
 
@@ -38,6 +39,8 @@ RATE = 40.0
 #: Playback speed range (times real time).
 SPEEDS = (0.05, 10.0)
 ORIGIN = "playback"
+#: Edits after which the planned motion is dropped (another robot is being edited).
+DROP_PLAN = ("open", "new", "import")
 _ids = itertools.count(1)
 
 
@@ -96,7 +99,8 @@ class Player:
             plan, t = self._plan, self._t
             out = {
                 "playing": self._playing, "t": t, "speed": self._speed,
-                "plan": self._plan_id, "duration": plan.duration if plan else 0.0,
+                "plan": self._plan_id if plan is not None else 0,
+                "duration": plan.duration if plan else 0.0,
                 "limiting": None, "limit": "",
             }
             if plan is not None:
@@ -217,10 +221,19 @@ class Player:
         self._notify()
 
     def _on_change(self, change: Change) -> None:
-        # Runs under the session's lock in the editing thread: only raise the flag.
+        # Runs under the session's lock in the editing thread: raise the flag, and drop a
+        # plan made for another robot (opened, new, imported) or for joints it no longer
+        # has, so no view keeps showing it.
         if change.origin != ORIGIN and self._playing:
             self._stop.set()
             self._playing = False
+        plan = self._plan
+        if plan is not None and change.structural and (
+            change.origin in DROP_PLAN or plan.joint_names != change.assembly.joint_names
+        ):
+            with self._lock:
+                self._plan, self._t = None, 0.0
+            self._notify()
 
     def _notify(self) -> dict:
         status = self.status()

@@ -28,7 +28,10 @@ WS_MAX_SIZE = 64 * 2**20
 
 
 class Builder:
-    """One builder process: session, viser (on ``viser_port``, 0 = any) and the app."""
+    """One builder process: session, viser (on ``viser_port``, 0 = any) and the app.
+
+    ``file`` is the session's ``where/name`` ("library/puma"); ``robots``/``parts``
+    the shipped library, ``workspace`` the user's folder (see app.server.deps)."""
 
     def __init__(
         self,
@@ -40,10 +43,13 @@ class Builder:
         viser_port: int = 0,
         robots: Path = ROBOTS_DIR,
         parts: Path = PARTS_DIR,
+        workspace: Path | None = None,
+        edit_library: bool = False,
     ) -> None:
         self.session = EditSession(assembly, file=file)
         self.viewer = Viewer(self.session, host="127.0.0.1", port=viser_port)
-        self.app = create_app(self.session, viewer=self.viewer, robots=robots, parts=parts)
+        self.app = create_app(self.session, viewer=self.viewer, robots=robots, parts=parts,
+                              workspace=workspace, edit_library=edit_library)
         self.timeline = Timeline(self.viewer, player_of(self.app))
         config = uvicorn.Config(
             self.app, host=host, port=port, log_level="warning", ws_max_size=WS_MAX_SIZE

@@ -28,7 +28,7 @@ class Strict(BaseModel):
 class ShapeBody(Strict):
     """A part: points (metres), lines (0-based index pairs), an optional #rrggbb colour."""
 
-    points: list[Point] = Field(max_length=10_000)
+    points: list[Point] = Field(min_length=1, max_length=10_000)
     lines: list[Pair] = Field(default_factory=list, max_length=20_000)
     color: str | None = None
 

@@ -114,6 +114,9 @@ class Timeline:
             self._plan_id = status["plan"]
             self._new_plan(plan)
         if plan is None:
+            self._button.label = "Play"
+            self._button.disabled = self._time.disabled = True
+            self._info.content = "No motion planned (plan one in the page)."
             return
         t = status["t"]
         self._button.label = "Pause" if status["playing"] else "Play"

@@ -44,6 +44,8 @@ MOVED = 1e-12
 REFRAME = ("open", "import", "new")
 #: Robots with more limbs are drawn as one world-space line set (see the module notes).
 TREE_LIMIT = 100
+#: viser's default vertical field of view (degrees), for fitting the robot in it.
+FOV_DEGREES = 50.0
 _UNSAFE = re.compile(r"[^A-Za-z0-9_\-]")
 
 
@@ -57,13 +59,14 @@ def local_transforms(assembly: Assembly, T: np.ndarray) -> np.ndarray:
     return local
 
 
-def node_names(assembly: Assembly) -> list[str]:
-    """Scene path of every limb, file order: ``/robot/<root>/.../<limb>`` (names made safe)."""
+def node_names(assembly: Assembly, root: str = ROOT) -> list[str]:
+    """Scene path of every limb, file order: ``<root>/<root limb>/.../<limb>`` (names
+    made safe)."""
     names: list[str] = [""] * len(assembly.limbs)
     used: set[str] = set()
     for i in assembly.order:
         limb = assembly.limbs[i]
-        base = ROOT if limb.parent is None else names[assembly.index[limb.parent]]
+        base = root if limb.parent is None else names[assembly.index[limb.parent]]
         segment = _UNSAFE.sub("_", limb.name) or "limb"
         path = f"{base}/{segment}"
         if path in used:
@@ -88,17 +91,21 @@ class Viewer:
                 host=host, port=port, label="Robot Builder", verbose=False
             )
         self.server.gui.configure_theme(show_share_button=False, control_width="medium")
+        # The page has the sliders, undo and the timeline: viser's own panel starts folded
+        # away (its header stays, to open it), so the robot gets the whole view.
+        self.server.gui.main_panel.minimize()
         scene = self.server.scene
         scene.set_up_direction("+z")
         scene.world_axes.visible = True  # x red, y green, z blue
         scene.add_grid("/grid", 4.0, 4.0, cell_size=0.1, section_size=0.5)
-        self._frame_camera(session.assembly)
+        self.fit_camera(session.assembly)
         self._frames: list = []
         self._names: list[str] = []
         self._local = np.zeros((0, 4, 4))
         self._values = np.zeros(0)
         self._wire: list = []
         self._flat = False
+        self._builds = 0
         self._sliders: dict[str, tuple[object, bool]] = {}
         self.gui_folder = None
         self._add_history_buttons()
@@ -119,18 +126,28 @@ class Viewer:
         self._unsubscribe()
         self.server.stop()
 
-    def _frame_camera(self, assembly: Assembly) -> None:
-        """Put the camera in front of the robot, to its right and above, seeing all of it
-        (for clients to come, and for those connected)."""
+    def fit_camera(self, assembly: Assembly | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Aim the camera at the robot (default: the session's) from the page's default
+        view direction (azimuth 30°, elevation 20°: in front, to the left, above), far
+        enough for its bounding sphere to fill viser's 50° field of view; for clients to
+        come and those connected. Returns (look_at, position)."""
+        assembly = assembly if assembly is not None else self.session.assembly
         points = world_points(assembly, limb_transforms(assembly))
         lo, hi = points.min(axis=0), points.max(axis=0)
-        centre, size = (lo + hi) / 2, max(float(np.max(hi - lo)), 0.2)
-        eye = centre + size * np.array([0.9, -1.5, 0.8])
+        centre = (lo + hi) / 2
+        radius = max(float(np.linalg.norm(hi - lo)) / 2, 0.1)
+        distance = 1.15 * radius / np.sin(np.radians(FOV_DEGREES) / 2)
+        az, el = np.radians(30.0), np.radians(20.0)
+        # the page's eye, Rz(az)^T Rx(el)^T (0, -1, 0) (docs/conventions.md, "Projections")
+        direction = np.array([-np.sin(az) * np.cos(el), -np.cos(az) * np.cos(el), np.sin(el)])
+        eye = centre + distance * direction
         self.server.initial_camera.look_at = tuple(centre)
         self.server.initial_camera.position = tuple(eye)
         for client in self.server.get_clients().values():
-            client.camera.position = eye  # moves look_at along; set it after
-            client.camera.look_at = centre
+            with client.atomic():
+                client.camera.position = eye  # moves look_at along; set it after
+                client.camera.look_at = centre
+        return centre, eye
 
     # -- session -> viser -----------------------------------------------------
     def _on_change(self, change: Change) -> None:
@@ -139,13 +156,18 @@ class Viewer:
         else:
             self._move(change)
         if change.origin in REFRAME:
-            self._frame_camera(change.assembly)
+            self.fit_camera(change.assembly)
 
     def _rebuild(self, change: Change) -> None:
         a = change.assembly
         local = local_transforms(a, change.transforms)
         colors = limb_colors(a)
-        names = node_names(a)
+        # A fresh root on every rebuild: viser's client keeps the pose last pushed to a
+        # node name and gives it to a node re-added under that name, so a robot re-opened
+        # after a motion would keep the motion's last pose in the tabs already open.
+        root = ROOT if self._builds == 0 else f"{ROOT}_{self._builds}"
+        self._builds += 1
+        names = node_names(a, root)
         scene = self.server.scene
         self._flat = len(a.limbs) > TREE_LIMIT
         with self.server.atomic():
@@ -154,7 +176,7 @@ class Viewer:
             for handle in self._wire:
                 handle.remove()
             self._wire = self._add_wire(change) if self._flat else []
-            self._root = scene.add_frame(ROOT, show_axes=False)
+            self._root = scene.add_frame(root, show_axes=False)
             frames = []
             for i in a.order:
                 limb = a.limbs[i]

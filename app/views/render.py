@@ -5,14 +5,20 @@ two back ends, :func:`render_svg` and :func:`render_png` (Pillow, drawn at
 twice the size and filtered down for smooth lines). A picture shows each
 part's lines in its colour, its points, optional point indices, hinge
 markers (a ring at each hinge's primary point and a stroke along its line),
-the world axes (x red, y green, z blue) and a ground grid at z = 0. The
-robot is fitted to the picture with a margin. Conventions:
-docs/conventions.md ("Projections").
+the world axes (x red, y green, z blue, each with its letter), a ground grid at
+z = 0 (lines that fall on one another seen edge-on are drawn once), a title
+(the robot's name, optional) and a scale bar of a round length (metres, at the
+robot's centre for the perspective view). Point indices are placed where they
+do not cover one another (a label that would is left out, and the count of
+those is noted in the corner). The default view is the builder page's:
+perspective from 5 m, azimuth 30°, elevation 20°. The robot is fitted to the
+picture with a margin. Conventions: docs/conventions.md ("Projections").
 """
 
 from __future__ import annotations
 
 import io
+import math
 from dataclasses import dataclass, field
 from xml.sax.saxutils import escape, quoteattr
 
@@ -32,7 +38,10 @@ GRID_COLOR = "#d9dde3"
 HINGE_COLOR = "#222222"
 BACKGROUND = "#ffffff"
 MAX_SIZE = 4096
-DEFAULT_VIEW = View()
+DEFAULT_VIEW = View("perspective", 5.0, math.radians(30.0), math.radians(20.0))
+TEXT_COLOR = "#333333"
+#: Height of an index label's box, and width per character (pixels), for placing them.
+LABEL_HEIGHT, LABEL_CHAR = 11.0, 6.5
 
 
 @dataclass(frozen=True)
@@ -54,6 +63,10 @@ class Drawing:
     dot_colors: tuple[str, ...]
     rings: Array
     labels: tuple[tuple[float, float, str], ...] = field(default=())
+    title: str = ""
+    axis_labels: tuple[tuple[float, float, str, str], ...] = field(default=())
+    scale_bar: tuple[float, float, float, str] | None = None
+    note: str = ""
 
 
 def _nice_step(span: float) -> float:
@@ -92,8 +105,12 @@ def drawing(
     hinges: bool = True,
     grid: bool = True,
     axes: bool = True,
+    title: str | None = None,
+    scale: bool = True,
 ) -> Drawing:
-    """Pose ``assembly`` at ``q`` (default its values) and lay it out on screen."""
+    """Pose ``assembly`` at ``q`` (default its values) and lay it out on screen.
+
+    ``title``: a line of text at the top (None: none); ``scale``: the scale bar."""
     if not (16 <= width <= MAX_SIZE and 16 <= height <= MAX_SIZE):
         raise ModelError(
             f"picture size must be from 16x16 to {MAX_SIZE}x{MAX_SIZE}, not {width}x{height}"
@@ -154,24 +171,57 @@ def drawing(
         fit = np.zeros((1, 2))
     lo, hi = fit.min(axis=0), fit.max(axis=0)
     span = np.maximum(hi - lo, 1e-9)
-    scale = 0.86 * min(width / span[0], height / span[1])
+    top = 22 if title else 0  # room for the title
+    px_per_unit = 0.86 * min(width / span[0], (height - top) / span[1])
     centre = (lo + hi) / 2
 
     def to_screen(xy: Array) -> Array:
-        out = (xy - centre) * scale
-        return np.stack([width / 2 + out[..., 0], height / 2 - out[..., 1]], axis=-1)
+        out = (xy - centre) * px_per_unit
+        return np.stack([width / 2 + out[..., 0], (height + top) / 2 - out[..., 1]], axis=-1)
 
     keep = seg_vis.all(axis=1)
     screen = to_screen(seg_xy[keep]).reshape(-1, 4)
     kept = np.flatnonzero(keep)
+    is_grid = np.array([layers[k] == "grid" for k in kept], dtype=bool)
+    if is_grid.any():  # seen edge-on, grid lines fall on one another: draw each once
+        keep_rows = np.ones(len(kept), dtype=bool)
+        keep_rows[np.flatnonzero(is_grid)] = _distinct_segments(screen[is_grid])
+        screen, kept = screen[keep_rows], kept[keep_rows]
     labels: tuple[tuple[float, float, str], ...] = ()
+    note = ""
     dots = to_screen(dot_xy[dot_vis])
     if point_indices:
         local_index = np.arange(len(P)) - c.offsets[c.point_owner]
-        labels = tuple(
-            (float(x) + 4, float(y) - 4, str(k))
-            for (x, y), k in zip(dots, local_index[dot_vis], strict=True)
-        )
+        labels, hidden = _place_labels(dots, [str(k) for k in local_index[dot_vis]],
+                                       width, height)
+        if hidden:
+            note = f"{hidden} indices left out where they would cover others"
+    axis_labels: tuple[tuple[float, float, str, str], ...] = ()
+    if axes:
+        ends_xy, ends_vis = project(np.eye(3) * 0.15 * extent, view)
+        origin = to_screen(project(np.zeros((1, 3)), view)[0])[0]
+        out = []
+        for k in range(3):
+            if not ends_vis[k]:
+                continue
+            end = to_screen(ends_xy[k])
+            d = end - origin
+            n = float(np.hypot(*d))
+            if n < 3:  # the axis points at the eye: its letter would sit on the origin
+                continue
+            x, y = end + d / n * 9
+            out.append((float(x), float(y) + 4, "xyz"[k], AXIS_COLORS[k]))
+        axis_labels = tuple(out)
+    bar = None
+    if scale and len(P):
+        # metres per pixel at the robot: for perspective at the depth of its centre
+        per_metre = px_per_unit
+        if view.kind == "perspective":
+            depth = float((view.rotation() @ ((P.min(0) + P.max(0)) / 2))[1] + view.distance)
+            per_metre = px_per_unit / max(depth, 1e-9)
+        length = _round_length(0.2 * width / per_metre)
+        if length > 0:
+            bar = (12.0, height - 14.0, length * per_metre, _metres(length))
     return Drawing(
         width=width,
         height=height,
@@ -183,7 +233,66 @@ def drawing(
         dot_colors=tuple(np.array(limb_colors)[c.point_owner][dot_vis].tolist()),
         rings=to_screen(ring_xy[ring_vis]),
         labels=labels,
+        title=title or "",
+        axis_labels=axis_labels,
+        scale_bar=bar,
+        note=note,
     )
+
+
+def _round_length(target: float) -> float:
+    """The largest of 1, 2, 5 times a power of ten not above ``target`` (metres)."""
+    if not (target > 0 and np.isfinite(target)):
+        return 0.0
+    power = 10 ** np.floor(np.log10(target))
+    return float(max(m * power for m in (1, 2, 5) if m * power <= target))
+
+
+def _metres(length: float) -> str:
+    return f"{length * 1000:g} mm" if length < 0.1 else f"{length:g} m"
+
+
+def _distinct_segments(segs: Array, tol: float = 0.25) -> Array:
+    """(K,) bool: the first of each group of screen segments (K, 4) that coincide within
+    ``tol`` pixels (either direction), and none of those shorter than ``tol``."""
+    if not len(segs):
+        return np.zeros(0, dtype=bool)
+    a, b = segs[:, :2], segs[:, 2:]
+    swap = (a[:, 0] > b[:, 0]) | ((a[:, 0] == b[:, 0]) & (a[:, 1] > b[:, 1]))
+    canon = np.where(swap[:, None], np.c_[b, a], np.c_[a, b])
+    key = np.round(canon / tol).astype(np.int64)
+    _, first = np.unique(key, axis=0, return_index=True)
+    keep = np.zeros(len(segs), dtype=bool)
+    keep[first] = True
+    keep &= np.hypot(*(b - a).T) >= tol
+    return keep
+
+
+def _place_labels(
+    dots: Array, texts: list[str], width: int, height: int
+) -> tuple[tuple[tuple[float, float, str], ...], int]:
+    """Index labels beside their points without covering one another: each tries four
+    spots around its point (above right first); one that fits nowhere is left out.
+    Returns the labels (x, y of the text's baseline start) and how many were left out."""
+    boxes: list[tuple[float, float, float, float]] = []
+    placed: list[tuple[float, float, str]] = []
+    hidden = 0
+    for (x, y), text in zip(dots, texts, strict=True):
+        w = LABEL_CHAR * len(text)
+        for dx, dy in ((4, -4), (4, LABEL_HEIGHT + 2), (-4 - w, -4), (-4 - w, LABEL_HEIGHT + 2)):
+            x0, y0 = float(x) + dx, float(y) + dy - LABEL_HEIGHT + 2
+            box = (x0, y0, x0 + w, y0 + LABEL_HEIGHT - 1)
+            if box[0] < 0 or box[1] < 0 or box[2] > width or box[3] > height:
+                continue
+            if any(box[0] < b[2] and b[0] < box[2] and box[1] < b[3] and b[1] < box[3]
+                   for b in boxes):
+                continue
+            boxes.append(box)
+            placed.append((float(x) + dx, float(y) + dy, text))
+            break
+        else:
+            hidden += 1
+    return tuple(placed), hidden
 
 
 def svg_from_drawing(d: Drawing) -> str:
@@ -218,9 +327,28 @@ def svg_from_drawing(d: Drawing) -> str:
         f'<circle cx="{x:.2f}" cy="{y:.2f}" r="5" stroke="{HINGE_COLOR}" stroke-width="1.5"/>'
         for x, y in d.rings
     ]
-    out.append('</g><g class="labels" font-family="sans-serif" font-size="11" fill="#333">')
+    out.append('</g><g class="labels" font-family="sans-serif" font-size="11" fill="#333" '
+               'stroke="#fff" stroke-width="3" paint-order="stroke">')
     out += [f'<text x="{x:.2f}" y="{y:.2f}">{escape(t)}</text>' for x, y, t in d.labels]
-    out.append("</g></svg>")
+    out.append('</g><g class="axis-letters" font-family="sans-serif" font-size="12" '
+               'font-weight="bold" text-anchor="middle">')
+    out += [f'<text x="{x:.2f}" y="{y:.2f}" fill="{c}">{t}</text>' for x, y, t, c in d.axis_labels]
+    out.append("</g>")
+    if d.scale_bar is not None:
+        x, y, length, text = d.scale_bar
+        out.append(
+            f'<g class="scale" stroke="{TEXT_COLOR}" stroke-width="1.5" fill="{TEXT_COLOR}" '
+            'font-family="sans-serif" font-size="11">'
+            f'<path d="M{x:.2f} {y - 4:.2f}V{y:.2f}H{x + length:.2f}V{y - 4:.2f}" fill="none"/>'
+            f'<text x="{x + length + 5:.2f}" y="{y:.2f}" stroke="none">{escape(text)}</text></g>'
+        )
+    if d.title:
+        out.append(f'<text class="title" x="10" y="17" font-family="sans-serif" font-size="14" '
+                   f'font-weight="bold" fill="{TEXT_COLOR}">{escape(d.title)}</text>')
+    if d.note:
+        out.append(f'<text class="note" x="{d.width - 8}" y="{d.height - 8}" text-anchor="end" '
+                   f'font-family="sans-serif" font-size="10" fill="#777">{escape(d.note)}</text>')
+    out.append("</svg>")
     return "\n".join(out) + "\n"
 
 
@@ -237,10 +365,24 @@ def png_from_drawing(d: Drawing, *, supersample: int = 2) -> bytes:
     r = 5 * s
     for x, y in d.rings:
         draw.ellipse([x * s - r, y * s - r, x * s + r, y * s + r], outline=HINGE_COLOR, width=2 * s)
-    if d.labels:
-        font = ImageFont.load_default(size=11 * s)
-        for x, y, text in d.labels:
-            draw.text((x * s, y * s), text, fill="#333333", font=font, anchor="ls")
+    font = ImageFont.load_default(size=11 * s)
+    for x, y, text in d.labels:
+        draw.text((x * s, y * s), text, fill=TEXT_COLOR, font=font, anchor="ls",
+                  stroke_width=s, stroke_fill=BACKGROUND)
+    bold = ImageFont.load_default(size=12 * s)
+    for x, y, text, color in d.axis_labels:
+        draw.text((x * s, y * s), text, fill=color, font=bold, anchor="ms")
+    if d.scale_bar is not None:
+        x, y, length, text = d.scale_bar
+        draw.line([(x * s, (y - 4) * s), (x * s, y * s), ((x + length) * s, y * s),
+                   ((x + length) * s, (y - 4) * s)], fill=TEXT_COLOR, width=max(1, round(1.5 * s)))
+        draw.text(((x + length + 5) * s, y * s), text, fill=TEXT_COLOR, font=font, anchor="ls")
+    if d.title:
+        draw.text((10 * s, 17 * s), d.title, fill=TEXT_COLOR,
+                  font=ImageFont.load_default(size=14 * s), anchor="ls")
+    if d.note:
+        draw.text(((d.width - 8) * s, (d.height - 8) * s), d.note, fill="#777777",
+                  font=ImageFont.load_default(size=10 * s), anchor="rs")
     image = image.resize((d.width, d.height), Image.Resampling.LANCZOS)
     buffer = io.BytesIO()
     image.save(buffer, format="PNG", optimize=False)

@@ -17,6 +17,7 @@ import shutil
 import struct
 from pathlib import Path
 from types import SimpleNamespace
+from urllib.parse import quote
 
 import numpy as np
 import pytest
@@ -51,13 +52,21 @@ def folders(tmp_path):
         json.dumps({"points": [[0, 0, 0], [0, 0.1, 0], [0.3, 0, 0]], "lines": [[0, 1], [0, 2]]})
     )
     shutil.copy(REPO / "robots" / "puma560.chain.json", robots / "puma560.chain.json")
-    return SimpleNamespace(robots=robots, parts=parts)
+    workspace = tmp_path / "workspace"
+    return SimpleNamespace(robots=robots, parts=parts, workspace=workspace,
+                           ws_robots=workspace / "robots", ws_parts=workspace / "parts")
+
+
+def library_files(folders) -> list[str]:
+    return sorted(str(p.relative_to(folders.robots.parent))
+                  for p in folders.robots.parent.rglob("*") if "workspace" not in p.parts)
 
 
 @pytest.fixture
 def api(folders):
-    session = EditSession(load_assembly(folders.robots / "arm.json"), file="arm")
-    app = create_app(session, robots=folders.robots, parts=folders.parts)
+    session = EditSession(load_assembly(folders.robots / "arm.json"), file="library/arm")
+    app = create_app(session, robots=folders.robots, parts=folders.parts,
+                     workspace=folders.workspace)
     with TestClient(app) as client:
         client.session = session
         yield client
@@ -79,7 +88,7 @@ def shoulder(state: dict) -> float:
 # -- reading, values, undo -----------------------------------------------------
 def test_read_the_assembly(api):
     state = snapshot(api)
-    assert state["file"] == "arm" and not state["dirty"]
+    assert state["file"] == "library/arm" and not state["dirty"]
     assert [lb["name"] for lb in state["assembly"]["limbs"]] == ["base", "shoulder", "elbow"]
     assert set(state["assembly"]["shapes"]) == {"post", "bar"}
     assert not state["can_undo"] and not state["can_redo"]
@@ -140,7 +149,7 @@ def test_rename_and_new(api):
     assert state["file"] is None and state["dirty"]
     assert [lb["name"] for lb in state["assembly"]["limbs"]] == ["base"]
     state = api.post("/api/undo").json()
-    assert state["assembly"]["name"] == "my arm" and state["file"] == "arm"
+    assert state["assembly"]["name"] == "my arm" and state["file"] == "library/arm"
     assert api.post("/api/redo").json()["file"] is None
 
 
@@ -262,15 +271,99 @@ def test_limb_edit_errors(api):
 
 # -- the libraries, export, import ------------------------------------------------
 def test_list_read_open_and_save_robots(api, folders):
-    assert api.get("/api/robots").json()["names"] == ["arm", "puma560.chain"]
+    listing = api.get("/api/robots").json()
+    assert listing["names"] == listing["library"] == ["arm", "puma560.chain"]
+    assert listing["workspace"] == [] and not listing["edit_library"]
     assert api.get("/api/robots/arm").json()["name"] == "two-link arm"
     api.put("/api/values", json={"values": {"shoulder": 1.0}})
     state = api.put("/api/robots/arm2").json()
-    assert state["file"] == "arm2" and not state["dirty"]
-    saved = load_assembly(folders.robots / "arm2.json")
+    assert state["file"] == "workspace/arm2" and not state["dirty"]
+    saved = load_assembly(folders.ws_robots / "arm2.json")  # into the workspace
     assert saved.limb("shoulder").value == 1.0
+    assert not (folders.robots / "arm2.json").exists()
+    assert api.get("/api/robots").json()["workspace"] == ["arm2"]
     state = api.post("/api/robots/arm/open").json()
-    assert shoulder(state) == 0.3 and state["file"] == "arm" and not state["can_undo"]
+    assert shoulder(state) == 0.3 and state["file"] == "library/arm" and not state["can_undo"]
+
+
+def test_the_shipped_library_is_read_only_from_the_page(api, folders):
+    before = library_files(folders)
+    original = (folders.robots / "arm.json").read_text()
+    for response in (api.put("/api/robots/arm?where=library"),
+                     api.put("/api/parts/tri?where=library", json=TRI),
+                     api.delete("/api/robots/arm?where=library"),
+                     api.delete("/api/parts/tri?where=library"),
+                     api.post("/api/robots/arm/rename?where=library", json={"name": "b"})):
+        refused(response, 403, "the shipped " + ("robots" if "robots" in response.url.path
+                                                  else "parts")
+                + "/ are read-only here: save into your workspace, or start the server "
+                "with --edit-library")
+    assert library_files(folders) == before
+    assert (folders.robots / "arm.json").read_text() == original
+    # Save on a robot opened from the library writes its copy into the workspace.
+    api.put("/api/values", json={"values": {"shoulder": 1.0}})
+    assert api.put("/api/robots/arm").json()["file"] == "workspace/arm"
+    assert (folders.robots / "arm.json").read_text() == original
+    listing = api.get("/api/robots").json()
+    assert listing["names"] == ["arm", "puma560.chain"] and listing["workspace"] == ["arm"]
+    # Both stay reachable: the workspace's first, the library's by asking for it.
+    assert api.get("/api/robots/arm").json()["limbs"][1]["value"] == 1.0
+    assert api.get("/api/robots/arm?where=library").json()["limbs"][1]["value"] == 0.3
+
+
+def test_saving_over_a_file_needs_overwrite(api, folders):
+    assert api.put("/api/robots/mine").status_code == 200
+    api.put("/api/values", json={"values": {"shoulder": 1.0}})
+    refused(api.put("/api/robots/mine"), 409,
+            "there is already a robot 'mine' in the workspace's robots/; replace it "
+            "(overwrite) or choose another name")
+    assert load_assembly(folders.ws_robots / "mine.json").limb("shoulder").value == 0.3
+    state = api.put("/api/robots/mine?overwrite=true").json()
+    assert state["file"] == "workspace/mine" and not state["dirty"]
+    assert load_assembly(folders.ws_robots / "mine.json").limb("shoulder").value == 1.0
+    assert api.put("/api/parts/p", json=TRI).status_code == 200
+    refused(api.put("/api/parts/p", json=TRI), 409,
+            "there is already a part 'p' in the workspace's parts/; replace it (overwrite) "
+            "or choose another name")
+    assert api.put("/api/parts/p?overwrite=true", json=TRI).status_code == 200
+
+
+def test_delete_and_rename_in_the_workspace(api, folders):
+    api.put("/api/robots/first")
+    listing = api.post("/api/robots/first/rename", json={"name": "second"}).json()
+    assert listing["workspace"] == ["second"]
+    assert snapshot(api)["file"] == "workspace/second"  # the open robot follows its file
+    api.put("/api/robots/third")
+    refused(api.post("/api/robots/third/rename", json={"name": "second"}), 409,
+            "there is already a robot 'second' in the workspace's robots/; replace it "
+            "(overwrite) or choose another name")
+    refused(api.post("/api/robots/ghost/rename", json={"name": "x"}), 404,
+            "there is no robot 'ghost' in the workspace's robots/")
+    refused(api.post("/api/robots/third/rename", json={"name": "a/b"}), 400,
+            "file name 'a/b' is not allowed: use letters, digits, spaces, '_', '-' and '.', "
+            "at most 100 characters, no folders")
+    assert api.delete("/api/robots/third").json()["workspace"] == ["second"]
+    state = snapshot(api)
+    assert state["file"] is None and state["dirty"]  # deleted under it: not saved anywhere
+    api.put("/api/parts/p", json=TRI)
+    assert api.post("/api/parts/p/rename", json={"name": "q"}).json()["workspace"] == ["q"]
+    assert api.get("/api/parts/q").json()["lines"] == [[0, 1], [0, 2]]
+    assert api.delete("/api/parts/q").json()["workspace"] == []
+    assert sorted(p.name for p in folders.ws_robots.iterdir()) == ["second.json"]
+
+
+def test_edit_library_lets_the_page_write_the_shipped_folders(folders):
+    session = EditSession(load_assembly(folders.robots / "arm.json"), file="library/arm")
+    app = create_app(session, robots=folders.robots, parts=folders.parts,
+                     workspace=folders.workspace, edit_library=True)
+    with TestClient(app) as api:
+        assert api.get("/api/robots").json()["edit_library"]
+        state = api.put("/api/robots/arm?where=library&overwrite=true").json()
+        assert state["file"] == "library/arm"
+        assert api.put("/api/parts/wedge?where=library", json=TRI).status_code == 200
+        assert (folders.parts / "wedge.json").exists()
+        api.delete("/api/parts/wedge?where=library")
+        assert not (folders.parts / "wedge.json").exists()
 
 
 def test_a_chain_file_opens_and_is_never_overwritten(api, folders):
@@ -282,18 +375,27 @@ def test_a_chain_file_opens_and_is_never_overwritten(api, folders):
     assert (folders.robots / "puma560.chain.json").read_text() == original
 
 
-@pytest.mark.parametrize("name", ["..", ".hidden", "a..b", "x" * 101])
+@pytest.mark.parametrize("name", ["..", ".hidden", "a..b", "x" * 101, "a/b", "a\\b"])
 def test_file_names_never_leave_their_folder(api, folders, name):
     before = sorted(p.name for p in folders.robots.parent.rglob("*"))
-    response = api.put(f"/api/robots/{name}")
-    assert response.status_code in (400, 404, 405, 422), response.text
+    response = api.put(f"/api/robots/{quote(name, safe='')}")
+    # ("..": the client itself folds /api/robots/.. into /api/, which has no PUT)
+    assert response.status_code in ((400, 404, 422, 405) if name == ".." else (400, 422))
     assert "detail" in response.json()
     assert sorted(p.name for p in folders.robots.parent.rglob("*")) == before
 
 
+def test_a_name_with_a_slash_gets_a_sentence_not_method_not_allowed(api):
+    for response in (api.put("/api/robots/a%2Fb"), api.post("/api/robots/a%2Fb/open"),
+                     api.put("/api/parts/x%2Fy", json=TRI)):
+        assert response.status_code == 400, response.text
+        assert response.json()["detail"].startswith("file name 'a/b' is not allowed") or \
+            response.json()["detail"].startswith("file name 'x/y' is not allowed")
+
+
 def test_traversal_through_an_encoded_slash_is_refused(api, folders):
     response = api.put("/api/robots/..%2F..%2Fevil")
-    assert response.status_code in (400, 404, 405)
+    assert response.status_code == 400
     assert not list(folders.robots.parent.parent.glob("evil*"))
     refused(api.put("/api/parts/.x", json=TRI), 400,
             "file name '.x' is not allowed: use letters, digits, spaces, '_', '-' and '.', "
@@ -307,7 +409,8 @@ def test_missing_files_are_404(api):
 
 
 def test_a_failed_save_keeps_the_old_file_and_the_edit(api, folders, monkeypatch):
-    path = folders.robots / "arm.json"
+    api.put("/api/robots/arm")  # the workspace's copy
+    path = folders.ws_robots / "arm.json"
     original = path.read_text()
     api.put("/api/values", json={"values": {"shoulder": 1.0}})
 
@@ -315,12 +418,12 @@ def test_a_failed_save_keeps_the_old_file_and_the_edit(api, folders, monkeypatch
         raise OSError(28, "No space left on device")
 
     monkeypatch.setattr(os, "fsync", crash)
-    response = api.put("/api/robots/arm")
+    response = api.put("/api/robots/arm?overwrite=true")
     assert response.status_code == 500
     assert response.json()["detail"] == "the file could not be written: No space left on device"
     monkeypatch.undo()
     assert path.read_text() == original
-    assert sorted(p.name for p in folders.robots.iterdir()) == ["arm.json", "puma560.chain.json"]
+    assert sorted(p.name for p in folders.ws_robots.iterdir()) == ["arm.json"]
     state = snapshot(api)
     assert shoulder(state) == 1.0 and state["dirty"]
 
@@ -329,10 +432,27 @@ def test_parts_library(api, folders):
     assert api.get("/api/parts").json()["names"] == ["tri"]
     assert api.get("/api/parts/tri").json()["lines"] == [[0, 1], [0, 2]]
     assert api.put("/api/parts/wedge", json=TRI).json()["color"] == "#50a860"
-    assert json.loads((folders.parts / "wedge.json").read_text())["points"][2] == [0.3, 0, 0]
-    refused(api.put("/api/parts/wedge", json={**TRI, "lines": [[1, 1]]}), 400,
+    assert json.loads((folders.ws_parts / "wedge.json").read_text())["points"][2] == [0.3, 0, 0]
+    refused(api.put("/api/parts/wedge?overwrite=true", json={**TRI, "lines": [[1, 1]]}), 400,
             "shape 'wedge': line 0 joins point 1 to itself")
-    assert json.loads((folders.parts / "wedge.json").read_text())["lines"] == [[0, 1], [0, 2]]
+    assert json.loads((folders.ws_parts / "wedge.json").read_text())["lines"] == [[0, 1], [0, 2]]
+    assert api.get("/api/parts").json()["names"] == ["tri", "wedge"]
+
+
+def test_a_part_without_points_is_refused(api, folders):
+    refused(api.put("/api/parts/empty", json={"points": [], "lines": []}), 422,
+            "points: List should have at least 1 item after validation, not 0")
+    refused(api.put("/api/shapes/empty", json={"points": [], "lines": []}), 422,
+            "points: List should have at least 1 item after validation, not 0")
+    assert not folders.ws_parts.exists() or not list(folders.ws_parts.iterdir())
+
+
+def test_the_export_is_named_after_the_file(api):
+    api.put("/api/robots/my arm")
+    assert 'filename="my arm.json"' in api.get("/api/export").headers["content-disposition"]
+    api.post("/api/new", json={"name": "Puma-like arm (book 9.3.1)"})
+    assert 'filename="Puma-like arm -book 9-3-1-.json"' in \
+        api.get("/api/export").headers["content-disposition"]
 
 
 def test_a_limb_from_the_parts_library_without_new_shape(api):
@@ -345,7 +465,9 @@ def test_a_limb_from_the_parts_library_without_new_shape(api):
 def test_export_then_import_round_trips(api):
     api.put("/api/shapes/unused", json=TRI)
     response = api.get("/api/export")
-    assert response.headers["content-disposition"] == 'attachment; filename="two-link-arm.json"'
+    # named after the file it came from (library/arm), not the robot's name
+    assert response.headers["content-disposition"] == (
+        'attachment; filename="arm.json"; filename*=UTF-8\'\'arm.json')
     exported = response.json()
     assert set(exported["shapes"]) == {"post", "bar"}  # self-contained: the shapes it uses
     api.post("/api/new", json={})

@@ -42,8 +42,10 @@ TIMEOUT = 15_000  # ms
 
 
 def running_builder(tmp_path_factory, sources, *, parts=None):
-    """A real Builder on free ports over a temporary robots/ folder holding copies of
-    ``sources`` (it opens the first); ``parts`` defaults to a fresh empty folder."""
+    """A real Builder on free ports over a temporary library (robots/ holding copies of
+    ``sources``; it opens the first) and a temporary workspace (``b.workspace``), so no
+    test writes into the shipped robots/ and parts/; ``parts`` defaults to a fresh empty
+    folder (the shipped parts/ may be passed: the page only reads the library)."""
     root = tmp_path_factory.mktemp("builder")
     robots = root / "robots"
     robots.mkdir()
@@ -53,9 +55,10 @@ def running_builder(tmp_path_factory, sources, *, parts=None):
     for source in sources:
         shutil.copy(source, robots / source.name)
     first = robots / sources[0].name
-    b = Builder(load_assembly(first), file=first.stem, port=0, robots=robots,
-                parts=parts).start()
-    b.robots, b.parts = robots, parts
+    workspace = root / "workspace"
+    b = Builder(load_assembly(first), file=f"library/{first.stem}", port=0, robots=robots,
+                parts=parts, workspace=workspace).start()
+    b.robots, b.parts, b.workspace = robots, parts, workspace
     try:
         yield b
     finally:
@@ -78,8 +81,8 @@ def browser():
 @pytest.fixture
 def page(builder, browser):
     """A fresh tab on the arm robot (opened anew, so every test starts from the file)."""
-    builder.session.commit(lambda _: load_assembly(builder.robots / "arm.json"), file="arm",
-                           history=False)
+    builder.session.commit(lambda _: load_assembly(builder.robots / "arm.json"),
+                           file="library/arm", history=False)
     context = browser.new_context(viewport={"width": 1500, "height": 900}, accept_downloads=True)
     tab = context.new_page()
     tab.set_default_timeout(TIMEOUT)
@@ -179,8 +182,9 @@ def test_design_attach_drag_undo_export_import(page, builder, tmp_path, update):
     expect(page.locator("#part-lines tbody tr")).to_have_count(2)
     page.fill("#part-name", "link")
     page.click("#part-save")
-    wait_until(lambda: (builder.parts / "link.json").exists(), "the part file")
-    link = load_shape(builder.parts / "link.json")
+    saved_part = builder.workspace / "parts" / "link.json"  # the workspace, not the library
+    wait_until(saved_part.exists, "the part file")
+    link = load_shape(saved_part)
     assert_close(link.points, [[0, 0, 0], [0, 0.1, 0], [0.4, 0, 0.05]])
     assert link.lines.tolist() == [[0, 1], [0, 2]]
 
@@ -230,8 +234,8 @@ def test_design_attach_drag_undo_export_import(page, builder, tmp_path, update):
     assert not np.allclose(before_wxyz, node.wxyz)
     slider_handle, _ = viewer._sliders["wrist"]
     assert slider_handle.value == pytest.approx(math.degrees(value))
-    shown = page.get_by_test_id("joint-value-wrist").inner_text()
-    assert shown == f"{math.degrees(value):.1f}°"
+    shown = page.get_by_test_id("joint-value-wrist").input_value()
+    assert shown == f"{math.degrees(value):.1f}"
 
     # The pane drew the engine's projection of this very pose, in the page's view.
     drawn = page.evaluate("""(() => { const d = window.builder.drawn;
@@ -247,7 +251,7 @@ def test_design_attach_drag_undo_export_import(page, builder, tmp_path, update):
     # Undo the whole drag with Ctrl+Z (one gesture, one step); redo and undo it by keys.
     page.keyboard.press("Control+z")
     wait_until(lambda: session.assembly.limb("wrist").value == 0.0, "the undone drag")
-    expect(page.get_by_test_id("joint-value-wrist")).to_have_text("0.0°")
+    expect(page.get_by_test_id("joint-value-wrist")).to_have_value("0.0")
     page.keyboard.press("Control+Shift+z")
     wait_until(lambda: session.assembly.limb("wrist").value == value, "the redone drag")
     page.keyboard.press("Control+z")
@@ -277,7 +281,9 @@ def test_design_attach_drag_undo_export_import(page, builder, tmp_path, update):
     page.fill("#save-as-name", "three-link")
     page.click("#save-as")
     expect(page.get_by_test_id("dirty")).to_be_hidden()
-    assert assembly_to_dict(load_assembly(builder.robots / "three-link.json")) == data
+    saved = builder.workspace / "robots" / "three-link.json"
+    assert assembly_to_dict(load_assembly(saved)) == data
+    expect(page.get_by_test_id("file")).to_have_text("workspace/three-link.json")
 
     if update:
         page.get_by_test_id("limb-wrist").click()
@@ -297,7 +303,7 @@ def test_a_second_tab_sees_an_edit_made_in_the_first(page, builder, browser):
     assert abs(math.radians(final) - (0.3 + math.radians(0.5))) < math.radians(0.1)
     wait_until(lambda: abs(math.degrees(builder.session.assembly.limb("shoulder").value)
                            - final) < 1e-9, "five slider steps")
-    expect(other.get_by_test_id("joint-value-shoulder")).to_have_text(f"{final:.1f}°")
+    expect(other.get_by_test_id("joint-value-shoulder")).to_have_value(f"{final:.1f}")
     page.fill("#robot-name", "renamed in tab one")
     page.press("#robot-name", "Enter")
     expect(other.get_by_test_id("robot-name")).to_have_value("renamed in tab one")
@@ -307,6 +313,7 @@ def test_a_second_tab_sees_an_edit_made_in_the_first(page, builder, browser):
     page.click("#limb-apply")
     expect(page.get_by_test_id("status")).to_contain_text("closed chain")
     assert builder.session.assembly.limb("base").parent is None
+    expect(page.locator("#limb-parent")).to_have_value("")  # the form shows it as it is
     other.close()
 
 
@@ -347,7 +354,7 @@ def test_opening_a_robot_frames_the_3d_camera_on_it(page, builder):
     big = load_assembly(builder.robots / "arm.json")
     page.click("#new")
     wait_until(lambda: builder.session.file is None, "the new robot")
-    builder.session.commit(lambda _: big, file="arm", history=False, origin="open")
+    builder.session.commit(lambda _: big, file="library/arm", history=False, origin="open")
     points = solve(big).points
     centre = (points.min(axis=0) + points.max(axis=0)) / 2
     for client in builder.viewer.server.get_clients().values():

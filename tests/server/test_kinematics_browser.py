@@ -39,7 +39,7 @@ def builder(tmp_path_factory):
 @pytest.fixture
 def page(builder, browser):  # noqa: F811
     builder.session.commit(lambda _: load_assembly(builder.robots / "puma.json"),
-                           file="puma", history=False)
+                           file="library/puma", history=False)
     set_q(builder, Q_GENERAL)
     context = browser.new_context(viewport={"width": 1500, "height": 1000})
     tab = context.new_page()
@@ -83,13 +83,25 @@ def test_dragging_the_handle_moves_the_sliders(page, builder):
     expect(page.get_by_test_id("ik-target")).to_contain_text(f"y {T[1, 3]:.3f}")
 
 
+def shown_revision(page, builder, q) -> None:
+    """Pose the robot at q and wait until the page's IK panel shows that very revision
+    (state, not time: the panel reads /api/kinematics/status once per revision)."""
+    set_q(builder, q)
+    revision = builder.session.current().revision
+    page.wait_for_function("r => window.builderIK.shown >= r"
+                           " && window.builderIK.reading.revision >= r", arg=revision)
+
+
 def test_the_warning_shows_when_the_wrist_lines_up(page, builder):
     warning = page.get_by_test_id("ik-warning")
+    shown_revision(page, builder, Q_GENERAL)
     expect(warning).to_be_hidden()
-    set_q(builder, Q_WRIST_ALIGNED)
+    shown_revision(page, builder, Q_WRIST_ALIGNED)
     expect(warning).to_be_visible()
-    expect(warning).to_contain_text("singularity")
-    set_q(builder, Q_GENERAL)
+    # written for people: which axes line up, not a condition number
+    expect(warning).to_contain_text("singularity: the axes of wrist_roll and gripper line up")
+    expect(warning).not_to_contain_text("condition")
+    shown_revision(page, builder, Q_GENERAL)
     expect(warning).to_be_hidden()
 
 

@@ -44,10 +44,12 @@ def client_for(tmp_path, robot: str) -> TestClient:
     robots = tmp_path / "robots"
     robots.mkdir(exist_ok=True)
     shutil.copy(REPO / "robots" / f"{robot}.json", robots / f"{robot}.json")
-    session = EditSession(load_assembly(robots / f"{robot}.json"), file=robot)
-    client = TestClient(create_app(session, robots=robots, parts=REPO / "parts"))
+    session = EditSession(load_assembly(robots / f"{robot}.json"), file=f"library/{robot}")
+    client = TestClient(create_app(session, robots=robots, parts=REPO / "parts",
+                                   workspace=tmp_path / "workspace"))
     client.session = session
     client.robots = robots
+    client.saved = tmp_path / "workspace" / "robots"
     return client
 
 
@@ -219,7 +221,7 @@ def test_keyframes_save_update_rename_delete_and_go(puma):
     assert s.assembly.keyframes["reach"]["waist"] == 0.3
     # saved with the assembly
     puma.put("/api/robots/puma")
-    saved = json.loads((puma.robots / "puma.json").read_text())
+    saved = json.loads((puma.saved / "puma.json").read_text())
     assert saved["keyframes"]["reach"]["waist"] == 0.3
 
 
@@ -382,9 +384,9 @@ def test_playback_refusals(puma):
     puma.post("/api/motion/plan", json={"keyframes": ["home", "work"]})
     puma.delete("/api/limbs/gripper")
     before = puma.session.assembly
-    r = puma.post("/api/playback/play")
-    refused(r, 400)
-    assert r.json()["detail"].endswith("which are no longer the robot's; plan it again")
+    # the plan no longer fits the joints: it is dropped, so no view keeps showing it
+    assert puma.get("/api/playback").json()["plan"] == 0
+    refused(puma.post("/api/playback/play"), 400, none)
     unchanged(puma, before)
 
 

@@ -52,9 +52,18 @@ def tab(builder):
 
 
 def open_robot(tab, builder, name: str) -> None:
-    tab.select_option("[data-testid=robot-select]", name)
+    """Open robots/NAME from the page and wait for the state, not for time: the session
+    has a newer revision holding the file, the page has drawn it and the motion panel
+    has refreshed its drives and keyframes from it (the robot may already be open:
+    opening it again is still a new revision)."""
+    before = builder.session.current().revision
+    tab.select_option("[data-testid=robot-select]", f"library/{name}")
     tab.click("[data-testid=open]")
-    wait_until(lambda: builder.session.file == name, f"{name} opened")
+    wait_until(lambda: builder.session.current().revision > before
+               and builder.session.file == f"library/{name}", f"{name} opened")
+    revision = builder.session.current().revision
+    tab.wait_for_function("r => window.builder.drawn.revision >= r && window.motion.refreshed >= r",
+                          arg=revision)
     expect(tab.get_by_test_id("file")).to_contain_text(f"{name}.json")
 
 
@@ -142,7 +151,9 @@ def test_size_lift_then_move_the_puma(tab, builder, request):
     movers = "|".join(j for j in plan.limiting_names() if j)
     expect(tab.get_by_test_id("limiting-now")).to_have_text(
         re.compile(rf"limiting: ({movers}) \((speed|acceleration)\)"))
-    wait_until(lambda: not player_of(builder.app).status()["playing"], "the end", timeout=30)
+    # the end comes after the plan's duration at 0.1x, counted from now (plus slack)
+    wait_until(lambda: not player_of(builder.app).status()["playing"], "the end",
+               timeout=plan.duration / 0.1 + 20)
     expect(tab.get_by_test_id("play")).to_have_text("Play")
     assert_close(builder.session.assembly.joint_values(), plan.positions[-1], atol=1e-9)
     wait_until(lambda: abs(slider_degrees(tab, "waist") - math.degrees(plan.positions[-1][0]))

@@ -83,11 +83,17 @@ def test_a_structure_change_rebuilds_the_tree_and_sliders(setup):
 
     setup.session.commit(lambda a: edits.add_limb(a, Limb(
         name="hand", shape="bar", parent="elbow", parent_points=(2, 3), points=(0, 1))))
-    assert setup.viewer.node_name("hand") == "/robot/base/shoulder/elbow/hand"
+    hand = setup.viewer.node_name("hand")
+    assert hand.endswith("/base/shoulder/elbow/hand") and hand.startswith("/robot")
+    # every rebuild has a root of its own (the old tree is gone, none of its names reused)
+    assert setup.viewer.node_name("elbow") == hand.removesuffix("/hand")
+    nodes = setup.viewer.server.scene._handle_from_node_name
+    assert not any(n.startswith("/robot/") for n in nodes) or hand.startswith("/robot/")
     assert "hand" in setup.viewer._sliders
     setup.session.undo()
     assert "hand" not in setup.viewer._sliders
-    assert "/robot/base/shoulder/elbow/hand" not in setup.viewer.server.scene._handle_from_node_name
+    assert hand not in setup.viewer.server.scene._handle_from_node_name
+    assert setup.viewer.node_name("elbow") != hand.removesuffix("/hand")
 
 
 def test_viser_is_reachable_through_the_app_port(setup):

@@ -51,9 +51,9 @@ def set_values(session: SessionDep, body: Values) -> State:
 
 @router.post("/undo", response_model=State, summary="Undo the last edit")
 def undo(session: SessionDep) -> State:
-    return State.of(session.undo())
+    return State.of(session.undo(origin="undo"))
 
 
 @router.post("/redo", response_model=State, summary="Redo the last undone edit")
 def redo(session: SessionDep) -> State:
-    return State.of(session.redo())
+    return State.of(session.redo(origin="redo"))

@@ -1,15 +1,28 @@
-"""The robot and part libraries (robots/, parts/), export and import.
+"""The robot and part libraries, export and import.
+
+Two places hold files: the user's **workspace** (``workspace/robots``,
+``workspace/parts``; where the page saves) and the **library** shipped in the
+repository (``robots/``, ``parts/``; read-only unless the server was started with
+``--edit-library``). Every file route takes ``?where=workspace|library``; reading
+without it looks in the workspace first. The session's ``file`` is ``where/name``
+("library/puma", "workspace/my arm"). Saving over an existing file is refused
+(409) unless ``overwrite=true``: the page asks first.
 
 File names come from the request path and go through app.engine.files.safe_path,
-so they never leave their folder; saves are atomic (write_json_atomic).
+so they never leave their folder (a name with a slash is refused with a sentence,
+not a 405); saves and renames are atomic (write_json_atomic, os.replace).
 """
 
 from __future__ import annotations
 
+import os
 from pathlib import Path as FilePath
+from typing import Literal
+from urllib.parse import quote
 
-from fastapi import APIRouter, HTTPException, Path
+from fastapi import APIRouter, HTTPException, Path, Query
 from fastapi.responses import JSONResponse
+from pydantic import BaseModel
 
 from app.engine.errors import ModelError
 from app.engine.files import (
@@ -21,88 +34,220 @@ from app.engine.files import (
     save_shape,
 )
 from app.formats import assembly_from_dict, load_assembly
-from app.server.deps import LibraryDep, SessionDep
-from app.server.schemas import AssemblyBody, Names, ShapeBody, State
+from app.server.deps import LIBRARY, WORKSPACE, Library, LibraryDep, SessionDep
+from app.server.schemas import AssemblyBody, Rename, ShapeBody, State
 
 router = APIRouter(prefix="/api", tags=["library"])
 CHAIN_SUFFIX = ".chain.json"
 FileName = Path(min_length=1, max_length=105, description="a file name (.json optional)")
+Where = Literal["workspace", "library"]
+WhereQuery = Query(None, description="workspace or library (reading: workspace first)")
+SaveWhere = Query("workspace", description="workspace, or library with --edit-library")
+Overwrite = Query(False, description="replace a file of that name (the page asks first)")
+WHAT = {"robots": "robot", "parts": "part"}
+
+
+class Listing(BaseModel):
+    """Every name (workspace and library, sorted, once each) and each place's own list."""
+
+    names: list[str]
+    workspace: list[str]
+    library: list[str]
+    edit_library: bool
+    workspace_dir: str
 
 
 def save_name(path: FilePath) -> str | None:
-    """The robots/ name a robot opened from ``path`` is saved back under (None for a
-    chain, which is saved as an assembly under a new name)."""
+    """The name a robot opened from ``path`` is saved back under (None for a chain,
+    which is saved as an assembly under a new name)."""
     return None if path.name.endswith(CHAIN_SUFFIX) else path.stem
 
 
-def _existing(folder: FilePath, name: str, what: str) -> FilePath:
-    path = safe_path(folder, name)
-    if not path.is_file():
-        raise HTTPException(404, f"there is no {what} '{path.stem}' in {folder.name}/")
-    return path
+def file_label(where: str, path: FilePath) -> str | None:
+    """The session's ``file`` for a robot opened from ``path`` in ``where``."""
+    name = save_name(path)
+    return None if name is None else f"{where}/{name}"
 
 
-@router.get("/robots", response_model=Names, summary="List the robots in robots/")
-def list_robots(library: LibraryDep) -> Names:
-    return Names(names=library_names(library.robots))
+def _listing(library: Library, kind: str) -> Listing:
+    ws = library_names(library.folder(kind, WORKSPACE))
+    lib = library_names(library.folder(kind, LIBRARY))
+    return Listing(names=sorted(set(ws) | set(lib)), workspace=ws, library=lib,
+                   edit_library=library.edit_library, workspace_dir=str(library.workspace))
 
 
-@router.get("/robots/{name}", summary="Read a robot file (without opening it)")
-def read_robot(library: LibraryDep, name: str = FileName) -> dict:
-    path = _existing(library.robots, name, "robot")
+def _find(library: Library, kind: str, name: str, where: str | None) -> tuple[str, FilePath]:
+    """(place, path) of an existing file; 404 with a sentence when there is none."""
+    places = [where] if where else [WORKSPACE, LIBRARY]
+    for place in places:
+        path = safe_path(library.folder(kind, place), name)
+        if path.is_file():
+            return place, path
+    stem = safe_path(library.folder(kind, places[0]), name).stem
+    shown = f"{kind}/" if where is None else f"the {where}'s {kind}/"
+    raise HTTPException(404, f"there is no {WHAT[kind]} '{stem}' in {shown}")
+
+
+def _writable(library: Library, kind: str, name: str, where: str) -> FilePath:
+    if not library.writable(where):
+        raise HTTPException(
+            403, f"the shipped {kind}/ are read-only here: save into your workspace, "
+            "or start the server with --edit-library"
+        )
+    return safe_path(library.folder(kind, where), name)
+
+
+def _check_overwrite(path: FilePath, where: str, kind: str, overwrite: bool) -> None:
+    if path.exists() and not overwrite:
+        raise HTTPException(
+            409, f"there is already a {WHAT[kind]} '{path.stem}' in the {where}'s {kind}/; "
+            "replace it (overwrite) or choose another name"
+        )
+
+
+def _delete(library: Library, kind: str, name: str, where: str) -> None:
+    _writable(library, kind, name, where)
+    _, path = _find(library, kind, name, where)
+    path.unlink()
+
+
+def _rename(library: Library, kind: str, name: str, to: str, where: str,
+            overwrite: bool) -> FilePath:
+    _writable(library, kind, name, where)
+    _, path = _find(library, kind, name, where)
+    target = safe_path(path.parent, to)
+    if kind == "robots" and (path.name.endswith(CHAIN_SUFFIX)
+                             != target.name.endswith(CHAIN_SUFFIX)):
+        raise ModelError("a chain file keeps its .chain name, and an assembly cannot take one")
+    if target != path:
+        _check_overwrite(target, where, kind, overwrite)
+        os.replace(path, target)
+    return target
+
+
+# -- robots -------------------------------------------------------------------------------
+@router.get("/robots", response_model=Listing, summary="List the robots (workspace, library)")
+def list_robots(library: LibraryDep) -> Listing:
+    return _listing(library, "robots")
+
+
+@router.get("/robots/{name:path}", summary="Read a robot file (without opening it)")
+def read_robot(library: LibraryDep, name: str = FileName, where: Where | None = WhereQuery
+               ) -> dict:
+    _, path = _find(library, "robots", name, where)
     return assembly_to_dict(load_assembly(path, library=library.parts))
 
 
-@router.post("/robots/{name}/open", response_model=State, summary="Open a robot for editing")
-def open_robot(session: SessionDep, library: LibraryDep, name: str = FileName) -> State:
+@router.post("/robots/{name:path}/open", response_model=State, summary="Open a robot")
+def open_robot(session: SessionDep, library: LibraryDep, name: str = FileName,
+               where: Where | None = WhereQuery) -> State:
     """Starts a fresh undo history; the page asks first when there are unsaved changes."""
-    path = _existing(library.robots, name, "robot")
+    place, path = _find(library, "robots", name, where)
     assembly = load_assembly(path, library=library.parts)  # a chain opens as its stick figure
-    change = session.commit(lambda _: assembly, file=save_name(path), history=False,
+    change = session.commit(lambda _: assembly, file=file_label(place, path), history=False,
                             origin="open")
     return State.of(change)
 
 
-@router.put("/robots/{name}", response_model=State, summary="Save the assembly as robots/NAME.json")
-def save_robot(session: SessionDep, library: LibraryDep, name: str = FileName) -> State:
-    """Save and Save as: atomic, self-contained (every shape embedded); chain files
-    (``*.chain.json``) are never overwritten."""
-    path = safe_path(library.robots, name)
+@router.post("/robots/{name:path}/rename", summary="Rename a robot file")
+def rename_robot(session: SessionDep, library: LibraryDep, body: Rename,
+                 name: str = FileName, where: Where = SaveWhere,
+                 overwrite: bool = Overwrite) -> Listing:
+    """The open robot follows its file to the new name."""
+    old = f"{where}/{safe_path(library.folder('robots', where), name).stem}"
+    target = _rename(library, "robots", name, body.name, where, overwrite)
+    with session.lock:
+        if session.file == old:
+            session.commit(lambda a: a, file=f"{where}/{target.stem}", origin="rename",
+                           history=True)
+    return _listing(library, "robots")
+
+
+@router.delete("/robots/{name:path}", response_model=Listing, summary="Delete a robot file")
+def delete_robot(session: SessionDep, library: LibraryDep, name: str = FileName,
+                 where: Where = SaveWhere) -> Listing:
+    """The open robot stays open, as not saved."""
+    _delete(library, "robots", name, where)
+    label = f"{where}/{safe_path(library.folder('robots', where), name).stem}"
+    with session.lock:
+        if session.file == label:
+            session.commit(lambda a: a, file=None, saved=True, origin="delete")
+    return _listing(library, "robots")
+
+
+@router.put("/robots/{name:path}", response_model=State, summary="Save the assembly")
+def save_robot(session: SessionDep, library: LibraryDep, name: str = FileName,
+               where: Where = SaveWhere, overwrite: bool = Overwrite) -> State:
+    """Save and Save as, into the workspace (or the library with --edit-library):
+    atomic, self-contained (every shape embedded); chain files (``*.chain.json``) are
+    never overwritten; an existing file only with ``overwrite``."""
+    path = _writable(library, "robots", name, where)
     if path.name.endswith(CHAIN_SUFFIX):
         raise ModelError(f"'{path.stem}' names a chain file; save the assembly under another name")
-    library.robots.mkdir(parents=True, exist_ok=True)
+    _check_overwrite(path, where, "robots", overwrite)
+    path.parent.mkdir(parents=True, exist_ok=True)
     with session.lock:
         save_assembly(session.assembly, path)
-        return State.of(session.mark_saved(path.stem))
+        return State.of(session.mark_saved(f"{where}/{path.stem}"))
 
 
-@router.get("/parts", response_model=Names, summary="List the parts in parts/")
-def list_parts(library: LibraryDep) -> Names:
-    return Names(names=library_names(library.parts))
+# -- parts --------------------------------------------------------------------------------
+@router.get("/parts", response_model=Listing, summary="List the parts (workspace, library)")
+def list_parts(library: LibraryDep) -> Listing:
+    return _listing(library, "parts")
 
 
-@router.get("/parts/{name}", response_model=ShapeBody, summary="Read a part")
-def read_part(library: LibraryDep, name: str = FileName) -> ShapeBody:
-    return ShapeBody(**load_shape(_existing(library.parts, name, "part")).to_dict())
+@router.post("/parts/{name:path}/rename", response_model=Listing, summary="Rename a part file")
+def rename_part(library: LibraryDep, body: Rename, name: str = FileName,
+                where: Where = SaveWhere, overwrite: bool = Overwrite) -> Listing:
+    _rename(library, "parts", name, body.name, where, overwrite)
+    return _listing(library, "parts")
 
 
-@router.put("/parts/{name}", response_model=ShapeBody, summary="Save a part as parts/NAME.json")
-def save_part(library: LibraryDep, body: ShapeBody, name: str = FileName) -> ShapeBody:
-    path = safe_path(library.parts, name)
+@router.get("/parts/{name:path}", response_model=ShapeBody, summary="Read a part")
+def read_part(library: LibraryDep, name: str = FileName, where: Where | None = WhereQuery
+              ) -> ShapeBody:
+    return ShapeBody(**load_shape(_find(library, "parts", name, where)[1]).to_dict())
+
+
+@router.delete("/parts/{name:path}", response_model=Listing, summary="Delete a part file")
+def delete_part(library: LibraryDep, name: str = FileName, where: Where = SaveWhere
+                ) -> Listing:
+    _delete(library, "parts", name, where)
+    return _listing(library, "parts")
+
+
+@router.put("/parts/{name:path}", response_model=ShapeBody, summary="Save a part")
+def save_part(library: LibraryDep, body: ShapeBody, name: str = FileName,
+              where: Where = SaveWhere, overwrite: bool = Overwrite) -> ShapeBody:
+    """Into the workspace's parts/ (or the library's with --edit-library)."""
+    path = _writable(library, "parts", name, where)
     shape = body.to_shape(path.stem)
-    library.parts.mkdir(parents=True, exist_ok=True)
+    _check_overwrite(path, where, "parts", overwrite)
+    path.parent.mkdir(parents=True, exist_ok=True)
     save_shape(shape, path)
     return ShapeBody(**shape.to_dict())
 
 
+# -- export, import -----------------------------------------------------------------------
+def download_name(file: str | None, robot_name: str) -> str:
+    """The file name an export downloads as: the robot's file name when it has one
+    (``puma.json``), else its name made safe for a file."""
+    if file:
+        return file.rsplit("/", 1)[-1] + ".json"
+    stem = "".join(ch if ch.isalnum() or ch in "-_ " else "-" for ch in robot_name).strip()
+    return (stem or "robot") + ".json"
+
+
 @router.get("/export", summary="Download the assembly, self-contained")
 def export(session: SessionDep) -> JSONResponse:
-    a = session.assembly
-    stem = "".join(ch if ch.isalnum() or ch in "-_" else "-" for ch in a.name) or "robot"
-    return JSONResponse(
-        assembly_to_dict(a),
-        headers={"Content-Disposition": f'attachment; filename="{stem}.json"'},
-    )
+    change = session.current()
+    name = download_name(change.file, change.assembly.name)
+    plain = "".join(ch if ch.isascii() and ch.isprintable() and ch not in '"\\' else "_"
+                    for ch in name)
+    disposition = f"attachment; filename=\"{plain}\"; filename*=UTF-8''{quote(name)}"
+    return JSONResponse(assembly_to_dict(change.assembly),
+                        headers={"Content-Disposition": disposition})
 
 
 @router.post("/import", response_model=State, summary="Import an assembly (undoable)")

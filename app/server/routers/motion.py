@@ -209,7 +209,7 @@ def _download(player: Player, session: EditSession, ext: str) -> Response:
         (plan.to_csv(), "text/csv") if ext == "csv"
         else (json.dumps(plan.to_dict()), "application/json")
     )
-    name = session.file or session.assembly.name
+    name = (session.file or "").rsplit("/", 1)[-1] or session.assembly.name  # where/name
     safe = "".join(c if c.isalnum() or c in "-_" else "_" for c in name) or "robot"
     return Response(text, media_type=media,
                     headers={"Content-Disposition": f'attachment; filename="{safe}-motion.{ext}"'})

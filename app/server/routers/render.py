@@ -24,14 +24,15 @@ class RenderQuery(BaseModel):
 
     view: Literal["front", "side", "top", "perspective"] = "perspective"
     distance: float = Field(5.0, description="perspective viewing distance r, metres")
-    azimuth: float = Field(0.0, description="turn of the view about z, degrees")
-    elevation: float = Field(0.0, description="turn of the view about x, degrees")
+    azimuth: float = Field(30.0, description="turn of the view about z, degrees (the page's 30)")
+    elevation: float = Field(20.0, description="turn of the view about x, degrees (the page's 20)")
     size: str = Field("800x600", pattern=r"^\d{1,5}x\d{1,5}$", description="WIDTHxHEIGHT")
     indices: bool = Field(False, description="label every point with its index")
     hinges: bool = True
     grid: bool = True
+    title: bool = Field(True, description="the robot's name at the top")
 
-    def options(self) -> dict:
+    def options(self, name: str = "") -> dict:
         width, height = (int(n) for n in self.size.split("x"))
         view = View(
             self.view,
@@ -46,6 +47,7 @@ class RenderQuery(BaseModel):
             point_indices=self.indices,
             hinges=self.hinges,
             grid=self.grid,
+            title=name if self.title else None,
         )
 
 
@@ -54,9 +56,11 @@ Options = Annotated[RenderQuery, Query()]
 
 @router.get("/render.svg", summary="The robot as SVG", response_class=Response)
 def svg(session: SessionDep, q: Options) -> Response:
-    return Response(render_svg(session.assembly, **q.options()), media_type="image/svg+xml")
+    a = session.assembly
+    return Response(render_svg(a, **q.options(a.name)), media_type="image/svg+xml")
 
 
 @router.get("/render.png", summary="The robot as PNG", response_class=Response)
 def png(session: SessionDep, q: Options) -> Response:
-    return Response(render_png(session.assembly, **q.options()), media_type="image/png")
+    a = session.assembly
+    return Response(render_png(a, **q.options(a.name)), media_type="image/png")
