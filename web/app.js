@@ -24,6 +24,7 @@ let parts = []; // part names, the workspace's and the library's
 let robotsListing = { workspace: [], library: [], edit_library: false };
 let partsListing = { workspace: [], library: [], edit_library: false };
 let busyCount = 0;
+let shownFile; // the file the Open list was last set to
 const builder = {
   state: () => st, view: () => view, project, drawn: { revision: -1, time: 0 },
   latencies: [], messages: 0, setView: (v) => setView(v), busy: () => busyCount,
@@ -180,6 +181,11 @@ function receive(msg) {
     rebuild();
   }
   if (SAID[msg.origin]) status(SAID[msg.origin](msg));
+  if (st.file !== shownFile) { // the Open list shows the file being edited
+    shownFile = st.file;
+    const sel = $("robot-select");
+    if (st.file && [...sel.options].some((o) => o.value === st.file)) sel.value = st.file;
+  }
   updateToolbar();
   updateSliders();
   updatePicture();

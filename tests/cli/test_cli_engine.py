@@ -63,6 +63,30 @@ def test_render_png_and_svg(arm, tmp_path):
     assert text.startswith("<svg") and 'data-layer="arm"' in text and ">2</text>" in text
 
 
+def test_render_defaults_to_the_pages_view_with_a_title_axes_and_a_scale(arm, tmp_path):
+    short, long = tmp_path / "short.svg", tmp_path / "long.svg"
+    run("render", arm, "-o", short)  # -o as well as --out
+    run("render", arm, "--view", "perspective", "--azimuth", "30", "--elevation", "20",
+        "--out", long)
+    text = short.read_text()
+    assert text == long.read_text()  # the default view is the page's: 30° and 20°
+    name = json.loads(arm.read_text())["name"]
+    assert 'class="title"' in text and f">{name}</text>" in text
+    for letter in "xyz":
+        assert f">{letter}</text>" in text
+    assert 'class="scale"' in text and " m</text>" in text
+    run("render", arm, "--no-title", "-o", short)
+    assert 'class="title"' not in short.read_text()
+
+
+def test_the_side_view_draws_each_ground_line_once(arm, tmp_path):
+    out = tmp_path / "side.svg"
+    run("render", arm, "--view", "side", "-o", out)
+    grid = out.read_text().split('data-layer="grid"')[1].split("</g>")[0]
+    lines = [line for line in grid.splitlines() if line.startswith("<line")]
+    assert len(lines) == len(set(lines)) >= 1
+
+
 def test_export_embeds_every_shape_and_round_trips(arm, tmp_path):
     out = tmp_path / "out.json"
     run("export", arm, "--out", out)

@@ -230,6 +230,23 @@ def test_status_gives_manipulability_and_warns_when_the_wrist_lines_up(api):
     assert r["singular"] is True and r["near_singular"] is True
     assert r["manipulability"] < 1e-9
     assert fd_manipulability(api.session.assembly, Q_WRIST_ALIGNED) < 1e-4
+    # said for people: which axes line up (4 and 6: wrist_roll and gripper), no numbers
+    assert r["singularity"].startswith("the axes of wrist_roll and gripper line up")
+    move(api, [0.0, 0.0, 0.0, 0.0, 0.8, 0.0])  # the arm stretched straight out
+    words = api.get("/api/kinematics/status").json()["singularity"]
+    assert words.startswith("upper_arm, forearm, wrist_pitch together cannot move the tool")
+    move(api, Q_GENERAL)
+    assert api.get("/api/kinematics/status").json()["singularity"] == ""
+
+
+@pytest.mark.parametrize(
+    "name", sorted(p.stem for p in ROBOTS_DIR.glob("*.json") if ".chain" not in p.name))
+def test_every_shipped_assembly_opens_away_from_a_singularity(name):
+    """What a newcomer sees first: no singularity warning on opening any shipped robot
+    (the hexapod's other legs do not move its tool: they are no singularity)."""
+    session = EditSession(load_assembly(ROBOTS_DIR / f"{name}.json"))
+    reading = KinematicsService(session).reading()
+    assert not reading.near_singular, (name, reading.condition, reading.singularity)
 
 
 # -- solutions ---------------------------------------------------------------------------------
