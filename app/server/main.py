@@ -26,7 +26,7 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from app.engine.errors import ModelError
 from app.engine.files import PARTS_DIR, ROBOTS_DIR, remove_stale_temporaries
-from app.server.deps import Library
+from app.server.deps import Library, default_workspace
 from app.server.guard import Guard, allowed_hosts
 from app.server.ik_handle import IKHandle
 from app.server.ik_service import KinematicsService
@@ -150,11 +150,15 @@ def create_app(
     web: Path = WEB_DIR,
     hosts: Iterable[str] | None = None,
     token: str | None = None,
+    workspace: Path | None = None,
+    edit_library: bool = False,
 ) -> FastAPI:
     """The builder app over ``session``; ``viewer`` adds the 3D view at /viser/.
 
     ``hosts``: the Host names it answers to (default: the loopback names, see
     app.server.guard); ``token``: an access token every request must carry.
+    ``robots``/``parts`` are the shipped library (read-only unless ``edit_library``);
+    the page saves into ``workspace`` (default :func:`~app.server.deps.default_workspace`).
     """
 
     @contextlib.asynccontextmanager
@@ -171,8 +175,13 @@ def create_app(
     )
     app.state.session = session
     app.state.viewer = viewer
-    app.state.library = library_ = Library(robots=Path(robots), parts=Path(parts))
-    for folder in (library_.robots, library_.parts):
+    app.state.library = library_ = Library(
+        robots=Path(robots), parts=Path(parts),
+        workspace=Path(workspace) if workspace is not None else default_workspace(),
+        edit_library=edit_library,
+    )
+    for folder in (library_.robots, library_.parts, library_.workspace / "robots",
+                   library_.workspace / "parts"):
         if folder.is_dir():
             remove_stale_temporaries(folder)  # left by saves killed part way
     app.state.hub = live.Hub(session)

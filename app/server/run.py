@@ -37,7 +37,8 @@ class Builder:
     ``allow_hosts``: Host names answered besides the bound address and the
     loopback names (app.server.guard). Bound to a non-loopback ``host``, the
     app needs an access token (``token``, or a fresh random one), shown in :attr:`url`.
-    """
+    ``file`` is the session's ``where/name`` ("library/puma"); ``robots``/``parts``
+    the shipped library, ``workspace`` the user's folder (see app.server.deps)."""
 
     def __init__(
         self,
@@ -51,12 +52,15 @@ class Builder:
         parts: Path = PARTS_DIR,
         allow_hosts: Iterable[str] = (),
         token: str | None = None,
+        workspace: Path | None = None,
+        edit_library: bool = False,
     ) -> None:
         self.token = token if token is not None or is_loopback(host) else new_token()
         self.session = EditSession(assembly, file=file)
         self.viewer = Viewer(self.session, host="127.0.0.1", port=viser_port, deferred=True)
         self.app = create_app(self.session, viewer=self.viewer, robots=robots, parts=parts,
-                              hosts=allowed_hosts(host, allow_hosts), token=self.token)
+                              hosts=allowed_hosts(host, allow_hosts), token=self.token,
+                              workspace=workspace, edit_library=edit_library)
         self.timeline = Timeline(self.viewer, player_of(self.app))
         config = uvicorn.Config(
             self.app, host=host, port=port, log_level="warning", ws_max_size=WS_MAX_SIZE,

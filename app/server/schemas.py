@@ -68,7 +68,7 @@ class ShapeBody(Strict):
     and an optional ``mesh`` (docs/format.md: one item or a list; a file item names a
     mesh uploaded to the parts folder's ``meshes/``, as ``meshes/NAME.stl``)."""
 
-    points: list[Point] = Field(max_length=10_000)
+    points: list[Point] = Field(min_length=1, max_length=10_000)
     lines: list[Pair] = Field(default_factory=list, max_length=20_000)
     color: str | None = Field(None, max_length=20)
     mesh: dict[str, Any] | list[dict[str, Any]] | None = Field(None, max_length=100)

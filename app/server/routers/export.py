@@ -15,6 +15,7 @@ import tempfile
 import zipfile
 from pathlib import Path
 from typing import Annotated
+from urllib.parse import quote
 
 from fastapi import APIRouter, Query, Response
 
@@ -37,8 +38,20 @@ MEDIA = {
 }
 
 
-def _stem(name: str) -> str:
-    return "".join(ch if ch.isalnum() or ch in "-_" else "-" for ch in name) or "robot"
+def download_stem(file: str | None, robot_name: str) -> str:
+    """The name an export downloads as, without its extension: the robot's file name
+    when it has one (``puma``), else its name made safe for a file."""
+    if file:
+        return file.rsplit("/", 1)[-1]
+    stem = "".join(ch if ch.isalnum() or ch in "-_ " else "-" for ch in robot_name).strip()
+    return stem or "robot"
+
+
+def _disposition(name: str) -> str:
+    """``attachment`` with an ASCII fallback and the UTF-8 name (RFC 6266)."""
+    plain = "".join(ch if ch.isascii() and ch.isprintable() and ch not in '"\\' else "_"
+                    for ch in name)
+    return f"attachment; filename=\"{plain}\"; filename*=UTF-8''{quote(name)}"
 
 
 @router.get("/export", summary="Download the robot as JSON, URDF, MJCF or a solid",
@@ -53,8 +66,9 @@ def export(
     if suffix not in WRITERS:
         known = ", ".join(s[1:] for s in sorted(WRITERS))
         raise ModelError(f"format must be one of {known}, not {format!r}")
-    assembly = session.assembly
-    stem = _stem(assembly.name)
+    change = session.current()
+    assembly = change.assembly
+    stem = download_stem(change.file, assembly.name)
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         main = folder / f"{stem}{suffix}"
@@ -69,4 +83,4 @@ def export(
                     z.write(path, path.relative_to(folder).as_posix())
             body, name = buffer.getvalue(), f"{stem}{suffix.replace('.', '-')}.zip"
     return Response(body, media_type=MEDIA[Path(name).suffix],
-                    headers={"Content-Disposition": f'attachment; filename="{name}"'})
+                    headers={"Content-Disposition": _disposition(name)})

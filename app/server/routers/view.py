@@ -1,4 +1,8 @@
-"""The 3D view's draw mode: the skeleton's lines, the solids, or both (app/server/viewer.py)."""
+"""The 3D view: its draw mode (the skeleton's lines, the solids, or both) and its camera.
+
+``GET``/``PUT /api/view`` read and set what app/server/viewer.py draws;
+``POST /api/view/fit`` aims every open viser client at the robot.
+"""
 
 from __future__ import annotations
 
@@ -7,6 +11,8 @@ from typing import Literal
 from fastapi import APIRouter, HTTPException, Request
 from pydantic import BaseModel
 
+from app.engine.errors import ModelError
+from app.server.deps import SessionDep
 from app.server.solids import DRAW_MODES
 from app.server.viewer import Viewer
 
@@ -40,3 +46,12 @@ def set_view(request: Request, body: Draw) -> DrawState:
     viewer = _viewer(request)
     viewer.set_draw(body.draw)
     return DrawState(draw=viewer.draw)
+
+
+@router.post("/view/fit", summary="Aim the 3D camera at the whole robot (every open tab)")
+def fit(request: Request, session: SessionDep) -> dict:
+    viewer = request.app.state.viewer
+    if viewer is None:
+        raise ModelError("this server has no 3D view to fit")
+    look_at, position = viewer.fit_camera(session.assembly)
+    return {"look_at": list(look_at), "position": list(position)}
