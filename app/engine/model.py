@@ -104,7 +104,7 @@ def _numbers(value: object, n: int, field: str) -> tuple[float, ...]:
     items = [value] if n == 1 and not isinstance(value, list | tuple) else value
     if not isinstance(items, list | tuple) or len(items) != n:
         raise ModelError(f"{field} must be {'a number' if n == 1 else f'{n} numbers'}")
-    return tuple(_number(x, field) for x in items)
+    return tuple(COORDINATE.check(x, field) for x in items)
 
 
 @dataclass(frozen=True, eq=False)
@@ -537,8 +537,8 @@ class Assembly:
             raise ModelError(f"{where} must be a Mimic")
         if not limb.moves:
             raise ModelError(f"{where} is only for a revolute or prismatic joint")
-        _number(m.multiplier, f"{where} multiplier")
-        _number(m.offset, f"{where} offset")
+        JOINT.check(m.multiplier, f"{where} multiplier")
+        JOINT.check(m.offset, f"{where} offset")
         if m.limb not in self.index:
             raise ModelError(f"{where} names unknown limb '{m.limb}'")
         source = self.limb(m.limb)

@@ -43,8 +43,8 @@ from app.server.latest import Deferred
 from app.server.scene import global_lines, joint_ranges, limb_colors, posed_points
 from app.server.solids import DRAW_MODES, SolidLayer
 from app.server.state import COALESCE_SECONDS, Change, EditSession
-from app.views.bodies import has_mesh
 from app.server.viser_gate import admit_only_proxy, new_secret
+from app.views.bodies import has_mesh
 
 ROOT = "/robot"
 WIRE = "/wire"

@@ -18,10 +18,8 @@ from __future__ import annotations
 import os
 from pathlib import Path as FilePath
 from typing import Literal
-from urllib.parse import quote
 
 from fastapi import APIRouter, HTTPException, Path, Query
-from fastapi.responses import JSONResponse
 from pydantic import BaseModel
 
 from app.engine.errors import ModelError
