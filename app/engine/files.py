@@ -253,7 +253,10 @@ def shape_to_dict(shape: Shape, relative_to: Path | str | None = None) -> dict:
     if relative_to is not None and shape.mesh:
         items = [m.to_dict() for m in shape.mesh]
         for m, d in zip(shape.mesh, items, strict=True):
-            if m.kind == "file" and m.base is not None and not Path(m.file).is_absolute():
+            if m.kind != "file" or m.base is None:
+                continue
+            assert m.file is not None  # a "file" item always has its path (MeshItem.make)
+            if not Path(m.file).is_absolute():
                 d["file"] = Path(os.path.relpath(mesh_path(m).resolve(),
                                                  Path(relative_to).resolve())).as_posix()
         out["mesh"] = items[0] if len(items) == 1 else items

@@ -72,7 +72,8 @@ class MeshItem:
         if kind == "file":
             if not isinstance(file, str) or not file.strip():
                 raise ModelError(f"{where}: file must be a non-empty path")
-            sc = _numbers(scale, 3, f"{where}: scale")
+            sx, sy, sz = _numbers(scale, 3, f"{where}: scale")  # exactly 3, or refused
+            sc = (sx, sy, sz)
             if any(x == 0 for x in sc):
                 raise ModelError(f"{where}: scale must not be zero on any axis")
             return cls("file", _frozen(np.array(T, dtype=np.float64)), file, sc, (), base)
@@ -371,6 +372,7 @@ class Assembly:
             limb = self.limb(name)
             if not limb.movable:
                 if limb.moves:
+                    assert limb.mimic is not None  # moves but not movable: a mimic
                     raise ModelError(
                         f"limb '{name}' follows limb '{limb.mimic.limb}' (mimic) and has no "
                         "value of its own to set"

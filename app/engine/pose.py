@@ -271,7 +271,11 @@ def local_joint_transforms(c: Compiled | Moving, d: Array, attach: Array | None 
     revolute = (c.kind == _REVOLUTE)[:, None]
     alpha = np.where(revolute, np.sin(d), d)[..., None, None]
     beta = np.where(revolute, 2.0 * np.sin(0.5 * d) ** 2, 0.0)[..., None, None]
-    A = attach[c.limb, None] if isinstance(c, Moving) else c.attach[c.joint_limb, None]
+    if isinstance(c, Moving):
+        assert attach is not None, "a Moving needs its limbs' attach transforms"
+        A = attach[c.limb, None]
+    else:
+        A = c.attach[c.joint_limb, None]
     return A + alpha * c.swing[:, None] + beta * c.fold[:, None]
 
 
