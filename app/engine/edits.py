@@ -14,7 +14,7 @@ from typing import TypedDict
 
 from app.engine.drive import Drive
 from app.engine.errors import ModelError
-from app.engine.model import Assembly, Limb, Shape
+from app.engine.model import Assembly, Limb, Mimic, Shape
 
 LIMB_FIELDS = tuple(f.name for f in fields(Limb))
 
@@ -33,6 +33,9 @@ class LimbChanges(TypedDict, total=False):
     limits: tuple[float, float] | None
     transform: tuple[tuple[float, ...], ...] | None
     drive: Drive | None
+    twist: float
+    mimic: Mimic | None
+    joint_name: str | None
 
 
 def put_shape(assembly: Assembly, name: str, shape: Shape) -> Assembly:
