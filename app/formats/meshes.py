@@ -116,17 +116,17 @@ class Instances:
 def tube_instances(a: Array, b: Array, radius: float, owner: ArrayLike) -> Instances:
     """Tubes from ``a`` to ``b`` (K, 3) of ``radius``; zero-length segments are left out."""
     a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
-    owner = np.asarray(owner, dtype=np.int64)
+    ids = np.asarray(owner, dtype=np.int64)
     span = b - a
     length = np.linalg.norm(span, axis=1)
     keep = length > TOL.length
-    span, length, a, owner = span[keep], length[keep], a[keep], owner[keep]
+    span, length, a, ids = span[keep], length[keep], a[keep], ids[keep]
     scales = np.column_stack([np.full(len(length), radius), np.full(len(length), radius), length])
     return Instances(
         rotations_z_to(span / length[:, None]),
         scales,
         a + span / 2,
-        owner,
+        ids,
     )
 
 
@@ -312,8 +312,11 @@ def solid_bytes(mesh: trimesh.Trimesh, kind: str) -> bytes:
         files = trimesh.Scene(mesh).export(file_type="gltf", embed_buffers=True)
         return files["model.gltf"]
     if kind == "obj":
-        return mesh.export(file_type="obj", include_color=True).encode("utf-8")
+        text = mesh.export(file_type="obj", include_color=True)
+        assert isinstance(text, str)  # trimesh writes OBJ as text
+        return text.encode("utf-8")
     out = mesh.export(file_type=kind)
+    assert not isinstance(out, dict)  # only glTF (handled above) is a dict of files
     return out if isinstance(out, bytes) else out.encode("utf-8")
 
 

@@ -56,7 +56,8 @@ def quaternion_wxyz(R: ArrayLike) -> np.ndarray:
     t = np.trace(R)
     if t > 0:
         s = 2.0 * np.sqrt(1.0 + t)
-        q = [0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s]
+        q = np.array([0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s,
+                      (R[1, 0] - R[0, 1]) / s])
     else:
         i = int(np.argmax(np.diag(R)))
         j, k = (i + 1) % 3, (i + 2) % 3
@@ -118,7 +119,9 @@ def mjcf_tree(
                 continue
             parent_el = world
         else:
-            parent_el = bodies[assembly.index[limb.parent]]
+            placed = bodies[assembly.index[limb.parent]]
+            assert placed is not None  # assembly.order places a parent before its children
+            parent_el = placed
         body = ET.SubElement(parent_el, "body", name=limb.name, pos=_vec(A[:3, 3]),
                              quat=_vec(quaternion_wxyz(A[:3, :3])))
         bodies[i] = body
@@ -138,6 +141,8 @@ def mjcf_tree(
 def _joint(body: ET.Element, assembly: Assembly, i: int, A: np.ndarray) -> None:
     """The limb's hinge or slide, in the body's frame: pos = A⁻¹ P0, axis = Rᵀ v."""
     limb = assembly.limbs[i]
+    # called for joints only: a non-root limb has its parent and the parent's hinge points
+    assert limb.parent is not None and limb.parent_points is not None
     parent_shape = assembly.shapes[assembly.limb(limb.parent).shape]
     P0, P1 = parent_shape.points[list(limb.parent_points)]
     v = (P1 - P0) / np.linalg.norm(P1 - P0)
@@ -196,7 +201,9 @@ def _geoms(
                 if item.kind == "file":
                     body_mesh: trimesh.Trimesh = mesh_item_body(item, base)
                     path = f"{folder}/{_safe(name)}.stl"
-                    files[path] = body_mesh.export(file_type="stl")
+                    stl = body_mesh.export(file_type="stl")
+                    assert isinstance(stl, bytes)  # trimesh writes binary STL as bytes
+                    files[path] = stl
                     ET.SubElement(asset, "mesh", name=name, file=path)
                 mesh_names[limb.shape].append(name)
         for item, name in zip(shape.mesh, mesh_names[limb.shape], strict=True):
@@ -204,7 +211,7 @@ def _geoms(
             if item.kind == "file":  # the STL is already in shape coordinates
                 ET.SubElement(body, "geom", type="mesh", mesh=name, rgba=rgba)
             else:
-                size = {"box": lambda s: np.asarray(s) / 2, "cylinder": lambda s: [s[0], s[1] / 2],
+                size = {"box": lambda s: [x / 2 for x in s], "cylinder": lambda s: [s[0], s[1] / 2],
                         "sphere": lambda s: [s[0]]}[item.kind](item.size)
                 ET.SubElement(body, "geom", type=item.kind, size=_vec(size), pos=_vec(T[:3, 3]),
                               quat=_vec(quaternion_wxyz(T[:3, :3])), rgba=rgba)

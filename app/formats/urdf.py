@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 import os
 import xml.etree.ElementTree as ET
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -37,7 +38,7 @@ AXIS_TICK = 0.05
 
 
 # -- rotations ---------------------------------------------------------------
-def rpy_matrix(rpy: Array) -> Array:
+def rpy_matrix(rpy: Array | Sequence[float]) -> Array:
     """(3,) roll, pitch, yaw (radians) -> (3, 3) ``Rz(yaw) · Ry(pitch) · Rx(roll)``."""
     r, p, y = (float(x) for x in rpy)
     cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), \
@@ -163,7 +164,7 @@ def _floats(text: str | None, n: int, where: str, default: tuple[float, ...]) ->
     return np.array(values, dtype=np.float64)
 
 
-def _number(text: str | None, where: str, default: float | None = None) -> float | None:
+def _number(text: str | None, where: str, default: float) -> float:
     if text is None:
         return default
     try:
@@ -185,20 +186,21 @@ def _origin(element: ET.Element | None, where: str) -> Array:
 
 def _materials(robot: ET.Element) -> dict[str, str]:
     """Top-level ``<material name><color rgba>`` -> #rrggbb."""
-    out = {}
+    out: dict[str, str] = {}
     for m in robot.findall("material"):
-        color = _rgba(m)
-        if m.get("name") and color:
-            out[m.get("name")] = color
+        color, name = _rgba(m), m.get("name")
+        if name and color:
+            out[name] = color
     return out
 
 
 def _rgba(material: ET.Element | None) -> str | None:
     el = None if material is None else material.find("color")
-    if el is None or el.get("rgba") is None:
+    text = None if el is None else el.get("rgba")
+    if text is None:
         return None
     try:
-        rgba = [float(x) for x in el.get("rgba").split()]
+        rgba = [float(x) for x in text.split()]
     except ValueError:
         return None
     if len(rgba) != 4 or not all(math.isfinite(x) for x in rgba):
@@ -291,13 +293,14 @@ def _joint(el: ET.Element, links: set[str]) -> UrdfJoint:
         ends[role] = link
     if ends["parent"] == ends["child"]:
         raise ModelError(f"{where} joins link '{ends['parent']}' to itself (a cycle)")
-    axis = _floats(el.find("axis").get("xyz") if el.find("axis") is not None else None, 3,
+    axis_el = el.find("axis")
+    axis = _floats(axis_el.get("xyz") if axis_el is not None else None, 3,
                    f"{where}: axis", (1.0, 0.0, 0.0))
     norm = float(np.linalg.norm(axis))
     if norm <= 1e-12 and kind != "fixed":
         raise ModelError(f"{where}: axis is zero")
     axis = axis / norm if norm > 1e-12 else np.array([1.0, 0.0, 0.0])
-    limits = None
+    limits: tuple[float, float] | None = None
     limit = el.find("limit")
     if kind in ("revolute", "prismatic") and limit is not None:
         lo = _number(limit.get("lower"), f"{where}: limit lower", 0.0)
@@ -305,12 +308,13 @@ def _joint(el: ET.Element, links: set[str]) -> UrdfJoint:
         if lo > hi:
             raise ModelError(f"{where}: limit lower {lo:g} is above upper {hi:g}")
         limits = (lo, hi)
-    mimic = None
+    mimic: tuple[str, float, float] | None = None
     m = el.find("mimic")
     if m is not None and kind != "fixed":
-        if not m.get("joint"):
+        source = m.get("joint")
+        if not source:
             raise ModelError(f"{where}: mimic names no joint")
-        mimic = (m.get("joint"), _number(m.get("multiplier"), f"{where}: mimic multiplier", 1.0),
+        mimic = (source, _number(m.get("multiplier"), f"{where}: mimic multiplier", 1.0),
                  _number(m.get("offset"), f"{where}: mimic offset", 0.0))
     return UrdfJoint(name, kind, ends["parent"], ends["child"],
                      _origin(el.find("origin"), where), axis, limits, mimic)
@@ -449,6 +453,7 @@ def _meshes(link: UrdfLink, folder: Path, warnings: list[str]) -> tuple[list[Mes
         where = f"link '{link.name}': visual {k}"
         color = color or vis.color
         if vis.kind == "file":
+            assert vis.filename is not None  # a file visual has its filename (_visual)
             found = find_mesh(vis.filename, folder)
             if found is None:
                 warnings.append(f"{where}: mesh '{vis.filename}' was not found (looked beside "

@@ -27,9 +27,11 @@ from __future__ import annotations
 
 import os
 import xml.etree.ElementTree as ET
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import NDArray
 
 from app.engine.errors import ModelError
 from app.engine.files import mesh_path, write_text_atomic
@@ -52,7 +54,7 @@ def _num(x: float) -> str:
     return "0" if x == 0 else repr(x)
 
 
-def _vec(v: Array) -> str:
+def _vec(v: Array | Sequence[float]) -> str:
     return " ".join(_num(x) for x in v)
 
 
@@ -125,13 +127,14 @@ def urdf_joint_names(assembly: Assembly, taken: set[str] | None = None) -> dict[
 
 def _limb_joint(robot: ET.Element, assembly: Assembly, c, i: int, limb: Limb,
                 joint_name: dict[str, str], links: set[str], joints: set[str]) -> None:
+    assert limb.parent is not None  # called for the joints only (roots are skipped)
     A = c.attach[i]  # A_twist, in the parent's shape coordinates
-    k = np.flatnonzero(c.moving.limb == i)
+    found = np.flatnonzero(c.moving.limb == i)
     name = joint_name[limb.name]
-    if not len(k):
+    if not len(found):
         _joint(robot, name, "fixed", limb.parent, limb.name, A)
         return
-    k = int(k[0])
+    k = int(found[0])
     p0, v = c.moving.hinge_point[k], c.moving.hinge_dir[k]
     kind = "prismatic" if limb.joint == "prismatic" else "revolute"
     if kind == "prismatic":
@@ -160,12 +163,14 @@ def _joint(robot: ET.Element, name: str, kind: str, parent: str, child: str, ori
     ET.SubElement(el, "child", link=child)
     if kind == "fixed" or limb is None:
         return
+    assert axis is not None  # a moving joint is always given its axis
     ET.SubElement(el, "axis", xyz=_vec(axis))
     if kind != "continuous":
         lo, hi = limb.limits if limb.limits is not None else (-UNLIMITED_SLIDE, UNLIMITED_SLIDE)
         ET.SubElement(el, "limit", lower=_num(lo), upper=_num(hi), effort=_num(EFFORT),
                       velocity=_num(VELOCITY))
     if limb.mimic is not None:
+        assert joint_name is not None  # given with every limb that may mimic
         ET.SubElement(el, "mimic", joint=joint_name[limb.mimic.limb],
                       multiplier=_num(limb.mimic.multiplier), offset=_num(limb.mimic.offset))
 
@@ -204,7 +209,8 @@ def _mesh_visual(item: MeshItem, folder: Path | str | None) -> tuple[Array, ET.E
     return item.transform, g
 
 
-def _skeleton_visuals(points: Array, lines: Array, r: float) -> list[tuple[Array, ET.Element]]:
+def _skeleton_visuals(points: Array, lines: NDArray[np.int64],
+                      r: float) -> list[tuple[Array, ET.Element]]:
     """A cylinder (radius r) along every line and a sphere (radius 1.5 r) on every point."""
     out = []
     for a, b in lines:

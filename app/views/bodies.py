@@ -23,7 +23,7 @@ import numpy as np
 import trimesh
 
 from app.engine.errors import ModelError
-from app.engine.model import Shape
+from app.engine.model import MeshItem, Shape
 from app.engine.transforms import Array
 
 #: A mesh edge is drawn when its two faces turn by more than this (radians): 30 degrees.
@@ -57,11 +57,11 @@ def part_body(shape: Shape, *, base: Path | str | None = None) -> trimesh.Trimes
     return cached[key]
 
 
-def mesh_item_body(item: object, base: Path | str | None = None) -> trimesh.Trimesh:
+def mesh_item_body(item: MeshItem, base: Path | str | None = None) -> trimesh.Trimesh:
     """One MeshItem as a new trimesh in the shape's coordinates (see :func:`part_body`)."""
-    kind = item.kind  # type: ignore[attr-defined]
-    size = item.size  # type: ignore[attr-defined]
-    T = np.asarray(item.transform, dtype=np.float64)  # type: ignore[attr-defined]
+    kind = item.kind
+    size = item.size
+    T = np.asarray(item.transform, dtype=np.float64)
     if kind == "box":
         out = trimesh.creation.box(extents=np.asarray(size, dtype=np.float64))
     elif kind == "cylinder":
@@ -71,8 +71,8 @@ def mesh_item_body(item: object, base: Path | str | None = None) -> trimesh.Trim
         out = trimesh.creation.icosphere(subdivisions=2, radius=float(size[0]))
     else:
         folder = getattr(item, "base", None) or base
-        out = load_mesh_file(resolve(str(item.file), folder))  # type: ignore[attr-defined]
-        T = T @ np.diag([*np.asarray(item.scale, dtype=np.float64), 1.0])  # type: ignore[attr-defined]
+        out = load_mesh_file(resolve(str(item.file), folder))
+        T = T @ np.diag([*np.asarray(item.scale, dtype=np.float64), 1.0])
     out.apply_transform(T)
     return out
 

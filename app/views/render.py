@@ -279,7 +279,7 @@ def _distinct_segments(segs: Array, tol: float = 0.25) -> Array:
         return np.zeros(0, dtype=bool)
     a, b = segs[:, :2], segs[:, 2:]
     swap = (a[:, 0] > b[:, 0]) | ((a[:, 0] == b[:, 0]) & (a[:, 1] > b[:, 1]))
-    canon = np.where(swap[:, None], np.c_[b, a], np.c_[a, b])
+    canon = np.where(swap[:, None], np.hstack([b, a]), np.hstack([a, b]))
     key = np.round(canon / tol).astype(np.int64)
     _, first = np.unique(key, axis=0, return_index=True)
     keep = np.zeros(len(segs), dtype=bool)
