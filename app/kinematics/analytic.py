@@ -401,7 +401,7 @@ class _Wrist:
             self.centre,
             self.in_tool,
             np.ascontiguousarray(self.M[:3, :3]),
-            self.shoulder if meet else np.zeros(3),
+            np.zeros(3) if self.shoulder is None else self.shoulder,
             meet,
             self.across,
             np.ascontiguousarray(p),
@@ -439,6 +439,7 @@ class _Planar:
         a, b = self.axes[i], self.axes[j]
         q = np.repeat(seed[:, None], 2, axis=1)
         if pose:
+            assert R is not None and self.turning is not None  # as pose says
             point = self.axes[self.turning].r  # on the turning axis: that turn keeps it
             in_tool = self.M[:3, :3].T @ (point - self.M[:3, 3])
             target = np.einsum("nij,j->ni", R, in_tool) + p
@@ -453,6 +454,7 @@ class _Planar:
         ti = a.angle(moved - a.r, (level - a.r)[:, None], seed[:, i, None])
         q[:, :, i], q[:, :, j] = ti, tj
         if pose:
+            assert R is not None and self.turning is not None  # as pose says
             k = self.axes[self.turning]
             H = np.swapaxes(a.matrix(ti) @ b.matrix(tj), -1, -2) @ (R @ self.M[:3, :3].T)[:, None]
             q[:, :, self.turning] = k.angle(
@@ -532,7 +534,7 @@ def _detect(chain: Chain) -> tuple[str, _Solver] | None:
         )
     D = w.T  # (3, J) slide directions
     if J <= 3 and np.linalg.matrix_rank(D, tol=PARALLEL) == J:
-        return "cartesian", _Cartesian(T0, np.linalg.pinv(D))
+        return "cartesian", _Cartesian(T0, np.asarray(np.linalg.pinv(D), dtype=np.float64))
     return None
 
 
@@ -590,8 +592,14 @@ class ClosedForm:
 
 @njit(cache=True)
 def _nearest_turns(
-    Q: Array, seeds: Array, lo: Array, hi: Array, revolute: Array, free: Array, periodic: Array
-) -> tuple[Array, Array, Array]:
+    Q: Array,
+    seeds: Array,
+    lo: Array,
+    hi: Array,
+    revolute: NDArray[np.bool_],
+    free: NDArray[np.bool_],
+    periodic: NDArray[np.bool_],
+) -> tuple[Array, NDArray[np.bool_], Array]:
     """Each revolute joint of the candidates Q (N, B, J) by whole turns to the
     value within its limits nearest the seed (N, J) (joints without limits
     into [-pi, pi)); whether every joint is then within its limits (N, B);
@@ -653,6 +661,7 @@ def closed_form(
             path = kin._paths[0] if kin._paths else None
         detected = None if path is None else _detect(path[0])
         if detected is not None:
+            assert path is not None  # detected from it
             found = ClosedForm(detected[0], kin, path[0], path[1], detected[1])
             if not _confirmed(found):
                 found = None

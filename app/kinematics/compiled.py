@@ -34,6 +34,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from app.engine.transforms import Array
 
@@ -57,8 +58,9 @@ _cache_dir()
 import numba  # noqa: E402
 from numba import njit, prange  # noqa: E402
 
-if os.environ.get("NUMBA_CACHE_DIR") and not numba.config.CACHE_DIR:  # numba imported earlier
-    numba.config.CACHE_DIR = os.environ["NUMBA_CACHE_DIR"]
+# numba.config sets its options at run time (from the environment), undeclared for mypy:
+if os.environ.get("NUMBA_CACHE_DIR") and not numba.config.CACHE_DIR:  # type: ignore[attr-defined]
+    numba.config.CACHE_DIR = os.environ["NUMBA_CACHE_DIR"]  # type: ignore[attr-defined]
 
 #: Success tolerance fraction a run stops at (as app.kinematics.ik._AIM_BELOW).
 _BELOW = 1e-2
@@ -91,12 +93,12 @@ class Program:
     low and high of random starts (as app.kinematics.ik.random_q).
     """
 
-    ts: Array
+    ts: NDArray[np.int64]
     base: Array
     after: Array
-    col: Array
-    axis: Array
-    slide: Array
+    col: NDArray[np.int64]
+    axis: NDArray[np.int64]
+    slide: NDArray[np.bool_]
     offset: Array
     bounds: Array
     dof: int
@@ -106,7 +108,7 @@ class Program:
         return len(self.ts) - 1
 
     @property
-    def arrays(self) -> tuple[Array, ...]:
+    def arrays(self) -> tuple[np.ndarray, ...]:
         return (self.ts, self.base, self.after, self.col, self.axis, self.slide, self.offset)
 
 
@@ -123,7 +125,13 @@ def program(kin) -> Program | None:
     paths = ((kin.model, None),) if isinstance(kin.model, Chain) else kin._paths
     prog = None
     if paths:
-        ts, base, after, col, axis, slide, offset = [0], [], [], [], [], [], []
+        ts: list[int] = [0]
+        base: list[Array] = []
+        after: list[Array] = []
+        col: list[int] = []
+        axis: list[int] = []
+        slide: list[bool] = []
+        offset: list[float] = []
         for chain, cols in paths:
             base.append(chain.constants[0])
             after.extend(chain.constants[1:])
@@ -906,7 +914,7 @@ def solve(
     max_iter: int,
     tol: tuple[float, float],
     seed: int,
-) -> tuple[Array, Array, Array]:
+) -> tuple[Array, Array, NDArray[np.int64]]:
     """Damped least squares with restarts on N problems.
 
     Q0 (N, J) seeds; gp (N, K, 3) target positions; gR (N, K, 3, 3) target
@@ -933,7 +941,7 @@ def aim(
     gR: Array | None,
     values: Array,
     weights: Array,
-    rows: Array,
+    rows: ArrayLike,
     tol: tuple[float, float],
 ) -> Array:
     """Pursue an aim on the problems ``rows`` of Q (N, J) in place (each must
@@ -985,6 +993,7 @@ def _warm() -> float:
         {"rz": "q1"}, {"tx": 0.5}, {"ry": "q2"}, {"tz": "q3"}, {"tx": 0.3}, {"rx": "q4"}],
         "limits": {"q3": [-0.2, 0.2]}})
     prog = program(kinematics(chain))
+    assert prog is not None  # a single chain always has its program
     Q = np.zeros((PARALLEL_FROM, 4))
     T, _ = forward_jacobian(prog, Q + 0.1)
     forward(prog, Q)

@@ -629,7 +629,9 @@ def _seed64(rng: np.random.Generator | int | None) -> int:
     if isinstance(rng, np.random.Generator):
         return int(rng.integers(0, 2**63))
     if rng is None:
-        return int(np.random.SeedSequence().entropy) & (2**63 - 1)
+        entropy = np.random.SeedSequence().entropy
+        assert isinstance(entropy, int)  # drawn fresh from the OS: one int
+        return entropy & (2**63 - 1)
     return int(rng) & (2**63 - 1)
 
 
