@@ -73,7 +73,7 @@ def _own_names() -> set[str]:
     names = {socket.gethostname().lower(), socket.getfqdn().lower()}
     for name in list(names):
         with contextlib.suppress(OSError):
-            names |= {info[4][0].lower() for info in socket.getaddrinfo(name, None)}
+            names |= {str(info[4][0]).lower() for info in socket.getaddrinfo(name, None)}
     return names
 
 
@@ -108,9 +108,10 @@ class Guard:
         headers = {k.decode("latin-1"): v.decode("latin-1") for k, v in scope["headers"]}
         refusal = self._refusal(scope, headers)
         if refusal is None and self.token is not None:
-            refusal = await self._check_token(scope, headers, send)
-            if refusal == "":  # answered (the token was in the address: a redirect)
+            checked = await self._check_token(scope, headers, send)
+            if isinstance(checked, str):  # "": answered (the token was in the address: a redirect)
                 return None
+            refusal = checked
         if refusal is None:
             return await self.app(scope, receive, send)
         status, sentence = refusal

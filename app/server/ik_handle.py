@@ -129,7 +129,7 @@ class IKHandle:
         if change.structural and self.cloud is not None:  # the cloud was another robot's
             self.cloud.remove()
             self.cloud = None
-            self.show_cloud.value = False
+            self.show_cloud.value = False  # type: ignore[misc]  # viser declares the setter apart
         try:
             reading = self.service.reading(change)
         except ModelError as e:  # no movable joint: no handle

@@ -10,7 +10,7 @@ the API returns.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, TypeAlias
 
 from fastapi import Body
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field
@@ -43,18 +43,23 @@ Coordinate = Annotated[float, Field(ge=COORDINATE.lo, le=COORDINATE.hi, allow_in
 JointNumber = Annotated[float, Field(ge=JOINT.lo, le=JOINT.hi, allow_inf_nan=False)]
 
 
-def _fixed(item: object, n: int) -> object:
-    """A list of exactly ``n`` items, read as a tuple. (Written as a list with a length,
-    not a tuple schema: prefixItems trips OpenAPI tools, schemathesis among them.)"""
-    return Annotated[list[item], Field(min_length=n, max_length=n),  # type: ignore[valid-type]
-                     AfterValidator(tuple)]
-
-
 Index = Annotated[int, Field(ge=0, le=1_000_000)]
-#: [x, y, z] in metres; [primary, secondary] point indices; a 4x4 transform by rows.
-Point = _fixed(Coordinate, 3)
-Pair = _fixed(Index, 2)
-Matrix = _fixed(_fixed(Coordinate, 4), 4)
+# Fixed-length lists: a list of exactly n items, read as a tuple. (Written as a list with
+# a length, not a tuple schema: prefixItems trips OpenAPI tools, schemathesis among them.)
+# Spelled out, not built by a function, so that type checkers take them as types.
+#: [x, y, z] in metres; [primary, secondary] point indices; a 4x4 transform by rows;
+#: [lower, upper] joint limits (radians or metres).
+Point: TypeAlias = Annotated[
+    list[Coordinate], Field(min_length=3, max_length=3), AfterValidator(tuple)
+]
+Pair: TypeAlias = Annotated[list[Index], Field(min_length=2, max_length=2), AfterValidator(tuple)]
+_Row: TypeAlias = Annotated[
+    list[Coordinate], Field(min_length=4, max_length=4), AfterValidator(tuple)
+]
+Matrix: TypeAlias = Annotated[list[_Row], Field(min_length=4, max_length=4), AfterValidator(tuple)]
+Limits: TypeAlias = Annotated[
+    list[JointNumber], Field(min_length=2, max_length=2), AfterValidator(tuple)
+]
 #: A tool: ``LIMB`` or ``LIMB:POINT``.
 Tool = Annotated[str, Field(min_length=1, max_length=MAX_NAME + 10), AfterValidator(_text)]
 
@@ -107,8 +112,8 @@ class LimbBody(Strict):
     joint: str = Field("revolute", max_length=20)
     value: JointNumber = 0.0
     datum: JointNumber = 0.0
-    limits: _fixed(JointNumber, 2) | None = None  # type: ignore[valid-type]
-    transform: Matrix | None = None  # type: ignore[valid-type]
+    limits: Limits | None = None
+    transform: Matrix | None = None
 
     def to_limb(self) -> Limb:
         return Limb(**self.model_dump(include=set(LIMB_FIELDS)))
@@ -131,7 +136,7 @@ class LimbPatch(Strict):
     joint: str | None = Field(None, max_length=20)
     value: JointNumber | None = None
     datum: JointNumber | None = None
-    limits: _fixed(JointNumber, 2) | None = None  # type: ignore[valid-type]
+    limits: Limits | None = None
 
 
 #: An assembly in the file format (docs/format.md), checked by app.engine.files.assembly_from_dict.

@@ -11,7 +11,10 @@ Poses cross to viser as ``wxyz`` + position (+ per-axis scale), float32.
 
 from __future__ import annotations
 
+from typing import Final, Literal, TypeAlias
+
 import numpy as np
+import trimesh
 import viser
 import viser.transforms as vtf
 
@@ -29,9 +32,10 @@ SOLIDS = "/solids"
 #: three.js material of the solids: toon shading compiles and draws far faster than the
 #: standard (physically based) one where WebGL runs on the CPU (SwiftShader: ~3 s
 #: against ~25 s of a blocked page when solids first show, measured in headless Chromium).
-MATERIAL = "toon3"
+MATERIAL: Final = "toon3"
 #: What the 3D view draws: the skeleton's lines, the solids, or both.
-DRAW_MODES = ("lines", "solids", "both")
+DrawMode: TypeAlias = Literal["lines", "solids", "both"]
+DRAW_MODES: tuple[DrawMode, ...] = ("lines", "solids", "both")
 
 
 def _rgb(colors: list[str]) -> np.ndarray:
@@ -62,7 +66,7 @@ class SolidLayer:
         ):
             batches.append((name, np.asarray(template.vertices), np.asarray(template.faces),
                             inst, round_))
-        by_shape: dict[int, tuple[object, list[int]]] = {}
+        by_shape: dict[int, tuple[trimesh.Trimesh, list[int]]] = {}
         for i, body in skeleton.bodies:
             by_shape.setdefault(id(body), (body, []))[1].append(i)
         for k, (body, owners) in enumerate(by_shape.values()):

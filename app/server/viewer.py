@@ -41,7 +41,7 @@ from app.engine.pose import compiled, limb_transforms, world_points
 from app.engine.transforms import invert
 from app.server.latest import Deferred
 from app.server.scene import global_lines, joint_ranges, limb_colors, posed_points
-from app.server.solids import DRAW_MODES, SolidLayer
+from app.server.solids import DRAW_MODES, DrawMode, SolidLayer
 from app.server.state import COALESCE_SECONDS, Change, EditSession
 from app.server.viser_gate import admit_only_proxy, new_secret
 from app.views.bodies import has_mesh
@@ -126,7 +126,6 @@ class Viewer:
         self._local = np.zeros((0, 4, 4))
         self._values = np.zeros(0)
         self._wire: list = []
-        self._root = None
         self._flat = False
         self._sliders: dict[str, tuple[viser.GuiSliderHandle[float], bool]] = {}
         self.gui_folder: viser.GuiFolderHandle | None = None
@@ -134,7 +133,7 @@ class Viewer:
         self._line_handles: list = []
         self._solids: SolidLayer | None = None
         self._transforms = np.zeros((0, 4, 4))
-        self._draw: str | None = None  # None until chosen: "both" for robots with meshes
+        self._draw: DrawMode | None = None  # None until chosen: "both" for robots with meshes
         self._builds = 0
         self._add_history_buttons()
         self._draw_menu = self.server.gui.add_dropdown("Draw", DRAW_MODES, initial_value="lines")
@@ -157,7 +156,7 @@ class Viewer:
         return self._names[self.session.assembly.index[limb]]
 
     @property
-    def draw(self) -> str:
+    def draw(self) -> DrawMode:
         """What the view draws now: ``"lines"``, ``"solids"`` or ``"both"``."""
         return self._draw_menu.value
 
@@ -168,7 +167,7 @@ class Viewer:
         with self.session.lock:
             self._draw = mode
             if self._draw_menu.value != mode:
-                self._draw_menu.value = mode
+                self._draw_menu.value = mode  # type: ignore[misc]  # viser declares the setter apart
             self._apply_draw()
         self.server.flush()
 
@@ -294,7 +293,7 @@ class Viewer:
                                   else "lines")
             self._solids = SolidLayer(scene, a, change.transforms, visible=mode != "lines")
             if self._draw_menu.value != mode:
-                self._draw_menu.value = mode
+                self._draw_menu.value = mode  # type: ignore[misc]  # viser declares the setter apart
             self._apply_draw()
             self._rebuild_sliders(a)
         self.server.flush()

@@ -48,7 +48,8 @@ def admit_only_proxy(server: viser.ViserServer, secret: str) -> None:
         async def closed(*_args, **_kwargs):
             raise ConnectionClosedError(None, REFUSED)
 
-        connection.recv = closed  # nothing this client sent is ever handled
+        # nothing this client sent is ever handled (a method replaced on this one connection)
+        connection.recv = closed  # type: ignore[method-assign]
         await connection.close(REFUSED.code, REFUSED.reason)
 
     infra._client_connect_cb.insert(0, gate)

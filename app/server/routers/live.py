@@ -17,7 +17,9 @@ from __future__ import annotations
 
 import asyncio
 import json
+from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 from fastapi.concurrency import run_in_threadpool
@@ -124,7 +126,7 @@ def parse_move(raw: str | bytes | None) -> Move | str:
         request = Values.model_validate({k: v for k, v in data.items()
                                          if k in {"values", "gesture"}})
     except ValidationError as e:
-        first = e.errors()[0] if e.errors() else {}
+        first: Mapping[str, Any] = e.errors()[0] if e.errors() else {}
         where = ".".join(str(p) for p in first.get("loc", ()))
         return _error(f"{_FORM}: {where}: {first.get('msg', 'is not valid')}", ident)
     return Move(dict(request.values), request.gesture, [ident])
