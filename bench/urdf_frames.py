@@ -1,7 +1,7 @@
 """Frame agreement of URDF import and export with yourdfpy and pinocchio.
 
-    .venv/bin/python bench/urdf_frames.py            # every robot, 10 samples each
-    .venv/bin/python bench/urdf_frames.py --samples 3
+    .venv/bin/python -m bench.urdf_frames              # every robot, 10 samples each
+    .venv/bin/python -m bench.urdf_frames --samples 3
 
 Prints, per robot, the largest absolute difference (over every link's 4x4 frame
 and every sample of joint values drawn within the limits) between our limb
@@ -18,20 +18,16 @@ transforms and the link frames by yourdfpy and by pinocchio:
 from __future__ import annotations
 
 import argparse
-import sys
 import tempfile
 from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-
-from app.engine.pose import limb_transforms  # noqa: E402
-from app.formats import export_assembly, load_assembly  # noqa: E402
-from app.formats.urdf import read_urdf  # noqa: E402
-from app.formats.urdf_export import urdf_joint_names  # noqa: E402
-from tests.formats.references import (  # noqa: E402
+from app.engine.pose import limb_transforms
+from app.formats import export_assembly, load_assembly
+from app.formats.urdf import read_urdf
+from app.formats.urdf_export import urdf_joint_names
+from tests.formats.references import (
     Pinocchio,
     missing_mimic_values,
     real_urdfs,
@@ -41,6 +37,7 @@ from tests.formats.references import (  # noqa: E402
     yourdfpy_frames,
 )
 
+ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "tests" / "data" / "urdf"
 
 
