@@ -32,6 +32,7 @@ def _positive(text: str) -> float:
 
 
 def _import(args: argparse.Namespace) -> int:
+    writer_for(args.out)  # an unknown --out extension is refused before anything is read
     imported = import_robot(args.file)  # everything checked before anything is written
     a = apply_settings(imported.assembly, args.set)
     for warning in imported.warnings:

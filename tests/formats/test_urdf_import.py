@@ -233,3 +233,17 @@ def test_bad_urdf_is_one_sentence_exit_1_and_nothing_written(case, tmp_path, cap
     assert str(src) in err
     assert out.read_text() == "old"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.urdf", "out.json"]
+
+
+def test_an_unknown_input_format_is_refused_and_nothing_written(tmp_path, capsys):
+    src = tmp_path / "robot.sdf"
+    src.write_text("<sdf/>")
+    out = tmp_path / "out.json"
+    assert main(["import", str(src), "--out", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert "cannot import" in err and "robot-builder reads .urdf" in err
+    assert not out.exists()
+    # and a good URDF to an unknown output extension writes nothing either
+    assert main(["import", str(DATA / "gripper.urdf"), "--out", str(tmp_path / "g.dae")]) == 1
+    assert "cannot export to" in capsys.readouterr().err
+    assert not (tmp_path / "g.dae").exists()
