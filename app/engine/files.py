@@ -1,6 +1,6 @@
 """Assembly and part files: JSON <-> model, the parts library, atomic saves.
 
-File formats are defined in SPEC.md. Loading checks everything and raises
+File formats are defined in docs/format.md. Loading checks everything and raises
 :class:`~app.engine.errors.ModelError` naming the file and the field; saving writes
 a temporary file, fsyncs it and renames it over the old one, so a crash or a
 refused save leaves the old file whole.
@@ -208,6 +208,8 @@ def assembly_from_dict(
 def limb_to_dict(limb: Limb) -> dict:
     out: dict = {"name": limb.name, "shape": limb.shape}
     if limb.parent is not None:
+        # Assembly.create refuses a child without both hinge pairs
+        assert limb.parent_points is not None and limb.points is not None
         out.update(
             parent=limb.parent,
             parent_points=list(limb.parent_points),
@@ -239,7 +241,7 @@ def shape_to_dict(shape: Shape, relative_to: Path | str | None = None) -> dict:
     if relative_to is not None and shape.mesh:
         items = [m.to_dict() for m in shape.mesh]
         for m, d in zip(shape.mesh, items, strict=True):
-            if m.kind == "file" and m.base is not None and not Path(m.file).is_absolute():
+            if m.file is not None and m.base is not None and not Path(m.file).is_absolute():
                 d["file"] = Path(os.path.relpath(mesh_path(m).resolve(),
                                                  Path(relative_to).resolve())).as_posix()
         out["mesh"] = items[0] if len(items) == 1 else items

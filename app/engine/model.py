@@ -1,4 +1,4 @@
-"""The parts-and-hinges model of book section 9.5, as SPEC.md defines it.
+"""The parts-and-hinges model of book section 9.5, as docs/format.md defines it.
 
 Small frozen dataclasses: a :class:`Shape` (points joined by lines), a
 :class:`Limb` (a shape hung on a hinge of its parent) and an
@@ -17,7 +17,7 @@ from dataclasses import dataclass, field, replace
 from functools import cached_property
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from app.engine.drive import Drive
 from app.engine.errors import ModelError
@@ -75,7 +75,8 @@ class MeshItem:
             sc = _numbers(scale, 3, f"{where}: scale")
             if any(x == 0 for x in sc):
                 raise ModelError(f"{where}: scale must not be zero on any axis")
-            return cls("file", _frozen(np.array(T, dtype=np.float64)), file, sc, (), base)
+            return cls("file", _frozen(np.array(T, dtype=np.float64)), file,
+                       (sc[0], sc[1], sc[2]), (), base)
         if kind not in MESH_PRIMITIVES:
             raise ModelError(
                 f"{where}: unknown mesh kind '{kind}' (use a file, box, cylinder or sphere)"
@@ -122,7 +123,7 @@ class Shape:
         cls,
         name: str,
         points: object,
-        lines: object = (),
+        lines: ArrayLike = (),
         color: str | None = None,
         mesh: Iterable[MeshItem] = (),
     ) -> Shape:
@@ -140,7 +141,8 @@ class Shape:
         if len(bad):
             raise ModelError(f"{where}: point {bad[0][0]} has a non-finite coordinate")
         try:
-            L = np.array(lines, dtype=np.float64).reshape(-1, 2) if len(lines) else np.zeros((0, 2))
+            L = np.array(lines, dtype=np.float64)
+            L = L.reshape(-1, 2) if L.size else np.zeros((0, 2))
         except (TypeError, ValueError):
             raise ModelError(f"{where}: lines must be a list of [i, j] point indices") from None
         if np.any(L != np.round(L)) or not np.all(np.isfinite(L)):
@@ -365,7 +367,7 @@ class Assembly:
             name = self.limb_name(given)
             limb = self.limb(name)
             if not limb.movable:
-                if limb.moves:
+                if limb.mimic is not None:
                     raise ModelError(
                         f"limb '{name}' follows limb '{limb.mimic.limb}' (mimic) and has no "
                         "value of its own to set"

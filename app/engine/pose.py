@@ -1,5 +1,5 @@
 """Posing an assembly: the attach transform A, the joint transform J and
-``T_limb = T_parent · J · A`` (SPEC.md, "How a limb is placed").
+``T_limb = T_parent · J · A`` (docs/format.md, "How a limb is placed").
 
 Everything is computed from the joint values every time, so nothing drifts
 however long the sliders are dragged. Each joint's local ``J·A`` is its
@@ -28,7 +28,7 @@ _REVOLUTE, _PRISMATIC = 0, 1
 
 
 def attach_rotation(u: ArrayLike, v: ArrayLike) -> Array:
-    """The smallest rotation taking unit ``u`` onto unit ``v`` (SPEC.md, step 1).
+    """The smallest rotation taking unit ``u`` onto unit ``v`` (docs/format.md, attach).
 
     About ``u × v`` by the angle with cosine ``u·v`` and sine ``|u × v|``; the
     identity when parallel; when opposite, half a turn about ``unit(u × e)``
@@ -160,6 +160,8 @@ def _compile(assembly: Assembly) -> Compiled:
             if limb.transform is not None:
                 attach[i] = np.asarray(limb.transform, dtype=np.float64)
             continue
+        # Assembly.create refuses a child without both hinge pairs
+        assert limb.parent_points is not None and limb.points is not None
         P = assembly.shapes[assembly.limb(limb.parent).shape].points[list(limb.parent_points)]
         Q = assembly.shapes[limb.shape].points[list(limb.points)]
         attach[i] = attach_transform(P[0], P[1], Q[0], Q[1])
@@ -253,7 +255,11 @@ def local_joint_transforms(c: Compiled | Moving, d: Array, attach: Array | None 
     revolute = (c.kind == _REVOLUTE)[:, None]
     alpha = np.where(revolute, np.sin(d), d)[..., None, None]
     beta = np.where(revolute, 2.0 * np.sin(0.5 * d) ** 2, 0.0)[..., None, None]
-    A = attach[c.limb, None] if isinstance(c, Moving) else c.attach[c.joint_limb, None]
+    if isinstance(c, Moving):
+        assert attach is not None, "posing every moving joint needs the attach transforms"
+        A = attach[c.limb, None]
+    else:
+        A = c.attach[c.joint_limb, None]
     return A + alpha * c.swing[:, None] + beta * c.fold[:, None]
 
 

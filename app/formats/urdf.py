@@ -23,6 +23,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from app.engine.errors import ModelError
 from app.engine.files import MAX_FILE_BYTES
@@ -37,9 +38,9 @@ AXIS_TICK = 0.05
 
 
 # -- rotations ---------------------------------------------------------------
-def rpy_matrix(rpy: Array) -> Array:
+def rpy_matrix(rpy: ArrayLike) -> Array:
     """(3,) roll, pitch, yaw (radians) -> (3, 3) ``Rz(yaw) · Ry(pitch) · Rx(roll)``."""
-    r, p, y = (float(x) for x in rpy)
+    r, p, y = (float(x) for x in np.asarray(rpy, dtype=np.float64).reshape(3))
     cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), \
         math.cos(y), math.sin(y)
     return np.array([
@@ -61,7 +62,7 @@ def matrix_rpy(R: Array) -> Array:
     return np.array([roll, pitch, yaw])
 
 
-def origin_matrix(xyz: Array, rpy: Array) -> Array:
+def origin_matrix(xyz: ArrayLike, rpy: ArrayLike) -> Array:
     """A URDF ``<origin xyz rpy>`` as a (4, 4) transform."""
     return transform_from(rpy_matrix(rpy), xyz)
 
@@ -163,7 +164,7 @@ def _floats(text: str | None, n: int, where: str, default: tuple[float, ...]) ->
     return np.array(values, dtype=np.float64)
 
 
-def _number(text: str | None, where: str, default: float | None = None) -> float | None:
+def _number(text: str | None, where: str, default: float) -> float:
     if text is None:
         return default
     try:
@@ -187,18 +188,19 @@ def _materials(robot: ET.Element) -> dict[str, str]:
     """Top-level ``<material name><color rgba>`` -> #rrggbb."""
     out = {}
     for m in robot.findall("material"):
-        color = _rgba(m)
-        if m.get("name") and color:
-            out[m.get("name")] = color
+        color, name = _rgba(m), m.get("name")
+        if name and color:
+            out[name] = color
     return out
 
 
 def _rgba(material: ET.Element | None) -> str | None:
     el = None if material is None else material.find("color")
-    if el is None or el.get("rgba") is None:
+    text = None if el is None else el.get("rgba")
+    if text is None:
         return None
     try:
-        rgba = [float(x) for x in el.get("rgba").split()]
+        rgba = [float(x) for x in text.split()]
     except ValueError:
         return None
     if len(rgba) != 4 or not all(math.isfinite(x) for x in rgba):
@@ -291,8 +293,9 @@ def _joint(el: ET.Element, links: set[str]) -> UrdfJoint:
         ends[role] = link
     if ends["parent"] == ends["child"]:
         raise ModelError(f"{where} joins link '{ends['parent']}' to itself (a cycle)")
-    axis = _floats(el.find("axis").get("xyz") if el.find("axis") is not None else None, 3,
-                   f"{where}: axis", (1.0, 0.0, 0.0))
+    axis_el = el.find("axis")
+    axis = _floats(None if axis_el is None else axis_el.get("xyz"), 3, f"{where}: axis",
+                   (1.0, 0.0, 0.0))
     norm = float(np.linalg.norm(axis))
     if norm <= 1e-12 and kind != "fixed":
         raise ModelError(f"{where}: axis is zero")
@@ -308,9 +311,10 @@ def _joint(el: ET.Element, links: set[str]) -> UrdfJoint:
     mimic = None
     m = el.find("mimic")
     if m is not None and kind != "fixed":
-        if not m.get("joint"):
+        followed = m.get("joint")
+        if not followed:
             raise ModelError(f"{where}: mimic names no joint")
-        mimic = (m.get("joint"), _number(m.get("multiplier"), f"{where}: mimic multiplier", 1.0),
+        mimic = (followed, _number(m.get("multiplier"), f"{where}: mimic multiplier", 1.0),
                  _number(m.get("offset"), f"{where}: mimic offset", 0.0))
     return UrdfJoint(name, kind, ends["parent"], ends["child"],
                      _origin(el.find("origin"), where), axis, limits, mimic)
@@ -448,7 +452,7 @@ def _meshes(link: UrdfLink, folder: Path, warnings: list[str]) -> tuple[list[Mes
     for k, vis in enumerate(link.visuals):
         where = f"link '{link.name}': visual {k}"
         color = color or vis.color
-        if vis.kind == "file":
+        if vis.filename is not None:
             found = find_mesh(vis.filename, folder)
             if found is None:
                 warnings.append(f"{where}: mesh '{vis.filename}' was not found (looked beside "

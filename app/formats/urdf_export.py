@@ -30,11 +30,12 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from app.engine.errors import ModelError
 from app.engine.files import mesh_path, write_text_atomic
 from app.engine.model import Assembly, Limb, MeshItem
-from app.engine.pose import attach_rotation, compiled, solve
+from app.engine.pose import Compiled, attach_rotation, compiled, solve
 from app.engine.transforms import Array, rotation_about_line, transform_from, translation
 from app.formats.urdf import matrix_rpy
 
@@ -52,8 +53,8 @@ def _num(x: float) -> str:
     return "0" if x == 0 else repr(x)
 
 
-def _vec(v: Array) -> str:
-    return " ".join(_num(x) for x in v)
+def _vec(v: ArrayLike) -> str:
+    return " ".join(_num(x) for x in np.asarray(v, dtype=np.float64).ravel())
 
 
 def _origin(parent: ET.Element, T: Array) -> None:
@@ -123,15 +124,16 @@ def urdf_joint_names(assembly: Assembly, taken: set[str] | None = None) -> dict[
     return out
 
 
-def _limb_joint(robot: ET.Element, assembly: Assembly, c, i: int, limb: Limb,
+def _limb_joint(robot: ET.Element, assembly: Assembly, c: Compiled, i: int, limb: Limb,
                 joint_name: dict[str, str], links: set[str], joints: set[str]) -> None:
     A = c.attach[i]  # A_twist, in the parent's shape coordinates
-    k = np.flatnonzero(c.moving.limb == i)
-    name = joint_name[limb.name]
-    if not len(k):
-        _joint(robot, name, "fixed", limb.parent, limb.name, A)
+    found = np.flatnonzero(c.moving.limb == i)
+    name, parent = joint_name[limb.name], limb.parent
+    assert parent is not None, "a root has no joint"
+    if not len(found):
+        _joint(robot, name, "fixed", parent, limb.name, A)
         return
-    k = int(k[0])
+    k = int(found[0])
     p0, v = c.moving.hinge_point[k], c.moving.hinge_dir[k]
     kind = "prismatic" if limb.joint == "prismatic" else "revolute"
     if kind == "prismatic":
@@ -140,11 +142,11 @@ def _limb_joint(robot: ET.Element, assembly: Assembly, c, i: int, limb: Limb,
         M = rotation_about_line(p0, v, -limb.datum) @ A
     t = M[:3, 3]
     if kind == "prismatic" or np.linalg.norm(np.cross(t - p0, v)) <= ON_LINE:
-        _joint(robot, name, kind, limb.parent, limb.name, M, M[:3, :3].T @ v, limb, joint_name)
+        _joint(robot, name, kind, parent, limb.name, M, M[:3, :3].T @ v, limb, joint_name)
         return
     hinge = _unique(f"{limb.name}__hinge", links)
     ET.SubElement(robot, "link", name=hinge)
-    _joint(robot, name, kind, limb.parent, hinge, translation(p0), v, limb, joint_name)
+    _joint(robot, name, kind, parent, hinge, translation(p0), v, limb, joint_name)
     rest = rotation_about_line(np.zeros(3), v, -limb.datum) @ translation(-p0) @ A
     _joint(robot, _unique(f"{limb.name}__fixed", joints), "fixed", hinge, limb.name, rest)
 
@@ -158,14 +160,14 @@ def _joint(robot: ET.Element, name: str, kind: str, parent: str, child: str, ori
     _origin(el, origin)
     ET.SubElement(el, "parent", link=parent)
     ET.SubElement(el, "child", link=child)
-    if kind == "fixed" or limb is None:
+    if kind == "fixed" or limb is None or axis is None:
         return
     ET.SubElement(el, "axis", xyz=_vec(axis))
     if kind != "continuous":
         lo, hi = limb.limits if limb.limits is not None else (-UNLIMITED_SLIDE, UNLIMITED_SLIDE)
         ET.SubElement(el, "limit", lower=_num(lo), upper=_num(hi), effort=_num(EFFORT),
                       velocity=_num(VELOCITY))
-    if limb.mimic is not None:
+    if limb.mimic is not None and joint_name is not None:
         ET.SubElement(el, "mimic", joint=joint_name[limb.mimic.limb],
                       multiplier=_num(limb.mimic.multiplier), offset=_num(limb.mimic.offset))
 
@@ -204,7 +206,9 @@ def _mesh_visual(item: MeshItem, folder: Path | str | None) -> tuple[Array, ET.E
     return item.transform, g
 
 
-def _skeleton_visuals(points: Array, lines: Array, r: float) -> list[tuple[Array, ET.Element]]:
+def _skeleton_visuals(
+    points: Array, lines: NDArray[np.int64], r: float
+) -> list[tuple[Array, ET.Element]]:
     """A cylinder (radius r) along every line and a sphere (radius 1.5 r) on every point."""
     out = []
     for a, b in lines:
