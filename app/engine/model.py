@@ -76,7 +76,8 @@ class MeshItem:
             sc = (sx, sy, sz)
             if any(x == 0 for x in sc):
                 raise ModelError(f"{where}: scale must not be zero on any axis")
-            return cls("file", _frozen(np.array(T, dtype=np.float64)), file, sc, (), base)
+            return cls("file", _frozen(np.array(T, dtype=np.float64)), file,
+                       (sc[0], sc[1], sc[2]), (), base)
         if kind not in MESH_PRIMITIVES:
             raise ModelError(
                 f"{where}: unknown mesh kind '{kind}' (use a file, box, cylinder or sphere)"

@@ -24,6 +24,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from app.engine.errors import ModelError
 from app.engine.files import MAX_FILE_BYTES
@@ -38,9 +39,9 @@ AXIS_TICK = 0.05
 
 
 # -- rotations ---------------------------------------------------------------
-def rpy_matrix(rpy: Array | Sequence[float]) -> Array:
+def rpy_matrix(rpy: ArrayLike) -> Array:
     """(3,) roll, pitch, yaw (radians) -> (3, 3) ``Rz(yaw) · Ry(pitch) · Rx(roll)``."""
-    r, p, y = (float(x) for x in rpy)
+    r, p, y = (float(x) for x in np.asarray(rpy, dtype=np.float64).reshape(3))
     cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), \
         math.cos(y), math.sin(y)
     return np.array([
@@ -62,7 +63,7 @@ def matrix_rpy(R: Array) -> Array:
     return np.array([roll, pitch, yaw])
 
 
-def origin_matrix(xyz: Array, rpy: Array) -> Array:
+def origin_matrix(xyz: ArrayLike, rpy: ArrayLike) -> Array:
     """A URDF ``<origin xyz rpy>`` as a (4, 4) transform."""
     return transform_from(rpy_matrix(rpy), xyz)
 
@@ -294,8 +295,8 @@ def _joint(el: ET.Element, links: set[str]) -> UrdfJoint:
     if ends["parent"] == ends["child"]:
         raise ModelError(f"{where} joins link '{ends['parent']}' to itself (a cycle)")
     axis_el = el.find("axis")
-    axis = _floats(axis_el.get("xyz") if axis_el is not None else None, 3,
-                   f"{where}: axis", (1.0, 0.0, 0.0))
+    axis = _floats(None if axis_el is None else axis_el.get("xyz"), 3, f"{where}: axis",
+                   (1.0, 0.0, 0.0))
     norm = float(np.linalg.norm(axis))
     if norm <= 1e-12 and kind != "fixed":
         raise ModelError(f"{where}: axis is zero")
@@ -311,10 +312,10 @@ def _joint(el: ET.Element, links: set[str]) -> UrdfJoint:
     mimic: tuple[str, float, float] | None = None
     m = el.find("mimic")
     if m is not None and kind != "fixed":
-        source = m.get("joint")
-        if not source:
+        followed = m.get("joint")
+        if not followed:
             raise ModelError(f"{where}: mimic names no joint")
-        mimic = (source, _number(m.get("multiplier"), f"{where}: mimic multiplier", 1.0),
+        mimic = (followed, _number(m.get("multiplier"), f"{where}: mimic multiplier", 1.0),
                  _number(m.get("offset"), f"{where}: mimic offset", 0.0))
     return UrdfJoint(name, kind, ends["parent"], ends["child"],
                      _origin(el.find("origin"), where), axis, limits, mimic)
@@ -452,8 +453,7 @@ def _meshes(link: UrdfLink, folder: Path, warnings: list[str]) -> tuple[list[Mes
     for k, vis in enumerate(link.visuals):
         where = f"link '{link.name}': visual {k}"
         color = color or vis.color
-        if vis.kind == "file":
-            assert vis.filename is not None  # a file visual has its filename (_visual)
+        if vis.filename is not None:
             found = find_mesh(vis.filename, folder)
             if found is None:
                 warnings.append(f"{where}: mesh '{vis.filename}' was not found (looked beside "

@@ -31,12 +31,12 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from app.engine.errors import ModelError
 from app.engine.files import mesh_path, write_text_atomic
 from app.engine.model import Assembly, Limb, MeshItem
-from app.engine.pose import attach_rotation, compiled, solve
+from app.engine.pose import Compiled, attach_rotation, compiled, solve
 from app.engine.transforms import Array, rotation_about_line, transform_from, translation
 from app.formats.urdf import matrix_rpy
 
@@ -54,8 +54,8 @@ def _num(x: float) -> str:
     return "0" if x == 0 else repr(x)
 
 
-def _vec(v: Array | Sequence[float]) -> str:
-    return " ".join(_num(x) for x in v)
+def _vec(v: ArrayLike) -> str:
+    return " ".join(_num(x) for x in np.asarray(v, dtype=np.float64).ravel())
 
 
 def _origin(parent: ET.Element, T: Array) -> None:
@@ -125,14 +125,15 @@ def urdf_joint_names(assembly: Assembly, taken: set[str] | None = None) -> dict[
     return out
 
 
-def _limb_joint(robot: ET.Element, assembly: Assembly, c, i: int, limb: Limb,
+def _limb_joint(robot: ET.Element, assembly: Assembly, c: Compiled, i: int, limb: Limb,
                 joint_name: dict[str, str], links: set[str], joints: set[str]) -> None:
     assert limb.parent is not None  # called for the joints only (roots are skipped)
     A = c.attach[i]  # A_twist, in the parent's shape coordinates
     found = np.flatnonzero(c.moving.limb == i)
-    name = joint_name[limb.name]
+    name, parent = joint_name[limb.name], limb.parent
+    assert parent is not None, "a root has no joint"
     if not len(found):
-        _joint(robot, name, "fixed", limb.parent, limb.name, A)
+        _joint(robot, name, "fixed", parent, limb.name, A)
         return
     k = int(found[0])
     p0, v = c.moving.hinge_point[k], c.moving.hinge_dir[k]
@@ -143,11 +144,11 @@ def _limb_joint(robot: ET.Element, assembly: Assembly, c, i: int, limb: Limb,
         M = rotation_about_line(p0, v, -limb.datum) @ A
     t = M[:3, 3]
     if kind == "prismatic" or np.linalg.norm(np.cross(t - p0, v)) <= ON_LINE:
-        _joint(robot, name, kind, limb.parent, limb.name, M, M[:3, :3].T @ v, limb, joint_name)
+        _joint(robot, name, kind, parent, limb.name, M, M[:3, :3].T @ v, limb, joint_name)
         return
     hinge = _unique(f"{limb.name}__hinge", links)
     ET.SubElement(robot, "link", name=hinge)
-    _joint(robot, name, kind, limb.parent, hinge, translation(p0), v, limb, joint_name)
+    _joint(robot, name, kind, parent, hinge, translation(p0), v, limb, joint_name)
     rest = rotation_about_line(np.zeros(3), v, -limb.datum) @ translation(-p0) @ A
     _joint(robot, _unique(f"{limb.name}__fixed", joints), "fixed", hinge, limb.name, rest)
 
@@ -161,7 +162,7 @@ def _joint(robot: ET.Element, name: str, kind: str, parent: str, child: str, ori
     _origin(el, origin)
     ET.SubElement(el, "parent", link=parent)
     ET.SubElement(el, "child", link=child)
-    if kind == "fixed" or limb is None:
+    if kind == "fixed" or limb is None or axis is None:
         return
     assert axis is not None  # a moving joint is always given its axis
     ET.SubElement(el, "axis", xyz=_vec(axis))
@@ -169,8 +170,7 @@ def _joint(robot: ET.Element, name: str, kind: str, parent: str, child: str, ori
         lo, hi = limb.limits if limb.limits is not None else (-UNLIMITED_SLIDE, UNLIMITED_SLIDE)
         ET.SubElement(el, "limit", lower=_num(lo), upper=_num(hi), effort=_num(EFFORT),
                       velocity=_num(VELOCITY))
-    if limb.mimic is not None:
-        assert joint_name is not None  # given with every limb that may mimic
+    if limb.mimic is not None and joint_name is not None:
         ET.SubElement(el, "mimic", joint=joint_name[limb.mimic.limb],
                       multiplier=_num(limb.mimic.multiplier), offset=_num(limb.mimic.offset))
 
@@ -209,8 +209,9 @@ def _mesh_visual(item: MeshItem, folder: Path | str | None) -> tuple[Array, ET.E
     return item.transform, g
 
 
-def _skeleton_visuals(points: Array, lines: NDArray[np.int64],
-                      r: float) -> list[tuple[Array, ET.Element]]:
+def _skeleton_visuals(
+    points: Array, lines: NDArray[np.int64], r: float
+) -> list[tuple[Array, ET.Element]]:
     """A cylinder (radius r) along every line and a sphere (radius 1.5 r) on every point."""
     out = []
     for a, b in lines:
