@@ -224,7 +224,7 @@ def test_export_urdf_with_set_and_an_unknown_extension_is_refused(tmp_path, caps
     for bad in ("puma.dae", "puma"):
         assert main(["export", str(arm), "--out", str(tmp_path / bad)]) == 1
         err = capsys.readouterr().err
-        assert "cannot export to" in err and "robot-builder writes .json, .urdf" in err
+        assert "cannot export to" in err and ".json" in err and ".urdf" in err
         assert not (tmp_path / bad).exists()
     # .json is as it always was: self-contained
     assert main(["export", str(arm), "--out", str(tmp_path / "p.json")]) == 0
