@@ -22,6 +22,7 @@ app.formats.meshes). A geom's colour is its limb's. Numbers are written with
 
 from __future__ import annotations
 
+import logging
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -38,6 +39,9 @@ from app.engine.transforms import invert
 from app.formats.meshes import SPHERE_FACTOR, check_radius, default_radius, limb_colors
 from app.views.bodies import has_mesh, mesh_item_body
 
+_log = logging.getLogger(__name__)
+#: Most triangles MuJoCo takes in one mesh asset; a bigger mesh is split.
+MAX_MESH_FACES = 200_000
 #: The name MuJoCo gives its world body: a limb may only take it as a root at the identity.
 WORLD = "world"
 
@@ -149,9 +153,9 @@ def _joint(body: ET.Element, assembly: Assembly, i: int, A: np.ndarray) -> None:
         "axis": _vec(inv[:3, :3] @ v),
         "ref": _num(limb.datum),
     }
-    if limb.limits is not None:
+    if limb.limits is not None and limb.limits[0] < limb.limits[1]:
         attrs.update(limited="true", range=_vec(limb.limits))
-    else:
+    else:  # MuJoCo refuses an empty range: a joint whose limits are equal is left free
         attrs["limited"] = "false"
     ET.SubElement(body, "joint", attrs)
 
@@ -188,27 +192,22 @@ def _geoms(
     shape = assembly.shapes[limb.shape]
     rgba = _rgba(color)
     count = 0
-    if has_mesh(shape):
-        if limb.shape not in mesh_names:
-            mesh_names[limb.shape] = []
-            for k, item in enumerate(shape.mesh):
-                name = f"{limb.shape}_{k}"
-                if item.kind == "file":
-                    body_mesh: trimesh.Trimesh = mesh_item_body(item, base)
-                    path = f"{folder}/{_safe(name)}.stl"
-                    files[path] = body_mesh.export(file_type="stl")
-                    ET.SubElement(asset, "mesh", name=name, file=path)
-                mesh_names[limb.shape].append(name)
-        for item, name in zip(shape.mesh, mesh_names[limb.shape], strict=True):
-            T = np.asarray(item.transform, dtype=np.float64)
-            if item.kind == "file":  # the STL is already in shape coordinates
+    if has_mesh(shape) and limb.shape not in mesh_names:
+        mesh_names[limb.shape] = _mesh_assets(limb.shape, shape, asset, files, folder, base)
+    items = mesh_names.get(limb.shape) or []
+    for item, names in items:
+        T = np.asarray(item.transform, dtype=np.float64)
+        if item.kind == "file":  # the STL pieces are already in shape coordinates
+            for name in names:
                 ET.SubElement(body, "geom", type="mesh", mesh=name, rgba=rgba)
-            else:
-                size = {"box": lambda s: np.asarray(s) / 2, "cylinder": lambda s: [s[0], s[1] / 2],
-                        "sphere": lambda s: [s[0]]}[item.kind](item.size)
-                ET.SubElement(body, "geom", type=item.kind, size=_vec(size), pos=_vec(T[:3, 3]),
-                              quat=_vec(quaternion_wxyz(T[:3, :3])), rgba=rgba)
-            count += 1
+                count += 1
+            continue
+        size = {"box": lambda s: np.asarray(s) / 2, "cylinder": lambda s: [s[0], s[1] / 2],
+                "sphere": lambda s: [s[0]]}[item.kind](item.size)
+        ET.SubElement(body, "geom", type=item.kind, size=_vec(size), pos=_vec(T[:3, 3]),
+                      quat=_vec(quaternion_wxyz(T[:3, :3])), rgba=rgba)
+        count += 1
+    if items:
         return count
     P = shape.points
     for a, b in shape.lines:
@@ -222,6 +221,43 @@ def _geoms(
                       rgba=rgba)
         count += 1
     return count
+
+
+def _mesh_assets(
+    shape_name: str,
+    shape: object,
+    asset: ET.Element,
+    files: dict[str, bytes],
+    folder: str,
+    base: Path | None,
+) -> list[tuple[object, list[str]]]:
+    """The mesh items of a shape with the MJCF mesh assets of each file item (its STL
+    split into pieces of at most MAX_MESH_FACES triangles, MuJoCo's limit). A file
+    that cannot be read is left out with a warning; with nothing left, the part is
+    drawn by its lines."""
+    out: list[tuple[object, list[str]]] = []
+    for k, item in enumerate(shape.mesh):  # type: ignore[attr-defined]
+        if item.kind != "file":
+            out.append((item, []))
+            continue
+        try:
+            mesh: trimesh.Trimesh = mesh_item_body(item, base)
+        except ModelError as e:
+            _log.warning("%s; shape '%s' goes without it", e, shape_name)
+            continue
+        names = []
+        F = np.asarray(mesh.faces)
+        for start in range(0, len(F), MAX_MESH_FACES):
+            part = trimesh.Trimesh(mesh.vertices, F[start : start + MAX_MESH_FACES],
+                                   process=False)
+            part.remove_unreferenced_vertices()
+            name = f"{shape_name}_{k}" + (f"_{start // MAX_MESH_FACES}" if start else "")
+            path = f"{folder}/{_safe(name)}.stl"
+            files[path] = part.export(file_type="stl")
+            ET.SubElement(asset, "mesh", name=name, file=path)
+            names.append(name)
+        out.append((item, names))
+    return out
 
 
 def _safe(name: str) -> str:

@@ -221,3 +221,36 @@ def test_part_meshes_are_written_beside_the_xml_and_placed_in_the_body(tmp_path:
     expected = T[b.index["upper"]] @ item.transform
     assert np.abs(data.geom_xpos[box] - expected[:3, 3]).max() < 1e-9
     assert np.abs(data.geom_xmat[box].reshape(3, 3) - expected[:3, :3]).max() < 1e-9
+
+
+def test_equal_limits_big_meshes_and_unreadable_meshes_still_load(tmp_path: Path, monkeypatch,
+                                                                   caplog):
+    import app.formats.mjcf as mjcf
+    from tests.formats.robots import meshed
+
+    a = Assembly.create("locked", {"bar": BAR}, [
+        Limb("base", "bar"), Limb("pin", "bar", "base", (1, 2), (0, 1), limits=(0.2, 0.2),
+                                  value=0.2)])
+    model = load(a)  # MuJoCo refuses an empty range: the joint is written unlimited
+    assert not model.jnt_limited[0] and frame_error(model, a) < 1e-9
+    src = tmp_path / "src"
+    src.mkdir()
+    m = meshed(src)
+    monkeypatch.setattr(mjcf, "MAX_MESH_FACES", 50)  # MuJoCo's cap is 200,000 triangles
+    text, files = mjcf_string(m)
+    ring = sum("ringed_0" in f for f in files)
+    assert ring > 1
+    for rel, data in files.items():
+        (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / rel).write_bytes(data)
+    (tmp_path / "m.xml").write_text(text)
+    model = mujoco.MjModel.from_xml_path(str(tmp_path / "m.xml"))
+    assert model.nmesh == ring and frame_error(model, m) < 1e-9
+    (src / "ring.obj").unlink()  # a mesh that cannot be read: the part keeps its lines
+    text, files = mjcf_string(m)
+    assert not files and "ring.obj" in caplog.text
+    model = mujoco.MjModel.from_xml_string(text)
+    assert frame_error(model, m) < 1e-9
+    base = [g for g in range(model.ngeom) if model.geom_bodyid[g] == 1]
+    assert sorted(int(model.geom_type[g]) for g in base).count(
+        int(mujoco.mjtGeom.mjGEOM_CAPSULE)) == len(m.shapes["ringed"].lines)
