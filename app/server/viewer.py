@@ -109,6 +109,7 @@ class Viewer:
         self.gui_folder = None
         self._line_handles: list = []
         self._solids: SolidLayer | None = None
+        self._assembly: Assembly | None = None
         self._transforms = np.zeros((0, 4, 4))
         self._draw: str | None = None  # None until chosen: "both" for robots with meshes
         self._add_history_buttons()
@@ -148,6 +149,9 @@ class Viewer:
         with self.server.atomic():
             for handle in self._line_handles:
                 handle.visible = mode != "solids"
+            if mode != "lines" and self._solids is None and self._assembly is not None:
+                # built when first shown: a robot only ever drawn as lines pays nothing
+                self._solids = SolidLayer(self.server.scene, self._assembly, self._transforms)
             if self._solids is not None:
                 self._solids.show(mode != "lines", self._transforms)
 
@@ -195,6 +199,7 @@ class Viewer:
                 handle.remove()
             if self._solids is not None:
                 self._solids.remove()
+                self._solids = None
             self._wire = self._add_wire(change) if self._flat else []
             line_handles = list(self._wire)
             self._root = scene.add_frame(ROOT, show_axes=False)
@@ -232,7 +237,7 @@ class Viewer:
             self._line_handles = line_handles
             mode = self._draw or ("both" if any(has_mesh(s) for s in a.shapes.values())
                                   else "lines")
-            self._solids = SolidLayer(scene, a, change.transforms, visible=mode != "lines")
+            self._assembly = a
             if self._draw_menu.value != mode:
                 self._draw_menu.value = mode
             self._apply_draw()

@@ -44,6 +44,7 @@ def test_the_draw_control_shows_solids_in_viser(page, builder):
     assert handles[builder.viewer.node_name("shoulder") + "/lines"].visible
     page.select_option("#draw-mode", "lines")
     wait_until(lambda: not handles["/solids/tubes"].visible, "the solids to hide")
+    builder.viewer.set_draw("lines")
 
 
 def test_export_downloads_mjcf_and_stl(page, builder, tmp_path: Path):

@@ -54,15 +54,17 @@ def test_the_toggle_switches_lines_and_solids(puma):
     h = handles(viewer)
     line_nodes = [n for n in h if n.endswith("/lines") or n.endswith("/points")]
     assert viewer.draw == "lines" and line_nodes
-    assert not h["/solids/tubes"].visible
+    assert not any(n.startswith("/solids") for n in h)  # built only when first shown
     viewer.set_draw("solids")
     assert h["/solids/tubes"].visible and h["/solids/spheres"].visible
     assert not any(h[n].visible for n in line_nodes)
     viewer.set_draw("both")
     assert h["/solids/tubes"].visible and all(h[n].visible for n in line_nodes)
+    viewer.set_draw("lines")
+    assert not h["/solids/tubes"].visible and all(h[n].visible for n in line_nodes)
     with pytest.raises(ModelError, match="draw must be one of"):
         viewer.set_draw("wireframe")
-    assert viewer.draw == "both"
+    assert viewer.draw == "lines"
 
 
 def test_solids_follow_a_joint_move_and_catch_up_when_shown_again(puma):
