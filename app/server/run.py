@@ -17,6 +17,7 @@ import uvicorn
 
 from app.engine.files import PARTS_DIR, ROBOTS_DIR
 from app.engine.model import Assembly
+from app.kinematics.analytic import warm_up
 from app.server.main import create_app
 from app.server.routers.motion import player_of
 from app.server.state import EditSession
@@ -80,7 +81,10 @@ class Builder:
             self.stop()
 
     def start(self, timeout: float = 20.0) -> Builder:
-        """Run uvicorn in a daemon thread; return once it accepts connections."""
+        """Run uvicorn in a daemon thread; return once it accepts connections.
+        The closed-form IK kernels are compiled (or loaded) meanwhile in another,
+        so the page's first drag does not wait for them."""
+        threading.Thread(target=warm_up, daemon=True, name="ik-warm-up").start()
         self._thread = threading.Thread(target=self.server.run, daemon=True)
         self._thread.start()
         deadline = time.monotonic() + timeout
