@@ -390,10 +390,13 @@ class _Wrist:
     w: Array  # (6, 3) the axes' directions
     r: Array  # (6, 3) a point on each
     branches = 8
+    kept: tuple[int, ...] = ()
     poses, positions = True, False
 
     def candidates(self, p: Array, R: Array | None, seed: Array) -> Array:
         """p (N, 3), R (N, 3, 3), seed (N, 6) -> every branch (N, 8, 6)."""
+        if R is None:
+            raise ModelError("a six-axis arm's closed form needs a pose target, not a position")
         meet = self.shoulder is not None
         return _wrist_branches(
             self.w,
@@ -401,7 +404,7 @@ class _Wrist:
             self.centre,
             self.in_tool,
             np.ascontiguousarray(self.M[:3, :3]),
-            self.shoulder if meet else np.zeros(3),
+            np.zeros(3) if self.shoulder is None else self.shoulder,
             meet,
             self.across,
             np.ascontiguousarray(p),
@@ -427,6 +430,7 @@ class _Planar:
     turning: int | None  # pose targets: the revolute joint that turns the tool
     placing: tuple[int, ...]  # pose targets: the two that place a point
     placing_point: tuple[int, ...]  # position targets: the two that place the tool point
+    kept: tuple[int, ...]  # position targets: the revolute joints that keep the seed's values
     across: Array
     poses: bool
     positions: bool
@@ -434,12 +438,12 @@ class _Planar:
 
     def candidates(self, p: Array, R: Array | None, seed: Array) -> Array:
         """p (N, 3), R (N, 3, 3) or None, seed (N, J) -> both branches (N, 2, J)."""
-        pose = R is not None and self.turning is not None
+        turning = self.turning if R is not None else None
         i, j = self.placing if R is not None else self.placing_point
         a, b = self.axes[i], self.axes[j]
         q = np.repeat(seed[:, None], 2, axis=1)
-        if pose:
-            point = self.axes[self.turning].r  # on the turning axis: that turn keeps it
+        if turning is not None and R is not None:
+            point = self.axes[turning].r  # on the turning axis: that turn keeps it
             in_tool = self.M[:3, :3].T @ (point - self.M[:3, 3])
             target = np.einsum("nij,j->ni", R, in_tool) + p
         else:
@@ -452,12 +456,10 @@ class _Planar:
         moved = b.r + b.turn(point - b.r, tj)  # (N, 2, 3)
         ti = a.angle(moved - a.r, (level - a.r)[:, None], seed[:, i, None])
         q[:, :, i], q[:, :, j] = ti, tj
-        if pose:
-            k = self.axes[self.turning]
+        if turning is not None and R is not None:
+            k = self.axes[turning]
             H = np.swapaxes(a.matrix(ti) @ b.matrix(tj), -1, -2) @ (R @ self.M[:3, :3].T)[:, None]
-            q[:, :, self.turning] = k.angle(
-                self.across, H @ self.across, seed[:, self.turning, None]
-            )
+            q[:, :, turning] = k.angle(self.across, H @ self.across, seed[:, turning, None])
         return q
 
 
@@ -468,6 +470,7 @@ class _Cartesian:
     M: Array
     inverse: Array  # (J, 3) pseudo-inverse of the slide directions
     branches = 1
+    kept: tuple[int, ...] = ()
     poses = positions = True
 
     def candidates(self, p: Array, R: Array | None, seed: Array) -> Array:
@@ -526,13 +529,14 @@ def _detect(chain: Chain) -> tuple[str, _Solver] | None:
             turns[2] if len(turns) == 3 else None,
             turns[:2],
             point if positions else (),
+            tuple(kept) if positions else (),
             _across(up),
             poses,
             positions,
         )
     D = w.T  # (3, J) slide directions
     if J <= 3 and np.linalg.matrix_rank(D, tol=PARALLEL) == J:
-        return "cartesian", _Cartesian(T0, np.linalg.pinv(D))
+        return "cartesian", _Cartesian(T0, np.asarray(np.linalg.pinv(D), dtype=np.float64))
     return None
 
 
@@ -590,8 +594,14 @@ class ClosedForm:
 
 @njit(cache=True)
 def _nearest_turns(
-    Q: Array, seeds: Array, lo: Array, hi: Array, revolute: Array, free: Array, periodic: Array
-) -> tuple[Array, Array, Array]:
+    Q: Array,
+    seeds: Array,
+    lo: Array,
+    hi: Array,
+    revolute: NDArray[np.bool_],
+    free: NDArray[np.bool_],
+    periodic: NDArray[np.bool_],
+) -> tuple[Array, NDArray[np.bool_], Array]:
     """Each revolute joint of the candidates Q (N, B, J) by whole turns to the
     value within its limits nearest the seed (N, J) (joints without limits
     into [-pi, pi)); whether every joint is then within its limits (N, B);
@@ -652,7 +662,7 @@ def closed_form(
         else:
             path = kin._paths[0] if kin._paths else None
         detected = None if path is None else _detect(path[0])
-        if detected is not None:
+        if detected is not None and path is not None:
             found = ClosedForm(detected[0], kin, path[0], path[1], detected[1])
             if not _confirmed(found):
                 found = None
@@ -661,14 +671,27 @@ def closed_form(
 
 
 def _confirmed(cf: ClosedForm) -> bool:
+    """Every random pose reached, and by its own joint values among the
+    branches (seeded 0.1 away): an arm whose solutions form a continuum (a
+    link of length 0 leaving two angles only their sum) is refused, as the
+    branches would not be all its solutions."""
     rng = np.random.default_rng(0)
-    q = random_q(cf.kin, SELF_TEST, rng)
-    T = cf.kin.forward(q, check=False)
+    kin = cf.kin
+    q = random_q(kin, SELF_TEST, rng)
+    T = kin.forward(q, check=False)
     for position_only in (False, True):
         if cf.handles(position_only):
             target = T[:, 0, :3, 3] if position_only else T[:, 0]
-            ok = cf.solve(_goal(target, 1, batched=True), _project(cf.kin, q + 0.1))[1]
-            if not ok.any(axis=1).all():
+            seeds = _project(kin, q + 0.1)
+            kept = [] if cf.columns is None else list(np.setdiff1d(np.arange(kin.dof), cf.columns))
+            if position_only:
+                off = list(cf.solver.kept)
+                kept += off if cf.columns is None else [int(cf.columns[j]) for j in off]
+            seeds[:, kept] = q[:, kept]  # joints that keep the seed's value
+            Q, ok = cf.solve(_goal(target, 1, batched=True), seeds)[:2]
+            d = Q - q[:, None]
+            d = np.where(kin.periodic, (d + np.pi) % (2 * np.pi) - np.pi, d)
+            if not (ok & (np.abs(d).max(axis=-1) < 1e-6)).any(axis=1).all():
                 return False
     return True
 
