@@ -19,7 +19,6 @@ from __future__ import annotations
 import math
 import os
 import xml.etree.ElementTree as ET
-from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
