@@ -58,10 +58,11 @@ from app.kinematics.jacobian import jacobian, kinematics
 from bench.pose import best
 
 Solver = Callable[[np.ndarray, np.ndarray], np.ndarray]
-#: The book's successive approximation is slow: it gets the first APPROX_TARGETS targets.
+#: The book's successive approximation is slow: it (and the numpy engine) gets the
+#: first APPROX_TARGETS targets (--quick: 10).
 APPROX_TARGETS = 40
-APPROX_LABEL = f"ours approx (book 9.4, 4 restarts; first {APPROX_TARGETS} targets)"
-NUMPY_LABEL = f"ours LM, numpy reference (first {APPROX_TARGETS} targets)"
+APPROX_LABEL = "ours approx (book 9.4, 4 restarts; the first targets)"
+NUMPY_LABEL = "ours LM, numpy reference (the first targets)"
 OURS_LABEL = "ours LM (compiled)"
 RTB_STRICT = "rtb ik_LM (tol 1e-14)"
 #: Targets of the batched solve, per arm (--quick: a fifth).
@@ -423,7 +424,7 @@ def run_arm(name: str, targets: int, batch: int, rng: np.random.Generator) -> di
         for label, solve in peer.solvers.items():
             times, ok = [], 0
             few = label in (APPROX_LABEL, NUMPY_LABEL)
-            for T in goals[:APPROX_TARGETS] if few else goals:
+            for T in goals[: APPROX_TARGETS if targets > 40 else 10] if few else goals:
                 t = time.perf_counter()
                 q = solve(T, q0.copy())
                 times.append(time.perf_counter() - t)
@@ -498,20 +499,23 @@ def batch_targets(batch: int) -> int:
     return BATCH_TARGETS if batch >= 1_000_000 else BATCH_TARGETS // 5
 
 
-def cold_compile() -> float | None:
-    """Seconds to compile every kernel in a fresh process with an empty numba cache."""
+def cold_compile() -> tuple[float, float] | None:
+    """(wall, CPU) seconds to compile every kernel in a fresh process with an
+    empty numba cache."""
     with tempfile.TemporaryDirectory() as cache:
         env = {**os.environ, "NUMBA_CACHE_DIR": cache}
         code = (
-            "import time; t = time.perf_counter(); from app.kinematics import compiled; "
-            "compiled.warm(); print(time.perf_counter() - t)"
+            "import time; t = time.perf_counter(); c = time.process_time(); "
+            "from app.kinematics import compiled; compiled.warm(); "
+            "print(time.perf_counter() - t, time.process_time() - c)"
         )
         out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
                              text=True, check=False)
     if out.returncode:
         print(out.stderr)
         return None
-    return float(out.stdout.split()[-1])
+    wall, cpu = out.stdout.split()[-2:]
+    return float(wall), float(cpu)
 
 
 def server_drag(steps: int) -> dict | None:
@@ -573,8 +577,9 @@ def goals_table(figs: dict, drag: dict | None, compile_s: tuple) -> str:
                      f"{drag['reached']}/{n}", "—",
                      "met" if drag["reached"] >= 0.995 * n else "NOT met"])
     cold, cached = compile_s
+    fresh = "—" if cold is None else f"{cold[0]:.0f} s wall, {cold[1]:.0f} s CPU"
     rows.append(["compile: first call (fresh cache) / from numba's cache",
-                 f"{'—' if cold is None else f'{cold:.1f} s'} / {cached:.2f} s", "—", "(report)"])
+                 f"{fresh} / {cached:.2f} s", "—", "(report)"])
     return table(rows)
 
 

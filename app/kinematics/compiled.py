@@ -116,8 +116,9 @@ _PROGRAMS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 def program(kin) -> Program | None:
     """The :class:`Program` of a Kinematics (built once, kept with it), or None
     when a tool has no chain (an assembly posed whole by app.engine.pose)."""
-    if kin in _PROGRAMS:
-        return _PROGRAMS[kin]
+    found = _PROGRAMS.get(kin, False)
+    if found is not False:
+        return found
     from app.kinematics.chain import Chain
 
     paths = ((kin.model, None),) if isinstance(kin.model, Chain) else kin._paths
@@ -269,6 +270,32 @@ def _fk_batch(Q, prog, T):
             T[n, k, 3, 1] = 0.0
             T[n, k, 3, 2] = 0.0
             T[n, k, 3, 3] = 1.0
+
+
+@njit(cache=True)
+def _first_bad_pose(T, tol):
+    """The first of T (N, 4, 4) that is not a rigid transform (bottom row not
+    [0, 0, 0, 1], rotation block not orthonormal within tol or a reflection), or -1."""
+    for n in range(len(T)):
+        bad = abs(T[n, 3, 0]) > tol or abs(T[n, 3, 1]) > tol or abs(T[n, 3, 2]) > tol
+        bad = bad or abs(T[n, 3, 3] - 1.0) > tol
+        for i in range(3):
+            for j in range(3):
+                d = T[n, 0, i] * T[n, 0, j] + T[n, 1, i] * T[n, 1, j] + T[n, 2, i] * T[n, 2, j]
+                if abs(d - (1.0 if i == j else 0.0)) > tol:
+                    bad = True
+        det = (T[n, 0, 0] * (T[n, 1, 1] * T[n, 2, 2] - T[n, 1, 2] * T[n, 2, 1])
+               - T[n, 0, 1] * (T[n, 1, 0] * T[n, 2, 2] - T[n, 1, 2] * T[n, 2, 0])
+               + T[n, 0, 2] * (T[n, 1, 0] * T[n, 2, 1] - T[n, 1, 1] * T[n, 2, 0]))
+        if bad or det < 0:
+            return n
+    return -1
+
+
+def first_bad_pose(T: Array, tol: float) -> int:
+    """Index of the first of the poses T (N, 4, 4) that is not rigid, or -1
+    (as app.engine.transforms.check_transform judges one)."""
+    return int(_first_bad_pose(np.ascontiguousarray(T, dtype=np.float64), float(tol)))
 
 
 # -- kernels: errors ---------------------------------------------------------------------
@@ -524,21 +551,26 @@ def _solve_one(q0, prog, bounds, gp, gR, pose, restarts, max_iter, tol_p, tol_o,
 def _solve_serial(Q0, prog, bounds, GP, GR, pose, restarts, max_iter, tol_p, tol_o, seed,
                   Q, out, counts):
     """:func:`_solve_one` for each problem n on this thread: answers Q (N, J),
-    out (N, 3) cost and errors, counts (N, 2) iterations and random starts."""
+    out (N, 5) cost, errors, manipulability and condition number at the answer
+    (:func:`_answer`), counts (N, 2) iterations and random starts."""
     J = Q0.shape[1]
     m = GP.shape[1] * (6 if pose else 3)
     W = _work(prog, J, m)
+    verdict = np.empty(4)
     for n in range(len(Q0)):
         c, p, o, it, used = _solve_one(Q0[n], prog, bounds, GP[n], GR[n], pose, restarts,
                                        max_iter, tol_p, tol_o, seed, n, W, Q[n])
+        _answer(Q[n], prog, GP[n], GR[n], pose, verdict)
         out[n, 0], out[n, 1], out[n, 2] = c, p, o
+        out[n, 3], out[n, 4] = verdict[2], verdict[3]
         counts[n, 0], counts[n, 1] = it, used
 
 
 @njit(cache=True, parallel=True)
 def _solve_parallel(Q0, prog, bounds, GP, GR, pose, restarts, max_iter, tol_p, tol_o, seed,
                     Q, out, counts):
-    """:func:`_solve_serial` with the problems spread over threads (blocks of 16)."""
+    """:func:`_solve_serial` with the problems spread over threads (blocks of 16);
+    out[:, 3:] is left as it is (no dexterity)."""
     J = Q0.shape[1]
     m = GP.shape[1] * (6 if pose else 3)
     N = len(Q0)
@@ -764,7 +796,7 @@ def _singular_values(jac, out):
                     a += A[r, i] * A[r, i]
                     b += A[r, j] * A[r, j]
                     c += A[r, i] * A[r, j]
-                if c == 0.0 or abs(c) <= 1e-15 * math.sqrt(a * b):
+                if abs(c) <= 1e-13 * math.sqrt(a * b):
                     continue
                 off = max(off, abs(c) / math.sqrt(a * b))
                 zeta = (b - a) / (2.0 * c)
@@ -776,7 +808,7 @@ def _singular_values(jac, out):
                     y = A[r, j]
                     A[r, i] = cs * x - sn * y
                     A[r, j] = sn * x + cs * y
-        if off <= 1e-15:
+        if off == 0.0:
             break
     for j in range(cols):
         s = 0.0
@@ -910,14 +942,15 @@ def solve(
     """Damped least squares with restarts on N problems.
 
     Q0 (N, J) seeds; gp (N, K, 3) target positions; gR (N, K, 3, 3) target
-    rotations or None (position only). Returns Q (N, J), out (N, 3) [cost,
-    position error, orientation error] and counts (N, 2) [iterations, random
-    starts]."""
+    rotations or None (position only). Returns Q (N, J), out (N, 5) [cost,
+    position error, orientation error, manipulability, condition number; the
+    last two NaN for batches of PARALLEL_FROM or more] and counts (N, 2)
+    [iterations, random starts]."""
     N = len(Q0)
     pose = gR is not None
     GR = gR if pose else np.zeros((N, gp.shape[1], 3, 3))
     Q = np.empty_like(Q0)
-    out = np.empty((N, 3))
+    out = np.full((N, 5), np.nan)
     counts = np.empty((N, 2), dtype=np.int64)
     kernel = _solve_parallel if N >= PARALLEL_FROM else _solve_serial
     kernel(np.ascontiguousarray(Q0), prog.arrays, prog.bounds, np.ascontiguousarray(gp),
@@ -988,6 +1021,7 @@ def _warm() -> float:
     Q = np.zeros((PARALLEL_FROM, 4))
     T, _ = forward_jacobian(prog, Q + 0.1)
     forward(prog, Q)
+    first_bad_pose(np.eye(4)[None], 1e-9)
     one = Single(prog)
     one.forward(Q[0])
     one.jacobian(Q[0])

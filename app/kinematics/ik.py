@@ -205,13 +205,9 @@ def _goal(target: ArrayLike, tools: int, batched: bool) -> _Goal:
     if not pose:
         return _Goal(t, None)
     flat = t.reshape(-1, 4, 4)
-    R = flat[:, :3, :3]
-    bottom = np.abs(flat[:, 3] - [0.0, 0.0, 0.0, 1.0]).max(axis=1)
-    unit = np.abs(np.swapaxes(R, 1, 2) @ R - np.eye(3)).max(axis=(1, 2))
-    bad = (bottom > TOL.orthonormal) | (unit > TOL.orthonormal)
-    bad |= np.linalg.det(R) < 0
-    if bad.any():  # the engine's own check says what is wrong with the first bad one
-        check_transform(flat[int(np.argmax(bad))], "target pose")
+    bad = compiled.first_bad_pose(flat, TOL.orthonormal)
+    if bad >= 0:  # the engine's own check says what is wrong with it
+        check_transform(flat[bad], "target pose")
     return _Goal(t[..., :3, 3].copy(), t[..., :3, :3].copy())
 
 
@@ -638,9 +634,11 @@ def _run(
     restarts: int,
     rng: np.random.Generator | int | None,
     engine: str,
-) -> tuple[Array, Array, Array, NDArray[np.int64], NDArray[np.int64]]:
+) -> tuple[Array, Array, Array, NDArray[np.int64], NDArray[np.int64], Array | None]:
     """Solve every problem from q0 (n, J) on the chosen engine: q (n, J), the
-    position and orientation errors there (n,), iterations and random starts (n,).
+    position and orientation errors there (n,), iterations and random starts (n,),
+    and (compiled, small batches) the manipulability and condition number at q
+    (n, 2), else None or NaN.
 
     The compiled engine runs each problem's seed for twice the LM iterations,
     then random starts one after another until one reaches the target; the
@@ -654,12 +652,12 @@ def _run(
     prog = _compiled_program(kin, method, engine)
     if prog is None:
         state, it, used = _solve(kin, goal, q0, method=method, restarts=restarts, rng=rng)
-        return state[:, : kin.dof].copy(), state[:, -3], state[:, -2], it, used
-    q, out, counts = compiled.solve(
-        prog, _project(kin, q0), goal.p, goal.R, restarts=restarts, max_iter=LM_ITERATIONS,
+        return state[:, : kin.dof].copy(), state[:, -3], state[:, -2], it, used, None
+    q, out, counts = compiled.solve(  # the kernel puts the seeds within the limits
+        prog, q0, goal.p, goal.R, restarts=restarts, max_iter=LM_ITERATIONS,
         tol=(TOL.ik_position, TOL.ik_orientation), seed=_seed64(rng),
     )
-    return q, out[:, 1], out[:, 2], counts[:, 0], counts[:, 1]
+    return q, out[:, 1], out[:, 2], counts[:, 0], counts[:, 1], out[:, 3:]
 
 
 def _result(
@@ -671,11 +669,16 @@ def _result(
     solutions: tuple[Array, ...] = (),
     state: Array | None = None,
     aim: dict | None = None,
+    verdict: tuple[float, float, float, float] | None = None,
 ) -> IKResult:
     """The answer at q (J,), judged by forward kinematics there: ``state`` is
-    the :func:`_state` at q (1, W) when the caller has it."""
-    prog = compiled.program(kin) if state is None else None
-    if prog is not None:  # forward kinematics, the errors and the Jacobian at q, compiled
+    the :func:`_state` at q (1, W) when the caller has it, ``verdict`` the
+    compiled engine's (position error, orientation error, manipulability,
+    condition number) at q."""
+    prog = compiled.program(kin) if state is None and verdict is None else None
+    if verdict is not None and not np.isnan(verdict[2]):
+        pos, ori, manip, condition = verdict
+    elif prog is not None:  # forward kinematics, the errors and the Jacobian at q, compiled
         pos, ori, manip, condition = compiled.answer(
             prog, q, goal.p[0], None if goal.R is None else goal.R[0]
         )
@@ -724,12 +727,15 @@ def solve_ik(
     kin = _kinematics(model, tool)
     goal = _goal(target, len(kin.tools), batched=False)
     start = _seed(kin, seed)
-    q, pos, ori, it, used = _run(
+    q, pos, ori, it, used, dex = _run(
         kin, goal, start[None], method=method, restarts=restarts, rng=rng, engine=engine
     )
     if aim is not None:
         q, reports = _polish(kin, goal, q, aim, _reached(pos, ori), engine)
         return _result(kin, goal, q[0], it[0], used[0], aim=reports[0])
+    if dex is not None:  # the compiled kernel judged q already
+        return _result(kin, goal, q[0], it[0], used[0],
+                       verdict=(float(pos[0]), float(ori[0]), float(dex[0, 0]), float(dex[0, 1])))
     return _result(kin, goal, q[0], it[0], used[0])
 
 
@@ -865,7 +871,7 @@ def solve_ik_batch(
     else:
         s = kin.check_q(seeds)
         start = _project(kin, np.broadcast_to(s, (n, kin.dof)).copy())
-    q, pos, ori, it, used = _run(
+    q, pos, ori, it, used, _ = _run(
         kin, goal, start, method=method, restarts=restarts, rng=rng, engine=engine
     )
     reports = None
@@ -898,7 +904,7 @@ def all_solutions(
     first = _seed(kin, seed)
     rng = np.random.default_rng(rng)
     q0 = np.vstack([first[None], random_q(kin, max(0, starts), rng)])
-    q, pos, ori, it, _ = _run(
+    q, pos, ori, it, _, _ = _run(
         kin, goal.repeat(len(q0)), q0, method="lm", restarts=0, rng=rng, engine=engine
     )
     ok = _reached(pos, ori)
