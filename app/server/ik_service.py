@@ -37,7 +37,14 @@ from app.engine.transforms import Array
 from app.kinematics import compiled
 from app.kinematics.configurations import configuration_labels
 from app.kinematics.ik import RESTARTS, IKResult, all_solutions, keep_joint, solve_ik
-from app.kinematics.jacobian import Kinematics, Tool, dexterity_of, kinematics, parse_tool
+from app.kinematics.jacobian import (
+    SINGULAR_CONDITION,
+    Kinematics,
+    Tool,
+    dexterity_of,
+    kinematics,
+    parse_tool,
+)
 from app.kinematics.workspace import Workspace, colours, workspace_points
 from app.server.state import Change, EditSession
 
@@ -137,12 +144,20 @@ class KinematicsService:
         kin = self.kinematics(change)
         if kin.dof == 0:
             raise ModelError("the robot has no movable joint")
-        T, jac = kin.forward_jacobian(change.assembly.joint_values())
-        dex = dexterity_of(jac[0, 0])
+        q = change.assembly.joint_values()
+        prog = compiled.program(kin) if compiled.warmed.is_set() else None
+        if prog is not None and prog.tools == 1:  # compiled, once warm (never waits for it)
+            pose = compiled.forward(prog, q[None])[0, 0]
+            _, _, manip, condition = compiled.answer(prog, q, pose[None, :3, 3],
+                                                     pose[None, :3, :3])
+        else:
+            T, jac = kin.forward_jacobian(q)
+            dex = dexterity_of(jac[0, 0])
+            pose, manip, condition = T[0, 0], float(dex.manipulability), float(dex.condition)
         with self._lock:
             reference = self._cache[2] if self._cache and self._cache[1] is kin else 0.0
-        return Reading(change.revision, kin.tools[0], T[0, 0], float(dex.manipulability),
-                       float(dex.condition), bool(dex.singular), reference)
+        return Reading(change.revision, kin.tools[0], pose, manip, condition,
+                       bool(condition > SINGULAR_CONDITION), reference)
 
     def tools(self) -> dict:
         """Every limb with its point count, and the chosen tool's label."""
