@@ -21,9 +21,15 @@ and ``TOL.ik_orientation`` radians. Otherwise ``success`` is false and the
 closest configuration found is returned with how far off it is.
 
 For a redundant arm a secondary :class:`Aim` (keep joints near values: the
-current pose, or one axis near zero) is pursued in the null space of the
-Jacobian once the target is reached. Several tools (the feet of a hexapod)
-are solved at once by stacking their errors and Jacobians.
+current pose, or one axis near zero) is pursued once the target is reached,
+by projected steps that stay within the limits and on the target, to a local
+optimum; the answer's ``aim`` (:func:`aim_report`) says how it went. Several
+tools (the feet of a hexapod) are solved at once by stacking their errors and
+Jacobians.
+
+Two engines (``engine=``): the compiled one (app.kinematics.compiled, numba;
+parallel batches), used for "lm" wherever every tool is on a chain, and the
+numpy one below, the vectorised reference it is tested against.
 """
 
 from __future__ import annotations

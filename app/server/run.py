@@ -17,6 +17,7 @@ import uvicorn
 
 from app.engine.files import PARTS_DIR, ROBOTS_DIR
 from app.engine.model import Assembly
+from app.kinematics import compiled
 from app.server.main import create_app
 from app.server.routers.motion import player_of
 from app.server.state import EditSession
@@ -80,7 +81,12 @@ class Builder:
             self.stop()
 
     def start(self, timeout: float = 20.0) -> Builder:
-        """Run uvicorn in a daemon thread; return once it accepts connections."""
+        """Run uvicorn in a daemon thread; return once it accepts connections.
+
+        The IK kernels are compiled (or loaded from numba's cache) first, before
+        the server listens: loading them holds the interpreter for a while, which
+        must not stall the page's first requests nor its first drag."""
+        compiled.warm()  # waits for the service's own warm-up if it has begun
         self._thread = threading.Thread(target=self.server.run, daemon=True)
         self._thread.start()
         deadline = time.monotonic() + timeout
