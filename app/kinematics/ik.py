@@ -21,9 +21,15 @@ and ``TOL.ik_orientation`` radians. Otherwise ``success`` is false and the
 closest configuration found is returned with how far off it is.
 
 For a redundant arm a secondary :class:`Aim` (keep joints near values: the
-current pose, or one axis near zero) is pursued in the null space of the
-Jacobian once the target is reached. Several tools (the feet of a hexapod)
-are solved at once by stacking their errors and Jacobians.
+current pose, or one axis near zero) is pursued once the target is reached,
+by projected steps that stay within the limits and on the target, to a local
+optimum; the answer's ``aim`` (:func:`aim_report`) says how it went. Several
+tools (the feet of a hexapod) are solved at once by stacking their errors and
+Jacobians.
+
+Two engines (``engine=``): the compiled one (app.kinematics.compiled, numba;
+parallel batches), used for "lm" wherever every tool is on a chain, and the
+numpy one below, the vectorised reference it is tested against.
 
 Where the arm has a closed form (app.kinematics.analytic: six axes with a
 spherical wrist, planar arms and SCARA, gantries), :func:`solve_ik` and
@@ -209,13 +215,9 @@ def _goal(target: ArrayLike, tools: int, batched: bool) -> _Goal:
     if not pose:
         return _Goal(t, None)
     flat = t.reshape(-1, 4, 4)
-    R = flat[:, :3, :3]
-    bottom = np.abs(flat[:, 3] - [0.0, 0.0, 0.0, 1.0]).max(axis=1)
-    unit = np.abs(np.swapaxes(R, 1, 2) @ R - np.eye(3)).max(axis=(1, 2))
-    bad = (bottom > TOL.orthonormal) | (unit > TOL.orthonormal)
-    bad |= np.linalg.det(R) < 0
-    if bad.any():  # the engine's own check says what is wrong with the first bad one
-        check_transform(flat[int(np.argmax(bad))], "target pose")
+    bad = compiled.first_bad_pose(flat, TOL.orthonormal)
+    if bad >= 0:  # the engine's own check says what is wrong with it
+        check_transform(flat[bad], "target pose")
     return _Goal(t[..., :3, 3].copy(), t[..., :3, :3].copy())
 
 
@@ -644,9 +646,11 @@ def _run(
     restarts: int,
     rng: np.random.Generator | int | None,
     engine: str,
-) -> tuple[Array, Array, Array, NDArray[np.int64], NDArray[np.int64]]:
+) -> tuple[Array, Array, Array, NDArray[np.int64], NDArray[np.int64], Array | None]:
     """Solve every problem from q0 (n, J) on the chosen engine: q (n, J), the
-    position and orientation errors there (n,), iterations and random starts (n,).
+    position and orientation errors there (n,), iterations and random starts (n,),
+    and (compiled, small batches) the manipulability and condition number at q
+    (n, 2), else None or NaN.
 
     The compiled engine runs each problem's seed for twice the LM iterations,
     then random starts one after another until one reaches the target; the
@@ -660,12 +664,12 @@ def _run(
     prog = _compiled_program(kin, method, engine)
     if prog is None:
         state, it, used = _solve(kin, goal, q0, method=method, restarts=restarts, rng=rng)
-        return state[:, : kin.dof].copy(), state[:, -3], state[:, -2], it, used
-    q, out, counts = compiled.solve(
-        prog, _project(kin, q0), goal.p, goal.R, restarts=restarts, max_iter=LM_ITERATIONS,
+        return state[:, : kin.dof].copy(), state[:, -3], state[:, -2], it, used, None
+    q, out, counts = compiled.solve(  # the kernel puts the seeds within the limits
+        prog, q0, goal.p, goal.R, restarts=restarts, max_iter=LM_ITERATIONS,
         tol=(TOL.ik_position, TOL.ik_orientation), seed=_seed64(rng),
     )
-    return q, out[:, 1], out[:, 2], counts[:, 0], counts[:, 1]
+    return q, out[:, 1], out[:, 2], counts[:, 0], counts[:, 1], out[:, 3:]
 
 
 def _result(
@@ -677,11 +681,16 @@ def _result(
     solutions: tuple[Array, ...] = (),
     state: Array | None = None,
     aim: dict | None = None,
+    verdict: tuple[float, float, float, float] | None = None,
 ) -> IKResult:
     """The answer at q (J,), judged by forward kinematics there: ``state`` is
-    the :func:`_state` at q (1, W) when the caller has it."""
-    prog = compiled.program(kin) if state is None else None
-    if prog is not None:  # forward kinematics, the errors and the Jacobian at q, compiled
+    the :func:`_state` at q (1, W) when the caller has it, ``verdict`` the
+    compiled engine's (position error, orientation error, manipulability,
+    condition number) at q."""
+    prog = compiled.program(kin) if state is None and verdict is None else None
+    if verdict is not None and not np.isnan(verdict[2]):
+        pos, ori, manip, condition = verdict
+    elif prog is not None:  # forward kinematics, the errors and the Jacobian at q, compiled
         pos, ori, manip, condition = compiled.answer(
             prog, q, goal.p[0], None if goal.R is None else goal.R[0]
         )
@@ -739,12 +748,15 @@ def solve_ik(
         if first[1][0]:
             return _result(kin, goal, first[0][0], 0, 0, state=first[2][:1])
         start = first[0][0]
-    q, pos, ori, it, used = _run(
+    q, pos, ori, it, used, dex = _run(
         kin, goal, start[None], method=method, restarts=restarts, rng=rng, engine=engine
     )
     if aim is not None:
         q, reports = _polish(kin, goal, q, aim, _reached(pos, ori), engine)
         return _result(kin, goal, q[0], it[0], used[0], aim=reports[0])
+    if dex is not None:  # the compiled kernel judged q already
+        return _result(kin, goal, q[0], it[0], used[0],
+                       verdict=(float(pos[0]), float(ori[0]), float(dex[0, 0]), float(dex[0, 1])))
     return _result(kin, goal, q[0], it[0], used[0])
 
 
@@ -904,12 +916,12 @@ def solve_ik_batch(
         it, used = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64)
         rest = np.flatnonzero(~solved)
         if rest.size:
-            q[rest], pos[rest], ori[rest], it[rest], used[rest] = _run(
+            q[rest], pos[rest], ori[rest], it[rest], used[rest], _ = _run(
                 kin, goal.take(rest), start[rest], method=method, restarts=restarts, rng=rng,
                 engine=engine,
             )
     else:
-        q, pos, ori, it, used = _run(
+        q, pos, ori, it, used, _ = _run(
             kin, goal, start, method=method, restarts=restarts, rng=rng, engine=engine
         )
     reports = None
@@ -942,7 +954,7 @@ def all_solutions(
     first = _seed(kin, seed)
     rng = np.random.default_rng(rng)
     q0 = np.vstack([first[None], random_q(kin, max(0, starts), rng)])
-    q, pos, ori, it, _ = _run(
+    q, pos, ori, it, _, _ = _run(
         kin, goal.repeat(len(q0)), q0, method="lm", restarts=0, rng=rng, engine=engine
     )
     ok = _reached(pos, ori)

@@ -17,6 +17,7 @@ import uvicorn
 
 from app.engine.files import PARTS_DIR, ROBOTS_DIR
 from app.engine.model import Assembly
+from app.kinematics import compiled
 from app.kinematics.analytic import warm_up
 from app.server.guard import TOKEN_PARAM, allowed_hosts, is_loopback, new_token
 from app.server.main import create_app
@@ -103,9 +104,13 @@ class Builder:
 
     def start(self, timeout: float = 20.0) -> Builder:
         """Run uvicorn in a daemon thread; return once it accepts connections.
-        The closed-form IK kernels are compiled (or loaded) meanwhile in another,
-        so the page's first drag does not wait for them."""
-        threading.Thread(target=warm_up, daemon=True, name="ik-warm-up").start()
+
+        The IK kernels are compiled (or loaded from numba's cache) first, before
+        the server listens: loading them holds the interpreter for a while, which
+        must not stall the page's first requests nor its first drag. The same for
+        the closed form's kernels."""
+        compiled.warm()  # waits for the service's own warm-up if it has begun
+        warm_up()
         self._thread = threading.Thread(target=self.server.run, daemon=True)
         self._thread.start()
         deadline = time.monotonic() + timeout
