@@ -146,10 +146,18 @@ def _compile(assembly: Assembly) -> Compiled:
         point_owner=np.repeat(np.arange(L), counts),
         local_points=np.concatenate(shape_points) if L else np.zeros((0, 3)),
         offsets=np.concatenate([[0], np.cumsum(counts)]),
-        levels=tuple(np.flatnonzero(assembly.depth == k) for k in range(1, depth_max + 1)),
+        levels=_levels(assembly.depth, depth_max),
         doubling_sizes=_doubling_sizes(assembly.parent_index),
         **_swing_and_fold(attach[joints], hinge[joints, 0], hinge[joints, 1], kinds),
     )
+
+
+def _levels(depth: NDArray[np.int64], depth_max: int) -> tuple[NDArray[np.int64], ...]:
+    """The limbs of each depth 1..depth_max, in file order: one stable sort and a split
+    (a pass over every limb per depth would cost a long chain its length squared)."""
+    order = np.argsort(depth, kind="stable")
+    bounds = np.searchsorted(depth[order], np.arange(1, depth_max + 2))
+    return tuple(order[bounds[k] : bounds[k + 1]] for k in range(depth_max))
 
 
 def _swing_and_fold(A: Array, p0: Array, v: Array, kinds: NDArray[np.int64]) -> dict:

@@ -42,10 +42,15 @@ JointNumber = Annotated[float, Field(ge=JOINT.lo, le=JOINT.hi, allow_inf_nan=Fal
 
 
 def _fixed(item: object, n: int) -> object:
-    """A list of exactly ``n`` items, read as a tuple. (Written as a list with a length,
-    not a tuple schema: prefixItems trips OpenAPI tools, schemathesis among them.)"""
-    return Annotated[list[item], Field(min_length=n, max_length=n),  # type: ignore[valid-type]
-                     AfterValidator(tuple)]
+    """A list of exactly ``n`` items. (A list with a length, not a tuple schema:
+    prefixItems trips OpenAPI tools, schemathesis among them.)"""
+    return Annotated[list[item], Field(min_length=n, max_length=n)]  # type: ignore[valid-type]
+
+
+def limb_fields(fields: dict) -> dict:
+    """Limb fields from a request, pairs and rows as the model's tuples."""
+    return {k: tuple(tuple(r) if isinstance(r, list) else r for r in v)
+            if isinstance(v, list) else v for k, v in fields.items()}
 
 
 Index = Annotated[int, Field(ge=0, le=1_000_000)]
@@ -87,7 +92,7 @@ class LimbBody(Strict):
     transform: Matrix | None = None  # type: ignore[valid-type]
 
     def to_limb(self) -> Limb:
-        return Limb(**self.model_dump(include=set(LIMB_FIELDS)))
+        return Limb(**limb_fields(self.model_dump(include=set(LIMB_FIELDS))))
 
 
 class AddLimb(LimbBody):

@@ -6,7 +6,7 @@ from fastapi import APIRouter, Path
 
 from app.engine import edits
 from app.server.deps import SessionDep
-from app.server.schemas import AddLimb, LimbPatch, ShapeBody, State
+from app.server.schemas import AddLimb, LimbPatch, ShapeBody, State, limb_fields
 
 router = APIRouter(prefix="/api", tags=["edit"])
 NamePath = Path(min_length=1, max_length=100)
@@ -36,7 +36,7 @@ def add_limb(session: SessionDep, body: AddLimb) -> State:
 def patch_limb(session: SessionDep, body: LimbPatch, name: str = NamePath) -> State:
     """Only the fields sent change; ``"parent": null`` makes the limb a root.
     A re-parenting that closes a chain is refused."""
-    changes = body.model_dump(exclude_unset=True)
+    changes = limb_fields(body.model_dump(exclude_unset=True))
     return State.of(session.commit(lambda a: edits.update_limb(a, name, changes)))
 
 
