@@ -76,6 +76,7 @@ def quat_align(u, v):
 
 
 @given(st.tuples(*[st.floats(-1, 1)] * 6))
+@settings(deadline=None)  # a timing deadline is no property (and flaky on a busy machine)
 def test_attach_is_the_smallest_rotation(c):
     u, v = np.array(c[:3]), np.array(c[3:])
     if min(np.linalg.norm(u), np.linalg.norm(v)) < 0.1:
