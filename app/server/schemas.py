@@ -10,12 +10,13 @@ the API returns.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Any, TypeAlias
+from typing import Annotated, Any, TypeAlias, cast
 
 from fastapi import Body
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field
 from pydantic_core import PydanticCustomError
 
+from app.engine import edits
 from app.engine.bounds import COORDINATE, JOINT, MAX_NAME, check_text
 from app.engine.edits import LIMB_FIELDS
 from app.engine.errors import ModelError
@@ -41,6 +42,14 @@ Name = Field(min_length=1, max_length=MAX_NAME)
 Coordinate = Annotated[float, Field(ge=COORDINATE.lo, le=COORDINATE.hi, allow_inf_nan=False)]
 #: A joint value, datum or limit (radians or metres) within app.engine.bounds.JOINT.
 JointNumber = Annotated[float, Field(ge=JOINT.lo, le=JOINT.hi, allow_inf_nan=False)]
+
+
+def limb_fields(fields: dict) -> edits.LimbChanges:
+    """Limb fields from a request, pairs and rows as the model's tuples (LimbPatch
+    holds only Limb fields; Assembly.create checks the values sent)."""
+    return cast(edits.LimbChanges, {
+        k: tuple(tuple(r) if isinstance(r, list) else r for r in v) if isinstance(v, list) else v
+        for k, v in fields.items()})
 
 
 Index = Annotated[int, Field(ge=0, le=1_000_000)]
@@ -116,7 +125,7 @@ class LimbBody(Strict):
     transform: Matrix | None = None
 
     def to_limb(self) -> Limb:
-        return Limb(**self.model_dump(include=set(LIMB_FIELDS)))
+        return Limb(**limb_fields(self.model_dump(include=set(LIMB_FIELDS))))
 
 
 class AddLimb(LimbBody):

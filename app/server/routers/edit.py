@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-from typing import cast
-
 from fastapi import APIRouter, Path
 
 from app.engine import edits
 from app.server.deps import LibraryDep, SessionDep
-from app.server.schemas import AddLimb, LimbPatch, ShapeBody, State
+from app.server.schemas import AddLimb, LimbPatch, ShapeBody, State, limb_fields
 
 router = APIRouter(prefix="/api", tags=["edit"])
 NamePath = Path(min_length=1, max_length=100)
@@ -41,8 +39,7 @@ def add_limb(session: SessionDep, library: LibraryDep, body: AddLimb) -> State:
 def patch_limb(session: SessionDep, body: LimbPatch, name: str = NamePath) -> State:
     """Only the fields sent change; ``"parent": null`` makes the limb a root.
     A re-parenting that closes a chain is refused."""
-    # LimbPatch holds only Limb fields; Assembly.create checks the values sent
-    changes = cast(edits.LimbChanges, body.model_dump(exclude_unset=True))
+    changes = limb_fields(body.model_dump(exclude_unset=True))
     return State.of(session.commit(lambda a: edits.update_limb(a, name, changes)))
 
 
