@@ -39,6 +39,9 @@ CHROMIUM_ARGS = [
     "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
 ]
 TIMEOUT = 15_000  # ms
+# expect() polls the page's state until it holds: give it as long as the page actions get
+# (its 5 s default is too short on a loaded machine, which made tests flaky).
+expect.set_options(timeout=TIMEOUT)
 
 
 def running_builder(tmp_path_factory, sources, *, parts=None):

@@ -143,21 +143,33 @@ def test_size_lift_then_move_the_puma(tab, builder, request):
     # --- play: the page's sliders move and the limiting axis is shown -----------------------
     tab.select_option("[data-testid=motion-speed]", "0.1")
     wait_until(lambda: player_of(builder.app).status()["speed"] == 0.1, "slow playback")
-    seen = set()
+    # What the page showed while playing is recorded in the page itself (every slider
+    # value its state messages set, every limiting line it wrote), and checked after the
+    # end: state, not a race between polling here and the frames there.
+    tab.evaluate("""() => {
+        window.__waist = []; window.__limiting = [];
+        window.addEventListener('builder:state', () => window.__waist.push(
+            +document.querySelector('[data-testid=slider-waist]').value));
+        new MutationObserver(() => window.__limiting.push(
+            document.querySelector('[data-testid=limiting-now]').textContent))
+          .observe(document.querySelector('[data-testid=limiting-now]'),
+                   {childList: true, characterData: true, subtree: true}); }""")
     tab.click("[data-testid=play]")
-    expect(tab.get_by_test_id("play")).to_have_text("Pause")
-    wait_until(lambda: seen.add(round(slider_degrees(tab, "waist"), 1)) or len(seen) >= 4,
-               "the waist slider moving")
-    movers = "|".join(j for j in plan.limiting_names() if j)
-    expect(tab.get_by_test_id("limiting-now")).to_have_text(
-        re.compile(rf"limiting: ({movers}) \((speed|acceleration)\)"))
     # the end comes after the plan's duration at 0.1x, counted from now (plus slack)
+    wait_until(lambda: player_of(builder.app).status()["playing"]
+               or player_of(builder.app).status()["t"] > 0, "the playback started")
     wait_until(lambda: not player_of(builder.app).status()["playing"], "the end",
                timeout=plan.duration / 0.1 + 20)
     expect(tab.get_by_test_id("play")).to_have_text("Play")
     assert_close(builder.session.assembly.joint_values(), plan.positions[-1], atol=1e-9)
     wait_until(lambda: abs(slider_degrees(tab, "waist") - math.degrees(plan.positions[-1][0]))
                < 0.1, "the waist slider at the end of the motion")
+    shown = tab.evaluate("window.__waist")
+    assert len({round(v, 1) for v in shown}) >= 4, shown  # the slider moved along the way
+    movers = "|".join(j for j in plan.limiting_names() if j)
+    said = tab.evaluate("window.__limiting")
+    pattern = re.compile(rf"limiting: ({movers}) \((speed|acceleration)\)")
+    assert any(pattern.fullmatch(text) for text in said), said
 
     # --- scrub: the robot lands on the plan at t ---------------------------------------------
     t = round(plan.duration * 0.4, 3)
