@@ -98,7 +98,7 @@ def page(builder, browser):
 
 
 def open_tab(tab, builder) -> None:
-    tab.goto(builder.url)
+    tab.goto(builder.url, wait_until="domcontentloaded")  # then wait for state, not the iframe
     tab.wait_for_function(
         "r => window.builder && window.builder.drawn.revision >= r", arg=builder_revision(builder)
     )

@@ -43,7 +43,7 @@ def tab(builder):
         page.set_default_timeout(TIMEOUT)
         errors: list[str] = []
         page.on("pageerror", lambda e: errors.append(str(e)))
-        page.goto(builder.url)
+        page.goto(builder.url, wait_until="domcontentloaded")
         page.wait_for_function("window.builder && window.builder.drawn.revision >= 0")
         yield page
         context.close()

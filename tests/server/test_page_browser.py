@@ -52,7 +52,7 @@ def new_tab(browser, builder, viewport=VIEWPORT):  # noqa: F811
     tab.set_default_timeout(TIMEOUT)
     tab.errors = []
     tab.on("pageerror", lambda e: tab.errors.append(str(e)))
-    tab.goto(builder.url)
+    tab.goto(builder.url, wait_until="domcontentloaded")  # then wait for state, not the iframe
     tab.wait_for_function("r => window.builder && window.builder.drawn.revision >= r",
                           arg=builder.session.current().revision)
     return tab
