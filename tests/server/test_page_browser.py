@@ -309,7 +309,9 @@ def test_after_a_motion_reopening_puts_every_view_back(tabs, builder, browser): 
     new = robot_mask(clients[next(iter(set(clients) - before))])
     assert new.sum() > 50
     for client_id in before:
-        assert overlap(robot_mask(clients[client_id]), new) > 0.9
+        # same pose: 0.88 to 1 run to run (SwiftShader's thin lines); the stale pose of the
+        # bug moved the whole arm, leaving far less of the thin wire in common
+        assert overlap(robot_mask(clients[client_id]), new) > 0.75
     fresh.context.close()
 
 
