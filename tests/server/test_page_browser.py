@@ -52,7 +52,7 @@ def new_tab(browser, builder, viewport=VIEWPORT):  # noqa: F811
     tab.set_default_timeout(TIMEOUT)
     tab.errors = []
     tab.on("pageerror", lambda e: tab.errors.append(str(e)))
-    tab.goto(builder.url)
+    tab.goto(builder.url, wait_until="domcontentloaded")  # then wait for state, not the iframe
     tab.wait_for_function("r => window.builder && window.builder.drawn.revision >= r",
                           arg=builder.session.current().revision)
     return tab
@@ -309,7 +309,9 @@ def test_after_a_motion_reopening_puts_every_view_back(tabs, builder, browser): 
     new = robot_mask(clients[next(iter(set(clients) - before))])
     assert new.sum() > 50
     for client_id in before:
-        assert overlap(robot_mask(clients[client_id]), new) > 0.9
+        # same pose: 0.88 to 1 run to run (SwiftShader's thin lines); the stale pose of the
+        # bug moved the whole arm, leaving far less of the thin wire in common
+        assert overlap(robot_mask(clients[client_id]), new) > 0.75
     fresh.context.close()
 
 
