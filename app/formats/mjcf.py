@@ -32,7 +32,7 @@ from numpy.typing import ArrayLike
 
 from app.engine.errors import ModelError
 from app.engine.files import write_bytes_atomic, write_text_atomic
-from app.engine.model import Assembly
+from app.engine.model import Assembly, MeshItem, Shape
 from app.engine.pose import compiled
 from app.engine.tolerances import TOL
 from app.engine.transforms import invert
@@ -105,7 +105,7 @@ def mjcf_tree(
     asset = ET.Element("asset")
     world = ET.SubElement(root, "worldbody")
     files: dict[str, bytes] = {}
-    mesh_names: dict[str, list[str]] = {}
+    mesh_names: dict[str, list[tuple[MeshItem, list[str]]]] = {}
     bodies: list[ET.Element | None] = [None] * len(assembly.limbs)
     folder = mesh_dir or "meshes"
     for i in assembly.order:
@@ -188,7 +188,7 @@ def _geoms(
     color: str,
     asset: ET.Element,
     files: dict[str, bytes],
-    mesh_names: dict[str, list[str]],
+    mesh_names: dict[str, list[tuple[MeshItem, list[str]]]],
     folder: str,
     base: Path | None,
 ) -> int:
@@ -207,8 +207,9 @@ def _geoms(
                 ET.SubElement(body, "geom", type="mesh", mesh=name, rgba=rgba)
                 count += 1
             continue
-        size = {"box": lambda s: np.asarray(s) / 2, "cylinder": lambda s: [s[0], s[1] / 2],
-                "sphere": lambda s: [s[0]]}[item.kind](item.size)
+        s = np.asarray(item.size, dtype=np.float64)  # MuJoCo takes half sizes
+        size = {"box": s / 2, "cylinder": np.array([s[0], s[-1] / 2]),
+                "sphere": s[:1]}[item.kind]
         ET.SubElement(body, "geom", type=item.kind, size=_vec(size), pos=_vec(T[:3, 3]),
                       quat=_vec(quaternion_wxyz(T[:3, :3])), rgba=rgba)
         count += 1
@@ -230,18 +231,18 @@ def _geoms(
 
 def _mesh_assets(
     shape_name: str,
-    shape: object,
+    shape: Shape,
     asset: ET.Element,
     files: dict[str, bytes],
     folder: str,
     base: Path | None,
-) -> list[tuple[object, list[str]]]:
+) -> list[tuple[MeshItem, list[str]]]:
     """The mesh items of a shape with the MJCF mesh assets of each file item (its STL
     split into pieces of at most MAX_MESH_FACES triangles, MuJoCo's limit). A file
     that cannot be read is left out with a warning; with nothing left, the part is
     drawn by its lines."""
-    out: list[tuple[object, list[str]]] = []
-    for k, item in enumerate(shape.mesh):  # type: ignore[attr-defined]
+    out: list[tuple[MeshItem, list[str]]] = []
+    for k, item in enumerate(shape.mesh):
         if item.kind != "file":
             out.append((item, []))
             continue
@@ -258,7 +259,9 @@ def _mesh_assets(
             part.remove_unreferenced_vertices()
             name = f"{shape_name}_{k}" + (f"_{start // MAX_MESH_FACES}" if start else "")
             path = f"{folder}/{_safe(name)}.stl"
-            files[path] = part.export(file_type="stl")
+            stl = part.export(file_type="stl")
+            assert isinstance(stl, bytes)  # trimesh writes binary STL as bytes
+            files[path] = stl
             ET.SubElement(asset, "mesh", name=name, file=path)
             names.append(name)
         out.append((item, names))
