@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike
 
+from app.engine.bounds import JOINT
 from app.engine.errors import ModelError
 from app.engine.files import MAX_FILE_BYTES
 from app.engine.model import Assembly, Limb, MeshItem, Mimic, Shape
@@ -307,7 +308,9 @@ def _joint(el: ET.Element, links: set[str]) -> UrdfJoint:
         hi = _number(limit.get("upper"), f"{where}: limit upper", 0.0)
         if lo > hi:
             raise ModelError(f"{where}: limit lower {lo:g} is above upper {hi:g}")
-        limits = (lo, hi)
+        # Some files write "no limit" as a huge one (-1e16); past the bound every joint
+        # value keeps (app.engine.bounds.JOINT), the joint is read as unlimited.
+        limits = None if max(abs(lo), abs(hi)) > JOINT.hi else (lo, hi)
     mimic: tuple[str, float, float] | None = None
     m = el.find("mimic")
     if m is not None and kind != "fixed":

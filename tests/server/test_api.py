@@ -358,7 +358,7 @@ def test_edit_library_lets_the_page_write_the_shipped_folders(folders):
     session = EditSession(load_assembly(folders.robots / "arm.json"), file="library/arm")
     app = create_app(session, robots=folders.robots, parts=folders.parts,
                      workspace=folders.workspace, edit_library=True)
-    with TestClient(app) as api:
+    with TestClient(app, base_url="http://127.0.0.1") as api:
         assert api.get("/api/robots").json()["edit_library"]
         state = api.put("/api/robots/arm?where=library&overwrite=true").json()
         assert state["file"] == "library/arm"

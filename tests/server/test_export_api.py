@@ -39,7 +39,7 @@ def folders(tmp_path):
 def client_for(assembly, folders):
     robots, parts = folders
     app = create_app(EditSession(assembly), robots=robots, parts=parts)
-    return TestClient(app)
+    return TestClient(app, base_url="http://127.0.0.1")
 
 
 def refused(response, status: int, words: str) -> None:

@@ -19,7 +19,7 @@ def api(tmp_path):
     (tmp_path / "parts").mkdir()
     session = EditSession(gripper(), file="g")
     app = create_app(session, robots=tmp_path / "robots", parts=tmp_path / "parts")
-    with TestClient(app) as client:
+    with TestClient(app, base_url="http://127.0.0.1") as client:
         client.session = session
         yield client
 
