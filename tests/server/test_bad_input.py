@@ -29,7 +29,8 @@ DRIVE = {"motor": {"voltage": 24, "stall_torque": 0.5, "no_load_rpm": 6000, "res
 @pytest.fixture
 def api(folders):  # noqa: F811
     session = EditSession(load_assembly(folders.robots / "arm.json"), file="arm")
-    app = create_app(session, robots=folders.robots, parts=folders.parts)
+    app = create_app(session, robots=folders.robots, parts=folders.parts,
+                     workspace=folders.workspace)
     with TestClient(app, base_url="http://127.0.0.1") as client:
         client.session = session
         yield client
@@ -62,7 +63,7 @@ def test_a_name_with_a_lone_surrogate_or_a_control_character_is_refused(api, fol
     # and everything after still answers: read, export, save, values
     assert api.get("/api/export").status_code == 200
     assert api.put("/api/robots/after").status_code == 200
-    load_assembly(folders.robots / "after.json")
+    load_assembly(folders.workspace / "robots" / "after.json")
 
 
 def test_a_lone_surrogate_limb_name_in_a_whole_assembly_is_refused(api):

@@ -29,16 +29,19 @@ ARM = Path(__file__).parents[1] / "data" / "arm.json"
 
 @pytest.fixture
 def folders(tmp_path):
+    """The shipped library's robots/ and parts/, and the user's parts/ (in the workspace,
+    where the page's uploads and saves go)."""
     robots, parts = tmp_path / "robots", tmp_path / "parts"
     robots.mkdir()
     parts.mkdir()
     shutil.copy(ARM, robots / "arm.json")
-    return robots, parts
+    return robots, parts, tmp_path / "workspace" / "parts"
 
 
 def client_for(assembly, folders):
-    robots, parts = folders
-    app = create_app(EditSession(assembly), robots=robots, parts=parts)
+    robots, parts, mine = folders
+    app = create_app(EditSession(assembly), robots=robots, parts=parts,
+                     workspace=mine.parent)
     return TestClient(app, base_url="http://127.0.0.1")
 
 
@@ -52,7 +55,7 @@ def test_mjcf_export_loads_in_mujoco_with_our_frames(folders):
     with client_for(a, folders) as api:
         r = api.get("/api/export", params={"format": "xml"})
     assert r.status_code == 200
-    assert r.headers["content-disposition"] == 'attachment; filename="gripper.xml"'
+    assert r.headers["content-disposition"].startswith('attachment; filename="gripper.xml"')
     model = mujoco.MjModel.from_xml_string(r.text)
     assert frame_error(model, a) < 1e-9
 
@@ -63,7 +66,7 @@ def test_solid_exports_read_back_as_the_posed_robot(folders, fmt):
     with client_for(a, folders) as api:
         r = api.get("/api/export", params={"format": fmt, "radius": 0.02})
     assert r.status_code == 200
-    assert r.headers["content-disposition"] == f'attachment; filename="test-tree.{fmt}"'
+    assert r.headers["content-disposition"].startswith(f'attachment; filename="test tree.{fmt}"')
     back = trimesh.load(io.BytesIO(r.content), file_type=fmt, force="mesh")
     expected = robot_solid(a, radius=0.02)
     assert np.abs(back.bounds - expected.bounds).max() < 1e-5
@@ -77,7 +80,7 @@ def test_an_export_with_meshes_is_a_zip_that_mujoco_opens(folders, tmp_path):
     with client_for(a, folders) as api:
         r = api.get("/api/export", params={"format": "xml"})
     assert r.headers["content-type"] == "application/zip"
-    assert r.headers["content-disposition"] == 'attachment; filename="meshed-xml.zip"'
+    assert r.headers["content-disposition"].startswith('attachment; filename="meshed-xml.zip"')
     out = tmp_path / "unzipped"
     with zipfile.ZipFile(io.BytesIO(r.content)) as z:
         assert sorted(z.namelist()) == ["meshed.xml", "meshed_meshes/ringed_0.stl"]
@@ -99,7 +102,7 @@ BOX_STL = trimesh.creation.box(extents=[0.1, 0.2, 0.3]).export(file_type="stl")
 
 
 def test_an_uploaded_mesh_becomes_a_part_body(folders):
-    _, parts = folders
+    _, _, parts = folders
     with client_for(load_assembly(ARM), folders) as api:
         r = api.post("/api/meshes", files={"file": ("Bracket.STL", BOX_STL)})
         assert r.status_code == 200, r.text
@@ -130,7 +133,7 @@ def test_an_uploaded_mesh_becomes_a_part_body(folders):
 
 
 def test_bad_meshes_are_refused_and_nothing_is_written(folders):
-    _, parts = folders
+    _, _, parts = folders
     with client_for(load_assembly(ARM), folders) as api:
         refused(api.post("/api/meshes", files={"file": ("x.stl", b"not a mesh at all")}), 400,
                 "mesh file 'x.stl'")
@@ -158,9 +161,9 @@ def test_urdf_export_goes_through_the_same_endpoint(folders):
     name = r.headers["content-disposition"]
     if r.headers["content-type"] == "application/zip":
         with zipfile.ZipFile(io.BytesIO(r.content)) as z:
-            text = z.read("two-roots.urdf").decode()
-        assert name == 'attachment; filename="two-roots-urdf.zip"'
+            text = z.read("two roots.urdf").decode()
+        assert name.startswith('attachment; filename="two roots-urdf.zip"')
     else:
         text = r.text
-        assert name == 'attachment; filename="two-roots.urdf"'
+        assert name.startswith('attachment; filename="two roots.urdf"')
     assert "<robot" in text and all(f'link name="{lb.name}"' in text for lb in a.limbs)

@@ -5,7 +5,7 @@ from __future__ import annotations
 from fastapi import APIRouter, Path
 
 from app.engine import edits
-from app.server.deps import LibraryDep, SessionDep
+from app.server.deps import WORKSPACE, LibraryDep, SessionDep
 from app.server.schemas import AddLimb, LimbPatch, ShapeBody, State, limb_fields
 
 router = APIRouter(prefix="/api", tags=["edit"])
@@ -16,7 +16,7 @@ NamePath = Path(min_length=1, max_length=100)
 def put_shape(session: SessionDep, library: LibraryDep, body: ShapeBody,
               name: str = NamePath) -> State:
     """A ``mesh`` file is one uploaded to the parts folder (``meshes/NAME.stl``)."""
-    shape = body.to_shape(name, base=library.parts)
+    shape = body.to_shape(name, base=library.folder("parts", WORKSPACE))
     return State.of(session.commit(lambda a: edits.put_shape(a, name, shape)))
 
 
@@ -29,7 +29,7 @@ def delete_shape(session: SessionDep, name: str = NamePath) -> State:
 def add_limb(session: SessionDep, library: LibraryDep, body: AddLimb) -> State:
     """Hang a limb on its parent's hinge: ``parent_points`` index the parent's shape,
     ``points`` the limb's own; ``new_shape`` adds the shape it uses in the same step."""
-    shape = (body.new_shape.to_shape(body.shape, base=library.parts)
+    shape = (body.new_shape.to_shape(body.shape, base=library.folder("parts", WORKSPACE))
              if body.new_shape is not None else None)
     new = body.to_limb()
     return State.of(session.commit(lambda a: edits.add_limb(a, new, shape)))

@@ -1,4 +1,4 @@
-"""Mesh files for parts: upload one into the parts folder's ``meshes/``, read one back.
+"""Mesh files for parts: upload one into the workspace's ``parts/meshes/``, read one back.
 
 The part designer uploads an STL, OBJ, PLY or glTF (GLB) file; it is read by
 trimesh first (a file it cannot read, or one without triangles, is refused
@@ -23,7 +23,7 @@ from pydantic import BaseModel
 
 from app.engine.errors import ModelError
 from app.engine.files import safe_path, write_bytes_atomic
-from app.server.deps import LibraryDep
+from app.server.deps import LIBRARY, WORKSPACE, LibraryDep
 from app.views.bodies import checked_mesh, load_mesh_file, outline_edges
 
 router = APIRouter(prefix="/api", tags=["meshes"])
@@ -66,7 +66,7 @@ async def upload_mesh(library: LibraryDep, file: UploadFile) -> MeshInfo:
     """Multipart form field ``file``: an STL, OBJ, PLY, GLB or self-contained glTF."""
     name = Path(file.filename or "").name
     suffix = _suffix(name)
-    folder = library.parts / MESH_FOLDER
+    folder = library.folder("parts", WORKSPACE) / MESH_FOLDER  # the user's, never the shipped
     path = safe_path(folder, Path(name).stem, suffix=suffix)
     data = await file.read()
     try:
@@ -82,8 +82,12 @@ async def upload_mesh(library: LibraryDep, file: UploadFile) -> MeshInfo:
 
 @router.get("/meshes/{name}", response_model=MeshInfo, summary="Read an uploaded mesh file")
 def read_mesh(library: LibraryDep, name: str = PathParam(min_length=1, max_length=105)) -> MeshInfo:
-    path = safe_path(library.parts / MESH_FOLDER, Path(name).stem, suffix=_suffix(name))
-    if not path.is_file():
-        where = f"{library.parts.name}/{MESH_FOLDER}/"
-        raise HTTPException(404, f"there is no mesh '{name}' in {where}")
+    """From the workspace's parts/meshes/, else the library's."""
+    for where in (WORKSPACE, LIBRARY):
+        path = safe_path(library.folder("parts", where) / MESH_FOLDER, Path(name).stem,
+                         suffix=_suffix(name))
+        if path.is_file():
+            break
+    else:
+        raise HTTPException(404, f"there is no mesh '{name}' in parts/{MESH_FOLDER}/")
     return mesh_info(load_mesh_file(path), f"{MESH_FOLDER}/{path.name}")
