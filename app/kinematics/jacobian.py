@@ -149,6 +149,16 @@ class Kinematics:
         return check_joint_values(q, self.joint_names)
 
     @cached_property
+    def every_joint_moves_the_tools(self) -> bool:
+        """Every joint is on the path to every tool: a chain, or an arm without branches
+        (a hexapod's other legs are not on one foot's path)."""
+        if isinstance(self.model, Chain):
+            return True
+        return bool(self._paths) and all(
+            cols is None or len(cols) == self.dof for _, cols in self._paths
+        )
+
+    @cached_property
     def _paths(self) -> tuple[tuple[Chain, NDArray[np.int64] | None], ...]:
         """Per tool of an assembly: its path from the root as a chain
         (app.kinematics.chain.assembly_to_chain: the same frames as posing the assembly, to

@@ -198,8 +198,8 @@ class KinematicsService:
         q = change.assembly.joint_values()
         prog = compiled.program(kin) if compiled.warmed.is_set() else None
         J: Array | None = None
-        if prog is not None and prog.tools == 1:  # compiled, once warm (never waits for it)
-            # its chain holds only the joints on the tool's path
+        if prog is not None and prog.tools == 1 and kin.every_joint_moves_the_tools:
+            # compiled, once warm (never waits for it)
             pose = compiled.forward(prog, q[None])[0, 0]
             _, _, manip, condition = compiled.answer(prog, q, pose[None, :3, 3],
                                                      pose[None, :3, :3])

@@ -53,22 +53,17 @@ def limb_fields(fields: dict) -> edits.LimbChanges:
 
 
 Index = Annotated[int, Field(ge=0, le=1_000_000)]
-# Fixed-length lists: a list of exactly n items, read as a tuple. (Written as a list with
-# a length, not a tuple schema: prefixItems trips OpenAPI tools, schemathesis among them.)
+# Fixed-length lists: a list of exactly n items (limb_fields makes the model's tuples).
+# (Written as a list with a length, not a tuple schema: prefixItems trips OpenAPI tools,
+# schemathesis among them.)
 # Spelled out, not built by a function, so that type checkers take them as types.
 #: [x, y, z] in metres; [primary, secondary] point indices; a 4x4 transform by rows;
 #: [lower, upper] joint limits (radians or metres).
-Point: TypeAlias = Annotated[
-    list[Coordinate], Field(min_length=3, max_length=3), AfterValidator(tuple)
-]
-Pair: TypeAlias = Annotated[list[Index], Field(min_length=2, max_length=2), AfterValidator(tuple)]
-_Row: TypeAlias = Annotated[
-    list[Coordinate], Field(min_length=4, max_length=4), AfterValidator(tuple)
-]
-Matrix: TypeAlias = Annotated[list[_Row], Field(min_length=4, max_length=4), AfterValidator(tuple)]
-Limits: TypeAlias = Annotated[
-    list[JointNumber], Field(min_length=2, max_length=2), AfterValidator(tuple)
-]
+Point: TypeAlias = Annotated[list[Coordinate], Field(min_length=3, max_length=3)]
+Pair: TypeAlias = Annotated[list[Index], Field(min_length=2, max_length=2)]
+_Row: TypeAlias = Annotated[list[Coordinate], Field(min_length=4, max_length=4)]
+Matrix: TypeAlias = Annotated[list[_Row], Field(min_length=4, max_length=4)]
+Limits: TypeAlias = Annotated[list[JointNumber], Field(min_length=2, max_length=2)]
 #: A tool: ``LIMB`` or ``LIMB:POINT``.
 Tool = Annotated[str, Field(min_length=1, max_length=MAX_NAME + 10), AfterValidator(_text)]
 

@@ -36,7 +36,9 @@ def test_the_draw_control_shows_solids_in_viser(page, builder):
     assert page.locator("#draw-mode").input_value() == builder.viewer.draw == "lines"
     page.select_option("#draw-mode", "solids")
     wait_until(lambda: builder.viewer.draw == "solids", "the viewer to draw solids")
-    assert handles["/solids/tubes"].visible and handles["/solids/spheres"].visible
+    wait_until(lambda: all(name in handles and handles[name].visible
+                           for name in ("/solids/tubes", "/solids/spheres")),
+               "viser to show the tubes and spheres")
     assert not handles[builder.viewer.node_name("shoulder") + "/lines"].visible
     assert builder.viewer._draw_menu.value == "solids"  # viser's own dropdown follows
     page.select_option("#draw-mode", "both")
@@ -54,7 +56,7 @@ def test_export_downloads_mjcf_and_stl(page, builder, tmp_path: Path):
         page.click("#export")
     path = tmp_path / info.value.suggested_filename
     info.value.save_as(path)
-    assert path.name == "two-link-arm.xml"
+    assert path.name == "arm.xml"  # named after the file it was opened from
     model = mujoco.MjModel.from_xml_path(str(path))
     data = mujoco.MjData(model)
     for name in a.joint_names:
@@ -70,7 +72,7 @@ def test_export_downloads_mjcf_and_stl(page, builder, tmp_path: Path):
         page.click("#export")
     path = tmp_path / info.value.suggested_filename
     info.value.save_as(path)
-    assert path.name == "two-link-arm.stl"
+    assert path.name == "arm.stl"
     back = trimesh.load(path, force="mesh")
     assert np.abs(back.bounds - robot_solid(a).bounds).max() < 1e-5
 
@@ -84,7 +86,7 @@ def test_the_part_designer_takes_a_mesh_and_picks_a_vertex(page, builder, tmp_pa
     page.set_input_files("#part-mesh-file", str(stl))
     page.wait_for_function("document.getElementById('part-mesh-name').textContent.includes('12')")
     assert page.locator("#part-mesh-name").text_content() == "meshes/plate.stl (12 triangles)"
-    assert (builder.parts / "meshes" / "plate.stl").read_bytes() == stl.read_bytes()
+    assert (builder.workspace / "parts" / "meshes" / "plate.stl").read_bytes() == stl.read_bytes()
     assert canvas_pixels(page, "part-preview") != before  # the outline is drawn
     page.check("#part-pick-vertex")
     n = page.locator("#part-points tbody tr").count()
