@@ -338,6 +338,13 @@ def write_text_atomic(path: Path | str, text: str) -> None:
             f"the file would be {len(data)} bytes, over the {MAX_FILE_BYTES}-byte limit "
             "files are read with; make the robot smaller", source=path.name,
         )
+    write_bytes_atomic(path, data)
+
+
+def write_bytes_atomic(path: Path | str, data: bytes) -> None:
+    """Write ``data``: temporary file, fsync, rename, fsync of the folder; the old file
+    stays whole."""
+    path = Path(path)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=TMP_SUFFIX)
     try:
         with os.fdopen(fd, "wb") as f:
@@ -353,21 +360,6 @@ def write_text_atomic(path: Path | str, text: str) -> None:
         os.fsync(dir_fd)
     finally:
         os.close(dir_fd)
-
-
-def write_bytes_atomic(path: Path | str, data: bytes) -> None:
-    """Write ``data``: temporary file, fsync, rename; the old file stays whole."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def save_assembly(assembly: Assembly, path: Path | str) -> None:
