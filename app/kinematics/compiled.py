@@ -240,6 +240,19 @@ def _jacobian(prog, M, ax, pt, rows, jac):
 
 
 @njit(cache=True)
+def _store(M, T):
+    """The K tool frames M (K, 3, 4) as homogeneous transforms into T (K, 4, 4)."""
+    for k in range(M.shape[0]):
+        for r in range(3):
+            for c in range(4):
+                T[k, r, c] = M[k, r, c]
+        T[k, 3, 0] = 0.0
+        T[k, 3, 1] = 0.0
+        T[k, 3, 2] = 0.0
+        T[k, 3, 3] = 1.0
+
+
+@njit(cache=True)
 def _fk_jac_batch(Q, prog, T, jac):
     """Forward kinematics T (N, K, 4, 4) and Jacobians jac (N, K·6, J) at Q (N, J)."""
     S = len(prog[3])
@@ -250,14 +263,7 @@ def _fk_jac_batch(Q, prog, T, jac):
     for n in range(len(Q)):
         _forward(Q[n], prog, M, ax, pt)
         _jacobian(prog, M, ax, pt, 6, jac[n])
-        for k in range(K):
-            for r in range(3):
-                for c in range(4):
-                    T[n, k, r, c] = M[k, r, c]
-            T[n, k, 3, 0] = 0.0
-            T[n, k, 3, 1] = 0.0
-            T[n, k, 3, 2] = 0.0
-            T[n, k, 3, 3] = 1.0
+        _store(M, T[n])
 
 
 @njit(cache=True)
@@ -270,14 +276,7 @@ def _fk_batch(Q, prog, T):
     pt = np.empty((S, 3))
     for n in range(len(Q)):
         _forward(Q[n], prog, M, ax, pt)
-        for k in range(K):
-            for r in range(3):
-                for c in range(4):
-                    T[n, k, r, c] = M[k, r, c]
-            T[n, k, 3, 0] = 0.0
-            T[n, k, 3, 1] = 0.0
-            T[n, k, 3, 2] = 0.0
-            T[n, k, 3, 3] = 1.0
+        _store(M, T[n])
 
 
 @njit(cache=True)
