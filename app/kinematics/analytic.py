@@ -58,6 +58,7 @@ import time
 import weakref
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numba import njit
@@ -65,21 +66,24 @@ from numpy.typing import ArrayLike, NDArray
 
 from app.engine.errors import ModelError
 from app.engine.model import Assembly
+from app.engine.tolerances import TOL
 from app.engine.transforms import Array
+from app.kinematics import compiled
 from app.kinematics.chain import FORMAT, Chain, chain_from_dict, forward
+from app.kinematics.compiled import _answer, _evaluate
 from app.kinematics.ik import (
-    _errors,
     _Goal,
     _goal,
     _project,
     _reached,
-    _state,
     distinct,
     random_q,
 )
 from app.kinematics.jacobian import Kinematics, ToolSpec, kinematics
 
 KINDS = ("spherical wrist", "planar", "cartesian")
+#: :func:`_nearest_turns` arguments of an arm: lower and upper limits, revolute, free, periodic.
+_Turns = tuple[Array, Array, NDArray[np.bool_], NDArray[np.bool_], NDArray[np.bool_]]
 #: Two axis lines closer than this (times the arm's size, at least 1 m) meet.
 MEET = 1e-9
 #: |w_a × w_b| below this makes two unit axis directions parallel.
@@ -393,20 +397,26 @@ class _Wrist:
     kept: tuple[int, ...] = ()
     poses, positions = True, False
 
-    def candidates(self, p: Array, R: Array | None, seed: Array) -> Array:
-        """p (N, 3), R (N, 3, 3), seed (N, 6) -> every branch (N, 8, 6)."""
-        if R is None:
-            raise ModelError("a six-axis arm's closed form needs a pose target, not a position")
-        meet = self.shoulder is not None
-        return _wrist_branches(
+    @cached_property
+    def _constants(self) -> tuple[Array, Array, Array, Array, Array, Array, bool, Array]:
+        """The kernel's arguments that do not change from target to target."""
+        return (
             self.w,
             self.r,
             self.centre,
             self.in_tool,
             np.ascontiguousarray(self.M[:3, :3]),
             np.zeros(3) if self.shoulder is None else self.shoulder,
-            meet,
+            self.shoulder is not None,
             self.across,
+        )
+
+    def candidates(self, p: Array, R: Array | None, seed: Array) -> Array:
+        """p (N, 3), R (N, 3, 3), seed (N, 6) -> every branch (N, 8, 6)."""
+        if R is None:
+            raise ModelError("a six-axis arm's closed form needs a pose target, not a position")
+        return _wrist_branches(
+            *self._constants,
             np.ascontiguousarray(p),
             np.ascontiguousarray(R),
             np.ascontiguousarray(seed, dtype=np.float64),
@@ -569,27 +579,60 @@ class ClosedForm:
         nearest the seed (without limits: into [-pi, pi)); whether every joint
         of the branch is then within its limits (N, B); its distance from the
         seed (N, B), joints that can make a full turn compared modulo 2 pi."""
+        return _nearest_turns(self._branches(goal, seeds), seeds, *self._turns)
+
+    def _branches(self, goal: _Goal, seeds: Array) -> Array:
+        """The solver's branches (N, B, J) as they come, joints off the tool's
+        path keeping the seed's values."""
         cols = self.columns
         sub = seeds if cols is None else seeds[:, cols]
         Q = self.solver.candidates(goal.p[:, 0], None if goal.R is None else goal.R[:, 0], sub)
-        if cols is not None:
-            full = np.repeat(seeds[:, None], Q.shape[1], axis=1)
-            full[..., cols] = Q
-            Q = full
+        if cols is None:
+            return Q
+        full = np.repeat(seeds[:, None], Q.shape[1], axis=1)
+        full[..., cols] = Q
+        return full
+
+    @cached_property
+    def _turns(self) -> _Turns:
+        """:func:`_nearest_turns`' arguments of the arm: limits, revolute, free, periodic."""
         kin = self.kin
-        lo, hi = kin.limits[:, 0], kin.limits[:, 1]
-        return _nearest_turns(Q, seeds, lo, hi, ~kin.prismatic, kin.free, kin.periodic)
+        lo, hi = np.ascontiguousarray(kin.limits[:, 0]), np.ascontiguousarray(kin.limits[:, 1])
+        return lo, hi, ~kin.prismatic, kin.free, kin.periodic
 
     def solve(self, goal: _Goal, seeds: Array) -> tuple[Array, NDArray[np.bool_], Array, Array]:
         """Candidates (N, B, J); which are solutions (N, B): within limits and on
         the target by forward kinematics (the strict IK check); their distance
-        from the seed (N, B); and the IK solver's packed state at each (N, B, W):
-        forward kinematics, error and Jacobian (app.kinematics.ik._state)."""
+        from the seed (N, B); and their worst position and orientation errors
+        (N, B, 2), by the compiled forward kinematics."""
         Q, inside, gap = self.candidates(goal, seeds)
-        n, b, J = Q.shape
-        state = _state(self.kin, goal.repeat(b), Q.reshape(n * b, J))
-        ok = inside & _reached(state[:, -3], state[:, -2]).reshape(n, b)
-        return Q, ok, gap, state.reshape(n, b, -1)
+        err = self.errors(goal, Q)
+        ok = inside & _reached(err[..., 0], err[..., 1])
+        return Q, ok, gap, err
+
+    def first(
+        self, goal: _Goal, seeds: Array, dex: bool
+    ) -> tuple[Array, NDArray[np.bool_], Array]:
+        """:func:`first_answer` of this arm: its branches, then :func:`_choose`."""
+        n, J = len(seeds), self.kin.dof
+        best, solved, verdict = np.empty((n, J)), np.empty(n, dtype=np.bool_), np.empty((n, 4))
+        seeds = np.ascontiguousarray(seeds, dtype=np.float64)
+        GR = np.zeros((n, goal.p.shape[1], 3, 3)) if goal.R is None else goal.R
+        _choose(self._branches(goal, seeds), seeds, *self._turns, self._program.arrays, goal.p,
+                GR, goal.R is not None, TOL.ik_position, TOL.ik_orientation, dex, best, solved,
+                verdict)
+        return best, solved, verdict
+
+    def errors(self, goal: _Goal, Q: Array) -> Array:
+        """The worst position and orientation errors (N, B, 2) of configurations
+        Q (N, B, J), each against its problem's target."""
+        return compiled.errors(self._program, Q, goal.p, goal.R)
+
+    @cached_property
+    def _program(self) -> compiled.Program:
+        prog = compiled.program(self.kin)
+        assert prog is not None  # a closed form is of one tool on a chain of joints
+        return prog
 
 
 @njit(cache=True)
@@ -696,34 +739,99 @@ def _confirmed(cf: ClosedForm) -> bool:
     return True
 
 
+@njit(cache=True)
+def _choose(
+    Q: Array,
+    seeds: Array,
+    lo: Array,
+    hi: Array,
+    revolute: NDArray[np.bool_],
+    free: NDArray[np.bool_],
+    periodic: NDArray[np.bool_],
+    prog: tuple,
+    GP: Array,
+    GR: Array,
+    pose: bool,
+    tol_p: float,
+    tol_o: float,
+    dex: bool,
+    best: Array,
+    solved: NDArray[np.bool_],
+    verdict: Array,
+) -> None:
+    """:func:`first_answer` in one kernel: the branches Q (N, B, J) by whole
+    turns as :func:`_nearest_turns`; per problem n the solved one (within
+    limits, on the target to the tolerances) nearest its seed into best[n],
+    solved[n]; else the start LM should take, the seed or a branch put within
+    the limits, whichever is closest to the target (least squared errors).
+    verdict (N, 4): position and orientation errors at best[n], and with
+    ``dex`` its manipulability and condition number (else NaN), as
+    app.kinematics.compiled._answer."""
+    Q, inside, gap = _nearest_turns(Q, seeds, lo, hi, revolute, free, periodic)
+    n_problems, branches, J = Q.shape
+    S = len(prog[3])
+    K = len(prog[0]) - 1
+    m = K * (6 if pose else 3)
+    M, ax, pt = np.empty((K, 3, 4)), np.empty((S, 3)), np.empty((S, 3))
+    jac, e, R, w = np.empty((m, J)), np.empty(m), np.empty((3, 3)), np.empty(3)
+    trial = np.empty(J)
+    out = np.empty(4)
+    order = np.empty(branches, dtype=np.int64)
+    for n in range(n_problems):
+        for b in range(branches):  # nearest the seed first (insertion sort: B <= 8)
+            k = b
+            while k > 0 and gap[n, order[k - 1]] > gap[n, b]:
+                order[k] = order[k - 1]
+                k -= 1
+            order[k] = b
+        pick = -1
+        for i in range(branches):
+            b = order[i]
+            if inside[n, b]:
+                _, pos, ori = _evaluate(Q[n, b], prog, GP[n], GR[n], pose, M, ax, pt, jac, e, R,
+                                        w, False)
+                if pos <= tol_p and ori <= tol_o:
+                    pick = int(b)
+                    break
+        solved[n] = pick >= 0
+        if pick >= 0:
+            best[n] = Q[n, pick]
+        else:  # the seed, or a branch within the limits, nearest the target
+            best[n] = seeds[n]
+            least, _, _ = _evaluate(seeds[n], prog, GP[n], GR[n], pose, M, ax, pt, jac, e, R, w,
+                                    False)
+            for b in range(branches):
+                for j in range(J):
+                    trial[j] = min(max(Q[n, b, j], lo[j]), hi[j])
+                c, _, _ = _evaluate(trial, prog, GP[n], GR[n], pose, M, ax, pt, jac, e, R, w,
+                                    False)
+                if c < least:
+                    least = c
+                    best[n] = trial
+        if dex:
+            _answer(best[n], prog, GP[n], GR[n], pose, out)
+            verdict[n] = out
+        else:
+            _, verdict[n, 0], verdict[n, 1] = _evaluate(best[n], prog, GP[n], GR[n], pose, M, ax,
+                                                        pt, jac, e, R, w, False)
+            verdict[n, 2], verdict[n, 3] = np.nan, np.nan
+
+
 def first_answer(
-    kin: Kinematics, goal: _Goal, seeds: Array
+    kin: Kinematics, goal: _Goal, seeds: Array, dex: bool = False
 ) -> tuple[Array, NDArray[np.bool_], Array] | None:
     """For :func:`app.kinematics.ik.solve_ik`: None when the arm has no closed
     form for these targets; else per problem the closed-form solution nearest
-    its seed (N, J), which problems have one (N,), and the IK state there (N, W).
-    A problem without one gets instead the seed the numeric solver should start
-    from: the candidate closest to the target once put within the limits (an
-    arm stretched toward a target out of its reach), or its own seed when that
-    is as close (its state row is then not meaningful)."""
+    its seed (N, J), which problems have one (N,), and the verdict there (N,
+    4): worst position and orientation errors and, with ``dex``, the
+    manipulability and condition number (else NaN). A problem without one
+    gets instead the seed the numeric solver should start from: the candidate
+    closest to the target once put within the limits (an arm stretched toward
+    a target out of its reach), or its own seed when that is as close."""
     cf = closed_form(kin)
     if cf is None or not cf.handles(goal.R is None):
         return None
-    Q, ok, gap, state = cf.solve(goal, seeds)
-    rows = np.arange(len(Q))
-    pick = np.argmin(np.where(ok, gap, np.inf), axis=1)
-    best, state = Q[rows, pick], state[rows, pick]
-    solved = ok[rows, pick]
-    if not solved.all():
-        lost = np.flatnonzero(~solved)
-        lo, hi = kin.limits[:, 0], kin.limits[:, 1]
-        starts = np.concatenate([seeds[lost, None], np.clip(Q[lost], lo, hi)], axis=1)
-        n, b, J = starts.shape
-        T = kin.forward(starts.reshape(n * b, J), check=False)
-        e = _errors(T, goal.take(lost).repeat(b))[0]
-        cost = np.einsum("ni,ni->n", e, e).reshape(n, b)
-        best[lost] = starts[np.arange(n), np.argmin(cost, axis=1)]
-    return best, solved, state
+    return cf.first(goal, seeds, dex)
 
 
 def closed_form_solutions(
@@ -772,6 +880,9 @@ def warm_up() -> float:
         {"d": 0.0, "a": 0.0, "alpha": 0.0},
     ]
     chain = chain_from_dict({"format": FORMAT, "convention": "dh", "links": links})
-    if closed_form(chain) is None:  # the kernels ran in its self-test
+    cf = closed_form(chain)
+    if cf is None:  # the kernels of candidates ran in its self-test
         raise ModelError("the closed form's warm-up arm was not detected")
+    goal = _goal(cf.kin.forward(np.full((1, 6), 0.3), check=False)[:, 0], 1, batched=True)
+    cf.first(goal, np.zeros((1, 6)), True)  # the first answer's kernel
     return time.perf_counter() - start

@@ -521,8 +521,9 @@ def _work(prog, J, m):
 
 
 @njit(cache=True)
-def _solve_one(q0, prog, bounds, gp, gR, pose, restarts, max_iter, tol_p, tol_o, seed, i, W, q):
-    """One problem from its seed q0 (J,): the seed runs 2·max_iter steps, then
+def _solve_one(q0, prog, bounds, gp, gR, pose, restarts, seed_iter, max_iter, tol_p, tol_o, seed,
+               i, W, q):
+    """One problem from its seed q0 (J,): the seed runs seed_iter steps, then
     random starts within limits run max_iter steps each until one reaches the
     target (to 1 % of the tolerances) or ``restarts`` have been tried. The
     answer goes to q (J,): the first that reached, else the one of least
@@ -531,7 +532,7 @@ def _solve_one(q0, prog, bounds, gp, gR, pose, restarts, max_iter, tol_p, tol_o,
     J = len(q0)
     trial = np.empty(J)
     trial[:] = q0
-    cost, pos, ori, it = _lm(trial, prog, bounds, gp, gR, pose, 2 * max_iter, tol_p, tol_o, W)
+    cost, pos, ori, it = _lm(trial, prog, bounds, gp, gR, pose, seed_iter, tol_p, tol_o, W)
     q[:] = trial
     iters = it
     used = 0
@@ -555,7 +556,7 @@ def _solve_one(q0, prog, bounds, gp, gR, pose, restarts, max_iter, tol_p, tol_o,
 
 
 @njit(cache=True)
-def _solve_serial(Q0, prog, bounds, GP, GR, pose, restarts, max_iter, tol_p, tol_o, seed,
+def _solve_serial(Q0, prog, bounds, GP, GR, pose, restarts, seed_iter, max_iter, tol_p, tol_o, seed,
                   Q, out, counts):
     """:func:`_solve_one` for each problem n on this thread: answers Q (N, J),
     out (N, 5) cost, errors, manipulability and condition number at the answer
@@ -566,7 +567,7 @@ def _solve_serial(Q0, prog, bounds, GP, GR, pose, restarts, max_iter, tol_p, tol
     verdict = np.empty(4)
     for n in range(len(Q0)):
         c, p, o, it, used = _solve_one(Q0[n], prog, bounds, GP[n], GR[n], pose, restarts,
-                                       max_iter, tol_p, tol_o, seed, n, W, Q[n])
+                                       seed_iter, max_iter, tol_p, tol_o, seed, n, W, Q[n])
         _answer(Q[n], prog, GP[n], GR[n], pose, verdict)
         out[n, 0], out[n, 1], out[n, 2] = c, p, o
         out[n, 3], out[n, 4] = verdict[2], verdict[3]
@@ -574,8 +575,8 @@ def _solve_serial(Q0, prog, bounds, GP, GR, pose, restarts, max_iter, tol_p, tol
 
 
 @njit(cache=True, parallel=True)
-def _solve_parallel(Q0, prog, bounds, GP, GR, pose, restarts, max_iter, tol_p, tol_o, seed,
-                    Q, out, counts):
+def _solve_parallel(Q0, prog, bounds, GP, GR, pose, restarts, seed_iter, max_iter, tol_p, tol_o,
+                    seed, Q, out, counts):
     """:func:`_solve_serial` with the problems spread over threads (blocks of 16);
     out[:, 3:] is left as it is (no dexterity)."""
     J = Q0.shape[1]
@@ -586,7 +587,7 @@ def _solve_parallel(Q0, prog, bounds, GP, GR, pose, restarts, max_iter, tol_p, t
         W = _work(prog, J, m)
         for n in range(16 * blk, min(16 * blk + 16, N)):
             c, p, o, it, used = _solve_one(Q0[n], prog, bounds, GP[n], GR[n], pose, restarts,
-                                           max_iter, tol_p, tol_o, seed, n, W, Q[n])
+                                           seed_iter, max_iter, tol_p, tol_o, seed, n, W, Q[n])
             out[n, 0], out[n, 1], out[n, 2] = c, p, o
             counts[n, 0], counts[n, 1] = it, used
 
@@ -853,6 +854,29 @@ def _answer(q, prog, gp, gR, pose, out):
 
 
 @njit(cache=True)
+def _errors_of(Q, prog, GP, GR, pose, out):
+    """The worst position and orientation errors (N, B, 2) of the candidates
+    Q (N, B, J) of each problem n against its targets GP[n] (K, 3), GR[n]
+    (K, 3, 3), as app.kinematics.ik._errors (no Jacobian)."""
+    S = len(prog[3])
+    K = len(prog[0]) - 1
+    m = K * (6 if pose else 3)
+    M = np.empty((K, 3, 4))
+    ax = np.empty((S, 3))
+    pt = np.empty((S, 3))
+    jac = np.empty((m, Q.shape[2]))
+    e = np.empty(m)
+    R = np.empty((3, 3))
+    w = np.empty(3)
+    for n in range(Q.shape[0]):
+        for b in range(Q.shape[1]):
+            _, pos, ori = _evaluate(Q[n, b], prog, GP[n], GR[n], pose, M, ax, pt, jac, e, R, w,
+                                    False)
+            out[n, b, 0] = pos
+            out[n, b, 1] = ori
+
+
+@njit(cache=True)
 def _fk_one(q, prog, T):
     """One configuration: the first tool's T (4, 4) at q (J,)."""
     S = len(prog[3])
@@ -935,6 +959,18 @@ def answer(prog: Program, q: Array, gp: Array, gR: Array | None) -> tuple[float,
     return float(out[0]), float(out[1]), float(out[2]), float(out[3])
 
 
+def errors(prog: Program, Q: Array, gp: Array, gR: Array | None) -> Array:
+    """The worst position and orientation errors (N, B, 2) of candidates Q
+    (N, B, J) for the targets gp (N, K, 3), gR (N, K, 3, 3) or None (position
+    only) of their problem, as app.kinematics.ik._errors."""
+    pose = gR is not None
+    out = np.empty((Q.shape[0], Q.shape[1], 2))
+    _errors_of(np.ascontiguousarray(Q, dtype=np.float64), prog.arrays, np.ascontiguousarray(gp),
+               np.ascontiguousarray(gR) if pose else np.zeros((len(gp), gp.shape[1], 3, 3)),
+               pose, out)
+    return out
+
+
 def solve(
     prog: Program,
     Q0: Array,
@@ -945,8 +981,10 @@ def solve(
     max_iter: int,
     tol: tuple[float, float],
     seed: int,
+    seed_iter: int | None = None,
 ) -> tuple[Array, Array, NDArray[np.int64]]:
-    """Damped least squares with restarts on N problems.
+    """Damped least squares with restarts on N problems: each seed runs
+    ``seed_iter`` steps (default 2·max_iter), each random start ``max_iter``.
 
     Q0 (N, J) seeds; gp (N, K, 3) target positions; gR (N, K, 3, 3) target
     rotations or None (position only). Returns Q (N, J), out (N, 5) [cost,
@@ -961,7 +999,8 @@ def solve(
     counts = np.empty((N, 2), dtype=np.int64)
     kernel = _solve_parallel if N >= PARALLEL_FROM else _solve_serial
     kernel(np.ascontiguousarray(Q0), prog.arrays, prog.bounds, np.ascontiguousarray(gp),
-           np.ascontiguousarray(GR), pose, int(restarts), int(max_iter), float(tol[0]),
+           np.ascontiguousarray(GR), pose, int(restarts),
+           int(2 * max_iter if seed_iter is None else seed_iter), int(max_iter), float(tol[0]),
            float(tol[1]), np.uint64(seed), Q, out, counts)
     return Q, out, counts
 
@@ -1036,6 +1075,8 @@ def _warm() -> float:
     gp, gR = T[:, :, :3, 3].copy(), T[:, :, :3, :3].copy()
     answer(prog, Q[0], gp[0], gR[0])
     answer(prog, Q[0], gp[0], None)
+    errors(prog, Q[:1, None], gp[:1], gR[:1])
+    errors(prog, Q[:1, None], gp[:1], None)
     for R in (gR, None):
         for n in (1, PARALLEL_FROM):
             Qs, _, _ = solve(prog, Q[:n], gp[:n], None if R is None else R[:n], restarts=1,

@@ -68,8 +68,10 @@ METHODS = ("lm", "approx")
 ENGINES = ("auto", "compiled", "numpy")
 #: An aim counts as met when every aimed joint is this near its wanted value (rad or m).
 AIM_MET = 1e-6
-#: Random restarts allowed per problem before giving up.
-RESTARTS = 200
+#: Random restarts allowed per problem before giving up (``restarts=None``):
+#: RESTARTS on the numpy engine, COMPILED_RESTARTS on the compiled one, whose
+#: starts are half as long (START_ITERATIONS): about the same steps in all.
+RESTARTS, COMPILED_RESTARTS = 200, 400
 #: At most FAN starts of one problem run side by side, about FAN_BUDGET in all
 #: once few problems are left; a seed runs alone for PATIENCE iterations first,
 #: and gets PATIENCE more beside the random starts before one of their answers
@@ -83,6 +85,11 @@ LM_DAMPING = 1e-2
 #: LM iterations per start, and successive-approximation iterations per start.
 LM_ITERATIONS = 30
 APPROX_ITERATIONS = 4000
+#: The compiled engine's runs: a seed with random starts behind it runs
+#: SEED_ITERATIONS steps and each random start START_ITERATIONS (a start that
+#: has not converged by then seldom does, and a fresh one costs less; see
+#: bench.kinematics); a seed alone (restarts=0, a dragged handle) 2·LM_ITERATIONS.
+SEED_ITERATIONS, START_ITERATIONS = 20, 15
 #: Iterations stop once the error is this fraction of the success tolerance.
 _AIM_BELOW = 1e-2
 #: Where a joint has no limits, random starts are drawn from +-pi rad or +-1 m.
@@ -643,7 +650,7 @@ def _run(
     q0: Array,
     *,
     method: str,
-    restarts: int,
+    restarts: int | None,
     rng: np.random.Generator | int | None,
     engine: str,
 ) -> tuple[Array, Array, Array, NDArray[np.int64], NDArray[np.int64], Array | None]:
@@ -652,21 +659,25 @@ def _run(
     and (compiled, small batches) the manipulability and condition number at q
     (n, 2), else None or NaN.
 
-    The compiled engine runs each problem's seed for twice the LM iterations,
-    then random starts one after another until one reaches the target; the
+    The compiled engine runs each problem's seed (SEED_ITERATIONS, or twice the
+    LM iterations when it is the only start), then random starts of
+    START_ITERATIONS one after another until one reaches the target; the
     numpy engine runs starts side by side (:func:`_solve`). Both keep the
     seed's answer when it reaches, else the first start that does, else the
     closest configuration found."""
     if method not in _ENGINES:
         raise ModelError(f"method must be one of {', '.join(METHODS)}, not {method!r}")
+    prog = _compiled_program(kin, method, engine)
+    if restarts is None:
+        restarts = RESTARTS if prog is None else COMPILED_RESTARTS
     if isinstance(restarts, bool) or not isinstance(restarts, int) or restarts < 0:
         raise ModelError(f"restarts must be a whole number, 0 or more, not {restarts!r}")
-    prog = _compiled_program(kin, method, engine)
     if prog is None:
         state, it, used = _solve(kin, goal, q0, method=method, restarts=restarts, rng=rng)
         return state[:, : kin.dof].copy(), state[:, -3], state[:, -2], it, used, None
     q, out, counts = compiled.solve(  # the kernel puts the seeds within the limits
-        prog, q0, goal.p, goal.R, restarts=restarts, max_iter=LM_ITERATIONS,
+        prog, q0, goal.p, goal.R, restarts=restarts, max_iter=START_ITERATIONS,
+        seed_iter=SEED_ITERATIONS if restarts else 2 * LM_ITERATIONS,
         tol=(TOL.ik_position, TOL.ik_orientation), seed=_seed64(rng),
     )
     return q, out[:, 1], out[:, 2], counts[:, 0], counts[:, 1], out[:, 3:]
@@ -723,7 +734,7 @@ def solve_ik(
     seed: ArrayLike | None = None,
     method: str = "lm",
     aim: Aim | None = None,
-    restarts: int = RESTARTS,
+    restarts: int | None = None,
     rng: np.random.Generator | int | None = 0,
     closed_form: bool = True,
     engine: str = "auto",
@@ -734,19 +745,23 @@ def solve_ik(
     (K, 3) for K tools. seed : (J,) where to start (default: the assembly's
     own values, or zeros for a chain). aim : a null-space aim for redundant
     arms (the answer's ``aim`` says how it went). engine : see ``ENGINES``.
-    ``closed_form``: where the arm has one (app.kinematics.analytic) and the
-    method is ``"lm"`` without an aim, the solution by formula nearest the
-    seed is the answer (0 iterations), and without one the closest candidate
-    seeds LM. Fast enough to follow a dragged handle: from a nearby seed LM
-    converges in a few iterations.
+    restarts : random starts allowed after the seed (None: ``RESTARTS`` on the
+    numpy engine, ``COMPILED_RESTARTS`` on the compiled one). ``closed_form``:
+    where the arm has one (app.kinematics.analytic) and the method is
+    ``"lm"`` without an aim, the solution by formula nearest the seed is the
+    answer (0 iterations), and without one the closest candidate seeds LM.
+    Fast enough to follow a dragged handle: from a nearby seed LM converges
+    in a few iterations.
     """
     kin = _kinematics(model, tool)
     goal = _goal(target, len(kin.tools), batched=False)
     start = _seed(kin, seed)
-    first = _closed_form(kin, goal, start[None], closed_form and method == "lm" and aim is None)
+    first = _closed_form(
+        kin, goal, start[None], closed_form and method == "lm" and aim is None, dex=True
+    )
     if first is not None:
         if first[1][0]:
-            return _result(kin, goal, first[0][0], 0, 0, state=first[2][:1])
+            return _result(kin, goal, first[0][0], 0, 0, verdict=tuple(first[2][0].tolist()))
         start = first[0][0]
     q, pos, ori, it, used, dex = _run(
         kin, goal, start[None], method=method, restarts=restarts, rng=rng, engine=engine
@@ -761,18 +776,20 @@ def solve_ik(
 
 
 def _closed_form(
-    kin: Kinematics, goal: _Goal, seeds: Array, wanted: bool
+    kin: Kinematics, goal: _Goal, seeds: Array, wanted: bool, dex: bool = False
 ) -> tuple[Array, NDArray[np.bool_], Array] | None:
     """The hook to app.kinematics.analytic (imported here: it builds on this
     module): per problem the closed-form solution nearest its seed (or the
     seed LM should start from), which are solved (checked by forward
-    kinematics, within limits) and the :func:`_state` there; None where the
-    arm has no closed form for these targets (or it is not ``wanted``)."""
+    kinematics, within limits) and the verdict there (N, 4): worst position and
+    orientation errors, and with ``dex`` the manipulability and condition
+    number; None where the arm has no closed form for these targets (or it is
+    not ``wanted``)."""
     if not wanted:
         return None
     from app.kinematics.analytic import first_answer
 
-    return first_answer(kin, goal, seeds)
+    return first_answer(kin, goal, seeds, dex)
 
 
 def _aim_arrays(kin: Kinematics, aim: Aim) -> tuple[Array, Array]:
@@ -889,7 +906,7 @@ def solve_ik_batch(
     seeds: ArrayLike | None = None,
     method: str = "lm",
     aim: Aim | None = None,
-    restarts: int = RESTARTS,
+    restarts: int | None = None,
     rng: np.random.Generator | int | None = 0,
     closed_form: bool = True,
     engine: str = "auto",
@@ -911,8 +928,8 @@ def solve_ik_batch(
         start = _project(kin, np.broadcast_to(s, (n, kin.dof)).copy())
     first = _closed_form(kin, goal, start, closed_form and method == "lm" and aim is None)
     if first is not None:
-        start, solved, state = first
-        q, pos, ori = state[:, : kin.dof].copy(), state[:, -3].copy(), state[:, -2].copy()
+        start, solved, err = first
+        q, pos, ori = start.copy(), err[:, 0].copy(), err[:, 1].copy()
         it, used = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64)
         rest = np.flatnonzero(~solved)
         if rest.size:
@@ -960,7 +977,7 @@ def all_solutions(
     ok = _reached(pos, ori)
     found = distinct(kin, q[ok])
     if not len(found):
-        best = _run(kin, goal, first[None], method="lm", restarts=RESTARTS, rng=rng,
+        best = _run(kin, goal, first[None], method="lm", restarts=None, rng=rng,
                     engine=engine)[0]
         return _result(kin, goal, best[0], int(it.sum()), len(q0))
     gap = found - first

@@ -36,7 +36,7 @@ from app.engine.rotations import rotation_angle
 from app.engine.transforms import Array
 from app.kinematics import compiled
 from app.kinematics.configurations import configuration_labels
-from app.kinematics.ik import RESTARTS, IKResult, all_solutions, keep_joint, solve_ik
+from app.kinematics.ik import IKResult, all_solutions, keep_joint, solve_ik
 from app.kinematics.jacobian import (
     SINGULAR_CONDITION,
     Kinematics,
@@ -254,7 +254,7 @@ class KinematicsService:
         method: str = "lm",
         gesture: str | None = None,
         origin: str = "ik",
-        restarts: int = RESTARTS,
+        restarts: int | None = None,
         keep: tuple[str, float] | None = None,
     ) -> tuple[IKResult, Reading]:
         """Solve for ``target`` (4x4 pose or [x, y, z]) from the current joint values

@@ -17,6 +17,9 @@ from app.kinematics import compiled
 from app.kinematics.chain import load_chain
 from app.kinematics.ik import (
     Aim,
+    _errors,
+    _Goal,
+    _goal,
     all_solutions,
     keep_joint,
     random_q,
@@ -100,6 +103,41 @@ def test_answer_kernel_matches_dexterity_of():
                 assert abs(cond - float(dex.condition)) <= 1e-6 * dex.condition
             else:
                 assert cond > 1e8
+
+
+@pytest.mark.parametrize("pose", [True, False])
+def test_errors_kernel_matches_the_numpy_errors(pose):
+    """compiled.errors (the closed form's check of its candidates) against
+    app.kinematics.ik._errors, for a batch of problems with several candidates
+    each, on the hexapod's six feet at once."""
+    hexapod, feet = hexapod_feet()
+    kin = kinematics(hexapod, feet)
+    prog = compiled.program(kin)
+    rng = np.random.default_rng(4)
+    goal = _goal(kin.forward(random_q(kin, 5, rng)), len(feet), batched=True)
+    if not pose:
+        goal = _Goal(goal.p, None)
+    Q = random_q(kin, 5 * 3, rng).reshape(5, 3, kin.dof)
+    got = compiled.errors(prog, Q, goal.p, goal.R)
+    _, pos, ori = _errors(kin.forward(Q.reshape(15, -1)), goal.repeat(3))
+    assert_close(got[..., 0], pos.reshape(5, 3), atol=1e-12)
+    assert_close(got[..., 1], ori.reshape(5, 3), atol=1e-12)
+
+
+def test_a_closed_form_answer_reports_the_jacobians_dexterity():
+    """The closed form's first answer judges its solution in the kernel: the same
+    errors, manipulability and singular flag as the numpy engine finds there."""
+    puma = load_chain(ROBOTS_DIR / "puma560.chain.json")
+    kin = kinematics(puma)
+    q = random_q(kin, 12, np.random.default_rng(8))
+    q[0, 4] = 0.0  # a wrist singularity among them
+    for x in q:
+        result = solve_ik(puma, puma.forward(x))
+        assert result.success and result.iterations == 0
+        jac = kin.forward_jacobian(result.q)[1][0, 0]
+        dex = dexterity_of(jac)
+        assert abs(result.manipulability - float(dex.manipulability)) <= 1e-10
+        assert result.singular == bool(dex.singular)
 
 
 @pytest.mark.parametrize("name", ROBOTS)

@@ -14,7 +14,7 @@ from pydantic import Field
 from starlette.requests import HTTPConnection
 
 from app.engine.errors import ModelError
-from app.server.ik_service import DRAG_RESTARTS, MAX_WORKSPACE, RESTARTS, KinematicsService
+from app.server.ik_service import DRAG_RESTARTS, MAX_WORKSPACE, KinematicsService
 from app.server.schemas import Matrix, Point, Strict, Text, Tool
 
 router = APIRouter(prefix="/api/kinematics", tags=["kinematics"])
@@ -86,7 +86,7 @@ def solve(service: ServiceDep, body: IKRequest) -> dict:
     assert target is not None  # one of the two, checked above
     result, reading = service.solve(
         target, position_only=body.position_only or body.pose is None, method=body.method,
-        gesture=body.gesture, restarts=DRAG_RESTARTS if body.drag else RESTARTS,
+        gesture=body.gesture, restarts=DRAG_RESTARTS if body.drag else None,
         keep=None if body.keep_joint is None else (body.keep_joint, body.keep_value),
     )
     return {**result.to_dict(),
