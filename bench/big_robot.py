@@ -4,7 +4,8 @@
     .venv/bin/python bench/big_robot.py --limbs 3000 --repo /work/main   # another checkout
 
 One process as the server has it: the session, viser (and the IK gizmo), the
-app, a page's /api/live socket; the requests through FastAPI's test client. For
+app, a page's /api/live socket, the compiled kernels warmed first (as the
+server does before it listens); the requests through FastAPI's test client. For
 each size: ``POST /api/robots/big/open`` (read the file, check it, draw it in
 viser, answer the state), then ``PATCH /api/limbs/l7`` (an edit: the robot built and
 checked anew, redrawn), then ``PUT /api/values`` (a slider move), each until the
@@ -36,6 +37,13 @@ robots, parts, n = Path(sys.argv[1]), Path(sys.argv[2]), sys.argv[3]
 session = EditSession(load_assembly(robots / "arm.json", library=parts), file="arm")
 viewer = Viewer(session, port=0)
 app = create_app(session, viewer=viewer, robots=robots, parts=parts)
+try:  # as app.server.run.Builder.start does before it listens
+    from app.kinematics import compiled
+    from app.kinematics.analytic import warm_up
+    compiled.warm()
+    warm_up()
+except ImportError:  # a checkout from before the compiled engine
+    pass
 out = {}
 with TestClient(app, base_url="http://127.0.0.1") as c, \
         c.websocket_connect("ws://127.0.0.1/api/live") as ws:
