@@ -70,7 +70,7 @@ from app.engine.tolerances import TOL
 from app.engine.transforms import Array
 from app.kinematics import compiled
 from app.kinematics.chain import FORMAT, Chain, chain_from_dict, forward
-from app.kinematics.compiled import _answer, _evaluate
+from app.kinematics.compiled import _answer, _evaluate, _work
 from app.kinematics.ik import (
     _Goal,
     _goal,
@@ -769,11 +769,8 @@ def _choose(
     app.kinematics.compiled._answer."""
     Q, inside, gap = _nearest_turns(Q, seeds, lo, hi, revolute, free, periodic)
     n_problems, branches, J = Q.shape
-    S = len(prog[3])
-    K = len(prog[0]) - 1
-    m = K * (6 if pose else 3)
-    M, ax, pt = np.empty((K, 3, 4)), np.empty((S, 3)), np.empty((S, 3))
-    jac, e, R, w = np.empty((m, J)), np.empty(m), np.empty((3, 3)), np.empty(3)
+    m = (len(prog[0]) - 1) * (6 if pose else 3)
+    M, ax, pt, jac, e, R, w = _work(prog, J, m)[:7]
     trial = np.empty(J)
     out = np.empty(4)
     order = np.empty(branches, dtype=np.int64)

@@ -858,16 +858,8 @@ def _errors_of(Q, prog, GP, GR, pose, out):
     """The worst position and orientation errors (N, B, 2) of the candidates
     Q (N, B, J) of each problem n against its targets GP[n] (K, 3), GR[n]
     (K, 3, 3), as app.kinematics.ik._errors (no Jacobian)."""
-    S = len(prog[3])
-    K = len(prog[0]) - 1
-    m = K * (6 if pose else 3)
-    M = np.empty((K, 3, 4))
-    ax = np.empty((S, 3))
-    pt = np.empty((S, 3))
-    jac = np.empty((m, Q.shape[2]))
-    e = np.empty(m)
-    R = np.empty((3, 3))
-    w = np.empty(3)
+    m = (len(prog[0]) - 1) * (6 if pose else 3)
+    M, ax, pt, jac, e, R, w = _work(prog, Q.shape[2], m)[:7]
     for n in range(Q.shape[0]):
         for b in range(Q.shape[1]):
             _, pos, ori = _evaluate(Q[n, b], prog, GP[n], GR[n], pose, M, ax, pt, jac, e, R, w,
