@@ -37,7 +37,8 @@ def _import(args: argparse.Namespace) -> int:
     a = apply_settings(imported.assembly, args.set)
     for warning in imported.warnings:
         print(f"warning: {warning}", file=sys.stderr)
-    summary = export_assembly(a, args.out)
+    # a .json refers to the meshes where they are (an export carries them along)
+    summary = export_assembly(a, args.out, carry_meshes=False)
     print(f"wrote {args.out}: '{a.name}', {len(a.limbs)} limbs, {len(a.joint_names)} joints "
           f"({len(a.mimics)} mimics); {summary}")
     return 0

@@ -27,11 +27,11 @@ from numpy.typing import ArrayLike, NDArray
 
 from app.engine.errors import ModelError
 from app.engine.files import write_bytes_atomic
-from app.engine.model import Assembly
+from app.engine.model import Assembly, MeshItem, Shape
 from app.engine.pose import compiled, limb_transforms, world_points
 from app.engine.tolerances import TOL
 from app.engine.transforms import Array
-from app.views.bodies import has_mesh, part_body
+from app.views.bodies import has_mesh, mesh_item_body, part_body
 
 _log = logging.getLogger(__name__)
 #: Solid file types written through trimesh (the suffix picks the type).
@@ -45,6 +45,9 @@ SPHERE_SUBDIVISIONS = 1
 SPHERE_FACTOR = 1.6
 #: Largest radius accepted (metres): a typo like 5 instead of 0.005 is refused.
 MAX_RADIUS = 10.0
+#: Most triangles one mesh file written beside an export holds (MuJoCo's limit for a
+#: mesh asset); a bigger body is split into several files.
+MAX_MESH_FACES = 200_000
 PALETTE = ("#4a90d9", "#e07b39", "#50a860", "#c94f7c", "#8a6fd1", "#c9a227", "#3bb3b3")
 
 
@@ -158,7 +161,10 @@ def instanced_mesh(template: trimesh.Trimesh, instances: Instances) -> tuple[Arr
 
 
 def default_radius(assembly: Assembly, q: ArrayLike | None = None) -> float:
-    """Tube radius from the robot's size: RADIUS_FRACTION of its largest extent (metres)."""
+    """Tube radius from the robot's size: RADIUS_FRACTION of its largest extent (metres):
+    the largest side of the box around its points posed at ``q`` (default its values),
+    or of 1 m when the points all coincide. Every format that draws tubes and spheres
+    for a part without a mesh (solids, the 3D view, MJCF, URDF) takes this default."""
     points = world_points(assembly, limb_transforms(assembly, q))
     extent = float(np.ptp(points, axis=0).max()) if len(points) else 0.0
     return RADIUS_FRACTION * (extent if extent > TOL.length else 1.0)
@@ -326,3 +332,99 @@ def write_solid(assembly: Assembly, path: Path | str, *, radius: float | None = 
     assembly's values, and a one-line summary."""
     mesh = export_solid(assembly, path, radius=radius)
     return f"one solid, {len(mesh.faces):,} triangles, {Path(path).stat().st_size:,} bytes"
+
+
+# -- mesh files written beside an exported robot ------------------------------------
+@dataclass(frozen=True)
+class MeshPiece:
+    """One mesh file an export writes: ``name`` (``SHAPE_K``, or ``SHAPE_K_P`` for piece
+    P > 0 of a body split at MAX_MESH_FACES), ``file`` (its path relative to the
+    exported file: ``FOLDER/NAME.stl``, the name made safe), ``data`` (binary STL)."""
+
+    name: str
+    file: str
+    data: bytes
+
+
+def mesh_folder(path: Path | str) -> str:
+    """The folder, beside an exported ``path``, its mesh files go in: ``STEM_meshes``."""
+    return f"{Path(path).stem}_meshes"
+
+
+def _safe(name: str) -> str:
+    return "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in name) or "mesh"
+
+
+def shape_mesh_pieces(
+    shape_name: str, shape: Shape, folder: str, base: Path | None = None
+) -> list[tuple[MeshItem, tuple[MeshPiece, ...]]]:
+    """Each of a shape's mesh items with the files written for it: for a mesh file, its
+    body (read by trimesh, scaled and placed by the item's ``scale`` and ``transform``,
+    so in the shape's own coordinates) as STL files ``folder/SHAPE_K[_P].stl`` (K the
+    item's index); a primitive has none. A file that cannot be read is left out (a
+    warning in the log names it). MJCF, URDF and JSON exports write the same files
+    by the same names, so they can share a folder."""
+    out: list[tuple[MeshItem, tuple[MeshPiece, ...]]] = []
+    for k, item in enumerate(shape.mesh):
+        if item.kind != "file":
+            out.append((item, ()))
+            continue
+        try:
+            mesh: trimesh.Trimesh = mesh_item_body(item, base)
+        except ModelError as e:
+            _log.warning("%s; shape '%s' goes without it", e, shape_name)
+            continue
+        pieces = []
+        F = np.asarray(mesh.faces)
+        for start in range(0, len(F), MAX_MESH_FACES):
+            part = trimesh.Trimesh(mesh.vertices, F[start : start + MAX_MESH_FACES],
+                                   process=False)
+            part.remove_unreferenced_vertices()
+            name = f"{shape_name}_{k}" + (f"_{start // MAX_MESH_FACES}" if start else "")
+            stl = part.export(file_type="stl")
+            assert isinstance(stl, bytes)  # trimesh writes binary STL as bytes
+            pieces.append(MeshPiece(name, f"{folder}/{_safe(name)}.stl", stl))
+        out.append((item, tuple(pieces)))
+    return out
+
+
+def meshes_beside(
+    assembly: Assembly, folder: Path | str, mesh_dir: str, base: Path | None = None
+) -> tuple[Assembly, dict[str, bytes]]:
+    """The robot with its mesh files carried along: each shape's file items replaced by
+    the STL pieces of :func:`shape_mesh_pieces` (in ``mesh_dir``, relative to
+    ``folder``, where the exported file goes; identity transform, scale 1, since the
+    pieces are in shape coordinates), and those files (path relative to ``folder`` ->
+    bytes). Primitives stay as they are; an unreadable file is left out. Only the
+    shapes the limbs use are read."""
+    shapes = dict(assembly.shapes)
+    files: dict[str, bytes] = {}
+    where = str(Path(folder).resolve())
+    changed = False
+    for name in dict.fromkeys(limb.shape for limb in assembly.limbs):
+        shape = shapes[name]
+        if not any(m.kind == "file" for m in shape.mesh):
+            continue
+        items: list[MeshItem] = []
+        for item, pieces in shape_mesh_pieces(name, shape, mesh_dir, base):
+            if item.kind != "file":
+                items.append(item)
+                continue
+            for piece in pieces:
+                files[piece.file] = piece.data
+                items.append(MeshItem.create(piece.name, "file", file=piece.file, base=where))
+        shapes[name] = Shape.create(name, shape.points, shape.lines, shape.color, items)
+        changed = True
+    return (assembly.with_shapes(shapes) if changed else assembly), files
+
+
+def write_beside(folder: Path | str, files: dict[str, bytes]) -> list[Path]:
+    """Write ``files`` (path relative to ``folder`` -> bytes) atomically, making their
+    folders; returns the paths written."""
+    written = []
+    for rel, data in files.items():
+        target = Path(folder) / rel
+        target.parent.mkdir(parents=True, exist_ok=True)
+        write_bytes_atomic(target, data)
+        written.append(target)
+    return written

@@ -22,26 +22,29 @@ app.formats.meshes). A geom's colour is its limb's. Numbers are written with
 
 from __future__ import annotations
 
-import logging
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
-import trimesh
 from numpy.typing import ArrayLike
 
 from app.engine.errors import ModelError
-from app.engine.files import write_bytes_atomic, write_text_atomic
+from app.engine.files import write_text_atomic
 from app.engine.model import Assembly, MeshItem, Shape
 from app.engine.pose import compiled
 from app.engine.tolerances import TOL
 from app.engine.transforms import invert
-from app.formats.meshes import SPHERE_FACTOR, check_radius, default_radius, limb_colors
-from app.views.bodies import has_mesh, mesh_item_body
+from app.formats.meshes import (
+    SPHERE_FACTOR,
+    check_radius,
+    default_radius,
+    limb_colors,
+    mesh_folder,
+    shape_mesh_pieces,
+    write_beside,
+)
+from app.views.bodies import has_mesh
 
-_log = logging.getLogger(__name__)
-#: Most triangles MuJoCo takes in one mesh asset; a bigger mesh is split.
-MAX_MESH_FACES = 200_000
 #: The name MuJoCo gives its world body: a limb may only take it as a root at the identity.
 WORLD = "world"
 
@@ -237,39 +240,17 @@ def _mesh_assets(
     folder: str,
     base: Path | None,
 ) -> list[tuple[MeshItem, list[str]]]:
-    """The mesh items of a shape with the MJCF mesh assets of each file item (its STL
-    split into pieces of at most MAX_MESH_FACES triangles, MuJoCo's limit). A file
-    that cannot be read is left out with a warning; with nothing left, the part is
-    drawn by its lines."""
+    """The mesh items of a shape with the MJCF mesh assets of each file item: its STL
+    pieces of at most MAX_MESH_FACES triangles (MuJoCo's limit), from
+    app.formats.meshes.shape_mesh_pieces. A file that cannot be read is left out with
+    a warning; with nothing left, the part is drawn by its lines."""
     out: list[tuple[MeshItem, list[str]]] = []
-    for k, item in enumerate(shape.mesh):
-        if item.kind != "file":
-            out.append((item, []))
-            continue
-        try:
-            mesh: trimesh.Trimesh = mesh_item_body(item, base)
-        except ModelError as e:
-            _log.warning("%s; shape '%s' goes without it", e, shape_name)
-            continue
-        names = []
-        F = np.asarray(mesh.faces)
-        for start in range(0, len(F), MAX_MESH_FACES):
-            part = trimesh.Trimesh(mesh.vertices, F[start : start + MAX_MESH_FACES],
-                                   process=False)
-            part.remove_unreferenced_vertices()
-            name = f"{shape_name}_{k}" + (f"_{start // MAX_MESH_FACES}" if start else "")
-            path = f"{folder}/{_safe(name)}.stl"
-            stl = part.export(file_type="stl")
-            assert isinstance(stl, bytes)  # trimesh writes binary STL as bytes
-            files[path] = stl
-            ET.SubElement(asset, "mesh", name=name, file=path)
-            names.append(name)
-        out.append((item, names))
+    for item, pieces in shape_mesh_pieces(shape_name, shape, folder, base):
+        for piece in pieces:
+            files[piece.file] = piece.data
+            ET.SubElement(asset, "mesh", name=piece.name, file=piece.file)
+        out.append((item, [piece.name for piece in pieces]))
     return out
-
-
-def _safe(name: str) -> str:
-    return "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in name) or "mesh"
 
 
 def mjcf_string(assembly: Assembly, *, radius: float | None = None,
@@ -289,13 +270,8 @@ def export_mjcf(assembly: Assembly, path: Path | str, *, radius: float | None = 
         raise ModelError(f"an MJCF file is written as .xml, not '{path.name}'")
     if not path.parent.is_dir():
         raise ModelError(f"cannot write '{path}': the folder '{path.parent}' does not exist")
-    text, files = mjcf_string(assembly, radius=radius, mesh_dir=f"{path.stem}_meshes", base=base)
-    written = []
-    for rel, data in files.items():
-        target = path.parent / rel
-        target.parent.mkdir(parents=True, exist_ok=True)
-        write_bytes_atomic(target, data)
-        written.append(target)
+    text, files = mjcf_string(assembly, radius=radius, mesh_dir=mesh_folder(path), base=base)
+    written = write_beside(path.parent, files)
     write_text_atomic(path, text)
     return [path, *written]
 

@@ -16,7 +16,13 @@ from pathlib import Path
 from app.engine.errors import ModelError
 from app.engine.files import assembly_to_dict, write_json_atomic
 from app.engine.model import Assembly
-from app.formats.meshes import SOLID_SUFFIXES, write_solid
+from app.formats.meshes import (
+    SOLID_SUFFIXES,
+    mesh_folder,
+    meshes_beside,
+    write_beside,
+    write_solid,
+)
 from app.formats.mjcf import write_mjcf
 from app.formats.urdf import Imported, read_urdf
 from app.formats.urdf_export import write_urdf
@@ -25,12 +31,23 @@ Writer = Callable[..., str]
 Reader = Callable[[Path], Imported]
 
 
-def write_json(assembly: Assembly, path: Path | str, **_: object) -> str:
-    """The self-contained assembly file (every shape embedded; mesh paths made
-    relative to the file's folder)."""
-    data = assembly_to_dict(assembly, Path(path).parent)
+def write_json(assembly: Assembly, path: Path | str, *, carry_meshes: bool = True,
+               **_: object) -> str:
+    """The self-contained assembly file (every shape embedded) with its parts' mesh
+    files beside it in ``STEM_meshes/`` (as STL in each shape's coordinates, the files
+    MJCF and URDF write; app.formats.meshes.meshes_beside), named relative to it.
+    ``carry_meshes=False`` (an import) leaves the mesh files where they are and names
+    them relative to the file."""
+    path = Path(path)
+    if not path.parent.is_dir():
+        raise ModelError(f"cannot write '{path}': the folder '{path.parent}' does not exist")
+    carried, files = (meshes_beside(assembly, path.parent, mesh_folder(path)) if carry_meshes
+                      else (assembly, {}))
+    data = assembly_to_dict(carried, path.parent)
+    written = write_beside(path.parent, files)
     write_json_atomic(path, data)
-    return f"self-contained, {len(data['shapes'])} shapes"
+    meshes = f", {len(written)} mesh files beside it" if written else ""
+    return f"self-contained, {len(data['shapes'])} shapes{meshes}"
 
 
 WRITERS: dict[str, Writer] = {

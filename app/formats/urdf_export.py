@@ -18,9 +18,12 @@ Roots: one root at the identity is the URDF root link; otherwise a base link
 ``continuous``; URDF needs limits on a prismatic joint, so one without gets
 +-:data:`UNLIMITED_SLIDE`; ``effort`` and ``velocity`` (which URDF requires
 and the assembly does not have) are :data:`EFFORT` and :data:`VELOCITY`.
-Mimics are carried as ``<mimic>``. Visuals: the part's mesh (files by a path
-relative to the URDF, boxes, cylinders, spheres), or for a part without one
-a cylinder along every line and a sphere on every point.
+Mimics are carried as ``<mimic>``. Visuals: the part's mesh (boxes,
+cylinders, spheres; mesh files written beside the URDF by :func:`write_urdf`,
+as STL in the shape's coordinates in ``STEM_meshes/``, the files and names
+MJCF writes, app.formats.meshes.meshes_beside), or for a part without one a
+cylinder along every line and a sphere on every point (radius
+app.formats.meshes.default_radius, spheres SPHERE_FACTOR times it).
 """
 
 from __future__ import annotations
@@ -35,8 +38,16 @@ from numpy.typing import ArrayLike, NDArray
 from app.engine.errors import ModelError
 from app.engine.files import mesh_path, write_text_atomic
 from app.engine.model import Assembly, Limb, MeshItem
-from app.engine.pose import Compiled, attach_rotation, compiled, solve
+from app.engine.pose import Compiled, attach_rotation, compiled
 from app.engine.transforms import Array, rotation_about_line, transform_from, translation
+from app.formats.meshes import (
+    SPHERE_FACTOR,
+    check_radius,
+    default_radius,
+    mesh_folder,
+    meshes_beside,
+    write_beside,
+)
 from app.formats.urdf import matrix_rpy
 
 #: Limits (metres, each way) written for a prismatic joint that has none.
@@ -69,26 +80,19 @@ def _unique(name: str, taken: set[str]) -> str:
     return out
 
 
-def robot_size(assembly: Assembly) -> float:
-    """The diagonal (metres) of the posed robot's points, at least 1 mm."""
-    P = solve(assembly).points
-    return max(float(np.linalg.norm(P.max(axis=0) - P.min(axis=0))) if len(P) else 0.0, 1e-3)
-
-
 def assembly_to_urdf(assembly: Assembly, folder: Path | str | None = None,
                      *, radius: float | None = None) -> str:
     """URDF text for ``assembly``; mesh file paths are written relative to
-    ``folder`` (where the URDF goes; absolute when None). ``radius`` (metres)
-    of the tubes and spheres drawn for parts without a mesh (default 1% of the
-    robot's size)."""
+    ``folder`` (where the URDF goes; absolute when None), as the parts name them
+    (:func:`write_urdf` carries the files along). ``radius`` (metres) of the tubes
+    and spheres drawn for parts without a mesh (default
+    app.formats.meshes.default_radius)."""
     c = compiled(assembly)
     robot = ET.Element("robot", name=assembly.name)
     links: set[str] = {lb.name for lb in assembly.limbs}
     joints: set[str] = set()
     joint_name = urdf_joint_names(assembly, joints)
-    r = radius if radius is not None else 0.01 * robot_size(assembly)
-    if not r > 0:
-        raise ModelError(f"radius must be a positive number of metres, not {r!r}")
+    r = default_radius(assembly) if radius is None else check_radius(radius)
     roots = [lb for lb in assembly.limbs if lb.parent is None]
     base = None
     if len(roots) > 1 or roots[0].transform is not None:
@@ -211,7 +215,8 @@ def _mesh_visual(item: MeshItem, folder: Path | str | None) -> tuple[Array, ET.E
 def _skeleton_visuals(
     points: Array, lines: NDArray[np.int64], r: float
 ) -> list[tuple[Array, ET.Element]]:
-    """A cylinder (radius r) along every line and a sphere (radius 1.5 r) on every point."""
+    """A cylinder (radius r) along every line and a sphere (radius SPHERE_FACTOR r) on
+    every point."""
     out = []
     for a, b in lines:
         d = points[b] - points[a]
@@ -221,16 +226,24 @@ def _skeleton_visuals(
         T = transform_from(attach_rotation([0, 0, 1], d / length), (points[a] + points[b]) / 2)
         out.append((T, ET.Element("cylinder", radius=_num(r), length=_num(length))))
     for p in points:
-        out.append((translation(p), ET.Element("sphere", radius=_num(1.5 * r))))
+        out.append((translation(p), ET.Element("sphere", radius=_num(SPHERE_FACTOR * r))))
     return out
 
 
 def write_urdf(assembly: Assembly, path: Path | str, *, radius: float | None = None,
                **_: object) -> str:
-    """Write ``assembly`` as URDF to ``path`` atomically; returns a one-line summary."""
+    """Write ``assembly`` as URDF to ``path`` and its parts' mesh files beside it, in
+    ``STEM_meshes/`` (as STL in each shape's coordinates, named ``SHAPE_K.stl``; the
+    URDF names them relative to itself), every file atomically; returns a one-line
+    summary."""
     path = Path(path)
-    text = assembly_to_urdf(assembly, path.parent, radius=radius)
+    if not path.parent.is_dir():
+        raise ModelError(f"cannot write '{path}': the folder '{path.parent}' does not exist")
+    carried, files = meshes_beside(assembly, path.parent, mesh_folder(path))
+    text = assembly_to_urdf(carried, path.parent, radius=radius)
+    written = write_beside(path.parent, files)
     write_text_atomic(path, text)
     root = ET.fromstring(text)
+    meshes = f", {len(written)} mesh files beside it" if written else ""
     return (f"{len(root.findall('link'))} links, {len(root.findall('joint'))} joints "
-            f"({len(assembly.joint_names)} free, {len(assembly.mimics)} mimic)")
+            f"({len(assembly.joint_names)} free, {len(assembly.mimics)} mimic){meshes}")

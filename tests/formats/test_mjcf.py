@@ -225,7 +225,7 @@ def test_part_meshes_are_written_beside_the_xml_and_placed_in_the_body(tmp_path:
 
 def test_equal_limits_big_meshes_and_unreadable_meshes_still_load(tmp_path: Path, monkeypatch,
                                                                    caplog):
-    import app.formats.mjcf as mjcf
+    import app.formats.meshes as meshes
     from tests.formats.robots import meshed
 
     a = Assembly.create("locked", {"bar": BAR}, [
@@ -236,7 +236,7 @@ def test_equal_limits_big_meshes_and_unreadable_meshes_still_load(tmp_path: Path
     src = tmp_path / "src"
     src.mkdir()
     m = meshed(src)
-    monkeypatch.setattr(mjcf, "MAX_MESH_FACES", 50)  # MuJoCo's cap is 200,000 triangles
+    monkeypatch.setattr(meshes, "MAX_MESH_FACES", 50)  # MuJoCo's cap is 200,000 triangles
     text, files = mjcf_string(m)
     ring = sum("ringed_0" in f for f in files)
     assert ring > 1

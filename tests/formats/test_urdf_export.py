@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import trimesh
 import yourdfpy
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -248,8 +249,15 @@ def test_visuals_are_the_mesh_or_tubes_and_spheres(tmp_path):
     root = ET.parse(out).getroot()
     link = {lk.get("name"): lk for lk in root.findall("link")}
     meshes = link["body"].findall("visual/geometry/mesh")
-    assert len(meshes) == 1 and meshes[0].get("scale") == "1.0 2.0 1.0"
-    assert (out.parent / meshes[0].get("filename")).resolve() == stl
+    # the mesh travels with the URDF: an STL in the part's coordinates beside it
+    assert len(meshes) == 1 and meshes[0].get("filename") == "v_meshes/body_0.stl"
+    assert meshes[0].get("scale") == "1.0 1.0 1.0"
+    assert sorted(p.name for p in (out.parent / "v_meshes").iterdir()) == ["body_0.stl"]
+    copied = trimesh.load(out.parent / "v_meshes" / "body_0.stl", force="mesh")
+    expected = trimesh.load(stl, force="mesh")
+    expected.apply_transform(T @ np.diag([1.0, 2.0, 1.0, 1.0]))
+    assert_close(copied.bounds, expected.bounds, atol=1e-6)  # float32 in an STL
+    assert link["body"].find("visual/origin").get("xyz") == "0 0 0"
     assert len(link["body"].findall("visual/geometry/sphere")) == 1
     stick_visuals = link["stick"].findall("visual/geometry/*")
     assert sorted(g.tag for g in stick_visuals) == ["cylinder"] * 2 + ["sphere"] * 3
