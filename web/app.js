@@ -307,7 +307,41 @@ function fillSelect(select, options, keep) {
   if (options.some(([v]) => v === value)) select.value = value;
 }
 
+/** POST files (one zip, or a .urdf and its meshes) to /api/import/files; when they hold
+ *  several robot files the server names them (409) and the page asks which. */
+async function importFiles(files, robot) {
+  const form = new FormData();
+  for (const f of files) form.append("files", f, f.name);
+  if (robot) form.append("robot", robot);
+  const r = await fetch("/api/import/files", { method: "POST", body: form });
+  const text = await r.text();
+  let data = null;
+  try { data = text ? JSON.parse(text) : null; } catch { data = null; }
+  if (r.status === 409 && !robot) {
+    const names = /\(([^)]*)\)/.exec(data.detail)?.[1] || "";
+    const chosen = prompt(`${data.detail}.\n\nImport which one?`, names.split(", ")[0] || "");
+    if (!chosen) { status("nothing imported"); return null; }
+    return importFiles(files, chosen.trim());
+  }
+  if (!r.ok) throw new Error((data && data.detail) || `the server answered ${r.status} ${r.statusText}`);
+  return data;
+}
+
+/** The import's warnings (a mesh not found, ...) in their box, or the box hidden. */
+function showImportWarnings(warnings) {
+  const box = $("import-warnings");
+  box.hidden = !warnings.length;
+  box.querySelector("strong").textContent = warnings.length
+    ? `The robot opened, but ${warnings.length === 1 ? "one thing was" : `${warnings.length} things were`} not read:` : "";
+  box.querySelector("ul").replaceChildren(...warnings.map((w) => {
+    const li = document.createElement("li");
+    li.textContent = w;
+    return li;
+  }));
+}
+
 function wireToolbar() {
+  $("import-warnings-close").onclick = () => showImportWarnings([]);
   $("open").onclick = () => act("", async () => {
     const value = $("robot-select").value;
     if (!value) throw new Error("there are no robots to open yet");
@@ -364,16 +398,25 @@ function wireToolbar() {
     call("PATCH", "/api/assembly", { name: $("robot-name").value }));
   $("import").onclick = () => $("import-file").click();
   $("import-file").onchange = () => act("", async () => {
-    const file = $("import-file").files[0];
+    const files = [...$("import-file").files];
     $("import-file").value = "";
-    if (!file) return;
-    let data;
-    try { data = JSON.parse(await file.text()); } catch {
-      throw new Error(`${file.name} is not valid JSON`);
+    if (!files.length) return;
+    showImportWarnings([]);
+    if (files.length === 1 && /\.json$/i.test(files[0].name)) { // an assembly or chain file alone
+      let data;
+      try { data = JSON.parse(await files[0].text()); } catch {
+        throw new Error(`${files[0].name} is not valid JSON`);
+      }
+      await call("POST", "/api/import", data);
+      return;
     }
-    await call("POST", "/api/import", data);
-  }, "importing");
-  $("export-format").onchange = () => { $("export").href = `/api/export?format=${$("export-format").value}`; };
+    const answer = await importFiles(files);
+    if (!answer) return;
+    showImportWarnings(answer.warnings);
+    const warned = answer.warnings.length
+      ? `, ${answer.warnings.length} warning${answer.warnings.length > 1 ? "s" : ""} (below)` : "";
+    status(`imported ${answer.assembly.name} (not saved yet; its files are in ${answer.folder})${warned}`);
+  }, "importing");  $("export-format").onchange = () => { $("export").href = `/api/export?format=${$("export-format").value}`; };
   $("export").onclick = (e) => { e.preventDefault(); act("exported", () => download($("export").href)); };
   // The keys do not wait for the buttons to be enabled: the server decides (and says
   // "there is nothing to undo" when so), so quick presses are never lost.

@@ -332,30 +332,46 @@ class Imported:
     warnings: list[str] = field(default_factory=list)
 
 
-def find_mesh(filename: str, folder: Path) -> Path | None:
+def find_mesh(filename: str, folder: Path, root: Path | None = None) -> Path | None:
     """A mesh file named in a URDF: ``package://PKG/rest``, ``file://``, absolute or
     relative, looked up against the URDF's folder and each of its parents (a
-    folder named PKG, or one holding PKG)."""
+    folder named PKG, or one holding PKG).
+
+    With ``root`` (an imported upload's folder, holding ``folder``) the search stays
+    inside it: only ``root`` and the folders between it and ``folder`` are looked in,
+    a path found outside it is not taken, and, last, a file of the same name beside
+    the URDF is (several files chosen at once arrive side by side)."""
+    parents = (folder, *folder.parents)
+    if root is not None:
+        inside = root.resolve()
+        parents = tuple(d for d in parents if d.resolve().is_relative_to(inside))
     if filename.startswith("file://"):
-        path = Path(filename[len("file://"):])
-        return path if path.is_file() else None
-    if filename.startswith("package://"):
+        candidates = [Path(filename[len("file://"):])]
+        rest = candidates[0].name
+    elif filename.startswith("package://"):
         pkg, _, rest = filename[len("package://"):].partition("/")
         candidates = []
-        for d in (folder, *folder.parents):
+        for d in parents:
             if d.name == pkg:
                 candidates.append(d / rest)
             candidates.append(d / pkg / rest)
     else:
         path = Path(filename)
-        if path.is_absolute():
-            return path if path.is_file() else None
-        candidates = [d / path for d in (folder, *folder.parents)]
+        rest = filename
+        candidates = [path] if path.is_absolute() else [d / path for d in parents]
+    if root is not None:
+        inside = root.resolve()
+        candidates = [c for c in candidates if c.resolve().is_relative_to(inside)]
+        name = Path(rest.replace("\\", "/")).name
+        if name:
+            candidates.append(folder / name)
     return next((c for c in candidates if c.is_file()), None)
 
 
-def urdf_to_assembly(robot: UrdfRobot, folder: Path | str) -> Imported:
-    """The assembly of a parsed robot; ``folder`` is the URDF's (for its meshes)."""
+def urdf_to_assembly(robot: UrdfRobot, folder: Path | str, within: Path | None = None
+                     ) -> Imported:
+    """The assembly of a parsed robot; ``folder`` is the URDF's (for its meshes);
+    ``within``, when given, the folder its meshes must be found in (:func:`find_mesh`)."""
     folder = Path(folder)
     order = robot.order()  # also refuses two roots and cycles
     root = robot.root()
@@ -398,7 +414,7 @@ def urdf_to_assembly(robot: UrdfRobot, folder: Path | str) -> Imported:
     _mimics(robot, limbs, joint_of, warnings)
     shapes = {}
     for lk in robot.links:
-        mesh, color = _meshes(lk, folder, warnings)
+        mesh, color = _meshes(lk, folder, warnings, within)
         shapes[lk.name] = Shape.create(lk.name, np.array(points[lk.name]), lines[lk.name],
                                        color, mesh)
     ordered = [limbs[root]] + [limbs[j.child] for j in order]
@@ -450,16 +466,19 @@ def _mimics(robot: UrdfRobot, limbs: dict[str, Limb], joint_of: dict[str, UrdfJo
 
 
 
-def _meshes(link: UrdfLink, folder: Path, warnings: list[str]) -> tuple[list[MeshItem], str | None]:
+def _meshes(link: UrdfLink, folder: Path, warnings: list[str], within: Path | None = None
+            ) -> tuple[list[MeshItem], str | None]:
     out, color = [], None
     for k, vis in enumerate(link.visuals):
         where = f"link '{link.name}': visual {k}"
         color = color or vis.color
         if vis.filename is not None:
-            found = find_mesh(vis.filename, folder)
+            found = find_mesh(vis.filename, folder, within)
             if found is None:
-                warnings.append(f"{where}: mesh '{vis.filename}' was not found (looked beside "
-                                f"{folder} and in its parents); the link is drawn without it")
+                looked = (f"beside {folder} and in its parents" if within is None else
+                          "in the files imported with it")
+                warnings.append(f"{where}: mesh '{vis.filename}' was not found (looked "
+                                f"{looked}); the link is drawn without it")
                 continue
             rel = os.path.relpath(found.resolve(), folder.resolve())
             out.append(MeshItem.create(where, "file", transform=vis.origin, file=rel,
@@ -472,9 +491,10 @@ def _meshes(link: UrdfLink, folder: Path, warnings: list[str]) -> tuple[list[Mes
     return out, color
 
 
-def read_urdf(path: Path | str) -> Imported:
+def read_urdf(path: Path | str, *, root: Path | None = None) -> Imported:
     """Read a URDF file into an assembly; errors are one sentence naming the file and
-    the joint or link; a mesh that cannot be found is a warning."""
+    the joint or link; a mesh that cannot be found is a warning. ``root``: look for
+    meshes only inside that folder (an upload's; see :func:`find_mesh`)."""
     path = Path(path)
     try:
         size = path.stat().st_size
@@ -483,7 +503,7 @@ def read_urdf(path: Path | str) -> Imported:
     if size > MAX_FILE_BYTES:
         raise ModelError(f"is {size} bytes, over the {MAX_FILE_BYTES}-byte limit", source=str(path))
     try:
-        return urdf_to_assembly(parse_urdf(path.read_bytes()), path.parent)
+        return urdf_to_assembly(parse_urdf(path.read_bytes()), path.parent, root)
     except ModelError as e:
         raise e if e.source else e.with_source(str(path)) from None
 

@@ -45,6 +45,12 @@ class Library:
             return self.robots if kind == "robots" else self.parts
         return self.workspace / kind
 
+    @property
+    def imports(self) -> Path:
+        """The workspace's ``imports/``: a folder per robot imported with its files (a
+        zip, or several files chosen at once), which its parts' meshes refer to."""
+        return self.workspace / "imports"
+
     def writable(self, where: str) -> bool:
         return where == WORKSPACE or self.edit_library
 

@@ -49,24 +49,30 @@ from app.server.viewer import Viewer
 WEB_DIR = Path(__file__).resolve().parents[2] / "web"
 #: Largest request body accepted (bytes).
 MAX_BODY = 4 * 2**20
+#: Larger bodies some routes take (bytes): a robot imported with its mesh files.
+LARGER_BODIES = {"/api/import/files": 64 * 2**20}
 ROUTERS = [assembly.router, edit.router, library.router, render.router, live.router,
            motion.router, kinematics.router, viser_proxy.router, export.router, meshes.router,
            view.router]
 
 
 class BodyLimit:
-    """ASGI middleware: refuse a request body over ``limit`` bytes with 413 and a sentence."""
+    """ASGI middleware: refuse a request body over ``limit`` bytes (or, for a path in
+    ``larger``, its own limit) with 413 and a sentence."""
 
-    def __init__(self, app: ASGIApp, limit: int = MAX_BODY) -> None:
-        self.app, self.limit = app, limit
+    def __init__(self, app: ASGIApp, limit: int = MAX_BODY,
+                 larger: dict[str, int] | None = None) -> None:
+        self.app, self.default = app, limit
+        self.larger = LARGER_BODIES if larger is None else larger
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         if scope["type"] != "http":
             return await self.app(scope, receive, send)
+        limit = self.larger.get(scope.get("path", ""), self.default)
         headers = dict(scope.get("headers") or [])
         declared = headers.get(b"content-length")
-        if declared is not None and declared.isdigit() and int(declared) > self.limit:
-            return await self._refuse(receive, send)
+        if declared is not None and declared.isdigit() and int(declared) > limit:
+            return await self._refuse(receive, send, limit)
         # Read the whole body first (at most limit + one chunk), then replay it.
         chunks, seen, more = [], 0, True
         while more:
@@ -76,14 +82,14 @@ class BodyLimit:
             chunks.append(event.get("body", b""))
             seen += len(chunks[-1])
             more = event.get("more_body", False)
-            if seen > self.limit:
-                return await self._refuse(receive, send)
+            if seen > limit:
+                return await self._refuse(receive, send, limit)
         body = b"".join(chunks)
         await self.app(scope, _replay([{"type": "http.request", "body": body}], receive), send)
 
-    async def _refuse(self, receive: Receive, send: Send) -> None:
+    async def _refuse(self, receive: Receive, send: Send, limit: int) -> None:
         await JSONResponse(
-            {"detail": f"the request body is over the {self.limit}-byte limit"}, status_code=413
+            {"detail": f"the request body is over the {limit}-byte limit"}, status_code=413
         )({"type": "http"}, receive, send)
 
 

@@ -17,10 +17,11 @@ from __future__ import annotations
 
 import os
 from pathlib import Path as FilePath
-from typing import Literal
+from typing import Annotated, Literal
 
-from fastapi import APIRouter, HTTPException, Path, Query
+from fastapi import APIRouter, File, Form, HTTPException, Path, Query, UploadFile
 from pydantic import BaseModel
+from starlette.concurrency import run_in_threadpool
 
 from app.engine.errors import ModelError
 from app.engine.files import (
@@ -33,6 +34,7 @@ from app.engine.files import (
     save_shape,
 )
 from app.formats import assembly_from_dict, load_assembly
+from app.formats.bundle import Ambiguous, import_bundle
 from app.server.deps import LIBRARY, WORKSPACE, Library, LibraryDep, SessionDep
 from app.server.schemas import AssemblyBody, Rename, ShapeBody, State
 
@@ -241,3 +243,43 @@ def import_(session: SessionDep, library: LibraryDep, body: AssemblyBody) -> Sta
     """Body: an assembly file's JSON; it becomes the edited robot, not yet saved."""
     new = assembly_from_dict(body, library=library.parts)
     return State.of(session.commit(lambda _: new, file=None, origin="import"))
+
+
+class ImportAnswer(State):
+    """The session after an import with files: ``warnings`` (one sentence each: a mesh
+    not found, ...) and ``folder``, where the files went (relative to the workspace)."""
+
+    warnings: list[str]
+    folder: str
+
+
+@router.post("/import/files", response_model=ImportAnswer,
+             summary="Import a robot with its mesh files (a zip, or several files; undoable)")
+async def import_files(
+    session: SessionDep,
+    library: LibraryDep,
+    files: Annotated[list[UploadFile], File(description="one .zip, or a .urdf (or assembly "
+                                            ".json) and its mesh files")],
+    robot: Annotated[str | None, Form(max_length=400, description="the robot file to "
+                                      "import, when there are several")] = None,
+) -> ImportAnswer:
+    """The files go into a fresh folder of the workspace's ``imports/`` (never the
+    shipped library), checked as app.formats.bundle says; the robot file in them
+    becomes the edited robot, not yet saved, its meshes read from that folder. Several
+    robot files: 409 with a sentence naming them (send ``robot`` to choose). Refused:
+    400 with one sentence, nothing kept, the session as it was."""
+    uploads = [(f.filename or "upload", await f.read()) for f in files]
+
+    def run() -> ImportAnswer:
+        try:
+            imported, folder = import_bundle(uploads, library.imports, robot=robot,
+                                             library=library.parts)
+        except Ambiguous as e:
+            raise HTTPException(409, e.message) from None
+        new = imported.assembly
+        change = session.commit(lambda _: new, file=None, origin="import")
+        state = State.of(change)
+        return ImportAnswer(**dict(state), warnings=imported.warnings,
+                            folder=folder.relative_to(library.workspace).as_posix())
+
+    return await run_in_threadpool(run)
