@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 
 from app.cli.main import main
 from app.engine.model import Assembly, Limb, MeshItem, Mimic, Shape
-from app.engine.pose import limb_transforms
+from app.engine.pose import limb_transforms, world_points
 from app.formats import export_assembly, load_assembly
 from app.formats.urdf import read_urdf
 from app.formats.urdf_export import assembly_to_urdf, urdf_joint_names
@@ -29,6 +29,7 @@ from tests.formats.references import (
     urdf_values,
     yourdfpy_frames,
 )
+from tests.formats.robots import tree
 from tests.helpers import assemblies, assert_close
 
 REPO = Path(__file__).resolve().parents[2]
@@ -274,3 +275,23 @@ def test_visuals_are_the_mesh_or_tubes_and_spheres(tmp_path):
         half = float(vis.find("geometry/cylinder").get("length")) / 2
         assert_close(M @ [0, 0, -half, 1], [*stick.points[i], 1], atol=1e-12)
         assert_close(M @ [0, 0, half, 1], [*stick.points[j], 1], atol=1e-12)
+
+
+def test_urdf_and_mjcf_take_the_default_tube_radius_the_docs_state(tmp_path):
+    """docs/format.md: R = 1.2 % of the longest side of the box around the posed points,
+    spheres 1.6 R, in URDF as in MJCF and the solids."""
+    from app.formats.meshes import default_radius
+    from app.formats.mjcf import mjcf_string
+
+    a = tree().with_values({"left_hip": 0.9})
+    P = world_points(a, limb_transforms(a))
+    r = 0.012 * float((P.max(axis=0) - P.min(axis=0)).max())
+    assert default_radius(a) == pytest.approx(r, rel=1e-12)
+    root = ET.fromstring(assembly_to_urdf(a))
+    radii = [float(c.get("radius")) for c in root.iter("cylinder")]
+    spheres = [float(c.get("radius")) for c in root.iter("sphere")]
+    assert radii and np.allclose(radii, r, rtol=1e-12, atol=0)
+    assert spheres and np.allclose(spheres, 1.6 * r, rtol=1e-12, atol=0)
+    mjcf = ET.fromstring(mjcf_string(a)[0])
+    capsules = [float(g.get("size")) for g in mjcf.iter("geom") if g.get("type") == "capsule"]
+    assert capsules and np.allclose(capsules, r, rtol=1e-12, atol=0)
