@@ -30,6 +30,7 @@ import stat
 import zipfile
 import zlib
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path, PurePosixPath
 
 from app.engine.errors import ModelError
@@ -243,27 +244,40 @@ def read_bundle(folder: Path, robot: PurePosixPath, *, library: Path | None = PA
 
 def _meshes_inside(assembly: Assembly, folder: Path, library: Path | None) -> Imported:
     """The assembly without the mesh file items that are not in ``folder`` (or the
-    parts ``library``, for a part it names) or do not exist; a warning for each."""
+    parts ``library``, for a part it names) or do not exist, a warning for each; a
+    file not where the JSON says but of that name beside it (files chosen at once
+    arrive side by side) is taken."""
     warnings: list[str] = []
     allowed = [folder.resolve()] + ([library.resolve()] if library is not None else [])
     shapes = dict(assembly.shapes)
+    changed = False
     for name, shape in assembly.shapes.items():
-        keep = []
+        keep, touched = [], False
         for k, item in enumerate(shape.mesh):
             if item.kind == "file":
                 where = mesh_path(item).resolve()
-                if not any(where.is_relative_to(d) for d in allowed):
-                    warnings.append(f"shape '{name}': mesh item {k} names '{item.file}', which "
-                                    "is not in the upload; the part is drawn without it")
-                    continue
-                if not where.is_file():
-                    warnings.append(f"shape '{name}': mesh item {k}: '{item.file}' was not "
-                                    "found in the upload; the part is drawn without it")
-                    continue
+                beside = (Path(item.base) / PurePosixPath(str(item.file)).name
+                          if item.base else None)
+                if not (where.is_file() and any(where.is_relative_to(d) for d in allowed)):
+                    if beside is not None and beside.is_file() and \
+                            beside.resolve().is_relative_to(allowed[0]):
+                        item, touched = replace(item, file=beside.name), True
+                    elif not any(where.is_relative_to(d) for d in allowed):
+                        warnings.append(f"shape '{name}': mesh item {k} names '{item.file}', "
+                                        "which is not in the upload; the part is drawn "
+                                        "without it")
+                        touched = True
+                        continue
+                    else:
+                        warnings.append(f"shape '{name}': mesh item {k}: '{item.file}' was "
+                                        "not found in the upload; the part is drawn without it")
+                        touched = True
+                        continue
             keep.append(item)
-        if len(keep) != len(shape.mesh):
+        if touched:
             shapes[name] = Shape.create(name, shape.points, shape.lines, shape.color, keep)
-    return Imported(assembly.with_shapes(shapes) if warnings else assembly, warnings)
+            changed = True
+    return Imported(assembly.with_shapes(shapes) if changed else assembly, warnings)
 
 
 def fresh_folder(parent: Path, stem: str) -> Path:

@@ -291,3 +291,28 @@ def test_a_urdf_export_carries_its_meshes_for_yourdfpy_anywhere(tmp_path, origin
         body.apply_transform(T[posed.index[limb]])
         assert_close(placed[len(body.faces)].bounds, body.bounds, atol=1e-6)
     assert load_assembly(out).name == "packaged"
+
+
+def test_a_json_and_its_meshes_chosen_at_once_and_meshes_outside_the_upload(tmp_path):
+    source, _ = import_bundle([("pkg.zip", package_zip())], tmp_path / "imports")
+    out = tmp_path / "out" / "robot.json"
+    out.parent.mkdir()
+    export_assembly(source.assembly, out)
+    meshes = out.parent / "robot_meshes"
+    flat = [("robot.json", out.read_bytes())] + [(p.name, p.read_bytes())
+                                                  for p in sorted(meshes.iterdir())]
+    back, folder = import_bundle(flat, tmp_path / "again")  # found by name beside the JSON
+    assert back.warnings == []
+    assert sorted(p.name for p in folder.iterdir()) == ["arm_0.stl", "base_0.stl", "robot.json"]
+    assert len(part_body(back.assembly.shapes["arm"]).faces) == 48
+    # a mesh named outside the upload is not read, and says so
+    data = json.loads(out.read_text())
+    data["shapes"]["arm"]["mesh"]["file"] = str(meshes / "arm_0.stl")  # absolute, elsewhere
+    data["shapes"]["base"]["mesh"]["file"] = "robot_meshes/gone.stl"
+    back, _ = import_bundle([("robot.json", json.dumps(data).encode())], tmp_path / "third")
+    said = sorted(back.warnings)
+    assert len(said) == 2
+    assert said[0].startswith("shape 'arm'") and "which is not in the upload" in said[0]
+    assert said[1] == ("shape 'base': mesh item 0: 'robot_meshes/gone.stl' was not found "
+                       "in the upload; the part is drawn without it")
+    assert back.assembly.shapes["arm"].mesh == () and back.assembly.shapes["base"].mesh == ()

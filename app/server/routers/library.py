@@ -16,6 +16,7 @@ not a 405); saves and renames are atomic (write_json_atomic, os.replace).
 from __future__ import annotations
 
 import os
+import shutil
 from pathlib import Path as FilePath
 from typing import Annotated, Literal
 
@@ -277,7 +278,11 @@ async def import_files(
         except Ambiguous as e:
             raise HTTPException(409, e.message) from None
         new = imported.assembly
-        change = session.commit(lambda _: new, file=None, origin="import")
+        try:
+            change = session.commit(lambda _: new, file=None, origin="import")
+        except BaseException:  # e.g. over the session's limits: nothing is kept
+            shutil.rmtree(folder, ignore_errors=True)
+            raise
         state = State.of(change)
         return ImportAnswer(**dict(state), warnings=imported.warnings,
                             folder=folder.relative_to(library.workspace).as_posix())
