@@ -75,7 +75,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         description=(
             "Write FILE (any robot file) to --out; the extension names the format ("
             + ", ".join(sorted(WRITERS)) + "). .json is self-contained (every shape "
-            "embedded); .urdf has a link per limb whose frame is the limb's frame."
+            "embedded); .urdf has a link per limb whose frame is the limb's frame; "
+            ".json, .urdf and .xml write the parts' mesh files beside them in X_meshes/."
         ),
     )
     p.add_argument("file")
@@ -83,7 +84,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_set_option(p)
     p.add_argument("--radius", type=_positive, default=None,
                    help="tube and sphere radius (m) for parts without a mesh "
-                        "(default 1%% of the robot's size)")
+                        "(default 1.2%% of the robot's largest extent)")
     p.set_defaults(run=_export)
 
 

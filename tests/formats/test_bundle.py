@@ -265,7 +265,7 @@ def test_a_urdf_export_carries_its_meshes_for_yourdfpy_anywhere(tmp_path, origin
     source, _ = import_bundle([("pkg.zip", package_zip())], tmp_path / "imports")
     out = tmp_path / "out" / "robot.urdf"
     out.parent.mkdir()
-    export_assembly(source.assembly, out)
+    assert main(["export", str(a_file(source.assembly, tmp_path)), "--out", str(out)]) == 0
     assert sorted(p.name for p in (out.parent / "robot_meshes").iterdir()) == \
         ["arm_0.stl", "base_0.stl"]
     elsewhere = tmp_path / "elsewhere"
