@@ -79,6 +79,11 @@ def test_a_zipped_package_opens_with_its_meshes_and_undo_brings_back_the_arm(pag
     # the projection pane draws the meshes' outlines (the cube's 12 edges at least)
     assert page.evaluate("window.builder.state().outlines.length") >= 12 * 2 * 3
     assert (builder.workspace / "imports" / "pkg" / "pkg" / "meshes" / "arm.obj").is_file()
+    # the 3D view draws the part meshes too: one batch per mesh body (cube, tube, box, ball)
+    handles = builder.viewer.server.scene._handle_from_node_name
+    wait_until(lambda: builder.viewer.draw != "lines"
+               and sum(n.startswith("/solids/mesh") and h.visible for n, h in handles.items()) >= 4,
+               "viser to draw the imported meshes")
     page.click("#undo")
     wait_until(lambda: builder.session.assembly.name == "two-link arm", "the undo")
     expect(page.locator("#robot-name")).to_have_value("two-link arm")
