@@ -317,7 +317,7 @@ async function importFiles(files, robot) {
   const text = await r.text();
   let data = null;
   try { data = text ? JSON.parse(text) : null; } catch { data = null; }
-  if (r.status === 409 && !robot) {
+  if (r.status === 409 && !robot && data && data.detail) {
     const names = /\(([^)]*)\)/.exec(data.detail)?.[1] || "";
     const chosen = prompt(`${data.detail}.\n\nImport which one?`, names.split(", ")[0] || "");
     if (!chosen) { status("nothing imported"); return null; }
@@ -416,7 +416,8 @@ function wireToolbar() {
     const warned = answer.warnings.length
       ? `, ${answer.warnings.length} warning${answer.warnings.length > 1 ? "s" : ""} (below)` : "";
     status(`imported ${answer.assembly.name} (not saved yet; its files are in ${answer.folder})${warned}`);
-  }, "importing");  $("export-format").onchange = () => { $("export").href = `/api/export?format=${$("export-format").value}`; };
+  }, "importing");
+  $("export-format").onchange = () => { $("export").href = `/api/export?format=${$("export-format").value}`; };
   $("export").onclick = (e) => { e.preventDefault(); act("exported", () => download($("export").href)); };
   // The keys do not wait for the buttons to be enabled: the server decides (and says
   // "there is nothing to undo" when so), so quick presses are never lost.
