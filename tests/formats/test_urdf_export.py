@@ -11,13 +11,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import trimesh
 import yourdfpy
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from app.cli.main import main
 from app.engine.model import Assembly, Limb, MeshItem, Mimic, Shape
-from app.engine.pose import limb_transforms
+from app.engine.pose import limb_transforms, world_points
 from app.formats import export_assembly, load_assembly
 from app.formats.urdf import read_urdf
 from app.formats.urdf_export import assembly_to_urdf, urdf_joint_names
@@ -28,6 +29,7 @@ from tests.formats.references import (
     urdf_values,
     yourdfpy_frames,
 )
+from tests.formats.robots import tree
 from tests.helpers import assemblies, assert_close
 
 REPO = Path(__file__).resolve().parents[2]
@@ -248,8 +250,15 @@ def test_visuals_are_the_mesh_or_tubes_and_spheres(tmp_path):
     root = ET.parse(out).getroot()
     link = {lk.get("name"): lk for lk in root.findall("link")}
     meshes = link["body"].findall("visual/geometry/mesh")
-    assert len(meshes) == 1 and meshes[0].get("scale") == "1.0 2.0 1.0"
-    assert (out.parent / meshes[0].get("filename")).resolve() == stl
+    # the mesh travels with the URDF: an STL in the part's coordinates beside it
+    assert len(meshes) == 1 and meshes[0].get("filename") == "v_meshes/body_0.stl"
+    assert meshes[0].get("scale") == "1.0 1.0 1.0"
+    assert sorted(p.name for p in (out.parent / "v_meshes").iterdir()) == ["body_0.stl"]
+    copied = trimesh.load(out.parent / "v_meshes" / "body_0.stl", force="mesh")
+    expected = trimesh.load(stl, force="mesh")
+    expected.apply_transform(T @ np.diag([1.0, 2.0, 1.0, 1.0]))
+    assert_close(copied.bounds, expected.bounds, atol=1e-6)  # float32 in an STL
+    assert link["body"].find("visual/origin").get("xyz") == "0 0 0"
     assert len(link["body"].findall("visual/geometry/sphere")) == 1
     stick_visuals = link["stick"].findall("visual/geometry/*")
     assert sorted(g.tag for g in stick_visuals) == ["cylinder"] * 2 + ["sphere"] * 3
@@ -266,3 +275,23 @@ def test_visuals_are_the_mesh_or_tubes_and_spheres(tmp_path):
         half = float(vis.find("geometry/cylinder").get("length")) / 2
         assert_close(M @ [0, 0, -half, 1], [*stick.points[i], 1], atol=1e-12)
         assert_close(M @ [0, 0, half, 1], [*stick.points[j], 1], atol=1e-12)
+
+
+def test_urdf_and_mjcf_take_the_default_tube_radius_the_docs_state(tmp_path):
+    """docs/format.md: R = 1.2 % of the longest side of the box around the posed points,
+    spheres 1.6 R, in URDF as in MJCF and the solids."""
+    from app.formats.meshes import default_radius
+    from app.formats.mjcf import mjcf_string
+
+    a = tree().with_values({"left_hip": 0.9})
+    P = world_points(a, limb_transforms(a))
+    r = 0.012 * float((P.max(axis=0) - P.min(axis=0)).max())
+    assert default_radius(a) == pytest.approx(r, rel=1e-12)
+    root = ET.fromstring(assembly_to_urdf(a))
+    radii = [float(c.get("radius")) for c in root.iter("cylinder")]
+    spheres = [float(c.get("radius")) for c in root.iter("sphere")]
+    assert radii and np.allclose(radii, r, rtol=1e-12, atol=0)
+    assert spheres and np.allclose(spheres, 1.6 * r, rtol=1e-12, atol=0)
+    mjcf = ET.fromstring(mjcf_string(a)[0])
+    capsules = [float(g.get("size")) for g in mjcf.iter("geom") if g.get("type") == "capsule"]
+    assert capsules and np.allclose(capsules, r, rtol=1e-12, atol=0)
