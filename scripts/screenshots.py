@@ -1,11 +1,14 @@
 """Screenshots of the builder for the docs: docs/builder-1280x800.png and
-docs/builder-1920x1080.png, taken in Debian's headless Chromium by Playwright.
+docs/builder-1920x1080.png, and docs/builder-ur5.png (an imported URDF drawn with
+its meshes), taken in Debian's headless Chromium by Playwright.
 
     .venv/bin/python scripts/screenshots.py
 
 The real server on free ports opens the Puma from the shipped library, with a
 throwaway workspace (nothing is saved); the waist is selected in the limb tree, the
-3D view is given a few seconds to draw (SwiftShader, no GPU).
+3D view is given a few seconds to draw (SwiftShader, no GPU). Then the UR5 of
+example-robot-data (a test dependency) is imported from its URDF, posed, and
+drawn as solids and lines together.
 """
 
 from __future__ import annotations
@@ -27,6 +30,39 @@ from app.server.run import Builder  # noqa: E402
 from tests.server.test_browser import CHROMIUM_ARGS  # noqa: E402
 
 SIZES = ((1280, 800), (1920, 1080))
+#: The UR5's pose in the picture (joint names of its URDF), radians.
+UR5_POSE = {"shoulder_lift_joint": -1.0, "elbow_joint": 1.2, "wrist_1_joint": -0.8}
+
+
+def settle(page) -> None:
+    """Give viser's client time to draw, and close its notice of software WebGL."""
+    page.wait_for_timeout(6000)
+    notice = page.frame_locator("#viewer").locator("[class*=closeButton]")
+    if notice.count():
+        notice.first.click()
+        page.wait_for_timeout(800)
+
+
+def ur5_shot(chromium) -> None:
+    """The UR5 imported from example-robot-data's URDF, with its meshes."""
+    from app.formats.urdf import read_urdf
+    from tests.formats.references import robots_dir
+
+    urdf = robots_dir() / "ur_description/urdf/ur5_robot.urdf"
+    b = Builder(read_urdf(urdf).assembly, file=None, port=0).start()
+    try:
+        page = chromium.new_page(viewport={"width": 1280, "height": 800})
+        page.goto(b.url)
+        page.wait_for_function("window.builder && window.builder.drawn.revision >= 0")
+        for url, body in (("/api/values", {"values": UR5_POSE}), ("/api/view", {"draw": "both"})):
+            page.request.put(b.url.rstrip("/") + url, data=body)
+        page.request.post(b.url.rstrip("/") + "/api/view/fit")
+        settle(page)
+        out = REPO / "docs" / "builder-ur5.png"
+        page.screenshot(path=str(out))
+        print(f"wrote {out.relative_to(REPO)}")
+    finally:
+        b.stop()
 
 
 def main() -> None:
@@ -40,16 +76,13 @@ def main() -> None:
                 page.goto(b.url)
                 page.wait_for_function("window.builder && window.builder.drawn.revision >= 0")
                 page.get_by_test_id("limb-waist").click()
-                page.wait_for_timeout(6000)  # viser's client loads and draws the scene
-                # viser warns of software WebGL (no GPU here): close its notice
-                notice = page.frame_locator("#viewer").locator("[class*=closeButton]")
-                if notice.count():
-                    notice.first.click()
-                    page.wait_for_timeout(800)
+                settle(page)
                 out = REPO / "docs" / f"builder-{width}x{height}.png"
                 page.screenshot(path=str(out))
                 print(f"wrote {out.relative_to(REPO)}")
                 page.close()
+            b.stop()
+            ur5_shot(chromium)
             chromium.close()
     finally:
         b.stop()
