@@ -23,6 +23,7 @@ frame) and an assembly's path to a tool limb is written out as an ets chain
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -68,6 +69,8 @@ class Chain:
     offset : (J,) added to q before the move
     limits : (J, 2) [lower, upper], +-inf where there are none
     joint_names : the joint variables in q order
+    home : (J,) the pose the chain opens at (its file's ``home``), or None when the file
+    names none (then each joint opens at 0, or at its limit nearest 0)
     """
 
     name: str
@@ -77,10 +80,19 @@ class Chain:
     prismatic: NDArray[np.bool_]
     offset: Array
     limits: Array
+    home: Array | None = None
 
     @property
     def dof(self) -> int:
         return len(self.joint_names)
+
+    @property
+    def open_pose(self) -> Array:
+        """(J,) the joint values the chain opens at: ``home``, else each 0 clipped to
+        its limits."""
+        if self.home is not None:
+            return self.home.copy()
+        return np.clip(0.0, self.limits[:, 0], self.limits[:, 1])
 
     def with_limits(self, limits: ArrayLike) -> Chain:
         """The same chain with other joint limits (J, 2)."""
@@ -90,8 +102,10 @@ class Chain:
             raise ModelError(f"limits must be {self.dof} pairs [lower, upper]") from None
         if np.isnan(lim).any() or np.any(lim[:, 0] > lim[:, 1]):
             raise ModelError("limits must be numbers with each lower at or below its upper")
+        home = None if self.home is None else np.clip(self.home, lim[:, 0], lim[:, 1])
         return Chain(
-            self.name, self.joint_names, self.constants, self.axis, self.prismatic, self.offset, lim
+            self.name, self.joint_names, self.constants, self.axis, self.prismatic, self.offset,
+            lim, home,
         )
 
     @cached_property
@@ -235,7 +249,8 @@ def chain_from_dict(data: object) -> Chain:
     if convention not in CONVENTIONS:
         raise ModelError(f"convention must be one of {', '.join(CONVENTIONS)}, not {convention!r}")
     body = {"links"} if convention != "ets" else {"transforms", "limits"}
-    check_fields(data, {"format", "version", "name", "convention", "base", "tool"} | body, "chain")
+    check_fields(data, {"format", "version", "name", "convention", "base", "tool", "home"} | body,
+                 "chain")
     name = data.get("name", "chain")
     if not isinstance(name, str):
         raise ModelError("name must be a string")
@@ -258,7 +273,30 @@ def chain_from_dict(data: object) -> Chain:
         raise ModelError("a chain needs at least one joint variable")
     base = np.eye(4) if data.get("base") is None else check_transform(data["base"], "base")
     tool = np.eye(4) if data.get("tool") is None else check_transform(data["tool"], "tool")
-    return _compile(str(name), steps, joints, base, tool)
+    chain = _compile(str(name), steps, joints, base, tool)
+    if data.get("home") is None:
+        return chain
+    return dataclasses.replace(chain, home=_home(data["home"], chain))
+
+
+def _home(value: object, chain: Chain) -> Array:
+    """A file's ``home`` ({joint variable: value}) as (J,) joint values; a joint it leaves
+    out opens at 0 (or its limit nearest 0). ModelError for an unknown joint, a value
+    that is not a finite number, or one outside the joint's limits."""
+    if not isinstance(value, Mapping):
+        raise ModelError('home must be an object of joint variable -> value, such as {"q2": 0.8}')
+    home = np.clip(0.0, chain.limits[:, 0], chain.limits[:, 1])
+    for name, v in value.items():
+        if name not in chain.joint_names:
+            known = ", ".join(chain.joint_names)
+            raise ModelError(f"home: '{name}' is not a joint variable of the chain ({known})")
+        j = chain.joint_names.index(name)
+        x = _number(v, f"home: {name}")
+        lo, hi = chain.limits[j]
+        if not lo <= x <= hi:
+            raise ModelError(f"home: {name} = {x:g} is outside its limits [{lo:g}, {hi:g}]")
+        home[j] = x
+    return home
 
 
 def _compile(name: str, steps: list[Step], joints: list[dict], base: Array, tool: Array) -> Chain:
@@ -451,6 +489,8 @@ def chain_to_dict(chain: Chain) -> dict:
     }
     if limits:
         out["limits"] = limits
+    if chain.home is not None:
+        out["home"] = {n: float(x) for n, x in zip(chain.joint_names, chain.home, strict=True)}
     return out
 
 
@@ -511,6 +551,7 @@ def chain_to_assembly(chain: Chain) -> Assembly:
         return (len(pts) - 2, len(pts) - 1)
 
     parent = base
+    start = chain.open_pose
     for k, name in enumerate(chain.joint_names):
         G = invert(X) @ chain.constants[k]
         e = np.eye(3)[chain.axis[k]]
@@ -535,7 +576,7 @@ def chain_to_assembly(chain: Chain) -> Assembly:
                 parent_points=hinge(parent, G[:3, 3], v),
                 points=(0, 1),
                 joint="prismatic" if chain.prismatic[k] else "revolute",
-                value=float(np.clip(0.0, lo, hi)),
+                value=float(start[k]),
                 datum=float(datum),
                 limits=(float(lo), float(hi)) if finite else None,
             )
@@ -562,14 +603,17 @@ def chain_to_assembly(chain: Chain) -> Assembly:
     points[parent].append(np.zeros(3))  # the tool point: the last limb's last point
     lines[parent].append([0, len(points[parent]) - 1])
     shapes = {n: Shape.create(n, np.array(p), lines[n]) for n, p in points.items()}
-    return Assembly.create(chain.name, shapes, limbs, {"chain": True})
+    keyframes = ({} if chain.home is None
+                 else {"home": dict(zip(chain.joint_names, map(float, chain.home), strict=True))})
+    return Assembly.create(chain.name, shapes, limbs, {"chain": True}, keyframes)
 
 
 def assembly_to_chain(assembly: Assembly, limb: str, point: ArrayLike = (0.0, 0.0, 0.0)) -> Chain:
     """The path from the root to ``limb`` as a chain whose tool is ``point`` on it.
 
     point : (3,) in the limb's shape coordinates. The chain's joints are the
-    movable limbs on the path, named after them, with their limits; each hinge
+    movable limbs on the path, named after them, with their limits, and its ``home``
+    their present values; each hinge
     line (P0, v) becomes ``Trans(P0) · Rz(phi) · Ry(psi)``, a turn or slide
     along the local z by ``q - datum``, and the way back.
     """
@@ -608,4 +652,7 @@ def assembly_to_chain(assembly: Assembly, limb: str, point: ArrayLike = (0.0, 0.
         raise ModelError(f"limb '{limb}' has no movable joint between it and its root")
     tool = F @ translation(np.asarray(point, dtype=np.float64))
     base = steps[0][1]
-    return _compile(assembly.name, steps[1:], joints, base, tool)
+    values = assembly.joint_values()
+    home = np.array([values[joint_of[i]] for i in path[1:] if i in joint_of])
+    chain = _compile(assembly.name, steps[1:], joints, base, tool)
+    return dataclasses.replace(chain, home=home)  # the chain opens where the assembly stood

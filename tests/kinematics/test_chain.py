@@ -252,6 +252,14 @@ def test_dict_round_trip_keeps_the_motion():
             "tool must have a rotation block",
         ),
         ({"extra": 1}, "chain: unknown field 'extra'"),
+        ({"home": [0.1]}, "home must be an object of joint variable -> value"),
+        ({"home": {"q9": 0.1}}, "home: 'q9' is not a joint variable of the chain (q1)"),
+        ({"home": {"q1": "up"}}, "home: q1 must be a number, not 'up'"),
+        ({"home": {"q1": float("inf")}}, "home: q1 is not a finite number"),
+        (
+            {"links": [{"d": 0.5, "limits": [-1, 1]}], "home": {"q1": 2}},
+            "home: q1 = 2 is outside its limits [-1, 1]",
+        ),
     ],
 )
 def test_bad_dh_chains_are_refused_with_a_sentence(change, message):
@@ -279,6 +287,43 @@ def test_bad_ets_chains_are_refused_with_a_sentence(transforms, limits, message)
         data["limits"] = limits
     with pytest.raises(ModelError, match=message):
         chain_from_dict(data)
+
+
+def test_a_chain_opens_at_its_home():
+    """``home`` names the pose the chain opens at (a joint it leaves out opens at 0, or at
+    its limit nearest 0) and is the assembly's keyframe "home"; without one every joint
+    opens at 0 clipped to its limits. It survives the ets round trip."""
+    data = {"format": FORMAT, "convention": "dh", "home": {"q2": 0.8},
+            "links": [{"d": 0.5, "limits": [0.2, 1]}, {"a": 0.4}, {"a": 0.3}]}
+    chain = chain_from_dict(data)
+    assert_close(chain.home, [0.2, 0.8, 0.0], atol=0)
+    assembly = chain_to_assembly(chain)
+    assert_close(assembly.joint_values(), [0.2, 0.8, 0.0], atol=0)
+    assert assembly.keyframes == {"home": {"q1": 0.2, "q2": 0.8, "q3": 0.0}}
+    again = chain_from_dict(json.loads(json.dumps(chain_to_dict(chain))))
+    assert_close(again.home, chain.home, atol=0)
+    assert_close(chain.with_limits([[0, 1], [-0.5, 0.5], [-1, 1]]).home, [0.2, 0.5, 0.0])
+    plain = chain_from_dict({k: v for k, v in data.items() if k != "home"})
+    assert plain.home is None
+    assert_close(chain_to_assembly(plain).joint_values(), [0.2, 0.0, 0.0], atol=0)
+    assert chain_to_assembly(plain).keyframes == {}
+
+
+@pytest.mark.parametrize("name", ["puma560.chain.json", "puma_book.chain.json"])
+def test_the_puma_chain_files_open_at_their_home(name):
+    """The shipped Puma chains name a working pose (q = 0 lines up their wrist axes)."""
+    data = json.loads((ROBOTS_DIR / name).read_text())
+    assembly = load_assembly(ROBOTS_DIR / name)
+    q = dict(zip(assembly.joint_names, assembly.joint_values(), strict=True))
+    assert {k: q[k] for k in data["home"]} == data["home"]
+    assert assembly.keyframes["home"] == q
+
+
+def test_an_assembly_path_as_a_chain_opens_where_the_assembly_stood():
+    puma = load_assembly(ROBOTS_DIR / "puma.json")
+    chain = assembly_to_chain(puma, "gripper")
+    assert_close(chain.home, puma.joint_values(), atol=0)
+    assert_close(chain_to_assembly(chain).joint_values(), puma.joint_values(), atol=0)
 
 
 def test_bad_joint_values_are_refused():

@@ -256,14 +256,26 @@ def test_status_gives_manipulability_and_warns_when_the_wrist_lines_up(api):
     assert api.get("/api/kinematics/status").json()["singularity"] == ""
 
 
-@pytest.mark.parametrize(
-    "name", sorted(p.stem for p in ROBOTS_DIR.glob("*.json") if ".chain" not in p.name))
-def test_every_shipped_assembly_opens_away_from_a_singularity(name):
-    """What a newcomer sees first: no singularity warning on opening any shipped robot
-    (the hexapod's other legs do not move its tool: they are no singularity)."""
-    session = EditSession(load_assembly(ROBOTS_DIR / f"{name}.json"))
-    reading = KinematicsService(session).reading()
-    assert not reading.near_singular, (name, reading.condition, reading.singularity)
+@pytest.mark.parametrize("name", sorted(p.stem for p in ROBOTS_DIR.glob("*.json")))
+def test_every_shipped_robot_opens_away_from_a_singularity(name, tmp_path):
+    """What a newcomer sees first: no singularity warning on opening any shipped robot,
+    assemblies and chain files alike (a chain opens at its file's ``home``), by the
+    reading the page warns with (the hexapod's other legs do not move its tool: they
+    are no singularity)."""
+    session = EditSession(load_assembly(ROBOTS_DIR / "gantry.json"), file="library/gantry")
+    app = create_app(session, robots=ROBOTS_DIR, parts=ROBOTS_DIR.parent / "parts",
+                     workspace=tmp_path)
+    with TestClient(app, base_url="http://127.0.0.1") as client:
+        r = client.post(f"/api/robots/{name}/open?where=library")
+        assert r.status_code == 200, r.text
+        file = load_assembly(ROBOTS_DIR / f"{name}.json")
+        assert session.assembly.name == file.name  # opened (a chain keeps no file name)
+        assert np.array_equal(session.assembly.joint_values(), file.joint_values())
+        reading = client.get("/api/kinematics/status").json()
+    assert reading["near_singular"] is False, (name, reading["condition"],
+                                               reading["singularity"])
+    assert reading["singularity"] == ""
+    assert reading["condition"] < ik_service.NEAR_SINGULAR
 
 
 # -- solutions ---------------------------------------------------------------------------------
