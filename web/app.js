@@ -143,6 +143,7 @@ function connect() {
     builder.messages++;
     if (msg.type === "error") { status(msg.message, true); updateSliders(true); }
     else if (msg.type === "state") receive(msg);
+    else if (msg.type === "playback") playback(msg.playback, false);
   };
   socket.onclose = () => setTimeout(connect, 1000);
 }
@@ -184,8 +185,15 @@ const SAID = {
   rename: (m) => `its file is now ${m.file}.json`,
 };
 
+/** The server's playhead of the planned motion, pushed to every page (for web/motion.js);
+ *  fresh: the first after (re)connecting, which starts the order of versions anew. */
+function playback(status, fresh) {
+  window.dispatchEvent(new CustomEvent("builder:playback", { detail: { status, fresh } }));
+}
+
 function receive(msg) {
   window.dispatchEvent(new CustomEvent("builder:state", { detail: msg })); // for web/motion.js
+  if (msg.playback) playback(msg.playback, msg.origin === "current");
   const full = "assembly" in msg;
   Object.assign(st, {
     revision: msg.revision, file: msg.file, dirty: msg.dirty, can_undo: msg.can_undo,

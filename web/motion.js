@@ -15,7 +15,7 @@ const DRIVE_FIELDS = ["ratio", "radius", "lead", "efficiency", "load", "standing
 
 const ms = {
   drives: {}, kinds: {}, keyframes: {}, joints: [], analysis: null, plan: null,
-  status: { playing: false, t: 0, duration: 0, speed: 1, plan: 0 }, formEdited: false,
+  status: { playing: false, t: 0, duration: 0, speed: 1, plan: 0, version: -1 }, formEdited: false,
   refreshed: -1,
 };
 window.motion = ms; // for tests and scripts
@@ -373,6 +373,7 @@ function clearPlan() {
 }
 
 function showStatus(s) {
+  if (s.version < ms.status.version) return; // an older playhead than the one shown
   ms.status = s;
   if (s.plan === 0 && ms.plan) clearPlan(); // dropped by the server (another robot)
   if (s.plan > 0 && ms.planId !== s.plan) { // planned in another page
@@ -385,22 +386,6 @@ function showStatus(s) {
   $("limiting-now").textContent = s.limiting ? `limiting: ${s.limiting} (${s.limit})` : "limiting: — (at rest)";
   $("limiting-now").style.color = s.limiting ? jointColor(s.limiting) : "";
   drawPlan();
-}
-
-let statusBusy = false;
-async function refreshStatus() {
-  if (statusBusy) return;
-  statusBusy = true;
-  try { showStatus(await call("GET", "/api/playback")); } finally { statusBusy = false; }
-}
-
-let polling = null;
-function pollWhilePlaying() {
-  clearInterval(polling);
-  polling = setInterval(async () => {
-    await refreshStatus().catch(() => {});
-    if (!ms.status.playing) { clearInterval(polling); polling = null; }
-  }, 100);
 }
 
 let scrubbing = false;
@@ -423,9 +408,7 @@ const tabId = Math.random().toString(36).slice(2, 8);
 function wireMotion() {
   $("motion-plan").onclick = () => act("motion planned", planMotion);
   $("play").onclick = () => act("", async () => {
-    const s = await call("POST", ms.status.playing ? "/api/playback/pause" : "/api/playback/play");
-    showStatus(s);
-    if (s.playing) pollWhilePlaying();
+    showStatus(await call("POST", ms.status.playing ? "/api/playback/pause" : "/api/playback/play"));
   });
   $("motion-speed").onchange = () => act("", async () =>
     showStatus(await call("POST", "/api/playback/speed", { speed: +$("motion-speed").value })));
@@ -441,13 +424,18 @@ function wireMotion() {
 }
 
 // ---- following the server ----------------------------------------------------------------
+// The playhead (a new plan, play, pause, seek, each frame, a dropped plan) is pushed by the
+// server to every page, so a plan made or played in another tab shows here at once.
+window.addEventListener("builder:playback", (e) => {
+  if (e.detail.fresh) ms.status = { ...ms.status, version: -1 }; // (re)connected
+  showStatus(e.detail.status);
+});
+
 let refreshTimer = null;
 window.addEventListener("builder:state", (e) => {
   const msg = e.detail;
-  if (msg.origin === "playback") {
-    refreshStatus().catch(() => {});
-    return;
-  }
+  if (msg.origin === "playback") return; // a frame: the playhead comes pushed
+
   if (msg.geometry && ms.plan) { // another robot, or other joints: the plan no longer fits
     const names = msg.geometry.joints.map((j) => j.name);
     const fits = names.length === ms.plan.joints.length && names.every((n, i) => n === ms.plan.joints[i]);
@@ -457,7 +445,7 @@ window.addEventListener("builder:state", (e) => {
   clearTimeout(refreshTimer); // keyframes and drives may have changed (edit, undo, open)
   const revision = msg.revision;
   refreshTimer = setTimeout(async () => {
-    await Promise.all([refreshKeyframes(), refreshDrives(), refreshStatus()].map((p) => p.catch(() => {})));
+    await Promise.all([refreshKeyframes(), refreshDrives()].map((p) => p.catch(() => {})));
     ms.refreshed = Math.max(ms.refreshed, revision); // the panel shows this revision (tests wait on it)
   }, 80);
 });

@@ -185,6 +185,7 @@ def create_app(
         if folder.is_dir():
             remove_stale_temporaries(folder)  # left by saves killed part way
     app.state.hub = live.Hub(session)
+    app.state.hub.follow(motion.player_of(app))  # every page hears of plans and playing
     app.state.kinematics = KinematicsService(session)
     app.state.ik_handle = IKHandle(app.state.kinematics, viewer) if viewer is not None else None
 

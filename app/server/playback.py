@@ -80,6 +80,7 @@ class Player:
         self._thread: threading.Thread | None = None
         self._gesture: str | None = None
         self._listeners: list[Callable[[dict], None]] = []
+        self._version = 0
         self._unsubscribe = session.subscribe(self._on_change)
 
     # -- reading --------------------------------------------------------------
@@ -93,13 +94,14 @@ class Player:
         return self._plan
 
     def status(self) -> dict:
-        """``playing``, ``t``, ``duration``, ``speed``, ``plan`` (id, 0 for none) and the
-        limiting joint and kind at ``t``."""
+        """``playing``, ``t``, ``duration``, ``speed``, ``plan`` (id, 0 for none), the
+        limiting joint and kind at ``t``, and ``version``: it grows with every change
+        (listeners on other threads may hear of two out of order: the newer wins)."""
         with self._lock:
             plan, t = self._plan, self._t
             out = {
                 "playing": self._playing, "t": t, "speed": self._speed,
-                "plan": self._plan_id if plan is not None else 0,
+                "plan": self._plan_id if plan is not None else 0, "version": self._version,
                 "duration": plan.duration if plan else 0.0,
                 "limiting": None, "limit": "",
             }
@@ -236,7 +238,9 @@ class Player:
             self._notify()
 
     def _notify(self) -> dict:
-        status = self.status()
+        with self._lock:
+            self._version += 1
+            status = self.status()
         for listener in list(self._listeners):
             listener(status)
         return status

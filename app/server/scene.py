@@ -17,6 +17,7 @@ from __future__ import annotations
 import base64
 import json
 import weakref
+from collections.abc import Mapping
 
 import numpy as np
 
@@ -102,8 +103,9 @@ def encode_points(points: np.ndarray) -> str:
     return base64.b64encode(np.ascontiguousarray(points, dtype="<f4").tobytes()).decode("ascii")
 
 
-def message(change: Change, *, full: bool) -> str:
-    """The JSON text of one live message; ``full`` adds the assembly and its geometry."""
+def message(change: Change, *, full: bool, extra: Mapping[str, object] | None = None) -> str:
+    """The JSON text of one live message; ``full`` adds the assembly and its geometry,
+    ``extra`` more fields (the playhead, in the first message a page gets)."""
     a = change.assembly
     out: dict = {
         "type": "state",
@@ -122,6 +124,8 @@ def message(change: Change, *, full: bool) -> str:
     if full:
         out["assembly"] = assembly_json(a)
         out["geometry"] = geometry(a)
+    if extra:
+        out.update(extra)
     return json.dumps(out, separators=(",", ":"))
 
 

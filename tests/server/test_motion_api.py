@@ -319,6 +319,42 @@ def wait_for(condition, what: str, timeout: float = 10.0) -> None:
         time.sleep(0.01)
 
 
+def test_every_page_hears_of_a_plan_and_its_playing_at_once(puma):
+    """The playhead is pushed over /api/live to every page: the first message carries it,
+    a plan made by one page reaches the others with no change to the robot, every frame
+    and the end are sent, and opening another robot says the plan is gone."""
+    live = "ws://127.0.0.1/api/live"
+    with puma.websocket_connect(live) as a, puma.websocket_connect(live) as b:
+        for ws in (a, b):
+            first = json.loads(ws.receive_text())
+            assert first["type"] == "state" and first["playback"]["plan"] == 0
+        revision = puma.session.current().revision
+        plan = puma.post("/api/motion/plan", json={"keyframes": ["home", "work"]}).json()
+        for ws in (a, b):
+            msg = json.loads(ws.receive_text())
+            assert msg["type"] == "playback" and msg["playback"]["plan"] == plan["playback"]["plan"]
+            assert msg["playback"]["duration"] == plan["duration"]
+        assert puma.session.current().revision == revision  # nothing else was needed
+        puma.post("/api/playback/speed", json={"speed": 10.0})
+        puma.post("/api/playback/play")
+        for ws in (a, b):
+            heads, states, versions = [], 0, []
+            while not heads or heads[-1]["playing"] or heads[-1]["t"] < plan["duration"]:
+                msg = json.loads(ws.receive_text())
+                if msg["type"] == "state":
+                    states += 1
+                else:
+                    heads.append(msg["playback"])
+                    versions.append(msg["playback"]["version"])
+            assert states >= 1 and versions == sorted(versions)
+            assert heads[-1]["t"] == plan["duration"] and not heads[-1]["playing"]
+        puma.post("/api/robots/puma/open?where=library")
+        for ws in (a, b):
+            msgs = [json.loads(ws.receive_text()) for _ in range(2)]
+            assert [m["type"] for m in msgs] == ["state", "playback"]
+            assert msgs[0]["origin"] == "open" and msgs[1]["playback"]["plan"] == 0
+
+
 def test_playback_moves_the_session_along_the_plan(puma):
     s = puma.session
     puma.post("/api/motion/plan", json={"keyframes": ["home", "work"]})

@@ -2,8 +2,13 @@
 
 Server to page: one JSON ``state`` message per change (app.server.scene.message);
 the first one after connecting, and every one after a change of structure,
-carries the whole assembly and its geometry. A page that falls behind is
-sent only what supersedes its backlog (see :func:`supersede`). Page to server:
+carries the whole assembly and its geometry. The playhead of the planned
+motion (app.server.playback.Player) is pushed too: the first message carries
+it as ``"playback"``, and every new plan, play, pause, seek, speed, frame or
+dropped plan sends ``{"type": "playback", "playback": status}`` to every page,
+so a plan made or played in one tab shows in the others at once (``version``
+orders them). A page that falls behind is sent only what supersedes its
+backlog (see :func:`supersede`). Page to server:
 ``{"type": "values", "values": {limb: value}, "gesture": id, "id": n}``
 moves joints; moves that arrive while one is applied are merged, for each page
 and across pages (the newest value of each joint wins; see :class:`Mover`). A
@@ -27,12 +32,13 @@ from pydantic import ValidationError
 
 from app.engine.errors import ModelError
 from app.server.deps import SessionDep
+from app.server.playback import Player
 from app.server.scene import message
 from app.server.schemas import Values
 from app.server.state import Change, EditSession
 
 router = APIRouter(prefix="/api", tags=["live"])
-FULL, POSE, ERROR = "full", "pose", "error"
+FULL, POSE, ERROR, PLAYBACK = "full", "pose", "error", "playback"
 _FORM = 'a values message must be {"type": "values", "values": {"limb": number}}'
 
 
@@ -43,20 +49,35 @@ class Hub:
         self._pages: set[tuple[asyncio.AbstractEventLoop, asyncio.Queue]] = set()
         self._unsubscribe = session.subscribe(self._on_change)
         self._session = session
+        self._player: Player | None = None
         self.mover = Mover(session)
 
-    def _on_change(self, change: Change) -> None:
-        if not self._pages:
-            return
-        item = (FULL if change.structural else POSE, message(change, full=change.structural))
+    def follow(self, player: Player) -> None:
+        """Push ``player``'s playhead to every page (see the module notes)."""
+        self._player = player
+        player.subscribe(self._on_playback)
+
+    def _fan_out(self, item: tuple[str, str]) -> None:
         for loop, queue in list(self._pages):
             loop.call_soon_threadsafe(queue.put_nowait, item)
 
+    def _on_change(self, change: Change) -> None:
+        if self._pages:
+            self._fan_out((FULL if change.structural else POSE,
+                           message(change, full=change.structural)))
+
+    def _on_playback(self, status: dict) -> None:
+        if self._pages:
+            self._fan_out((PLAYBACK, json.dumps({"type": "playback", "playback": status},
+                                                separators=(",", ":"))))
+
     def connect(self) -> asyncio.Queue:
-        """A queue that first holds the full present state, then every change."""
+        """A queue that first holds the full present state (with the playhead), then
+        every change."""
         queue: asyncio.Queue = asyncio.Queue()
         with self._session.lock:
-            queue.put_nowait((FULL, message(self._session.current(), full=True)))
+            extra = {"playback": self._player.status()} if self._player is not None else None
+            queue.put_nowait((FULL, message(self._session.current(), full=True, extra=extra)))
             self._pages.add((asyncio.get_running_loop(), queue))
         return queue
 
@@ -70,11 +91,12 @@ def supersede(backlog: list[tuple[str, str]]) -> list[str]:
 
     Every state message carries all the values and points, and a full one the
     structure too, so of the states only the last full one and the last one after
-    it are needed; every error is kept.
+    it are needed; of the playheads only the last; every error is kept.
     """
     states = [i for i, (kind, _) in enumerate(backlog) if kind in (FULL, POSE)]
     fulls = [i for i in states if backlog[i][0] == FULL]
-    keep = set(states[-1:]) | set(fulls[-1:])
+    heads = [i for i, (kind, _) in enumerate(backlog) if kind == PLAYBACK]
+    keep = set(states[-1:]) | set(fulls[-1:]) | set(heads[-1:])
     return [text for i, (kind, text) in enumerate(backlog) if kind == ERROR or i in keep]
 
 
