@@ -17,7 +17,7 @@ import logging
 import threading
 import time
 from collections import deque
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property
 from types import EllipsisType
@@ -40,6 +40,19 @@ MAX_TOTAL_POINTS = 200_000
 MAX_UNDO = 200
 #: viser's sliders carry no drag id: their moves closer than this (seconds) make one step.
 COALESCE_SECONDS = 1.5
+#: Gestures (drags) kept open at once, each still adding to its own undo step; the oldest
+#: is closed past this (a page's drag ids are never reused, so old ones only pile up).
+MAX_OPEN_GESTURES = 64
+#: A commit's gesture: None (its own undo step), one drag id, or the ids of several
+#: pages' drags merged into one commit (app.server.routers.live.Mover).
+Gesture = str | Sequence[str | None] | None
+
+
+def gesture_ids(gesture: Gesture) -> tuple[str | None, ...]:
+    """A commit's gesture as a tuple of ids, None for an edit that is no drag's."""
+    if gesture is None or isinstance(gesture, str):
+        return (gesture,)
+    return tuple(gesture) or (None,)
 
 
 def check_size(assembly: Assembly) -> None:
@@ -131,7 +144,8 @@ class EditSession:
         self._structure = 0
         self._structure_key = structure_key(assembly)
         self._layout = assembly
-        self._gesture: tuple[str, float] | None = None
+        # The drags whose undo step is open: id -> time of its last move (monotonic s).
+        self._open: dict[str, float] = {}
 
     # -- reading --------------------------------------------------------------
     @property
@@ -169,7 +183,7 @@ class EditSession:
         edit: Callable[[Assembly], Assembly],
         *,
         origin: str = "api",
-        gesture: str | None = None,
+        gesture: Gesture = None,
         gesture_window: float | None = None,
         file: str | EllipsisType | None = ...,
         saved: bool = False,
@@ -178,9 +192,14 @@ class EditSession:
     ) -> Change:
         """Apply ``edit(current) -> new assembly`` atomically and tell the listeners.
 
-        ``gesture``: consecutive edits with the same gesture id make one undo step (one
-        slider drag); with ``gesture_window`` (seconds) only while they come closer
-        together than that.
+        ``gesture``: the edits of one gesture id make one undo step (one slider drag);
+        with ``gesture_window`` (seconds) only while they come closer together than
+        that. A drag's first edit pushes its step (the state before it) and opens it;
+        its later edits add to it, even when another page's drag came in between: two
+        drags at once are two steps, the second's starting where it began (undoing it
+        also undoes what the first did meanwhile). Several ids (pages' moves merged into
+        one commit) add to the open step only when every one is open. An edit of no
+        gesture, an undo or a redo closes every open drag.
         ``file``/``saved``: record that the result is (now) the named robots/ file.
         ``history=False`` starts a fresh history (opening another robot).
         ``values_only``: the edit only moves joints (skips the structure comparison).
@@ -190,12 +209,8 @@ class EditSession:
             check_size(new)
             old = self._assembly
             now = time.monotonic()
-            merge = (
-                gesture is not None
-                and self._gesture is not None
-                and self._gesture[0] == gesture
-                and (gesture_window is None or now - self._gesture[1] < gesture_window)
-            )
+            ids = gesture_ids(gesture)
+            merge = self._is_open(ids, now, gesture_window)
             if not history:
                 self._undo.clear()
                 self._redo.clear()
@@ -204,7 +219,7 @@ class EditSession:
                 self._redo.clear()
             elif merge:
                 self._redo.clear()
-            self._gesture = (gesture, now) if gesture is not None else None
+            self._track(ids, now, closing=not history or None in ids)
             self._assembly = new
             if file is not ...:
                 self._file = file
@@ -217,7 +232,7 @@ class EditSession:
         values: Mapping[str, float],
         *,
         origin: str = "api",
-        gesture: str | None = None,
+        gesture: Gesture = None,
         gesture_window: float | None = None,
     ) -> Change:
         """Move joints by limb name (radians or metres), limits checked by the model."""
@@ -228,6 +243,35 @@ class EditSession:
             gesture_window=gesture_window,
             values_only=True,
         )
+
+    def set_moves(
+        self,
+        moves: Sequence[tuple[Mapping[str, float], Gesture]],
+        *,
+        origin: str = "page",
+    ) -> Change:
+        """Several pages' joint moves, each ``(values, gesture)``, applied in order as ONE
+        commit (one change for the listeners: the merging that keeps many dragging pages
+        quick), with the undo steps they would have had one by one: a move of a drag
+        not yet open pushes the state just before it, so each page's drag stays its own
+        step. A move the model refuses refuses them all (ModelError, nothing changed)."""
+        with self._lock:
+            old, states = self._assembly, []
+            a = old
+            for values, _ in moves:
+                states.append(a)
+                a = a.with_values(values)
+            check_size(a)
+            now = time.monotonic()
+            for before, (_, gesture) in zip(states, moves, strict=True):
+                ids = gesture_ids(gesture)
+                if not self._is_open(ids, now, None):
+                    self._undo.append((before, self._file))
+                self._track(ids, now, closing=None in ids)
+            if moves:
+                self._redo.clear()
+            self._assembly = a
+            return self._publish(old, origin, values_only=True)
 
     def undo(self, *, origin: str = "api") -> Change:
         return self._step(self._undo, self._redo, "undo", origin)
@@ -247,8 +291,26 @@ class EditSession:
             old = self._assembly
             target.append((old, self._file))
             self._assembly, self._file = source.pop()
-            self._gesture = None
+            self._open.clear()
             return self._publish(old, origin)
+
+    def _is_open(self, ids: tuple[str | None, ...], now: float, window: float | None) -> bool:
+        """Whether every drag of ``ids`` has its undo step open (moved less than
+        ``window`` seconds ago, when given)."""
+        return all(g is not None and g in self._open
+                   and (window is None or now - self._open[g] < window) for g in ids)
+
+    def _track(self, ids: tuple[str | None, ...], now: float, *, closing: bool) -> None:
+        """Record the drags of a commit as open (after closing every other, for an edit
+        of no gesture), at most MAX_OPEN_GESTURES, the most recently moved."""
+        if closing:
+            self._open.clear()
+        for g in ids:
+            if g is not None:
+                self._open.pop(g, None)
+                self._open[g] = now  # newest last
+        while len(self._open) > MAX_OPEN_GESTURES:
+            del self._open[next(iter(self._open))]
 
     def _publish(self, old: Assembly, origin: str, *, values_only: bool = False) -> Change:
         key = self._structure_key if values_only else structure_key(self._assembly)

@@ -15,6 +15,7 @@ import math
 import os
 import shutil
 import struct
+import time
 from pathlib import Path
 from types import SimpleNamespace
 from urllib.parse import quote
@@ -23,6 +24,7 @@ import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 
+from app.engine.errors import ModelError
 from app.formats import load_assembly
 from app.server.main import MAX_BODY, create_app
 from app.server.state import MAX_LIMBS, EditSession
@@ -602,13 +604,102 @@ def test_a_websocket_from_another_site_is_refused(api):
 
 
 def test_a_page_that_falls_behind_gets_only_what_supersedes_its_backlog():
-    from app.server.routers.live import ERROR, FULL, POSE, supersede
+    from app.server.routers.live import ERROR, FULL, PLAYBACK, POSE, supersede
 
     assert supersede([(POSE, "p1"), (POSE, "p2"), (POSE, "p3")]) == ["p3"]
     assert supersede([(POSE, "p1"), (FULL, "f2"), (POSE, "p3"), (POSE, "p4")]) == ["f2", "p4"]
     assert supersede([(FULL, "f1"), (ERROR, "e"), (FULL, "f2")]) == ["e", "f2"]
     assert supersede([(ERROR, "e1"), (POSE, "p1"), (ERROR, "e2")]) == ["e1", "p1", "e2"]
     assert supersede([(FULL, "f1")]) == ["f1"]
+    # of the playheads only the newest, in its place among the states
+    assert supersede([(PLAYBACK, "h1"), (POSE, "p1"), (PLAYBACK, "h2"), (POSE, "p2")]) == [
+        "h2", "p2"]
+
+
+def values_now(session) -> tuple[float, float]:
+    a = session.assembly
+    return (a.limb("shoulder").value, a.limb("elbow").value)
+
+
+def undo_all(session) -> list[tuple[float, float]]:
+    """Undo until there is nothing left: the (shoulder, elbow) after each step."""
+    out = []
+    while session.current().can_undo:
+        session.undo()
+        out.append(values_now(session))
+    return out
+
+
+def test_two_pages_drags_are_two_undo_steps_even_when_merged_into_one_commit():
+    session = EditSession(load_assembly(ARM), file="arm")  # shoulder 0.3, elbow 0
+    seen = []
+    session.subscribe(lambda c: seen.append(c.revision))
+    # Both drags begin in one commit, and go on together: one change each time, two steps.
+    session.set_moves([({"shoulder": 0.4}, "A-1"), ({"elbow": 0.2}, "B-1")])
+    session.set_moves([({"shoulder": 0.5}, "A-1"), ({"elbow": 0.3}, "B-1")])
+    session.set_moves([({"elbow": 0.4}, "B-1")])
+    assert len(seen) == 3 and values_now(session) == (0.5, 0.4)
+    # B's step began after A's first move (it also takes back what A did since then).
+    assert undo_all(session) == [(0.4, 0.0), (0.3, 0.0)]
+    # One after the other: each drag its own exact step, whatever commits carried them.
+    for v in (0.4, 0.6):
+        session.set_moves([({"shoulder": v}, "A-2")])
+    session.set_moves([({"shoulder": 0.7}, "A-2"), ({"elbow": 0.1}, "B-2")])
+    session.set_moves([({"elbow": 0.2}, "B-2")])
+    assert undo_all(session) == [(0.7, 0.0), (0.3, 0.0)]
+    # A move of no drag closes the open ones: a drag going on after it is a new step.
+    session.set_values({"shoulder": 0.4}, gesture="A-3")
+    session.set_values({"elbow": 0.5})
+    session.set_moves([({"shoulder": 0.6}, "A-3")])
+    assert undo_all(session) == [(0.4, 0.5), (0.4, 0.0), (0.3, 0.0)]
+    # Refused: nothing changes, no step.
+    before = session.current().revision
+    with pytest.raises(ModelError, match="outside its limits"):
+        session.set_moves([({"shoulder": 0.4}, "A-4"), ({"elbow": 9.0}, "B-4")])
+    assert session.current().revision == before and not session.current().can_undo
+
+
+def test_pages_dragging_at_once_keep_one_undo_step_each_and_stay_merged(api):
+    """Two pages drag their own joint over /api/live while commits are slow (a 20 ms
+    listener): their moves are merged into fewer commits, some carrying both pages'
+    moves, yet undo takes back B's drag, then A's, and nothing else is left."""
+    session = api.session
+    commits: list[tuple[float, float]] = []
+
+    def slow(change) -> None:
+        if change.origin == "page":
+            commits.append(values_now(session))
+            time.sleep(0.02)
+
+    session.subscribe(slow)
+    a_values = [0.31 + 0.01 * k for k in range(20)]
+    b_values = [0.01 * (k + 1) for k in range(20)]
+    with api.websocket_connect(LIVE) as a, api.websocket_connect(LIVE) as b:
+        for ws in (a, b):
+            ws.receive_text()  # the full state
+        a.send_text(json.dumps({"type": "values", "values": {"shoulder": a_values[0]},
+                                "gesture": "A-drag"}))
+        assert json.loads(a.receive_text())["values"]["shoulder"] == a_values[0]
+        for va, vb in zip(a_values[1:], b_values, strict=False):
+            a.send_text(json.dumps({"type": "values", "values": {"shoulder": va},
+                                    "gesture": "A-drag"}))
+            b.send_text(json.dumps({"type": "values", "values": {"elbow": vb},
+                                    "gesture": "B-drag"}))
+        b.send_text(json.dumps({"type": "values", "values": {"elbow": b_values[-1]},
+                                "gesture": "B-drag"}))
+        deadline = time.monotonic() + 10
+        while values_now(session) != (a_values[-1], b_values[-1]):
+            assert time.monotonic() < deadline, "timed out waiting for the last moves"
+            time.sleep(0.01)
+    moves = len(a_values) + len(b_values)
+    assert len(commits) < moves  # merged under load
+    both = [k for k in range(1, len(commits))
+            if commits[k][0] != commits[k - 1][0] and commits[k][1] != commits[k - 1][1]]
+    assert both, "no commit carried both pages' moves"
+    steps = undo_all(session)
+    assert len(steps) == 2
+    assert steps[0][1] == 0.0 and steps[0][0] in a_values  # B's drag undone
+    assert steps[1] == (0.3, 0.0)  # then A's: the file's pose
 
 
 def test_a_gesture_window_splits_slow_moves_into_steps():

@@ -11,7 +11,9 @@ orders them). A page that falls behind is sent only what supersedes its
 backlog (see :func:`supersede`). Page to server:
 ``{"type": "values", "values": {limb: value}, "gesture": id, "id": n}``
 moves joints; moves that arrive while one is applied are merged, for each page
-and across pages (the newest value of each joint wins; see :class:`Mover`). A
+and across pages (the newest value of each joint wins; see :class:`Mover`), and
+the merged commit carries every page's gesture, so each page's drag stays one
+undo step of its own (app.server.state.EditSession.commit). A
 refused move, or a message that is not one (binary, not
 JSON, nested too deeply, over MAX_MESSAGE), is answered with
 ``{"type": "error", "message": sentence, "id": n}`` (``ids`` lists every merged
@@ -115,15 +117,18 @@ MAX_MESSAGE = 256 * 1024
 
 @dataclass
 class Move:
-    """Joint moves of one page not yet applied: later ones merged in (the newest value
-    of each joint wins), with the newest gesture and every message id merged."""
+    """Joint moves not yet applied, of one page or merged from several: later ones
+    merged in (the newest value of each joint wins), with every gesture (drag id, None
+    for none; each once, in order) and every message id, so that the session keeps one
+    undo step a drag whichever pages' moves share a commit."""
 
     values: dict[str, float]
-    gesture: str | None
+    gestures: tuple[str | None, ...]
     ids: list[object] = field(default_factory=list)
 
     def merge(self, newer: Move) -> Move:
-        return Move({**self.values, **newer.values}, newer.gesture, self.ids + newer.ids)
+        gestures = self.gestures + tuple(g for g in newer.gestures if g not in self.gestures)
+        return Move({**self.values, **newer.values}, gestures, self.ids + newer.ids)
 
 
 def parse_move(raw: str | bytes | None) -> Move | str:
@@ -151,7 +156,7 @@ def parse_move(raw: str | bytes | None) -> Move | str:
         first: Mapping[str, Any] = e.errors()[0] if e.errors() else {}
         where = ".".join(str(p) for p in first.get("loc", ()))
         return _error(f"{_FORM}: {where}: {first.get('msg', 'is not valid')}", ident)
-    return Move(dict(request.values), request.gesture, [ident])
+    return Move(dict(request.values), (request.gesture,), [ident])
 
 
 def _error(sentence: str, ident: object, ids: list | None = None) -> str:
@@ -207,12 +212,13 @@ class Mover:
 
 def _apply(session: EditSession, batch: list[tuple[asyncio.Queue, Move]]
            ) -> list[tuple[asyncio.Queue, str]]:
-    """Commit the batch as one move; if refused, each page's move on its own."""
+    """Commit the batch as one change (each page's drag keeping its own undo step); if
+    refused, each page's move on its own."""
     merged = batch[0][1]
     for _, move in batch[1:]:
         merged = merged.merge(move)
     try:
-        session.set_values(merged.values, origin="page", gesture=merged.gesture)
+        session.set_moves([(move.values, move.gestures) for _, move in batch], origin="page")
         return []
     except ModelError as e:
         if len(batch) == 1:
@@ -220,7 +226,7 @@ def _apply(session: EditSession, batch: list[tuple[asyncio.Queue, Move]]
     replies = []
     for queue, move in batch:
         try:
-            session.set_values(move.values, origin="page", gesture=move.gesture)
+            session.set_values(move.values, origin="page", gesture=move.gestures)
         except ModelError as e:
             replies.append((queue, _error(e.message, move.ids[-1], move.ids)))
     return replies
