@@ -308,3 +308,30 @@ def test_new_import_and_undo_in_one_tab_reset_the_other(builder, two_tabs):
     back = masks()
     for m in back:
         assert overlap(m, puma[0]) > 0.75
+
+
+# -- the motor panel's table is readable ------------------------------------------------
+def test_the_ratio_tables_header_is_not_squashed(builder, context):
+    tab = open_page(context, builder)
+    open_from(tab, builder, "library/scara")
+    tab.select_option("[data-testid=motor-source]", "lift")
+    expect(tab.locator("[data-testid=motor-table] tbody tr")).to_have_count(9)
+    # each header cell keeps its text inside it, on at most one line more than written
+    # (name, unit; "× match" may break at its space), and the table scrolls sideways in
+    # its panel where the column is narrower than it (nothing is cut off)
+    cells = tab.evaluate("""() => [...document.querySelectorAll('[data-testid=motor-table] th')]
+        .map((th) => { const r = document.createRange(); r.selectNodeContents(th);
+          const tops = new Set([...r.getClientRects()].map((b) => Math.round(b.top)));
+          return {text: th.innerText, written: th.innerText.split('\\n').length,
+                  shown: tops.size, scroll: th.scrollWidth, width: th.clientWidth}; })""")
+    assert len(cells) == 8
+    for cell in cells:
+        assert cell["shown"] <= cell["written"] + 1, cell
+        assert cell["scroll"] <= cell["width"] + 1, cell
+    panel = tab.evaluate("""() => { const p = document.getElementById('motor-panel');
+        const t = document.querySelector('[data-testid=motor-table]');
+        return {overflow: getComputedStyle(p).overflowX, inner: p.scrollWidth,
+                outer: p.clientWidth, table: t.getBoundingClientRect().width}; }""")
+    assert panel["inner"] >= panel["table"] - 1  # all of the table can be scrolled to
+    if panel["table"] > panel["outer"]:
+        assert panel["overflow"] == "auto"
