@@ -119,7 +119,7 @@ def viser_image(tab, client) -> np.ndarray:
     """(H, W, 3) int: what a tab's viser client draws, from a fixed camera on the Puma,
     with the tab in front (a tab behind others draws no labels until it is looked at)."""
     tab.bring_to_front()
-    time.sleep(0.3)
+    time.sleep(0.2)
     wxyz, position = look_at([1.6, -2.6, 1.4], [0.3, 0, 0.5])
     image = client.get_render(240, 320, wxyz=wxyz, position=position, fov=math.radians(50),
                               transport_format="png", timeout=30)
@@ -194,9 +194,21 @@ def test_viser_panel_is_folded_and_the_3d_view_is_the_largest_area(builder, brow
 def test_a_plan_made_in_one_tab_shows_in_the_other_at_once(builder, two_tabs):
     a, b, clients = two_tabs
     server = builder.viewer.server
-    time.sleep(0.5)  # each client draws what it was sent
     tabs = (a, b)
-    before = [viser_image(t, server.get_clients()[c]) for t, c in zip(tabs, clients, strict=True)]
+
+    def settled(t, c) -> np.ndarray:
+        """A render once the client draws the robot and two renders agree."""
+        last = viser_image(t, server.get_clients()[c])
+        deadline = time.monotonic() + 30
+        while True:
+            now = viser_image(t, server.get_clients()[c])
+            saturated = (now.max(axis=-1) - now.min(axis=-1)) > 60
+            if saturated.sum() > 50 and changed(now, last) == 0:
+                return now
+            assert time.monotonic() < deadline, "the tab's viser never settled"
+            last = now
+
+    before = [settled(t, c) for t, c in zip(tabs, clients, strict=True)]
     noise = max(changed(viser_image(t, server.get_clients()[c]), old)
                 for t, c, old in zip(tabs, clients, before, strict=True))
     revision = builder.session.current().revision
@@ -216,10 +228,10 @@ def test_a_plan_made_in_one_tab_shows_in_the_other_at_once(builder, two_tabs):
     assert builder.session.current().revision == revision
     # viser in both tabs draws the planned tool path and its label (the robot stays put).
     assert "/motion/path" in server.scene._handle_from_node_name
-    time.sleep(0.5)
     for t, c, old in zip(tabs, clients, before, strict=True):
-        assert changed(viser_image(t, server.get_clients()[c]), old) > noise + 100, \
-            "the plan is not drawn in this tab's viser"
+        wait_until(lambda t=t, c=c, old=old: changed(viser_image(t, server.get_clients()[c]),
+                                                     old) > noise + 100,
+                   "the plan drawn in this tab's viser", timeout=30)
     # Played from tab A: tab B's timeline and sliders follow to the end.
     player.set_speed(10.0)
     a.click("#play")
