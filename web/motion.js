@@ -381,6 +381,8 @@ function showStatus(s) {
     call("GET", "/api/motion/plan").then(showPlan).catch(() => {});
   }
   $("play").textContent = s.playing ? "Pause" : "Play";
+  const speed = [...$("motion-speed").options].find((o) => +o.value === s.speed);
+  if (speed) $("motion-speed").value = speed.value; // set in another tab, or in viser
   if (!scrubbing) $("timeline").value = s.t;
   $("timeline-t").textContent = `${s.t.toFixed(3)} / ${s.duration.toFixed(3)} s`;
   $("limiting-now").textContent = s.limiting ? `limiting: ${s.limiting} (${s.limit})` : "limiting: — (at rest)";

@@ -232,7 +232,11 @@ def test_a_plan_made_in_one_tab_shows_in_the_other_at_once(builder, two_tabs):
         wait_until(lambda t=t, c=c, old=old: changed(viser_image(t, server.get_clients()[c]),
                                                      old) > noise + 100,
                    "the plan drawn in this tab's viser", timeout=30)
-    # Played from tab A: tab B's timeline and sliders follow to the end.
+    # The speed chosen in tab A shows in tab B; played from tab A, tab B's timeline and
+    # sliders follow to the end.
+    a.select_option("#motion-speed", "2")
+    expect(b.locator("#motion-speed")).to_have_value("2")
+    assert player.status()["speed"] == 2.0
     player.set_speed(10.0)
     a.click("#play")
     wait_until(lambda: not player.status()["playing"] and player.status()["t"] == plan.duration,
