@@ -120,7 +120,7 @@ class Player:
     # -- changing -------------------------------------------------------------
     def load(self, plan: Plan) -> dict:
         """Make ``plan`` the one played (pausing, playhead at 0); the robot does not move."""
-        self.pause()
+        self._halt()
         with self._lock:
             self._plan, self._t = plan, 0.0
             self._plan_id += 1
@@ -145,19 +145,24 @@ class Player:
         return self._notify()
 
     def pause(self) -> dict:
+        self._halt()
+        return self._notify()
+
+    def _halt(self) -> None:
+        """Stop playing and wait for the playing thread, telling no one yet (the
+        caller's one status says the whole change: a pause, a new plan, a seek)."""
         with self._lock:
             self._stop.set()
             self._playing = False
             thread = self._thread
         if thread is not None and thread is not threading.current_thread():
             thread.join(timeout=2)
-        return self._notify()
 
     def seek(self, t: float, gesture: str | None = None) -> dict:
         """Pause and put the robot at time ``t`` of the plan (clamped to it)."""
         plan = self.require_plan()
         self._check_fits(plan, self._session.assembly)
-        self.pause()
+        self._halt()
         with self._lock:
             self._t = min(max(float(t), 0.0), plan.duration)
             stop = self._stop = threading.Event()

@@ -479,3 +479,16 @@ def test_values_at_interpolates_between_the_neighbouring_samples(u):
         w = (t - plan.times[k]) / (plan.times[k + 1] - plan.times[k])  # by hand
         assert_close(q, a + w * (b - a), atol=1e-12)
         assert np.all(q >= np.minimum(a, b) - 1e-12) and np.all(q <= np.maximum(a, b) + 1e-12)
+
+
+def test_a_new_plan_or_a_seek_is_one_status_to_the_pages(puma):
+    """Loading a plan and seeking pause first, but tell each listener once, with the
+    new status (a page never sees the pause's status between: plan 0, then the plan)."""
+    player = player_of(puma.app)
+    heard: list[dict] = []
+    player.subscribe(heard.append)
+    plan = puma.post("/api/motion/plan", json={"keyframes": ["home", "work"]}).json()
+    assert [h["plan"] for h in heard] == [plan["playback"]["plan"]]
+    heard.clear()
+    puma.post("/api/playback/seek", json={"t": plan["duration"] / 2})
+    assert len(heard) == 1 and heard[0]["t"] == pytest.approx(plan["duration"] / 2)
