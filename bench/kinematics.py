@@ -66,6 +66,8 @@ APPROX_LABEL = "ours approx (book 9.4, 4 restarts; the first targets)"
 NUMPY_LABEL = "ours LM, numpy reference (the first targets)"
 OURS_LABEL = "ours LM (compiled)"
 RTB_STRICT = "rtb ik_LM (tol 1e-14)"
+#: Passes of each single-solve solver over the targets (a target's time is its best).
+PASSES = 3
 #: Targets of the batched solve, per arm (--quick: a fifth).
 BATCH_TARGETS = 5000
 
@@ -419,18 +421,32 @@ def run_arm(name: str, targets: int, batch: int, rng: np.random.Generator) -> di
     goal_q = random_q(kin, targets, rng)
     goals = chain.forward(goal_q)
     q0 = np.clip(np.zeros(chain.dof), chain.limits[:, 0], chain.limits[:, 1])
-    rows = [["IK solver", "solved (our check)", "median ms", "ratio", "max ms"]]
+    rows = [["IK solver", "solved (our check)", f"median ms (best of {PASSES} passes)", "ratio",
+             "max ms (1st pass)"]]
     results = []
-    for peer in arms:
-        for label, solve in peer.solvers.items():
-            times, ok = [], 0
+    solvers = [(label, solve) for peer in arms for label, solve in peer.solvers.items()]
+    timed: dict[str, list[list[float]]] = {label: [] for label, _ in solvers}
+    solved: dict[str, int] = {}
+    # Every solver passes over the targets in turn, PASSES rounds (the slow ones
+    # once): a target's time is its best pass, so a burst of other work on the
+    # machine does not land on one solver only.
+    for rnd in range(PASSES):
+        for label, solve in solvers:
             few = label in (APPROX_LABEL, NUMPY_LABEL)
+            if few and rnd:
+                continue
+            times, ok = [], 0
             for T in goals[: APPROX_TARGETS if targets > 40 else 10] if few else goals:
                 t = time.perf_counter()
                 q = solve(T, q0.copy())
                 times.append(time.perf_counter() - t)
                 ok += check(chain, q, T)
-            results.append((label, ok, len(times), float(np.median(times)), max(times)))
+            timed[label].append(times)
+            solved.setdefault(label, ok)  # the first pass's answers
+    for label, _ in solvers:
+        best_times = np.min(timed[label], axis=0)
+        results.append((label, solved[label], len(best_times), float(np.median(best_times)),
+                        float(np.max(timed[label][0]))))
     # Batched: many targets at once, from the same seed, in parallel threads.
     many = chain.forward(random_q(kin, batch_targets(batch), rng))
     t = time.perf_counter()
