@@ -204,13 +204,18 @@ class KinematicsService:
             _, _, manip, condition = compiled.answer(prog, q, pose[None, :3, 3],
                                                      pose[None, :3, :3])
         else:
-            T, jac = kin.forward_jacobian(q)
+            if prog is not None and prog.tools == 1:  # the tool's path compiled, once warm
+                one = compiled.Single(prog)
+                pose, jac = one.forward(q), one.jacobian(q)
+            else:
+                T, jacs = kin.forward_jacobian(q)
+                pose, jac = T[0, 0], jacs[0, 0]
             # Only the joints on the tool's path move it (a hexapod's other legs do not): a
             # joint that cannot move the tool is no singularity.
-            moving = tool_joints(jac[0, 0])
-            J = jac[0, 0][:, moving]
+            moving = tool_joints(jac)
+            J = jac[:, moving]
             dex = dexterity_of(J)
-            pose, manip, condition = T[0, 0], float(dex.manipulability), float(dex.condition)
+            manip, condition = float(dex.manipulability), float(dex.condition)
         with self._lock:
             reference = self._cache[2] if self._cache and self._cache[1] is kin else 0.0
         names = change.assembly.joint_names

@@ -507,3 +507,27 @@ def test_position_only_drags_leave_the_orientation_free(handle):
     assert_close(got[:3, 3], target[:3, 3], atol=1e-6)
     assert np.abs(got[:3, :3] - np.eye(3)).max() > 0.1
 
+
+
+def test_a_reading_on_one_leg_of_the_hexapod_is_the_numpy_engines():
+    """The tool's path compiled (the other legs do not move it) gives the reading the
+    numpy engine gives: the pose, and the dexterity of the joints that move the tool."""
+    from app.kinematics import compiled
+    from app.kinematics.jacobian import dexterity_of
+
+    session = EditSession(load_assembly(ROBOTS_DIR / "hexapod.json"), file="library/hexapod")
+    service = KinematicsService(session)
+    compiled.warm()
+    lo, hi = session.assembly.joint_limits().T
+    q = np.random.default_rng(3).uniform(lo, hi)
+    session.set_values(dict(zip(session.assembly.joint_names, q, strict=True)))
+    reading = service.reading()
+    kin = service.kinematics(session.current())
+    assert not kin.every_joint_moves_the_tools and compiled.program(kin) is not None
+    T, jac = kin.forward_jacobian(session.assembly.joint_values())
+    moving = ik_service.tool_joints(jac[0, 0])
+    assert 0 < len(moving) < kin.dof
+    dex = dexterity_of(jac[0, 0][:, moving])
+    assert_close(reading.pose, T[0, 0], atol=1e-12)
+    assert abs(reading.manipulability - float(dex.manipulability)) <= 1e-12
+    assert abs(reading.condition - float(dex.condition)) <= 1e-9 * float(dex.condition)
