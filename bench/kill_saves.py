@@ -5,11 +5,12 @@ temporary files of the saves that were cut short.
     .venv/bin/python bench/kill_saves.py --kills 5 --limbs 3000
 
 Each round starts the real server (``robot-builder serve``, loopback, a temporary
-robots/) on a big chain, has two clients save it over and over (PUT
-/api/robots/big, atomic: temporary file, fsync, rename), and sends the server
-SIGKILL at a random moment. Then it counts what was left: the temporary files
-(``.big.json.*.tmp``) and whether robots/big.json still loads; the next round's
-start must remove those temporaries. Goal: no torn file, no temporary file left
+workspace) on a big chain saved in the workspace, has two clients save it over
+and over (PUT /api/robots/big?overwrite=true, atomic: temporary file, fsync,
+rename), and sends the server SIGKILL at a random moment. Then it counts what
+was left: the temporary files (``.big.json.*.tmp``) and whether the workspace's
+robots/big.json still loads; the next round's start must remove those
+temporaries. Goal: no torn file, no temporary file left
 after a start.
 """
 
@@ -50,13 +51,13 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def start(robots: Path) -> tuple[subprocess.Popen, int]:
+def start(workspace: Path) -> tuple[subprocess.Popen, int]:
     port = free_port()
     proc = subprocess.Popen(
         [str(REPO / ".venv" / "bin" / "python"), "-m", "app.cli", "serve",
-         str(robots / "big.json"), "--port", str(port)],
+         str(workspace / "robots" / "big.json"), "--port", str(port),
+         "--workspace", str(workspace)],
         cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
-        env={**os.environ, "ROBOT_BUILDER_ROBOTS": str(robots)},
     )
     assert proc.stdout is not None and "open http" in proc.stdout.readline()
     return proc, port
@@ -74,13 +75,14 @@ def main() -> None:
     rng = random.Random(0)
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
-        robots = Path(tmp) / "robots"
-        robots.mkdir()
+        workspace = Path(tmp) / "workspace"
+        robots = workspace / "robots"
+        robots.mkdir(parents=True)
         save_assembly(chain(args.limbs), robots / "big.json")
         size = (robots / "big.json").stat().st_size
         left_before = 0
         for k in range(args.kills + 1):
-            proc, port = start(robots)
+            proc, port = start(workspace)
             left_after_start = len(temporaries(robots))
             if k == args.kills:  # the last start only checks the cleaning
                 rows.append((k, left_before, left_after_start, 0, True))
@@ -93,7 +95,7 @@ def main() -> None:
                 with httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=30) as c:
                     while not stop.is_set():
                         try:
-                            if c.put("/api/robots/big").status_code == 200:
+                            if c.put("/api/robots/big?overwrite=true").status_code == 200:
                                 saves[0] += 1
                         except httpx.HTTPError:
                             return
