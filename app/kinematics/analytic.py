@@ -215,42 +215,46 @@ def _turn3(w: Array, v: Array, t: float) -> Array:
 
 
 @njit(cache=True)
-def _rot3(w: Array, t: float) -> Array:
+def _triple(a: Array, b: Array, c: Array) -> float:
+    """a · (b × c), with no vector made."""
+    return (a[0] * (b[1] * c[2] - b[2] * c[1]) + a[1] * (b[2] * c[0] - b[0] * c[2])
+            + a[2] * (b[0] * c[1] - b[1] * c[0]))
+
+
+# The wrist's rotations run 12 times a target: written into scratch arrays the
+# caller keeps (a small array made per call would be most of the time).
+@njit(cache=True)
+def _rot3(w: Array, t: float, R: Array) -> None:
+    """R (3, 3) := the turn by t about the unit axis w."""
     c, s = math.cos(t), math.sin(t)
     v = 1.0 - c
     x, y, z = w[0], w[1], w[2]
-    R = np.empty((3, 3))
     R[0, 0], R[0, 1], R[0, 2] = c + x * x * v, x * y * v - z * s, x * z * v + y * s
     R[1, 0], R[1, 1], R[1, 2] = y * x * v + z * s, c + y * y * v, y * z * v - x * s
     R[2, 0], R[2, 1], R[2, 2] = z * x * v - y * s, z * y * v + x * s, c + z * z * v
-    return R
 
 
 @njit(cache=True)
-def _mm3(A: Array, B: Array) -> Array:
-    C = np.zeros((3, 3))
+def _mm3(A: Array, B: Array, C: Array) -> None:
+    """C := A B (3, 3); C is neither A nor B."""
     for i in range(3):
         for j in range(3):
             C[i, j] = A[i, 0] * B[0, j] + A[i, 1] * B[1, j] + A[i, 2] * B[2, j]
-    return C
 
 
 @njit(cache=True)
-def _mtm3(A: Array, B: Array) -> Array:
-    """Aᵀ B."""
-    C = np.zeros((3, 3))
+def _mtm3(A: Array, B: Array, C: Array) -> None:
+    """C := Aᵀ B (3, 3); C is neither A nor B."""
     for i in range(3):
         for j in range(3):
             C[i, j] = A[0, i] * B[0, j] + A[1, i] * B[1, j] + A[2, i] * B[2, j]
-    return C
 
 
 @njit(cache=True)
-def _mv3(A: Array, v: Array) -> Array:
-    out = np.empty(3)
+def _mv3(A: Array, v: Array, out: Array) -> None:
+    """out := A v (3,)."""
     for i in range(3):
         out[i] = A[i, 0] * v[0] + A[i, 1] * v[1] + A[i, 2] * v[2]
-    return out
 
 
 @njit(cache=True)
@@ -261,7 +265,7 @@ def _angle1(w: Array, u: Array, v: Array, fallback: float) -> float:
         vv, 1e-300
     ):
         return fallback
-    return math.atan2(_d3(w, _x3(u, v)), _d3(u, v) - uw * vw)
+    return math.atan2(_triple(w, u, v), _d3(u, v) - uw * vw)
 
 
 @njit(cache=True)
@@ -270,7 +274,7 @@ def _distance1(w: Array, u: Array, v: Array, delta: float) -> tuple[float, float
     up, vp = u - uw * w, v - vw * w
     a2, b2 = _d3(up, up), _d3(vp, vp)
     d2 = delta * delta - (uw - vw) ** 2
-    base = math.atan2(_d3(w, _x3(up, vp)), _d3(up, vp))
+    base = math.atan2(_triple(w, up, vp), _d3(up, vp))
     cos = (a2 + b2 - d2) / max(2.0 * math.sqrt(a2 * b2), 1e-300)
     phi = math.acos(min(1.0, max(-1.0, cos)))
     return base + phi, base - phi
@@ -280,7 +284,7 @@ def _distance1(w: Array, u: Array, v: Array, delta: float) -> tuple[float, float
 def _plane1(w: Array, a: Array, b: Array, h: float, fallback: float) -> tuple[float, float]:
     aw = _d3(a, w)
     A = _d3(b, a - aw * w)
-    B = _d3(b, _x3(w, a))
+    B = _triple(b, w, a)
     C = h - aw * _d3(b, w)
     size = math.sqrt(A * A + B * B)
     if size <= DEGENERATE * max(math.sqrt(_d3(b, b)), 1e-300):
@@ -292,19 +296,27 @@ def _plane1(w: Array, a: Array, b: Array, h: float, fallback: float) -> tuple[fl
 
 @njit(cache=True)
 def _two1(
-    wa: Array, wb: Array, u: Array, v: Array, fallback: float
+    wa: Array, wb: Array, u: Array, v: Array, fallback: float, zp: Array, zm: Array
 ) -> tuple[float, float, float, float]:
-    """(θa, θb) of both solutions with R(wa, θa) R(wb, θb) u = v."""
+    """(θa, θb) of both solutions with R(wa, θa) R(wb, θb) u = v; zp, zm (3,)
+    scratch (the two points the first turn takes u to)."""
     c = _d3(wa, wb)
-    n = _x3(wa, wb)
+    n0 = wa[1] * wb[2] - wa[2] * wb[1]
+    n1 = wa[2] * wb[0] - wa[0] * wb[2]
+    n2 = wa[0] * wb[1] - wa[1] * wb[0]
     ub, va = _d3(u, wb), _d3(v, wa)
     den = c * c - 1.0
     alpha = (c * ub - va) / den
     beta = (c * va - ub) / den
-    g2 = (_d3(u, u) - alpha * alpha - beta * beta - 2.0 * c * alpha * beta) / _d3(n, n)
+    g2 = (_d3(u, u) - alpha * alpha - beta * beta - 2.0 * c * alpha * beta) / (
+        n0 * n0 + n1 * n1 + n2 * n2
+    )
     gamma = math.sqrt(max(g2, 0.0))
-    z0 = alpha * wa + beta * wb
-    zp, zm = z0 + gamma * n, z0 - gamma * n
+    zp[0], zp[1], zp[2] = n0 * gamma, n1 * gamma, n2 * gamma
+    for i in range(3):
+        z0 = alpha * wa[i] + beta * wb[i]
+        zm[i] = z0 - zp[i]
+        zp[i] += z0
     return (
         _angle1(wa, zp, v, fallback),
         _angle1(wb, u, zp, fallback),
@@ -334,8 +346,12 @@ def _wrist_branches(
     w0, w1, w2, w3, w4, w5 = w[0], w[1], w[2], w[3], w[4], w[5]
     r0, r1, r2 = r[0], r[1], r[2]
     arm = centre - r2
+    Ra, Rb, AB, R3 = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
+    G, H, RM = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
+    c, aim, turned, zp, zm = np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3)
     for n in range(n_targets):
-        c = _mv3(R[n], in_tool) + p[n]
+        _mv3(R[n], in_tool, c)
+        c += p[n]
         if meet:
             s = shoulder
             cs = c - s
@@ -343,7 +359,7 @@ def _wrist_branches(
             for e in range(2):
                 te = ea if e == 0 else eb
                 elbow = r2 + _turn3(w2, arm, te)
-                a1, b1, a2, b2 = _two1(w0, w1, elbow - s, cs, seed[n, 0])
+                a1, b1, a2, b2 = _two1(w0, w1, elbow - s, cs, seed[n, 0], zp, zm)
                 t1[e], t2[e], t3[e] = a1, b1, te
                 t1[2 + e], t2[2 + e], t3[2 + e] = a2, b2, te
         else:
@@ -360,20 +376,27 @@ def _wrist_branches(
                     t1[2 * sh + e] = ts
                     t2[2 * sh + e] = _angle1(w1, elbow - r1, d, seed[n, 1])
                     t3[2 * sh + e] = te
-        RM = np.empty((3, 3))
         for i in range(3):
             for j in range(3):
                 RM[i, j] = R[n, i, 0] * MR[j, 0] + R[n, i, 1] * MR[j, 1] + R[n, i, 2] * MR[j, 2]
         for a in range(4):
-            R3 = _mm3(_mm3(_rot3(w0, t1[a]), _rot3(w1, t2[a])), _rot3(w2, t3[a]))
-            G = _mtm3(R3, RM)
-            aim = _mv3(G, w5)
-            f4a, f5a, f4b, f5b = _two1(w3, w4, w5, aim, seed[n, 3])
+            _rot3(w0, t1[a], Ra)
+            _rot3(w1, t2[a], Rb)
+            _mm3(Ra, Rb, AB)
+            _rot3(w2, t3[a], Ra)
+            _mm3(AB, Ra, R3)
+            _mtm3(R3, RM, G)
+            _mv3(G, w5, aim)
+            f4a, f5a, f4b, f5b = _two1(w3, w4, w5, aim, seed[n, 3], zp, zm)
             for f in range(2):
                 t4 = f4a if f == 0 else f4b
                 t5 = f5a if f == 0 else f5b
-                H = _mtm3(_mm3(_rot3(w3, t4), _rot3(w4, t5)), G)
-                t6 = _angle1(w5, across, _mv3(H, across), seed[n, 5])
+                _rot3(w3, t4, Ra)
+                _rot3(w4, t5, Rb)
+                _mm3(Ra, Rb, AB)
+                _mtm3(AB, G, H)
+                _mv3(H, across, turned)
+                t6 = _angle1(w5, across, turned, seed[n, 5])
                 k = 2 * a + f
                 out[n, k, 0], out[n, k, 1], out[n, k, 2] = t1[a], t2[a], t3[a]
                 out[n, k, 3], out[n, k, 4], out[n, k, 5] = t4, t5, t6
