@@ -2,7 +2,9 @@
 
 Server to page: one JSON ``state`` message per change (app.server.scene.message);
 the first one after connecting, and every one after a change of structure,
-carries the whole assembly and its geometry. The playhead of the planned
+carries the whole assembly and its geometry. A commit only hands the change to
+the pages' queues (:class:`Outgoing`, one call into each event loop); the first
+page to send it writes the text, once for all. The playhead of the planned
 motion (app.server.playback.Player) is pushed too: the first message carries
 it as ``"playback"``, and every new plan, play, pause, seek, speed, frame or
 dropped plan sends ``{"type": "playback", "playback": status}`` to every page,
@@ -24,6 +26,7 @@ from __future__ import annotations
 
 import asyncio
 import json
+import threading
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -44,11 +47,44 @@ FULL, POSE, ERROR, PLAYBACK = "full", "pose", "error", "playback"
 _FORM = 'a values message must be {"type": "values", "values": {"limb": number}}'
 
 
+class Outgoing:
+    """One change's state message for every page, written when a page first sends it:
+    not while the session commits (so a commit only hands the change on), once for all
+    the pages, and not at all when each page has a newer one to send instead."""
+
+    __slots__ = ("_lock", "_text", "change")
+
+    def __init__(self, change: Change) -> None:
+        self.change = change
+        self._text: str | None = None
+        self._lock = threading.Lock()
+
+    @property
+    def written(self) -> bool:
+        return self._text is not None
+
+    def text(self) -> str:
+        with self._lock:
+            if self._text is None:
+                self._text = message(self.change, full=self.change.structural)
+            return self._text
+
+
+#: What a page's queue holds: (kind, the message text or the change to write it from).
+Item = tuple[str, "str | Outgoing"]
+
+
+def _put_all(queues: tuple[asyncio.Queue, ...], item: Item) -> None:
+    for queue in queues:
+        queue.put_nowait(item)
+
+
 class Hub:
-    """Fans each change out to every connected page's queue (thread-safe)."""
+    """Fans each change out to every connected page's queue (thread-safe): one call into
+    each event loop a change, however many pages it serves."""
 
     def __init__(self, session: EditSession) -> None:
-        self._pages: set[tuple[asyncio.AbstractEventLoop, asyncio.Queue]] = set()
+        self._pages: dict[asyncio.AbstractEventLoop, tuple[asyncio.Queue, ...]] = {}
         self._unsubscribe = session.subscribe(self._on_change)
         self._session = session
         self._player: Player | None = None
@@ -59,14 +95,13 @@ class Hub:
         self._player = player
         player.subscribe(self._on_playback)
 
-    def _fan_out(self, item: tuple[str, str]) -> None:
-        for loop, queue in list(self._pages):
-            loop.call_soon_threadsafe(queue.put_nowait, item)
+    def _fan_out(self, item: Item) -> None:
+        for loop, queues in list(self._pages.items()):
+            loop.call_soon_threadsafe(_put_all, queues, item)
 
     def _on_change(self, change: Change) -> None:
         if self._pages:
-            self._fan_out((FULL if change.structural else POSE,
-                           message(change, full=change.structural)))
+            self._fan_out((FULL if change.structural else POSE, Outgoing(change)))
 
     def _on_playback(self, status: dict) -> None:
         if self._pages:
@@ -80,16 +115,19 @@ class Hub:
         with self._session.lock:
             extra = {"playback": self._player.status()} if self._player is not None else None
             queue.put_nowait((FULL, message(self._session.current(), full=True, extra=extra)))
-            self._pages.add((asyncio.get_running_loop(), queue))
+            loop = asyncio.get_running_loop()
+            self._pages[loop] = (*self._pages.get(loop, ()), queue)
         return queue
 
     def disconnect(self, queue: asyncio.Queue) -> None:
         with self._session.lock:
-            self._pages = {p for p in self._pages if p[1] is not queue}
+            pages = {loop: tuple(q for q in queues if q is not queue)
+                     for loop, queues in self._pages.items()}
+            self._pages = {loop: queues for loop, queues in pages.items() if queues}
 
 
-def supersede(backlog: list[tuple[str, str]]) -> list[str]:
-    """What a page that fell behind still needs of its backlog of (kind, text), in order.
+def supersede(backlog: list[Item]) -> list[str | Outgoing]:
+    """What a page that fell behind still needs of its backlog of (kind, message), in order.
 
     Every state message carries all the values and points, and a full one the
     structure too, so of the states only the last full one and the last one after
@@ -107,7 +145,13 @@ async def _send(ws: WebSocket, queue: asyncio.Queue) -> None:
         backlog = [await queue.get()]
         while not queue.empty():
             backlog.append(queue.get_nowait())
-        for text in supersede(backlog):
+        for item in supersede(backlog):
+            if isinstance(item, str):
+                text = item
+            elif item.written or not item.change.structural:
+                text = item.text()  # a pose: quicker written here than handed to a thread
+            else:  # a whole assembly: written off the event loop
+                text = await run_in_threadpool(item.text)
             await ws.send_text(text)
 
 
