@@ -32,7 +32,7 @@ from app.kinematics.workspace import Workspace
 from app.server.ik_service import DRAG_RESTARTS, KinematicsService, Reading
 from app.server.latest import Latest
 from app.server.state import Change
-from app.server.viewer import Viewer
+from app.server.viewer import Viewer, set_poses
 
 HANDLE = "/ik/handle"
 CLOUD = "/ik/workspace"
@@ -83,9 +83,10 @@ class IKHandle:
         self.position_only.on_update(self._toggle_rotations)
         service.watch(self._on_service)
         session = service.session
-        self._unsubscribe = session.subscribe(viewer.listener(self._on_change))
+        self._unsubscribe = viewer.follow(self._on_change)
         with session.lock:
             self._on_change(session.current())
+        self.server.flush()
 
     @property
     def dragging(self) -> bool:
@@ -123,9 +124,11 @@ class IKHandle:
         if not self.dragging:  # released: back onto the tool
             with self.service.session.lock:
                 self._on_change(self.service.session.current())
+            self.server.flush()
 
     # -- session -> gizmo and GUI ---------------------------------------------
     def _on_change(self, change: Change) -> None:
+        """Follow ``change`` (run by the viewer, which flushes viser's messages after)."""
         if change.structural and self.cloud is not None:  # the cloud was another robot's
             self.cloud.remove()
             self.cloud = None
@@ -141,6 +144,7 @@ class IKHandle:
     def _on_service(self, kind: str, data: object) -> None:
         if kind == "tool":
             self._show(data)  # type: ignore[arg-type]
+            self.server.flush()
         elif kind == "workspace":
             self._draw_cloud(*data)  # type: ignore[misc]
 
@@ -148,15 +152,18 @@ class IKHandle:
         with self.server.atomic():
             self.control.visible = True
             if move:
-                self.control.wxyz = vtf.SO3.from_matrix(reading.pose[:3, :3]).wxyz
-                self.control.position = reading.pose[:3, 3]
+                wxyz = vtf.SO3.from_matrix(reading.pose[:3, :3]).wxyz
+                position = reading.pose[:3, 3]
+                # (the handle keeps the pose it was given or dragged to)
+                if not (np.array_equal(self.control.wxyz, wxyz)
+                        and np.array_equal(self.control.position, position)):
+                    set_poses([self.control], wxyz[None], position[None])
             condition = f"{reading.condition:.3g}" if np.isfinite(reading.condition) else "∞"
             self.readout.content = (
                 f"Tool `{reading.tool}`  \nmanipulability **{reading.manipulability:.4g}**, "
                 f"condition {condition}"
             )
             self.warning.visible = reading.near_singular
-        self.server.flush()
 
     def _toggle_rotations(self, _: viser.GuiEvent) -> None:
         """Position only: the gizmo's rotation rings go, the orientation is free."""

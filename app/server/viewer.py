@@ -28,12 +28,14 @@ from __future__ import annotations
 
 import contextlib
 import io
+import logging
 import re
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import numpy as np
 import viser
 import viser.transforms as vtf
+from viser import _messages
 
 from app.engine.errors import ModelError
 from app.engine.model import Assembly
@@ -46,6 +48,7 @@ from app.server.state import COALESCE_SECONDS, Change, EditSession
 from app.server.viser_gate import admit_only_proxy, new_secret
 from app.views.bodies import has_mesh
 
+_log = logging.getLogger(__name__)
 ROOT = "/robot"
 WIRE = "/wire"
 #: A frame moves (and its pose is pushed to viser) when its local transform changes by more.
@@ -88,6 +91,27 @@ def node_names(assembly: Assembly, root: str = ROOT) -> list[str]:
     return names
 
 
+def set_poses(handles: Sequence[viser.SceneNodeHandle], wxyz: np.ndarray,
+              positions: np.ndarray) -> None:
+    """Pose scene nodes: for each handle what assigning its ``wxyz`` (N, 4) and its
+    ``position`` (N, 3) does (the pose the handle keeps, one orientation and one
+    position message), without the checks of each assignment (casting, an
+    ``np.allclose`` against the old value: about 140 µs a node, against 25 µs here).
+    For nodes the caller knows moved (the viewer compares local transforms first).
+    viser has no public call for many poses at once; this writes what its setters
+    write (viser 1.1's ``SceneNodeHandle.wxyz``/``position``), and
+    tests/server/test_viewer.py checks it against them."""
+    for handle, q, p in zip(handles, np.asarray(wxyz, dtype=np.float64).tolist(),
+                            np.asarray(positions, dtype=np.float64).tolist(), strict=True):
+        impl = handle._impl
+        if impl.removed:
+            raise RuntimeError(f"cannot pose the removed scene node {impl.name!r}")
+        impl.wxyz[:] = q
+        impl.position[:] = p
+        impl.api._queue_scene_message(_messages.SetOrientationMessage(impl.name, tuple(q)))
+        impl.api._queue_scene_message(_messages.SetPositionMessage(impl.name, tuple(p)))
+
+
 def _rgb(color: str) -> tuple[int, int, int]:
     r, g, b = (int(color[k : k + 2], 16) for k in (1, 3, 5))
     return r, g, b
@@ -102,7 +126,8 @@ class Viewer:
         (app.server.latest.Deferred), so drawing never holds up a commit; the server
         runs it so, tests that read viser's scene right after an edit do not."""
         self.session = session
-        self._deferred: list[Deferred] = []
+        self._followers: list[Callable[[Change], None]] = []
+        self._deferred = Deferred(self._follow, name="viewer") if deferred else None
         self.deferred = deferred
         # viser prints its own (internal) address; the user opens the app's, so keep it quiet.
         with contextlib.redirect_stdout(io.StringIO()):
@@ -139,7 +164,7 @@ class Viewer:
         self._add_history_buttons()
         self._draw_menu = self.server.gui.add_dropdown("Draw", DRAW_MODES, initial_value="lines")
         self._draw_menu.on_update(self._draw_callback)
-        self._unsubscribe = session.subscribe(self.listener(self._on_change))
+        self._unsubscribe = session.subscribe(self._deferred or self._follow)
         with session.lock:
             self._rebuild(session.current())
 
@@ -187,23 +212,27 @@ class Viewer:
         if event.client is not None and event.target.value != self._draw:
             self.set_draw(event.target.value)
 
-    def listener(self, listener: Callable[[Change], None]) -> Callable[[Change], None]:
-        """``listener`` as the viewer runs its own: deferred when the viewer is (for the
-        views other modules add to viser, such as the IK gizmo)."""
-        if not self.deferred:
-            return listener
-        wrapped = Deferred(listener, name="viewer")
-        self._deferred.append(wrapped)
-        return wrapped
+    def follow(self, listener: Callable[[Change], None]) -> Callable[[], None]:
+        """Call ``listener(change)`` after the viewer's own update of every change, on the
+        viewer's thread when it is deferred and in the same atomic group of messages (for
+        the views other modules add to viser, such as the IK gizmo: one wake-up, one batch
+        of messages and one flush a change for all of them); returns the unsubscribe."""
+        self._followers.append(listener)
+
+        def unfollow() -> None:
+            if listener in self._followers:
+                self._followers.remove(listener)
+
+        return unfollow
 
     def wait_idle(self, timeout: float | None = 10.0) -> bool:
         """Block until viser shows every change so far (at once when not deferred)."""
-        return all(d.wait_idle(timeout) for d in self._deferred)
+        return self._deferred is None or self._deferred.wait_idle(timeout)
 
     def close(self) -> None:
         self._unsubscribe()
-        for d in self._deferred:
-            d.close()
+        if self._deferred is not None:
+            self._deferred.close()
         self.server.stop()
 
     def fit_camera(self, assembly: Assembly | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -230,6 +259,16 @@ class Viewer:
         return centre, eye
 
     # -- session -> viser -----------------------------------------------------
+    def _follow(self, change: Change) -> None:
+        with self.server.atomic():
+            self._on_change(change)
+            for listener in list(self._followers):
+                try:
+                    listener(change)
+                except Exception:  # one broken view must not starve the others
+                    _log.exception("a view of revision %d failed", change.revision)
+        self.server.flush()
+
     def _on_change(self, change: Change) -> None:
         if change.structural:
             self._rebuild(change)
@@ -310,10 +349,8 @@ class Viewer:
         values = a.joint_values()
         with self.server.atomic():
             if len(moved) and not self._flat:
-                wxyz = vtf.SO3.from_matrix(local[moved, :3, :3]).wxyz
-                for k, i in enumerate(moved):
-                    self._frames[i].wxyz = wxyz[k]
-                    self._frames[i].position = local[i, :3, 3]
+                set_poses([self._frames[i] for i in moved],
+                          vtf.SO3.from_matrix(local[moved, :3, :3]).wxyz, local[moved, :3, 3])
             if self._flat:
                 lines, points = self._wire
                 world = posed_points(change)
@@ -331,7 +368,6 @@ class Viewer:
                     # viser declares the value setter apart from its getter; mypy reads it
                     # as read-only
                     handle.value = shown  # type: ignore[misc]
-        self.server.flush()
         self._local, self._values = local, values
 
     def _add_wire(self, change: Change) -> list:

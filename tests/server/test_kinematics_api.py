@@ -380,6 +380,24 @@ def handle():
     viewer.close()
 
 
+def test_a_handle_let_go_out_of_reach_goes_back_onto_the_tool(handle):
+    session = handle.service.session
+    session.set_values(dict(zip(session.assembly.joint_names, Q_GENERAL, strict=True)))
+    before = tool_pose(session.assembly)
+    far = before.copy()
+    far[:3, 3] += [5.0, 0.0, 0.0]  # far out of reach: the arm stretches towards it
+    handle.control.position = far[:3, 3]  # where the hand left it (a client's drag)
+    handle.drag(far, "start")
+    handle.drag(far, "end")
+    assert handle.worker.wait_idle(10)
+    got = tool_pose(session.assembly)
+    assert np.linalg.norm(got[:3, 3] - far[:3, 3]) > 1.0  # not reached
+    assert_close(handle.control.position, got[:3, 3], atol=1e-9)  # back on the tool
+    same = tool_pose(session.assembly)
+    session.set_values({})  # a change that leaves the tool where it is
+    assert_close(handle.control.position, same[:3, 3], atol=1e-9)
+
+
 def test_dragging_the_handle_moves_the_arm_in_one_undo_step(handle):
     session = handle.service.session
     start = session.assembly.joint_values()

@@ -136,6 +136,61 @@ def test_a_big_robot_is_drawn_as_one_world_space_wire(setup):
         viewer.close()
 
 
+def test_set_poses_writes_what_the_pose_setters_write():
+    from viser import _messages
+
+    from app.server.viewer import set_poses
+
+    server = viser.ViserServer(port=0, verbose=False)
+    try:
+        by_setter = [server.scene.add_frame(f"/a{i}") for i in range(3)]
+        by_batch = [server.scene.add_frame(f"/b{i}") for i in range(3)]
+        rng = np.random.default_rng(3)
+        wxyz = rng.normal(size=(3, 4))
+        wxyz /= np.linalg.norm(wxyz, axis=1, keepdims=True)
+        position = rng.normal(size=(3, 3))
+        for handle, q, p in zip(by_setter, wxyz, position, strict=True):
+            handle.wxyz, handle.position = q, p
+        set_poses(by_batch, wxyz, position)
+        buffer = server._websock_server.get_message_buffer().message_from_id.values()
+
+        def sent(name: str) -> list:
+            kinds = _messages.SetOrientationMessage | _messages.SetPositionMessage
+            return [(type(m).__name__, getattr(m, "wxyz", None), getattr(m, "position", None),
+                     m.owner) for m in buffer if isinstance(m, kinds) and m.name == name]
+
+        for a, b in zip(by_setter, by_batch, strict=True):
+            assert np.array_equal(a.wxyz, b.wxyz) and np.array_equal(a.position, b.position)
+            assert sent(a.name) == sent(b.name) and len(sent(a.name)) == 2
+        by_batch[0].remove()
+        with pytest.raises(RuntimeError, match="removed scene node '/b0'"):
+            set_poses(by_batch[:1], wxyz[:1], position[:1])
+    finally:
+        server.stop()
+
+
+def test_a_view_that_follows_the_viewer_sees_every_change_after_it(setup):
+    seen = []
+
+    def follower(change):
+        # the viewer has drawn the change already: the shoulder's frame is posed
+        seen.append((change.revision, np.array(frame(setup, "shoulder").wxyz)))
+
+    def broken(change):
+        raise RuntimeError("boom")
+
+    unfollow_broken = setup.viewer.follow(broken)
+    unfollow = setup.viewer.follow(follower)
+    try:
+        change = setup.session.set_values({"shoulder": 0.4})
+    finally:
+        unfollow()
+        unfollow_broken()
+    setup.session.set_values({"shoulder": 0.5})
+    assert [r for r, _ in seen] == [change.revision]  # once, after a broken one; then not
+    same_rotation(seen[0][1], [math.cos(0.2), 0, math.sin(0.2), 0])
+
+
 def test_a_failing_listener_does_not_lose_the_edit(setup):
     def broken(change):
         raise RuntimeError("boom")
