@@ -8,6 +8,7 @@ a free port; :attr:`Builder.url` is the one address to open.
 
 from __future__ import annotations
 
+import gc
 import threading
 import time
 from collections.abc import Callable, Iterable
@@ -108,9 +109,15 @@ class Builder:
         The IK kernels are compiled (or loaded from numba's cache) first, before
         the server listens: loading them holds the interpreter for a while, which
         must not stall the page's first requests nor its first drag. The same for
-        the closed form's kernels."""
+        the closed form's kernels. Then every object made so far is frozen out of
+        the garbage collector's passes (``gc.freeze``)."""
         compiled.warm()  # waits for the service's own warm-up if it has begun
         warm_up()
+        # What exists now (libraries, kernels, the robot) lives as long as the process:
+        # keep it out of the collector's full passes, which otherwise walk it all (a
+        # 78 ms stop of every thread under eight dragging pages, against 3.5 ms).
+        gc.collect()
+        gc.freeze()
         self._thread = threading.Thread(target=self.server.run, daemon=True)
         self._thread.start()
         deadline = time.monotonic() + timeout
