@@ -2,6 +2,8 @@
 
     .venv/bin/python bench/live_load.py                 # 8 clients, 8 s
     .venv/bin/python bench/live_load.py --clients 4 --seconds 5
+    .venv/bin/python bench/live_load.py --views         # each page with its 3D view open
+    .venv/bin/python bench/live_load.py --repo ../old   # another checkout's server
 
 The real server (``robot-builder serve``: uvicorn, viser, the kinematics handle) in
 a process of its own on a free loopback port, with the hexapod (18 joints), its
@@ -13,6 +15,8 @@ shows it or a later move of the same client (the server merges moves that come
 while one is applied: the newest wins, so a move may be answered by its
 successor). After the drag the clients wait for the last state, so the backlog
 left behind is measured too; a socket closed by the server counts as dropped.
+With ``--views`` each page also has its 3D view open, as in the browser: viser's
+websocket through the app's proxy (/viser), every message read and counted.
 Goal: slider p99 at most 50 ms with 8 clients. Loopback only; at most 16
 clients and 20 seconds.
 """
@@ -49,9 +53,38 @@ def pct(values: list[float], q: float) -> float:
     return 1000 * ordered[min(len(ordered) - 1, max(0, round(q / 100 * len(ordered)) - 1))]
 
 
+async def view(url: str, origin: str, done: asyncio.Event, out: dict) -> None:
+    """A page's 3D view: viser's websocket through the proxy, read until ``done``."""
+    import viser
+
+    async with connect(url, max_size=None, compression=None,
+                       subprotocols=[f"viser-v{viser.__version__}"],  # type: ignore[list-item]
+                       additional_headers={"Origin": origin}) as ws:
+        while not done.is_set():
+            try:
+                await asyncio.wait_for(ws.recv(), timeout=0.2)
+            except TimeoutError:
+                continue
+            out["view_messages"] = out.get("view_messages", 0) + 1
+
+
 async def page(url: str, origin: str, joint: str, lo: float, hi: float, rate: float,
+               seconds: float, out: dict, view_url: str | None = None) -> None:
+    """One page dragging ``joint`` back and forth (with its 3D view open when
+    ``view_url`` is given); fills ``out`` with its figures."""
+    done = asyncio.Event()
+    viewing = (asyncio.create_task(view(view_url, origin, done, out))
+               if view_url is not None else None)
+    try:
+        await drag(url, origin, joint, lo, hi, rate, seconds, out)
+    finally:
+        done.set()
+        if viewing is not None:
+            await viewing
+
+
+async def drag(url: str, origin: str, joint: str, lo: float, hi: float, rate: float,
                seconds: float, out: dict) -> None:
-    """One page dragging ``joint`` back and forth; fills ``out`` with its figures."""
     sent: list[tuple[float, float]] = []  # (value, time sent), values strictly new
     latencies: list[float] = []
     states = 0
@@ -120,7 +153,7 @@ async def http_client(base: str, origin: str, joint: str, lo: float, hi: float, 
             k += 1
 
 
-async def run(port: int, clients: int, rate: float, seconds: float) -> dict:
+async def run(port: int, clients: int, rate: float, seconds: float, views: bool) -> dict:
     a = load_assembly(ROBOTS_DIR / f"{ROBOT}.json", library=PARTS_DIR)
     ranges = {j: a.limb(j).limits or (-1.0, 1.0) for j in a.joint_names}
     joints = list(a.joint_names)
@@ -128,7 +161,8 @@ async def run(port: int, clients: int, rate: float, seconds: float) -> dict:
     url = f"ws://127.0.0.1:{port}/api/live"
     pages = [dict() for _ in range(clients)]
     http: list[float] = []
-    tasks = [page(url, origin, joints[i], *ranges[joints[i]], rate, seconds, pages[i])
+    view_url = f"ws://127.0.0.1:{port}/viser" if views else None
+    tasks = [page(url, origin, joints[i], *ranges[joints[i]], rate, seconds, pages[i], view_url)
              for i in range(clients)]
     tasks += [http_client(origin, origin, joints[-1 - i], *ranges[joints[-1 - i]], seconds, http)
               for i in range(2)]
@@ -141,6 +175,7 @@ async def run(port: int, clients: int, rate: float, seconds: float) -> dict:
         "backlog": max(p["backlog"] for p in pages),
         "dropped": sum(p["dropped"] for p in pages),
         "http": len(http), "http_p50": pct(http, 50), "http_p99": pct(http, 99),
+        "views": sum(p.get("view_messages", 0) for p in pages),
     }
 
 
@@ -149,6 +184,8 @@ def main() -> None:
     parser.add_argument("--clients", type=int, default=8, choices=range(1, 17))
     parser.add_argument("--seconds", type=float, default=8.0)
     parser.add_argument("--rate", type=float, default=60.0, help="moves per second per client")
+    parser.add_argument("--views", action="store_true",
+                        help="each page also has its 3D view (viser's websocket) open")
     parser.add_argument("--repo", type=Path, default=REPO,
                         help="checkout whose server to load (its .venv), to compare versions")
     args = parser.parse_args()
@@ -168,12 +205,14 @@ def main() -> None:
         )
         try:
             assert server.stdout is not None and "open http" in server.stdout.readline()
-            r = asyncio.run(run(port, args.clients, args.rate, seconds))
+            r = asyncio.run(run(port, args.clients, args.rate, seconds, args.views))
         finally:
             server.terminate()
             server.wait(timeout=20)
+    views = (f", each with its 3D view open ({r['views']} viser messages read)"
+             if args.views else "")
     print(f"{args.clients} pages dragging a joint each at {args.rate:g} moves/s for "
-          f"{seconds:g} s, 2 HTTP clients ({ROBOT}, loopback, server of {args.repo})")
+          f"{seconds:g} s{views}, 2 HTTP clients ({ROBOT}, loopback, server of {args.repo})")
     print(f"{'moves sent':>12} {'states got':>11} {'slider p50':>11} {'p99':>8} {'max':>8} "
           f"{'backlog':>8} {'unanswered':>10} {'dropped':>8} {'HTTP reqs':>10} "
           f"{'HTTP p50':>9} {'p99':>8}")
