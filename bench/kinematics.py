@@ -590,6 +590,9 @@ def goals_table(figs: dict, drag: dict | None, compile_s: tuple) -> str:
         rows.append(["puma.json: drag handle to published pose <= 2 ms median",
                      f"{med:.2f} ms (reached {drag['reached']}/{n})", "—",
                      "met" if med <= 2.0 else "NOT met"])
+        rows.append(["puma.json: drag handle to a viser client / a page receiving it",
+                     f"{np.median(drag['viser']):.2f} / {np.median(drag['page']):.2f} ms", "—",
+                     "(report)"])
         rows.append(["puma.json: builder drag steps reached >= 99.5%",
                      f"{drag['reached']}/{n}", "—",
                      "met" if drag["reached"] >= 0.995 * n else "NOT met"])
