@@ -5,16 +5,17 @@
 
 The real builder (viser, the app and uvicorn in this process, free ports) with the
 Puma (robots/puma.json) and the seven-axis arm (robots/arm7.json). A scripted drag
-moves the handle's pose 1 mm a step along a straight line within reach (20 cm in
-200 steps, the orientation kept) through ``IKHandle.drag``, the call viser's gizmo callback makes.
-Per step, timed from that call: when the session publishes the solved joints (the
-worker has solved and set the values, and every listener has been told: viser's
-thread and the pages' senders take it from there), when a viser websocket client
-receives it, and when a page's /api/live client receives its message (both over
-loopback, bounding "leaving the server" from above). Each step waits for the last before the next, so the times are
-latencies, not queueing. Then the same drag flooded at 1 kHz, without waiting: how
-many poses were solved and how many superseded ones were dropped, and whether the
-newest one was reached. Goal: well under one 60 Hz frame (16.7 ms).
+moves the handle's pose 1 mm a step along a straight line within reach (20 cm in 200
+steps, the orientation kept) through ``IKHandle.drag``, the call viser's gizmo
+callback makes. Per step, timed from that call: when the session publishes the
+solved joints (the worker has solved and set the values, and every listener has been
+told: viser's thread and the pages' senders take it from there), when a viser
+websocket client receives it, and when a page's /api/live client receives its
+message (both over loopback, bounding "leaving the server" from above). Each step
+waits for the last before the next, so the times are latencies, not queueing. Then
+the same drag flooded at 1 kHz, without waiting: how many poses were solved and how
+many superseded ones were dropped, and whether the newest one was reached. Goal:
+well under one 60 Hz frame (16.7 ms).
 """
 
 from __future__ import annotations
