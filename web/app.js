@@ -315,8 +315,27 @@ function fillSelect(select, options, keep) {
   if (options.some(([v]) => v === value)) select.value = value;
 }
 
+/** Ask which of ``choices`` (robot files of one upload) to import, in the page's dialog:
+ *  a button each, Cancel or Escape for none. Resolves to the name chosen, or null. */
+function chooseRobot(sentence, choices) {
+  const dialog = $("choose-robot");
+  dialog.querySelector("#choose-robot-text").textContent = `${sentence}.`;
+  dialog.querySelector(".choices").replaceChildren(...choices.map((name) => {
+    const button = document.createElement("button");
+    button.value = name;
+    button.textContent = name;
+    button.dataset.testid = "choose-robot-option";
+    return button;
+  }));
+  dialog.returnValue = "";
+  return new Promise((resolve) => {
+    dialog.addEventListener("close", () => resolve(dialog.returnValue || null), { once: true });
+    dialog.showModal();
+  });
+}
+
 /** POST files (one zip, or a .urdf and its meshes) to /api/import/files; when they hold
- *  several robot files the server names them (409) and the page asks which. */
+ *  several robot files the server lists them (409, ``choices``) and the page asks which. */
 async function importFiles(files, robot) {
   const form = new FormData();
   for (const f of files) form.append("files", f, f.name);
@@ -325,11 +344,10 @@ async function importFiles(files, robot) {
   const text = await r.text();
   let data = null;
   try { data = text ? JSON.parse(text) : null; } catch { data = null; }
-  if (r.status === 409 && !robot && data && data.detail) {
-    const names = /\(([^)]*)\)/.exec(data.detail)?.[1] || "";
-    const chosen = prompt(`${data.detail}.\n\nImport which one?`, names.split(", ")[0] || "");
+  if (r.status === 409 && !robot && data && Array.isArray(data.choices)) {
+    const chosen = await chooseRobot(data.detail, data.choices);
     if (!chosen) { status("nothing imported"); return null; }
-    return importFiles(files, chosen.trim());
+    return importFiles(files, chosen);
   }
   if (!r.ok) throw new Error((data && data.detail) || `the server answered ${r.status} ${r.statusText}`);
   return data;

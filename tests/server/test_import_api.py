@@ -132,6 +132,20 @@ def test_refusals_leave_the_session_and_the_workspace_as_they_were(api, monkeypa
     assert send(api, ("pkg.zip", zipped(two)), robot="pkg/urdf/b.urdf").status_code == 200
 
 
+def test_several_robot_files_are_listed_whole_to_choose_from(api):
+    # the sentence names the first five; the answer lists every one
+    many = package_files() | {f"pkg/urdf/v{k}.urdf": URDF.encode() for k in range(6)}
+    r = send(api, ("pkg.zip", zipped(many)))
+    assert r.status_code == 409 and "holds 7 URDF files" in r.json()["detail"]
+    assert "and 2 more" in r.json()["detail"]
+    assert r.json()["choices"] == ["pkg/urdf/packaged.urdf"] + [
+        f"pkg/urdf/v{k}.urdf" for k in range(6)]
+    assert not (api.workspace / "imports").exists() or not any(
+        (api.workspace / "imports").iterdir())
+    chosen = send(api, ("pkg.zip", zipped(many)), robot="pkg/urdf/v5.urdf")
+    assert chosen.status_code == 200, chosen.text
+
+
 def test_an_upload_past_the_import_limit_is_413(api, monkeypatch):
     import app.server.main as main
 

@@ -124,19 +124,25 @@ def test_a_bad_file_is_one_sentence_and_changes_nothing(page, builder):
     expect(page.locator("#robot-name")).to_have_value("two-link arm")
 
 
-def test_two_urdfs_ask_which(page, builder):
+def test_two_urdfs_ask_which_in_a_dialog(page, builder):
     files = package_files() | {"pkg/urdf/other.urdf": URDF.replace("packaged", "other").encode()}
-    asked: list[str] = []
-
-    def answer(dialog):
-        asked.append(dialog.message)
-        dialog.accept("pkg/urdf/other.urdf")
-
-    page.on("dialog", answer)
+    before = builder.session.current().revision
+    dialog = page.get_by_test_id("choose-robot")
     page.set_input_files("#import-file", [upload("two.zip", zipped(files))])
-    expect(page.locator("#robot-name")).to_have_value("other")  # (lets the dialog through)
+    expect(dialog).to_be_visible()
+    expect(page.get_by_test_id("choose-robot-text")).to_contain_text("holds 2 URDF files")
+    expect(page.get_by_test_id("choose-robot-option")).to_have_text(
+        ["pkg/urdf/other.urdf", "pkg/urdf/packaged.urdf"])
+    page.get_by_test_id("choose-robot-cancel").click()  # nothing imported
+    expect(dialog).to_be_hidden()
+    expect(page.get_by_test_id("status")).to_contain_text("nothing imported")
+    assert builder.session.current().revision == before
+    page.set_input_files("#import-file", [])
+    page.set_input_files("#import-file", [upload("two.zip", zipped(files))])
+    page.get_by_test_id("choose-robot-option").filter(has_text="other.urdf").click()
+    expect(dialog).to_be_hidden()
+    expect(page.locator("#robot-name")).to_have_value("other")
     assert builder.session.assembly.name == "other"
-    assert "holds 2 URDF files" in asked[0] and "Import which one?" in asked[0]
 
 
 def test_round_trips_urdf_zip_for_yourdfpy_and_json_zip_back(page, builder, tmp_path,

@@ -21,6 +21,7 @@ from pathlib import Path as FilePath
 from typing import Annotated, Literal
 
 from fastapi import APIRouter, File, Form, HTTPException, Path, Query, UploadFile
+from fastapi.responses import JSONResponse
 from pydantic import BaseModel
 from starlette.concurrency import run_in_threadpool
 
@@ -254,8 +255,18 @@ class ImportAnswer(State):
     folder: str
 
 
+class Choices(BaseModel):
+    """Several robot files in one upload: the sentence, and their names to choose from
+    (send one as ``robot``)."""
+
+    detail: str
+    choices: list[str]
+
+
 @router.post("/import/files", response_model=ImportAnswer,
-             summary="Import a robot with its mesh files (a zip, or several files; undoable)")
+             summary="Import a robot with its mesh files (a zip, or several files; undoable)",
+             responses={409: {"model": Choices, "description": "several robot files: "
+                              "choose one and send it as robot"}})
 async def import_files(
     session: SessionDep,
     library: LibraryDep,
@@ -263,20 +274,22 @@ async def import_files(
                                             ".json) and its mesh files")],
     robot: Annotated[str | None, Form(max_length=400, description="the robot file to "
                                       "import, when there are several")] = None,
-) -> ImportAnswer:
+) -> ImportAnswer | JSONResponse:
     """The files go into a fresh folder of the workspace's ``imports/`` (never the
     shipped library), checked as app.formats.bundle says; the robot file in them
     becomes the edited robot, not yet saved, its meshes read from that folder. Several
-    robot files: 409 with a sentence naming them (send ``robot`` to choose). Refused:
+    robot files: 409 with a sentence naming them and their list, ``choices`` (send one
+    as ``robot``). Refused:
     400 with one sentence, nothing kept, the session as it was."""
     uploads = [(f.filename or "upload", await f.read()) for f in files]
 
-    def run() -> ImportAnswer:
+    def run() -> ImportAnswer | JSONResponse:
         try:
             imported, folder = import_bundle(uploads, library.imports, robot=robot,
                                              library=library.parts)
         except Ambiguous as e:
-            raise HTTPException(409, e.message) from None
+            return JSONResponse(status_code=409, content=Choices(detail=e.message,
+                                                                 choices=e.choices).model_dump())
         new = imported.assembly
         try:
             change = session.commit(lambda _: new, file=None, origin="import")
