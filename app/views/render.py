@@ -207,9 +207,10 @@ def drawing(
         if hidden:
             note = f"{hidden} indices left out where they would cover others"
     axis_labels: tuple[tuple[float, float, str, str], ...] = ()
-    if axes:
+    origin_xy, origin_vis = project(np.zeros((1, 3)), view)
+    if axes and origin_vis[0]:  # (an eye inside the robot may have the origin behind it)
         ends_xy, ends_vis = project(np.eye(3) * 0.15 * extent, view)
-        origin = to_screen(project(np.zeros((1, 3)), view)[0])[0]
+        origin = to_screen(origin_xy)[0]
         out = []
         for k in range(3):
             if not ends_vis[k]:
