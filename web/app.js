@@ -176,6 +176,9 @@ async function download(url) {
 // ---- receiving state -------------------------------------------------------------------
 // What every page says when the session changed this way (from this page or another):
 // the status line follows the session, like every other view.
+// A page that made the change itself may say more (the import's folder and warnings):
+// the session's words for that revision, arriving after, do not replace its own.
+let toldRevision = -1;
 const SAID = {
   open: (m) => (m.file ? `opened ${m.file}.json` : "opened a chain file (Save as keeps it as an assembly)"),
   new: () => "new robot (not saved yet)",
@@ -208,7 +211,8 @@ function receive(msg) {
     fit = null;
     rebuild();
   }
-  if (SAID[msg.origin]) status(SAID[msg.origin](msg));
+  if (msg.origin === "current") toldRevision = -1; // (re)connected: maybe a new server
+  if (SAID[msg.origin] && msg.revision > toldRevision) status(SAID[msg.origin](msg));
   if (st.file !== shownFile) { // the Open list shows the file being edited
     shownFile = st.file;
     const sel = $("robot-select");
@@ -442,6 +446,7 @@ function wireToolbar() {
     const warned = answer.warnings.length
       ? `, ${answer.warnings.length} warning${answer.warnings.length > 1 ? "s" : ""} (below)` : "";
     status(`imported ${answer.assembly.name} (not saved yet; its files are in ${answer.folder})${warned}`);
+    toldRevision = Math.max(toldRevision, answer.revision);
   }, "importing");
   $("export-format").onchange = () => { $("export").href = `/api/export?format=${$("export-format").value}`; };
   $("export").onclick = (e) => { e.preventDefault(); act("exported", () => download($("export").href)); };
