@@ -3,7 +3,7 @@
     .venv/bin/python bench/live_load.py                 # 8 clients, 8 s
     .venv/bin/python bench/live_load.py --clients 4 --seconds 5
     .venv/bin/python bench/live_load.py --views         # each page with its 3D view open
-    .venv/bin/python bench/live_load.py --repo ../old   # another checkout's server
+    .venv/bin/python bench/live_load.py --repo ../old --repo . --rounds 3   # side by side
 
 The real server (``robot-builder serve``: uvicorn, viser, the kinematics handle) in
 a process of its own on a free loopback port, with the hexapod (18 joints), its
@@ -35,6 +35,7 @@ import time
 from pathlib import Path
 
 import httpx
+import numpy as np
 from websockets.asyncio.client import connect
 from websockets.exceptions import ConnectionClosed
 
@@ -179,17 +180,8 @@ async def run(port: int, clients: int, rate: float, seconds: float, views: bool)
     }
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--clients", type=int, default=8, choices=range(1, 17))
-    parser.add_argument("--seconds", type=float, default=8.0)
-    parser.add_argument("--rate", type=float, default=60.0, help="moves per second per client")
-    parser.add_argument("--views", action="store_true",
-                        help="each page also has its 3D view (viser's websocket) open")
-    parser.add_argument("--repo", type=Path, default=REPO,
-                        help="checkout whose server to load (its .venv), to compare versions")
-    args = parser.parse_args()
-    seconds = min(args.seconds, 20.0)
+def serve_and_load(repo: Path, clients: int, rate: float, seconds: float, views: bool) -> dict:
+    """Start ``repo``'s server (its .venv) on the hexapod, load it, stop it: the figures."""
     with tempfile.TemporaryDirectory() as tmp:
         robots = Path(tmp) / "robots"
         robots.mkdir()
@@ -198,28 +190,55 @@ def main() -> None:
             probe.bind(("127.0.0.1", 0))
             port = probe.getsockname()[1]
         server = subprocess.Popen(
-            [str(args.repo / ".venv" / "bin" / "python"), "-m", "app.cli", "serve",
+            [str(repo / ".venv" / "bin" / "python"), "-m", "app.cli", "serve",
              str(robots / f"{ROBOT}.json"), "--port", str(port)],
-            cwd=args.repo, stdout=subprocess.PIPE, text=True,
+            cwd=repo, stdout=subprocess.PIPE, text=True,
             env={**os.environ, "ROBOT_BUILDER_ROBOTS": str(robots)},
         )
         try:
             assert server.stdout is not None and "open http" in server.stdout.readline()
-            r = asyncio.run(run(port, args.clients, args.rate, seconds, args.views))
+            return asyncio.run(run(port, clients, rate, seconds, views))
         finally:
             server.terminate()
             server.wait(timeout=20)
-    views = (f", each with its 3D view open ({r['views']} viser messages read)"
-             if args.views else "")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--clients", type=int, default=8, choices=range(1, 17))
+    parser.add_argument("--seconds", type=float, default=8.0)
+    parser.add_argument("--rate", type=float, default=60.0, help="moves per second per client")
+    parser.add_argument("--views", action="store_true",
+                        help="each page also has its 3D view (viser's websocket) open")
+    parser.add_argument("--repo", type=Path, action="append",
+                        help="checkout whose server to load (its .venv); give it twice or more "
+                        "to compare versions side by side, run in turn (default: this one)")
+    parser.add_argument("--rounds", type=int, default=1, choices=range(1, 11),
+                        help="runs of each server, taken in turn")
+    args = parser.parse_args()
+    seconds = min(args.seconds, 20.0)
+    repos = args.repo or [REPO]
+    views = ", each with its 3D view open" if args.views else ""
     print(f"{args.clients} pages dragging a joint each at {args.rate:g} moves/s for "
-          f"{seconds:g} s{views}, 2 HTTP clients ({ROBOT}, loopback, server of {args.repo})")
-    print(f"{'moves sent':>12} {'states got':>11} {'slider p50':>11} {'p99':>8} {'max':>8} "
-          f"{'backlog':>8} {'unanswered':>10} {'dropped':>8} {'HTTP reqs':>10} "
-          f"{'HTTP p50':>9} {'p99':>8}")
-    print(f"{r['moves']:>12} {r['states']:>11} {r['p50']:>9.1f}ms {r['p99']:>6.1f}ms "
-          f"{r['max']:>6.1f}ms {r['backlog']:>7.2f}s {r['unanswered']:>10} {r['dropped']:>8} "
-          f"{r['http']:>10} {r['http_p50']:>7.1f}ms {r['http_p99']:>6.1f}ms")
-    print(f"goal: slider p99 <= 50 ms: {'met' if r['p99'] <= 50 else 'NOT met'}")
+          f"{seconds:g} s{views}, 2 HTTP clients ({ROBOT}, loopback)")
+    print(f"{'server of':<28} {'moves sent':>10} {'states got':>10} {'slider p50':>10} "
+          f"{'p99':>8} {'max':>8} {'backlog':>8} {'unanswered':>10} {'dropped':>8} "
+          f"{'HTTP reqs':>9} {'HTTP p50':>9} {'p99':>8}")
+    p99s: dict[Path, list[float]] = {repo: [] for repo in repos}
+    for _ in range(args.rounds):
+        for repo in repos:
+            r = serve_and_load(repo, args.clients, args.rate, seconds, args.views)
+            p99s[repo].append(r["p99"])
+            print(f"{str(repo)[-28:]:<28} {r['moves']:>10} {r['states']:>10} "
+                  f"{r['p50']:>8.1f}ms {r['p99']:>6.1f}ms {r['max']:>6.1f}ms "
+                  f"{r['backlog']:>7.2f}s {r['unanswered']:>10} {r['dropped']:>8} "
+                  f"{r['http']:>9} {r['http_p50']:>7.1f}ms {r['http_p99']:>6.1f}ms", flush=True)
+    first = float(np.median(p99s[repos[0]]))
+    for repo in repos:
+        p99 = float(np.median(p99s[repo]))
+        ratio = f", {p99 / first:.2f} x the first" if len(repos) > 1 else ""
+        print(f"{repo}: slider p99 median {p99:.1f} ms{ratio}; goal p99 <= 50 ms: "
+              f"{'met' if p99 <= 50 else 'NOT met'}")
 
 
 if __name__ == "__main__":
