@@ -1,31 +1,29 @@
 """A bounded schemathesis run over /openapi.json against the real server: no 5xx, and
 answers that match the schema.
 
-The app (no viser) runs under uvicorn on a free loopback port over temporary
-copies of robots/ and parts/; schemathesis draws requests for every operation from
-the schema (at most ``EXAMPLES`` each, a minute or two in all) and checks each
-answer. The schema itself must be valid OpenAPI (openapi-spec-validator).
+The whole builder (the app under uvicorn, viser, the IK handle, the timeline:
+every listener a change reaches) runs on a free loopback port over temporary
+copies of robots/ and parts/ and a temporary workspace; schemathesis draws
+requests for every operation from the schema (at most ``EXAMPLES`` each, a minute
+or two in all) and checks each answer. The schema itself must be valid OpenAPI
+(openapi-spec-validator).
 """
 
 from __future__ import annotations
 
 import shutil
 import tempfile
-import threading
-import time
 from pathlib import Path
 
 import pytest
 import schemathesis
-import uvicorn
 from hypothesis import HealthCheck, settings
 from openapi_spec_validator import validate
 from schemathesis.checks import not_a_server_error
 from schemathesis.specs.openapi.checks import response_schema_conformance
 
 from app.formats import load_assembly
-from app.server.main import create_app
-from app.server.state import EditSession
+from app.server.run import Builder
 
 REPO = Path(__file__).resolve().parents[2]
 #: Examples per operation (about 60 operations).
@@ -34,26 +32,17 @@ EXAMPLES = 10
 SLOW = ("/api/render.png", "/api/kinematics/solutions")
 
 
-def _serve() -> tuple[str, uvicorn.Server, threading.Thread]:
+def _serve() -> tuple[str, Builder]:
     root = Path(tempfile.mkdtemp(prefix="schemathesis-"))
     shutil.copytree(REPO / "robots", root / "robots")
     shutil.copytree(REPO / "parts", root / "parts")
-    session = EditSession(load_assembly(root / "robots" / "puma.json", library=root / "parts"),
-                          file="puma")
-    app = create_app(session, robots=root / "robots", parts=root / "parts")
-    server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=0, log_level="error"))
-    thread = threading.Thread(target=server.run, daemon=True)
-    thread.start()
-    deadline = time.monotonic() + 20
-    while not server.started:
-        if time.monotonic() > deadline:
-            raise RuntimeError("the server did not start")
-        time.sleep(0.02)
-    port = server.servers[0].sockets[0].getsockname()[1]
-    return f"http://127.0.0.1:{port}", server, thread
+    builder = Builder(load_assembly(root / "robots" / "puma.json", library=root / "parts"),
+                      file="library/puma", port=0, robots=root / "robots",
+                      parts=root / "parts", workspace=root / "workspace").start()
+    return f"http://127.0.0.1:{builder.port}", builder
 
 
-BASE, SERVER, THREAD = _serve()
+BASE, BUILDER = _serve()
 schema = schemathesis.openapi.from_url(f"{BASE}/openapi.json")
 
 
@@ -78,5 +67,4 @@ def test_no_request_gets_a_server_error(case):
 @pytest.fixture(scope="module", autouse=True)
 def _stop_server():
     yield
-    SERVER.should_exit = True
-    THREAD.join(timeout=10)
+    BUILDER.stop()
