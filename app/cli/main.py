@@ -11,10 +11,10 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from app.cli import engine, formats, kinematics, motion, serve
+from app.cli import engine, formats, kinematics, motion, serve, workspace
 from app.engine.errors import ModelError
 
-COMMAND_MODULES = [engine, formats, serve, motion, kinematics]
+COMMAND_MODULES = [engine, formats, serve, motion, kinematics, workspace]
 
 
 def build_parser() -> argparse.ArgumentParser:
