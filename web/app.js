@@ -144,6 +144,9 @@ function connect() {
     if (msg.type === "error") { status(msg.message, true); updateSliders(true); }
     else if (msg.type === "state") receive(msg);
     else if (msg.type === "playback") playback(msg.playback, false);
+    else if (msg.type === "workspace") { // a cloud sampled in any tab: for web/kinematics.js
+      window.dispatchEvent(new CustomEvent("builder:workspace", { detail: msg }));
+    }
   };
   socket.onclose = () => setTimeout(connect, 1000);
 }

@@ -172,14 +172,30 @@ async function workspace() {
   try {
     const samples = Math.round(+$("ik-samples").value || 5000);
     const r = await call("POST", "/api/kinematics/workspace", { samples });
-    ik.cloud = {
-      points: Float64Array.from(r.points.flat()),
-      colors: r.colors.map(([red, g, b]) => `rgb(${red},${g},${b})`),
-    };
-    $("ik-cloud-show").checked = true;
-    say(`${r.points.length} reachable tool points, dark blue (least manipulable) to yellow (most)`);
-    redraw();
+    showCloud(Float64Array.from(r.points.flat()), r.colors);
   } catch (e) { say(e.message, true); }
+}
+
+function showCloud(points, colors) {
+  ik.cloud = { points, colors: colors.map(([red, g, b]) => `rgb(${red},${g},${b})`) };
+  $("ik-cloud-show").checked = true;
+  say(`${colors.length} reachable tool points, dark blue (least manipulable) to yellow (most)`);
+  redraw();
+}
+
+function bytesOf(b64) {
+  return Uint8Array.from(atob(b64), (c) => c.charCodeAt(0));
+}
+
+/** A cloud the server pushed to every page (sampled from this tab, another, or viser's
+ *  box): shown unless it was sampled on another robot than the one shown now. */
+function pushedCloud(msg) {
+  const b = window.builder;
+  if (!b || msg.structure !== b.state().structure) return;
+  const points = Float64Array.from(new Float32Array(bytesOf(msg.points).buffer));
+  const rgb = bytesOf(msg.colors);
+  const colors = Array.from({ length: msg.samples }, (_, i) => [rgb[3 * i], rgb[3 * i + 1], rgb[3 * i + 2]]);
+  showCloud(points, colors);
 }
 
 // ---- projection pane: cloud, target mark, dragging ----------------------------------------
@@ -282,6 +298,7 @@ function wireDrag() {
 function init() {
   if (!buildPanel()) return;
   $("projection").addEventListener("drawn", (e) => overlay(e.detail));
+  window.addEventListener("builder:workspace", (e) => pushedCloud(e.detail));
   wireDrag();
   window.builderIK = ik;
   requestAnimationFrame(follow);

@@ -29,7 +29,7 @@ import viser.transforms as vtf
 from app.engine.errors import ModelError
 from app.engine.transforms import Array
 from app.kinematics.workspace import Workspace
-from app.server.ik_service import DRAG_RESTARTS, KinematicsService, Reading
+from app.server.ik_service import DRAG_RESTARTS, Cloud, KinematicsService, Reading
 from app.server.latest import Latest
 from app.server.state import Change
 from app.server.viewer import Viewer, set_poses
@@ -146,7 +146,8 @@ class IKHandle:
             self._show(data)  # type: ignore[arg-type]
             self.server.flush()
         elif kind == "workspace":
-            self._draw_cloud(*data)  # type: ignore[misc]
+            assert isinstance(data, Cloud)
+            self._draw_cloud(data.workspace, data.colours)
 
     def _show(self, reading: Reading, *, move: bool = True) -> None:
         with self.server.atomic():

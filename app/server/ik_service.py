@@ -140,6 +140,17 @@ class Reading:
         }
 
 
+@dataclass(frozen=True)
+class Cloud:
+    """A workspace cloud, as the watchers get it: the samples, their colours (N, 3)
+    uint8, and the session's structure they were drawn on (a robot opened since makes
+    it stale)."""
+
+    workspace: Workspace
+    colours: Array
+    structure: int
+
+
 class KinematicsService:
     """IK for one :class:`EditSession`; thread-safe (the session's lock guards the state)."""
 
@@ -155,7 +166,7 @@ class KinematicsService:
 
     # -- tools and readings ---------------------------------------------------
     def watch(self, watcher: Watcher) -> None:
-        """``watcher(kind, data)`` on "tool" (a Reading) and "workspace" (a Workspace)."""
+        """``watcher(kind, data)`` on "tool" (a Reading) and "workspace" (a Cloud)."""
         self._watchers.append(watcher)
 
     def _tell(self, kind: str, data: object) -> None:
@@ -348,5 +359,5 @@ class KinematicsService:
             raise ModelError("the robot has no movable joint")
         ws = workspace_points(change.layout, samples, tool, rng=rng)
         rgb = colours(ws.manipulability)
-        self._tell("workspace", (ws, rgb))
+        self._tell("workspace", Cloud(ws, rgb, change.structure))
         return ws, rgb

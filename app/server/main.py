@@ -193,6 +193,7 @@ def create_app(
     app.state.hub = live.Hub(session)
     app.state.hub.follow(motion.player_of(app))  # every page hears of plans and playing
     app.state.kinematics = KinematicsService(session)
+    app.state.hub.follow_kinematics(app.state.kinematics)  # every page sees each cloud
     app.state.ik_handle = IKHandle(app.state.kinematics, viewer) if viewer is not None else None
 
     @app.exception_handler(ModelError)

@@ -593,6 +593,20 @@ def test_a_change_is_written_once_for_every_page_and_not_while_it_is_committed(
         assert len(hub._pages) == 1  # one event loop serves the three pages
 
 
+def test_a_workspace_cloud_sampled_in_one_page_reaches_every_page(api):
+    with api.websocket_connect(LIVE) as a, api.websocket_connect(LIVE) as b:
+        structure = json.loads(a.receive_text())["structure"]
+        b.receive_text()
+        answer = api.post("/api/kinematics/workspace", json={"samples": 50}).json()
+        for ws in (a, b):
+            msg = json.loads(ws.receive_text())
+            assert msg["type"] == "workspace" and msg["samples"] == 50
+            assert msg["structure"] == structure
+            assert_close(points_of(msg), answer["points"], atol=1e-6)  # float32 of the same
+            rgb = np.frombuffer(base64.b64decode(msg["colors"]), np.uint8).reshape(-1, 3)
+            assert rgb.tolist() == answer["colors"]
+
+
 def test_geometry_lists_lines_by_global_point_index(api):
     with api.websocket_connect(LIVE) as ws:
         g = json.loads(ws.receive_text())["geometry"]
@@ -628,7 +642,7 @@ def test_a_websocket_from_another_site_is_refused(api):
 
 
 def test_a_page_that_falls_behind_gets_only_what_supersedes_its_backlog():
-    from app.server.routers.live import ERROR, FULL, PLAYBACK, POSE, supersede
+    from app.server.routers.live import CLOUD, ERROR, FULL, PLAYBACK, POSE, supersede
 
     assert supersede([(POSE, "p1"), (POSE, "p2"), (POSE, "p3")]) == ["p3"]
     assert supersede([(POSE, "p1"), (FULL, "f2"), (POSE, "p3"), (POSE, "p4")]) == ["f2", "p4"]
@@ -638,6 +652,9 @@ def test_a_page_that_falls_behind_gets_only_what_supersedes_its_backlog():
     # of the playheads only the newest, in its place among the states
     assert supersede([(PLAYBACK, "h1"), (POSE, "p1"), (PLAYBACK, "h2"), (POSE, "p2")]) == [
         "h2", "p2"]
+    # and of the workspace clouds
+    assert supersede([(CLOUD, "c1"), (POSE, "p1"), (CLOUD, "c2"), (ERROR, "e")]) == [
+        "p1", "c2", "e"]
 
 
 def values_now(session) -> tuple[float, float]:

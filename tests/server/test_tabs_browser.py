@@ -274,6 +274,12 @@ def test_new_import_and_undo_in_one_tab_reset_the_other(builder, two_tabs):
     a.get_by_test_id("ik-samples").fill("300")
     a.click("#ik-workspace")
     a.wait_for_function("window.builderIK.cloud !== null")  # in tab A's pane and in 3D
+    # tab B is shown the same cloud (pushed to every page), its box ticked
+    b.wait_for_function("window.builderIK.cloud !== null"
+                        " && window.builderIK.cloud.points.length === 900")
+    expect(b.locator("#ik-cloud-show")).to_be_checked()
+    assert b.evaluate("window.builderIK.cloud.colors") == a.evaluate(
+        "window.builderIK.cloud.colors")
     wait_until(lambda: "/ik/workspace" in server.scene._handle_from_node_name, "the 3D cloud")
 
     # New: tab B has nothing of the Puma left.

@@ -9,8 +9,11 @@ motion (app.server.playback.Player) is pushed too: the first message carries
 it as ``"playback"``, and every new plan, play, pause, seek, speed, frame or
 dropped plan sends ``{"type": "playback", "playback": status}`` to every page,
 so a plan made or played in one tab shows in the others at once (``version``
-orders them). A page that falls behind is sent only what supersedes its
-backlog (see :func:`supersede`). Page to server:
+orders them). A workspace cloud sampled from any tab (or viser's box) is pushed
+to every page as ``{"type": "workspace", "structure", "samples", "points",
+"colors"}`` (:func:`cloud_message`); a page drops one of another structure. A
+page that falls behind is sent only what supersedes its backlog (see
+:func:`supersede`). Page to server:
 ``{"type": "values", "values": {limb: value}, "gesture": id, "id": n}``
 moves joints; moves that arrive while one is applied are merged, for each page
 and across pages (the newest value of each joint wins; see :class:`Mover`), and
@@ -25,6 +28,7 @@ message) and changes nothing; the socket stays open.
 from __future__ import annotations
 
 import asyncio
+import base64
 import json
 import threading
 from collections.abc import Mapping
@@ -37,13 +41,14 @@ from pydantic import ValidationError
 
 from app.engine.errors import ModelError
 from app.server.deps import SessionDep
+from app.server.ik_service import Cloud, KinematicsService
 from app.server.playback import Player
-from app.server.scene import message
+from app.server.scene import encode_points, message
 from app.server.schemas import Values
 from app.server.state import Change, EditSession
 
 router = APIRouter(prefix="/api", tags=["live"])
-FULL, POSE, ERROR, PLAYBACK = "full", "pose", "error", "playback"
+FULL, POSE, ERROR, PLAYBACK, CLOUD = "full", "pose", "error", "playback", "workspace"
 _FORM = 'a values message must be {"type": "values", "values": {"limb": number}}'
 
 
@@ -95,6 +100,15 @@ class Hub:
         self._player = player
         player.subscribe(self._on_playback)
 
+    def follow_kinematics(self, service: KinematicsService) -> None:
+        """Push every workspace cloud ``service`` samples to every page (see the notes)."""
+        service.watch(self._on_kinematics)
+
+    def _on_kinematics(self, kind: str, data: object) -> None:
+        if kind == "workspace" and self._pages:
+            assert isinstance(data, Cloud)
+            self._fan_out((CLOUD, cloud_message(data)))
+
     def _fan_out(self, item: Item) -> None:
         for loop, queues in list(self._pages.items()):
             loop.call_soon_threadsafe(_put_all, queues, item)
@@ -126,17 +140,31 @@ class Hub:
             self._pages = {loop: queues for loop, queues in pages.items() if queues}
 
 
+def cloud_message(cloud: Cloud) -> str:
+    """The JSON text of a workspace cloud for the pages: the structure it was sampled
+    on, its points (base64 float32, as a state's) and colours (base64 uint8 r g b)."""
+    rgb = cloud.colours.astype("u1").tobytes()
+    return json.dumps({
+        "type": "workspace", "structure": cloud.structure,
+        "samples": len(cloud.workspace.points),
+        "points": encode_points(cloud.workspace.points),
+        "colors": base64.b64encode(rgb).decode("ascii"),
+    }, separators=(",", ":"))
+
+
 def supersede(backlog: list[Item]) -> list[str | Outgoing]:
     """What a page that fell behind still needs of its backlog of (kind, message), in order.
 
     Every state message carries all the values and points, and a full one the
     structure too, so of the states only the last full one and the last one after
-    it are needed; of the playheads only the last; every error is kept.
+    it are needed; of the playheads and the workspace clouds only the last; every
+    error is kept.
     """
     states = [i for i, (kind, _) in enumerate(backlog) if kind in (FULL, POSE)]
     fulls = [i for i in states if backlog[i][0] == FULL]
     heads = [i for i, (kind, _) in enumerate(backlog) if kind == PLAYBACK]
-    keep = set(states[-1:]) | set(fulls[-1:]) | set(heads[-1:])
+    clouds = [i for i, (kind, _) in enumerate(backlog) if kind == CLOUD]
+    keep = set(states[-1:]) | set(fulls[-1:]) | set(heads[-1:]) | set(clouds[-1:])
     return [text for i, (kind, text) in enumerate(backlog) if kind == ERROR or i in keep]
 
 
