@@ -128,7 +128,6 @@ class Viewer:
         self.session = session
         self._followers: list[Callable[[Change], None]] = []
         self._deferred = Deferred(self._follow, name="viewer") if deferred else None
-        self.deferred = deferred
         # viser prints its own (internal) address; the user opens the app's, so keep it quiet.
         with contextlib.redirect_stdout(io.StringIO()):
             self.server = viser.ViserServer(
@@ -261,8 +260,7 @@ class Viewer:
     # -- session -> viser -----------------------------------------------------
     def _follow(self, change: Change) -> None:
         with self.server.atomic():
-            self._on_change(change)
-            for listener in list(self._followers):
+            for listener in (self._on_change, *self._followers):
                 try:
                     listener(change)
                 except Exception:  # one broken view must not starve the others

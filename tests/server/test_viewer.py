@@ -191,6 +191,21 @@ def test_a_view_that_follows_the_viewer_sees_every_change_after_it(setup):
     same_rotation(seen[0][1], [math.cos(0.2), 0, math.sin(0.2), 0])
 
 
+def test_a_failing_scene_update_still_lets_the_followers_follow(setup, monkeypatch):
+    seen = []
+
+    def broken(change):
+        raise RuntimeError("boom")
+
+    monkeypatch.setattr(setup.viewer, "_on_change", broken)
+    unfollow = setup.viewer.follow(lambda change: seen.append(change.revision))
+    try:
+        change = setup.session.set_values({"shoulder": 0.1})
+    finally:
+        unfollow()
+    assert seen == [change.revision]
+
+
 def test_a_failing_listener_does_not_lose_the_edit(setup):
     def broken(change):
         raise RuntimeError("boom")
