@@ -285,7 +285,7 @@ def _home(value: object, chain: Chain) -> Array:
     that is not a finite number, or one outside the joint's limits."""
     if not isinstance(value, Mapping):
         raise ModelError('home must be an object of joint variable -> value, such as {"q2": 0.8}')
-    home = np.clip(0.0, chain.limits[:, 0], chain.limits[:, 1])
+    home = chain.open_pose  # (the file's chain has no home yet: 0 clipped to the limits)
     for name, v in value.items():
         if name not in chain.joint_names:
             known = ", ".join(chain.joint_names)

@@ -207,13 +207,14 @@ def drawing(
         if hidden:
             note = f"{hidden} indices left out where they would cover others"
     axis_labels: tuple[tuple[float, float, str, str], ...] = ()
-    origin_xy, origin_vis = project(np.zeros((1, 3)), view)
-    if axes and origin_vis[0]:  # (an eye inside the robot may have the origin behind it)
+    if axes:
         ends_xy, ends_vis = project(np.eye(3) * 0.15 * extent, view)
+        origin_xy, origin_vis = project(np.zeros((1, 3)), view)
         origin = to_screen(origin_xy)[0]
         out = []
         for k in range(3):
-            if not ends_vis[k]:
+            # (an eye inside the robot may have the origin behind it: no letters then)
+            if not (ends_vis[k] and origin_vis[0]):
                 continue
             end = to_screen(ends_xy[k])
             d = end - origin

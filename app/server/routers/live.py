@@ -286,15 +286,13 @@ def _apply(session: EditSession, batch: list[tuple[asyncio.Queue, Move]]
            ) -> list[tuple[asyncio.Queue, str]]:
     """Commit the batch as one change (each page's drag keeping its own undo step); if
     refused, each page's move on its own."""
-    merged = batch[0][1]
-    for _, move in batch[1:]:
-        merged = merged.merge(move)
     try:
         session.set_moves([(move.values, move.gestures) for _, move in batch], origin="page")
         return []
     except ModelError as e:
         if len(batch) == 1:
-            return [(batch[0][0], _error(e.message, merged.ids[-1], merged.ids))]
+            queue, move = batch[0]
+            return [(queue, _error(e.message, move.ids[-1], move.ids))]
     replies = []
     for queue, move in batch:
         try:
