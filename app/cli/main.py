@@ -37,3 +37,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 1
     except BrokenPipeError:
         return 0
+    except OSError as e:  # a full disk, a read-only folder: the file and the reason
+        where = f"{e.filename}: " if e.filename else ""
+        print(f"error: {where}could not be written ({e.strerror or type(e).__name__})",
+              file=sys.stderr)
+        return 1

@@ -26,6 +26,8 @@ from app.engine.errors import ModelError
 
 #: Longest name (of a robot, limb, shape, keyframe, tool, gesture), in characters.
 MAX_NAME = 100
+#: Most limbs (links) of one robot: files, imports (the CLI's too) and the session share it.
+MAX_LIMBS = 5000
 #: Bidirectional-text controls: they make a name read differently from what it is.
 _BIDI = frozenset("\u202a\u202b\u202c\u202d\u202e\u2066\u2067\u2068\u2069\u200e\u200f")
 

@@ -12,13 +12,14 @@ import json
 import os
 import re
 import tempfile
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-from app.engine.bounds import check_text
+from app.engine.bounds import MAX_LIMBS, check_text
 from app.engine.drive import Drive
 from app.engine.errors import ModelError, check_fields
 from app.engine.model import MESH_PRIMITIVES, Assembly, Limb, MeshItem, Mimic, Shape
+from app.engine.untrusted import TMP_SUFFIX, inside_any, parse_json
 
 FORMAT = "robot-builder.assembly"
 VERSION = 1
@@ -50,7 +51,6 @@ _SHAPE_KEYS = {"points", "lines", "color", "mesh"}
 _MESH_KEYS = {"file", "scale", "transform", *MESH_PRIMITIVES}
 #: Most mesh items one shape may list.
 MAX_MESH_ITEMS = 1000
-TMP_SUFFIX = ".tmp"
 _SAFE_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.\- ]{0,99}$")
 
 
@@ -90,6 +90,17 @@ def mesh_path(item: MeshItem) -> Path:
         raise ModelError(f"a {item.kind} mesh item has no file")
     path = Path(item.file)
     return path if path.is_absolute() or item.base is None else Path(item.base) / path
+
+
+def check_meshes_inside(assembly: Assembly, roots: Sequence[Path], what: str) -> None:
+    """Refuse (ModelError) an assembly with a mesh file item that resolves (links followed)
+    outside every folder of ``roots``: a request never makes the server read a file
+    elsewhere on the disk. ``what`` says where such a file must be."""
+    for name, shape in assembly.shapes.items():
+        for k, item in enumerate(shape.mesh):
+            if item.kind == "file" and not inside_any(mesh_path(item), roots):
+                raise ModelError(f"shape '{name}': mesh item {k} names '{item.file}', which "
+                                 f"is outside {what}")
 
 
 def shape_from_dict(name: str, data: object, base: Path | str | None = None) -> Shape:
@@ -201,6 +212,9 @@ def assembly_from_dict(
     limbs_data = data.get("limbs")
     if not isinstance(limbs_data, list):
         raise ModelError("limbs must be a list")
+    if len(limbs_data) > MAX_LIMBS:
+        raise ModelError(f"the assembly has {len(limbs_data)} limbs, over the limit of "
+                         f"{MAX_LIMBS}")
     limbs = [limb_from_dict(d, i) for i, d in enumerate(limbs_data)]
     for limb in limbs:
         if limb.shape in shapes:
@@ -292,15 +306,15 @@ def read_json(path: Path | str) -> object:
     if size > MAX_FILE_BYTES:
         raise ModelError(f"is {size} bytes, over the {MAX_FILE_BYTES}-byte limit", source=str(path))
     try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except UnicodeDecodeError:
-        raise ModelError("is not UTF-8 text", source=str(path)) from None
-    except json.JSONDecodeError as e:
-        raise ModelError(
-            f"is not valid JSON ({e.msg} at line {e.lineno} column {e.colno})", source=str(path)
-        ) from None
+        data = path.read_bytes()
     except IsADirectoryError:
         raise ModelError("is a folder, not a file", source=str(path)) from None
+    except OSError as e:
+        raise ModelError(f"cannot be read ({e.strerror})", source=str(path)) from None
+    try:
+        return parse_json(data)  # bounded depth and digits (app.engine.untrusted)
+    except ModelError as e:
+        raise e.with_source(str(path)) from None
 
 
 def load_assembly(path: Path | str, *, library: Path | None = PARTS_DIR) -> Assembly:
@@ -329,7 +343,7 @@ def write_text_atomic(path: Path | str, text: str) -> None:
     """Write ``text`` (UTF-8): temporary file, fsync, rename; the old file stays whole.
 
     Refused (ModelError, nothing written) past MAX_FILE_BYTES: what is saved can be read.
-    A save killed part way leaves ``.NAME.*.tmp`` (see :func:`remove_stale_temporaries`).
+    A save killed part way leaves ``.NAME.*.tmp`` (removed at start: untrusted.remove_leftovers).
     """
     path = Path(path)
     data = text.encode("utf-8")
@@ -345,15 +359,21 @@ def write_bytes_atomic(path: Path | str, data: bytes) -> None:
     """Write ``data``: temporary file, fsync, rename, fsync of the folder; the old file
     stays whole."""
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=TMP_SUFFIX)
+    tmp = None
     try:
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=TMP_SUFFIX)
         with os.fdopen(fd, "wb") as f:
             f.write(data)
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)
+    except OSError as e:  # named by the user's file, never the temporary's
+        if tmp is not None:
+            Path(tmp).unlink(missing_ok=True)
+        raise OSError(e.errno, e.strerror, str(path)) from None
     except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+        if tmp is not None:
+            Path(tmp).unlink(missing_ok=True)
         raise
     dir_fd = os.open(path.parent, os.O_RDONLY)
     try:
@@ -402,17 +422,6 @@ def library_names(folder: Path) -> list[str]:
     lead out of it left out)."""
     return sorted(p.stem for p in folder.glob("*.json")
                   if _SAFE_NAME.match(p.stem) and library_file(folder, p.stem) is not None)
-
-
-def remove_stale_temporaries(folder: Path) -> list[str]:
-    """Delete the temporary files of saves killed part way (``.NAME.*.tmp``, left by
-    :func:`write_text_atomic`); returns their names. Call it before serving a folder."""
-    gone = []
-    for p in folder.glob(f".*{TMP_SUFFIX}"):
-        if p.is_file() and not p.is_symlink():
-            p.unlink(missing_ok=True)
-            gone.append(p.name)
-    return gone
 
 
 def robots_broken_by(robots: Path, parts: Path, name: str, shape: Shape) -> list[str]:

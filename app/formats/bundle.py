@@ -23,8 +23,11 @@ atomic replace that saves use.
 
 from __future__ import annotations
 
+import errno
 import io
+import os
 import re
+import secrets
 import shutil
 import stat
 import zipfile
@@ -36,9 +39,10 @@ from pathlib import Path, PurePosixPath
 from app.engine.errors import ModelError
 from app.engine.files import PARTS_DIR, mesh_path
 from app.engine.model import Assembly, Shape
+from app.engine.untrusted import MAX_MESH_BYTES, PARTIAL_PREFIX
 from app.formats.native import load_assembly
 from app.formats.urdf import Imported, read_urdf
-from app.views.bodies import MAX_MESH_BYTES
+from app.views.bodies import load_mesh_file
 
 #: Most files one upload may hold (a zip's members, or files chosen at once).
 MAX_MEMBERS = 1000
@@ -134,8 +138,8 @@ def _write(folder: Path, rel: PurePosixPath, data: bytes) -> None:
         target.parent.mkdir(parents=True, exist_ok=True)
         with open(target, "xb") as f:  # a fresh folder: never replaces a file
             f.write(data)
-    except OSError as e:
-        raise ModelError(f"the file '{rel}' could not be unpacked ({e.strerror or e})") from None
+    except OSError as e:  # a full or read-only disk: named by the user's file (507 / 409)
+        raise OSError(e.errno, e.strerror, str(rel)) from None
 
 
 def unpack_zip(data: bytes, folder: Path, name: str = "the upload") -> list[PurePosixPath]:
@@ -280,20 +284,38 @@ def _meshes_inside(assembly: Assembly, folder: Path, library: Path | None) -> Im
     return Imported(assembly.with_shapes(shapes) if changed else assembly, warnings)
 
 
-def fresh_folder(parent: Path, stem: str) -> Path:
-    """A new empty folder ``parent/STEM`` (``STEM-2``, ``STEM-3``, ... when taken), the
-    stem made a safe file name."""
+def fresh_folder(parent: Path, stem: str, content: Path | None = None) -> Path:
+    """A new folder ``parent/STEM`` (``STEM-2``, ``STEM-3``, ... when taken), the stem
+    made a safe file name: an empty one, or ``content`` (a folder of ``parent``) renamed
+    to it in one step, so no half-written folder ever has a final name."""
     safe = "".join(ch if ch.isalnum() or ch in "-_." else "-" for ch in stem).strip("-.")
     safe = safe[:60] or "import"
     parent.mkdir(parents=True, exist_ok=True)
     for k in range(1, 10_000):
         folder = parent / (safe if k == 1 else f"{safe}-{k}")
-        try:
-            folder.mkdir()
-        except FileExistsError:
+        if folder.exists() or folder.is_symlink():
             continue
+        try:
+            if content is None:
+                folder.mkdir()
+            else:
+                os.rename(content, folder)  # never over a folder with files (ENOTEMPTY)
+        except (FileExistsError, OSError) as e:
+            if isinstance(e, FileExistsError) or e.errno in (errno.EEXIST, errno.ENOTEMPTY):
+                continue
+            raise
         return folder
     raise ModelError(f"there are too many imports named '{safe}' in {parent.name}/")
+
+
+def partial_folder(parent: Path) -> Path:
+    """A new hidden folder ``parent/.partial-*`` an upload unpacks into; a server
+    killed part way leaves it, and the next start removes it
+    (app.engine.untrusted.remove_leftovers)."""
+    parent.mkdir(parents=True, exist_ok=True)
+    folder = parent / f"{PARTIAL_PREFIX}{secrets.token_hex(8)}"
+    folder.mkdir()
+    return folder
 
 
 def upload_stem(uploads: Sequence[tuple[str, bytes]]) -> str:
@@ -317,13 +339,48 @@ def import_bundle(uploads: Sequence[tuple[str, bytes]], parent: Path, *,
     zips = [n for n, _ in uploads if n.lower().endswith(".zip")]
     if zips and len(uploads) > 1:
         raise ModelError(f"a zip is imported on its own, not with other files ({zips[0]})")
-    folder = fresh_folder(parent, upload_stem(uploads))
+    try:
+        partial = partial_folder(parent)
+    except OSError as e:  # a full or read-only workspace: named by the upload (507 / 409)
+        raise OSError(e.errno, e.strerror, uploads[0][0]) from None
+    folder = partial
     try:
         if zips:
-            names = unpack_zip(uploads[0][1], folder, f"'{uploads[0][0]}'")
+            names = unpack_zip(uploads[0][1], partial, f"'{uploads[0][0]}'")
         else:
-            names = write_files(uploads, folder)
-        return read_bundle(folder, robot_file(names, robot), library=library), folder
+            names = write_files(uploads, partial)
+        chosen = robot_file(names, robot)
+        folder = fresh_folder(parent, upload_stem(uploads), content=partial)
+        imported = read_bundle(folder, chosen, library=library)
+        return readable_meshes(imported), folder
+    except OSError as e:
+        shutil.rmtree(folder, ignore_errors=True)
+        raise OSError(e.errno, e.strerror, e.filename or uploads[0][0]) from None
     except BaseException:
         shutil.rmtree(folder, ignore_errors=True)
         raise
+
+
+def readable_meshes(imported: Imported) -> Imported:
+    """``imported`` without the mesh file items that cannot be read (over a limit of
+    app.engine.untrusted, not a mesh, ...), a warning for each the user sees: each file
+    is checked once here (its counts before any parse), and one refused is remembered
+    (app.views.bodies), so no draw parses it again."""
+    assembly, warnings = imported.assembly, list(imported.warnings)
+    shapes = dict(assembly.shapes)
+    for name, shape in assembly.shapes.items():
+        keep = []
+        for k, item in enumerate(shape.mesh):
+            if item.kind == "file":
+                try:
+                    load_mesh_file(mesh_path(item))
+                except ModelError as e:
+                    warnings.append(f"shape '{name}': mesh item {k}: {e.message}; the part "
+                                    "is drawn without it")
+                    continue
+            keep.append(item)
+        if len(keep) != len(shape.mesh):
+            shapes[name] = Shape.create(name, shape.points, shape.lines, shape.color, keep)
+    if len(warnings) == len(imported.warnings):
+        return imported
+    return Imported(assembly.with_shapes(shapes), warnings)

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike
 
-from app.engine.bounds import JOINT
+from app.engine.bounds import JOINT, MAX_LIMBS
 from app.engine.errors import ModelError
 from app.engine.files import MAX_FILE_BYTES
 from app.engine.model import Assembly, Limb, MeshItem, Mimic, Shape
@@ -248,7 +248,10 @@ def parse_urdf(text: str | bytes) -> UrdfRobot:
         raise ModelError(f"has no <robot> element (its root element is <{robot.tag}>)")
     materials = _materials(robot)
     links, seen = [], set()
-    for el in robot.findall("link"):
+    found = robot.findall("link")
+    if len(found) > MAX_LIMBS:  # before any link is read: the builder's limit (bounds)
+        raise ModelError(f"has {len(found)} links, over the limit of {MAX_LIMBS}")
+    for el in found:
         name = el.get("name")
         if not name:
             raise ModelError("a <link> has no name")

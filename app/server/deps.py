@@ -51,6 +51,13 @@ class Library:
         zip, or several files chosen at once), which its parts' meshes refer to."""
         return self.workspace / "imports"
 
+    def written_folders(self) -> list[tuple[Path, bool]]:
+        """Every folder the server writes, each with whether the folders under it are
+        written too (``imports/``): where leftovers of a killed write are looked for."""
+        shallow = [self.robots, self.parts, self.parts / "meshes", self.workspace / "robots",
+                   self.workspace / "parts", self.workspace / "parts" / "meshes"]
+        return [(f, False) for f in shallow] + [(self.imports, True)]
+
     def writable(self, where: str) -> bool:
         return where == WORKSPACE or self.edit_library
 

@@ -85,6 +85,12 @@ def host_name(host_header: str) -> str:
     return h.rsplit(":", 1)[0] if h.count(":") == 1 else h
 
 
+def same_token(given: str, token: str) -> bool:
+    """Whether ``given`` is ``token``, in constant time; any text compares (a non-ASCII
+    one, from a query or a Latin-1 header, is simply not the token: 403, not 500)."""
+    return hmac.compare_digest(given.encode("utf-8", "surrogateescape"), token.encode("utf-8"))
+
+
 def new_token() -> str:
     """A fresh access token (256 random bits, URL-safe)."""
     return secrets.token_urlsafe(32)
@@ -143,7 +149,7 @@ class Guard:
         assert self.token is not None
         query = dict(parse_qsl(scope.get("query_string", b"").decode("latin-1")))
         given = query.get(TOKEN_PARAM)
-        if given is not None and hmac.compare_digest(given, self.token):
+        if given is not None and same_token(given, self.token):
             if scope["type"] == "http" and scope["method"] in ("GET", "HEAD"):
                 await self._redirect_with_cookie(scope, query, send)
                 return ""
@@ -153,10 +159,10 @@ class Guard:
             cookie.load(headers.get("cookie", ""))
         except Exception:  # a malformed Cookie header is just no cookie
             cookie = SimpleCookie()
-        if COOKIE in cookie and hmac.compare_digest(cookie[COOKIE].value, self.token):
+        if COOKIE in cookie and same_token(cookie[COOKIE].value, self.token):
             return None
         auth = headers.get("authorization", "")
-        if auth.lower().startswith("bearer ") and hmac.compare_digest(auth[7:].strip(), self.token):
+        if auth.lower().startswith("bearer ") and same_token(auth[7:].strip(), self.token):
             return None
         return 403, ("this builder needs its access token: open the address it printed "
                      "(ending in ?token=...)")

@@ -6,7 +6,8 @@ the :class:`~app.server.state.EditSession`, the 3D view the
 Every refused request answers ``{"detail": sentence}``: 421/403 for a caller the
 guard refuses (app.server.guard), 400 for a ModelError,
 404 for a missing file, 413 for a body over MAX_BODY, 422 for a malformed
-request, 500 when the disk refuses a save (the old file stays whole).
+request, 507 (disk full) or 409 (read-only folder) when the disk refuses a save,
+naming the user's file (the old file stays whole); OPTIONS answers 204 and Allow.
 """
 
 from __future__ import annotations
@@ -22,10 +23,12 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.openapi.utils import get_openapi
 from fastapi.responses import JSONResponse
 from fastapi.staticfiles import StaticFiles
+from starlette.routing import Match, Mount
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from app.engine.errors import ModelError
-from app.engine.files import PARTS_DIR, ROBOTS_DIR, remove_stale_temporaries
+from app.engine.files import PARTS_DIR, ROBOTS_DIR
+from app.engine.untrusted import MAX_MESH_BYTES, disk_refusal, json_problem, remove_leftovers
 from app.server.deps import Library, default_workspace
 from app.server.guard import Guard, allowed_hosts
 from app.server.ik_handle import IKHandle
@@ -50,7 +53,8 @@ WEB_DIR = Path(__file__).resolve().parents[2] / "web"
 #: Largest request body accepted (bytes).
 MAX_BODY = 4 * 2**20
 #: Larger bodies some routes take (bytes): a robot imported with its mesh files.
-LARGER_BODIES = {"/api/import/files": 64 * 2**20}
+LARGER_BODIES = {"/api/import/files": 64 * 2**20,
+                 "/api/meshes": MAX_MESH_BYTES + 2**16}  # one mesh: the limit a zip's has
 ROUTERS = [assembly.router, edit.router, library.router, render.router, live.router,
            motion.router, kinematics.router, viser_proxy.router, export.router, meshes.router,
            view.router]
@@ -58,7 +62,8 @@ ROUTERS = [assembly.router, edit.router, library.router, render.router, live.rou
 
 class BodyLimit:
     """ASGI middleware: refuse a request body over ``limit`` bytes (or, for a path in
-    ``larger``, its own limit) with 413 and a sentence."""
+    ``larger``, its own limit) with 413 and a sentence, and a JSON body nested too deep
+    or with too long a whole number (app.engine.untrusted.json_problem) with 400."""
 
     def __init__(self, app: ASGIApp, limit: int = MAX_BODY,
                  larger: dict[str, int] | None = None) -> None:
@@ -85,12 +90,41 @@ class BodyLimit:
             if seen > limit:
                 return await self._refuse(receive, send, limit)
         body = b"".join(chunks)
+        if b"json" in headers.get(b"content-type", b"") and (problem := json_problem(body)):
+            return await JSONResponse({"detail": f"the request body {problem}"},
+                                      status_code=400)({"type": "http"}, receive, send)
         await self.app(scope, _replay([{"type": "http.request", "body": body}], receive), send)
 
     async def _refuse(self, receive: Receive, send: Send, limit: int) -> None:
         await JSONResponse(
             {"detail": f"the request body is over the {limit}-byte limit"}, status_code=413
         )({"type": "http"}, receive, send)
+
+
+class Options:
+    """ASGI middleware: answer OPTIONS for any path with 204 and ``Allow``, the methods
+    its routes take (the page and static files: GET, HEAD), instead of a 405 from the
+    static files. No CORS headers: other sites are not served (app.server.guard)."""
+
+    def __init__(self, app: ASGIApp) -> None:
+        self.app = app
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http" or scope["method"] != "OPTIONS":
+            return await self.app(scope, receive, send)
+        path = scope.get("path", "")
+        methods = {"OPTIONS"}
+        for method in ("GET", "HEAD", "POST", "PUT", "PATCH", "DELETE"):
+            probe = {**scope, "method": method}
+            if any(route.matches(probe)[0] == Match.FULL for route in scope["app"].routes
+                   if not isinstance(route, Mount)):  # the page's files: below
+                methods.add(method)
+        if not path.startswith("/api/"):
+            methods |= {"GET", "HEAD"}  # the page's files
+        allow = ", ".join(sorted(methods)).encode()
+        await send({"type": "http.response.start", "status": 204,
+                    "headers": [(b"allow", allow), (b"content-length", b"0")]})
+        await send({"type": "http.response.body", "body": b""})
 
 
 def _replay(events: list[Message], then: Receive | None = None) -> Receive:
@@ -186,10 +220,8 @@ def create_app(
         workspace=Path(workspace) if workspace is not None else default_workspace(),
         edit_library=edit_library,
     )
-    for folder in (library_.robots, library_.parts, library_.workspace / "robots",
-                   library_.workspace / "parts"):
-        if folder.is_dir():
-            remove_stale_temporaries(folder)  # left by saves killed part way
+    for folder, deep in library_.written_folders():
+        remove_leftovers(folder, recursive=deep)  # left by saves and imports killed part way
     app.state.hub = live.Hub(session)
     app.state.hub.follow(motion.player_of(app))  # every page hears of plans and playing
     app.state.kinematics = KinematicsService(session)
@@ -204,9 +236,10 @@ def create_app(
     @app.exception_handler(OSError)
     async def disk_error(_: Request, e: OSError) -> JSONResponse:
         # A save that failed part way: the old file is whole (atomic writes), the edit kept.
-        where = f" ({library_.shown(e.filename)})" if e.filename else ""
-        reason = e.strerror or type(e).__name__
-        return Reply({"detail": f"the file could not be written{where}: {reason}"}, 500)
+        # 507 for a full disk, 409 for a read-only folder (app.engine.untrusted).
+        shown = f"'{library_.shown(e.filename)}'" if e.filename else "the file"
+        status, sentence = disk_refusal(e, shown)
+        return Reply({"detail": sentence}, status)
 
     @app.exception_handler(RequestValidationError)
     async def bad_request(_: Request, e: RequestValidationError) -> JSONResponse:
@@ -218,6 +251,7 @@ def create_app(
         if viewer is not None or router is not viser_proxy.router:  # no viser, no proxy
             app.include_router(router)
     app.add_middleware(BodyLimit)
+    app.add_middleware(Options)
     app.add_middleware(Guard, hosts=allowed_hosts("127.0.0.1") if hosts is None else hosts,
                        token=token)  # outermost: nothing runs for a refused caller
     app.mount("/", StaticFiles(directory=web, html=True), name="web")

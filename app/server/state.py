@@ -24,14 +24,15 @@ from types import EllipsisType
 
 import numpy as np
 
+from app.engine.bounds import MAX_LIMBS
 from app.engine.errors import ModelError
 from app.engine.model import Assembly
 from app.engine.pose import limb_transforms
 
 _log = logging.getLogger(__name__)
 
-#: Limits on what one session may hold (a request past them is refused).
-MAX_LIMBS = 5000
+#: Limits on what one session may hold (a request past them is refused); MAX_LIMBS is the
+#: engine's (app.engine.bounds), which files and the CLI's imports share.
 MAX_SHAPES = 5000
 MAX_SHAPE_POINTS = 10_000
 MAX_SHAPE_LINES = 20_000

@@ -25,12 +25,18 @@ import trimesh
 from app.engine.errors import ModelError
 from app.engine.model import MeshItem, Shape
 from app.engine.transforms import Array
+from app.engine.untrusted import (
+    MAX_MESH_BYTES,
+    check_mesh_arrays,
+    check_mesh_bytes,
+)
 
 #: A mesh edge is drawn when its two faces turn by more than this (radians): 30 degrees.
 OUTLINE_ANGLE = math.radians(30)
-#: Largest mesh file read (bytes) and the most triangles a part's body may have.
-MAX_MESH_BYTES = 64 * 2**20
-MAX_TRIANGLES = 2_000_000
+#: Mesh files that could not be read, by (path, size, mtime): their refusal, so a
+#: failed file is not parsed again on every draw (at most FAILED_KEPT remembered).
+FAILED_KEPT = 256
+_FAILED: dict[tuple[str, int, int], ModelError] = {}
 
 _BODIES: weakref.WeakKeyDictionary[Shape, dict] = weakref.WeakKeyDictionary()
 _OUTLINES: weakref.WeakKeyDictionary[Shape, dict] = weakref.WeakKeyDictionary()
@@ -85,14 +91,36 @@ def resolve(file: str, base: Path | str | None) -> Path:
 
 def load_mesh_file(path: Path | str, *, file_type: str | None = None) -> trimesh.Trimesh:
     """One mesh from a file trimesh reads (a scene is flattened into one mesh, its
-    nodes' transforms applied). ``file_type`` overrides the suffix."""
+    nodes' transforms applied). ``file_type`` overrides the suffix. The file's
+    triangle and vertex counts are checked before it is parsed
+    (app.engine.untrusted.check_mesh_bytes); a file refused once is refused again
+    without being read while it is unchanged (its size and time)."""
     path = Path(path)
     try:
-        size = path.stat().st_size
+        info = path.stat()
     except OSError:
-        raise ModelError(f"mesh file '{path}' was not found") from None
+        raise ModelError(f"mesh file '{path.name}' was not found") from None
+    key = (str(path.resolve()), info.st_size, info.st_mtime_ns)
+    if key in _FAILED:
+        raise _FAILED[key]
+    try:
+        return _read_mesh(path, file_type, info.st_size)
+    except ModelError as e:
+        while len(_FAILED) >= FAILED_KEPT:
+            _FAILED.pop(next(iter(_FAILED)))
+        _FAILED[key] = e
+        raise
+
+
+def _read_mesh(path: Path, file_type: str | None, size: int) -> trimesh.Trimesh:
     if size > MAX_MESH_BYTES:
-        raise ModelError(f"mesh file '{path}' is over the {MAX_MESH_BYTES}-byte limit")
+        raise ModelError(f"mesh file '{path.name}' is over the {MAX_MESH_BYTES}-byte limit")
+    try:
+        data = path.read_bytes()
+    except OSError as e:
+        raise ModelError(f"mesh file '{path.name}' cannot be read ({e.strerror})") from None
+    check_mesh_bytes(data, file_type or path.suffix, path.name)
+    del data
     try:
         loaded = trimesh.load(str(path), file_type=file_type, force="mesh", process=False)
     except Exception as e:  # trimesh raises many kinds of error for a bad file
@@ -101,14 +129,11 @@ def load_mesh_file(path: Path | str, *, file_type: str | None = None) -> trimesh
 
 
 def checked_mesh(loaded: object, name: str) -> trimesh.Trimesh:
-    """``loaded`` if it is a mesh with triangles (and not too many), else a ModelError."""
+    """``loaded`` if it is a mesh with triangles (not too many, every vertex finite and
+    within bounds, some of non-zero area), else a ModelError."""
     if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
         raise ModelError(f"mesh file '{name}' holds no triangles")
-    if len(loaded.faces) > MAX_TRIANGLES:
-        raise ModelError(f"mesh file '{name}' has {len(loaded.faces):,} triangles, over the "
-                         f"limit of {MAX_TRIANGLES:,}")
-    if not np.all(np.isfinite(loaded.vertices)):
-        raise ModelError(f"mesh file '{name}' has a non-finite vertex")
+    check_mesh_arrays(loaded.vertices, loaded.faces, name)
     return loaded
 
 

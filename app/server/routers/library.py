@@ -15,6 +15,7 @@ not a 405); saves and renames are atomic (write_json_atomic, os.replace).
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
 from pathlib import Path as FilePath
@@ -28,6 +29,7 @@ from starlette.concurrency import run_in_threadpool
 from app.engine.errors import ModelError
 from app.engine.files import (
     assembly_to_dict,
+    check_meshes_inside,
     library_names,
     load_shape,
     robots_broken_by,
@@ -35,6 +37,7 @@ from app.engine.files import (
     save_assembly,
     save_shape,
 )
+from app.engine.model import Assembly
 from app.formats import assembly_from_dict, load_assembly
 from app.formats.bundle import Ambiguous, import_bundle
 from app.server.deps import LIBRARY, WORKSPACE, Library, LibraryDep, SessionDep
@@ -108,17 +111,28 @@ def _check_overwrite(path: FilePath, where: str, kind: str, overwrite: bool) -> 
         )
 
 
+def _entry(library: Library, kind: str, name: str, where: str) -> FilePath:
+    """The existing file ``name`` of ``where`` as its folder lists it: a link itself, not
+    what it leads to (safe_path resolves; deleting or renaming a link touches the link)."""
+    _find(library, kind, name, where)
+    return library.folder(kind, where).resolve() / f"{_stem(name)}.json"
+
+
+def _stem(name: str) -> str:
+    return name[: -len(".json")] if name.endswith(".json") else name
+
+
 def _delete(library: Library, kind: str, name: str, where: str) -> None:
     _writable(library, kind, name, where)
-    _, path = _find(library, kind, name, where)
-    path.unlink()
+    _entry(library, kind, name, where).unlink()
 
 
 def _rename(library: Library, kind: str, name: str, to: str, where: str,
             overwrite: bool) -> FilePath:
     _writable(library, kind, name, where)
-    _, path = _find(library, kind, name, where)
-    target = safe_path(path.parent, to)
+    path = _entry(library, kind, name, where)
+    safe_path(path.parent, to)  # a plain name of the folder, or refused
+    target = path.parent / f"{_stem(to)}.json"  # the entry, not where a link of it leads
     if kind == "robots" and (path.name.endswith(CHAIN_SUFFIX)
                              != target.name.endswith(CHAIN_SUFFIX)):
         raise ModelError("a chain file keeps its .chain name, and an assembly cannot take one")
@@ -240,10 +254,26 @@ def save_part(library: LibraryDep, body: ShapeBody, name: str = FileName,
     return ShapeBody(**shape.to_dict())
 
 
+def assembly_from_body(body: dict, library: Library) -> Assembly:
+    """An assembly sent as JSON (import, replace): read as if it were a file of the
+    workspace's robots/ (so ``../parts/meshes/X.stl`` and ``../imports/NAME/...`` find
+    their files), and refused when a mesh file item lies outside the workspace and the
+    library (an absolute path, ``..`` out of them): a request never reads other files."""
+    base = library.folder("robots", WORKSPACE)
+    with contextlib.suppress(OSError):  # a path through it must exist to be followed
+        base.mkdir(parents=True, exist_ok=True)
+    new = assembly_from_dict(body, library=library.parts, base=base)
+    check_meshes_inside(new, [library.workspace, library.parts, library.robots],
+                        "the workspace and the library; import a robot with its mesh "
+                        "files as a zip instead")
+    return new
+
+
 @router.post("/import", response_model=State, summary="Import an assembly (undoable)")
 def import_(session: SessionDep, library: LibraryDep, body: AssemblyBody) -> State:
-    """Body: an assembly file's JSON; it becomes the edited robot, not yet saved."""
-    new = assembly_from_dict(body, library=library.parts)
+    """Body: an assembly file's JSON; it becomes the edited robot, not yet saved. Its
+    mesh files must lie in the workspace or the library (:func:`assembly_from_body`)."""
+    new = assembly_from_body(body, library)
     return State.of(session.commit(lambda _: new, file=None, origin="import"))
 
 

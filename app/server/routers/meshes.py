@@ -1,8 +1,10 @@
 """Mesh files for parts: upload one into the workspace's ``parts/meshes/``, read one back.
 
-The part designer uploads an STL, OBJ, PLY or glTF (GLB) file; it is read by
-trimesh first (a file it cannot read, or one without triangles, is refused
-with a sentence and nothing is written), then saved atomically as
+The part designer uploads an STL, OBJ, PLY or glTF (GLB) file; its triangle and
+vertex counts are checked from its header first, then it is read by trimesh (a file
+it cannot read, one over the limits of app.engine.untrusted, without a triangle of
+non-zero area, with a coordinate not finite or too far, is refused with a sentence
+and nothing is written), then saved atomically as
 ``meshes/NAME`` beside the part files, and a part names it as
 ``{"file": "meshes/NAME"}`` (docs/format.md, "A shape's mesh"). The answer
 gives what the designer draws and picks on: the mesh's distinct vertices
@@ -23,6 +25,7 @@ from pydantic import BaseModel
 
 from app.engine.errors import ModelError
 from app.engine.files import safe_path, write_bytes_atomic
+from app.engine.untrusted import MAX_MESH_BYTES, check_mesh_bytes
 from app.server.deps import LIBRARY, WORKSPACE, LibraryDep
 from app.views.bodies import checked_mesh, load_mesh_file, outline_edges
 
@@ -68,7 +71,11 @@ async def upload_mesh(library: LibraryDep, file: UploadFile) -> MeshInfo:
     suffix = _suffix(name)
     folder = library.folder("parts", WORKSPACE) / MESH_FOLDER  # the user's, never the shipped
     path = safe_path(folder, Path(name).stem, suffix=suffix)
-    data = await file.read()
+    data = await file.read(MAX_MESH_BYTES + 1)
+    if len(data) > MAX_MESH_BYTES:  # the limit a zip's member and a part's file have
+        raise HTTPException(413, f"mesh file '{name}' is over the {MAX_MESH_BYTES:,}-byte "
+                            "limit")
+    check_mesh_bytes(data, suffix, name)  # counts from the header, before any parse
     try:
         loaded = trimesh.load(io.BytesIO(data), file_type=suffix[1:], force="mesh",
                               process=False)
