@@ -49,6 +49,8 @@ MAX_MESH_BYTES = 64 * 2**20
 #: Most triangles and vertices one mesh file may have (a part's body).
 MAX_TRIANGLES = 2_000_000
 MAX_VERTICES = 3 * MAX_TRIANGLES
+#: Most nodes of a glTF scene (each may draw a mesh again: a bomb by instancing).
+MAX_MESH_NODES = 10_000
 #: Largest mesh coordinate, in the file's own units (a millimetre file of a 1000 m robot).
 MAX_MESH_COORDINATE = 1e6
 #: The temporaries of atomic writes (``.NAME.*.tmp``) and the folders uploads unpack
@@ -56,31 +58,52 @@ MAX_MESH_COORDINATE = 1e6
 TMP_SUFFIX = ".tmp"
 PARTIAL_PREFIX = ".partial-"
 
-_STRING = re.compile(rb'"(?:[^"\\]|\\.)*"', re.S)
-_NOT_BRACKET = re.compile(rb"[^\[\]{}]")
-_LONG_WHOLE = re.compile(rb"(?<![0-9.eE+-])-?[0-9]{%d,}(?![0-9.eE])" % (MAX_INT_DIGITS + 1))
+_DIGITS = re.compile(rb"[0-9]{%d,}" % (MAX_INT_DIGITS + 1))
 _OPEN = np.zeros(256, dtype=np.int8)
 _OPEN[[ord("["), ord("{")]] = 1
 _OPEN[[ord("]"), ord("}")]] = -1
 
 
+def _outside_strings(data: bytes) -> np.ndarray:
+    """The bytes of JSON ``data`` with every string's content (quotes included) made
+    spaces: a quote counts unless an odd run of backslashes precedes it. Vectorised."""
+    a = np.frombuffer(data, dtype=np.uint8)
+    n = np.arange(len(a), dtype=np.int64)
+    slash = a == ord("\\")
+    last_plain = np.maximum.accumulate(np.where(slash, -1, n))  # last non-backslash so far
+    quotes = np.flatnonzero(a == ord('"'))
+    before = quotes - 1
+    run = np.where(before >= 0, before - last_plain[np.maximum(before, 0)], 0)
+    real = quotes[run % 2 == 0]
+    inside = np.zeros(len(a) + 1, dtype=np.int8)
+    inside[real] = 1
+    in_string = (np.cumsum(inside[:-1], dtype=np.int64) % 2 == 1)
+    in_string[real] = True  # the quotes themselves
+    out = a.copy()
+    out[in_string] = ord(" ")
+    return out
+
+
 def json_problem(text: str | bytes) -> str | None:
     """What makes JSON ``text`` too hostile to parse, found on the text (outside strings)
-    without parsing it: nesting over MAX_JSON_DEPTH, a whole number of over
+    without parsing it, vectorised: nesting over MAX_JSON_DEPTH, a whole number of over
     MAX_INT_DIGITS digits; None when there is neither. The words follow a name
     ("r.json is nested ...", "the request body is nested ...")."""
     data = text.encode("utf-8", "surrogatepass") if isinstance(text, str) else text
-    bare = _STRING.sub(b'""', data)  # strings out: their brackets and digits are text
-    brackets = _NOT_BRACKET.sub(b"", bare)
-    if brackets:
-        depth = int(np.cumsum(_OPEN[np.frombuffer(brackets, dtype=np.uint8)],
-                              dtype=np.int64).max())
+    bare = _outside_strings(data)
+    steps = _OPEN[bare]
+    moves = steps[steps != 0]
+    if len(moves):
+        depth = int(np.cumsum(moves, dtype=np.int64).max())
         if depth > MAX_JSON_DEPTH:
             return f"is nested {depth} deep, over the limit of {MAX_JSON_DEPTH}"
-    long = _LONG_WHOLE.search(bare)
-    if long:
-        return (f"has a whole number of {len(long.group())} digits, over the limit of "
-                f"{MAX_INT_DIGITS}")
+    raw = bare.tobytes()
+    for run in _DIGITS.finditer(raw):  # a long run of digits: a whole number, not a float's
+        start, end = run.span()
+        if raw[start - 1 : start] not in (b".", b"e", b"E", b"+") and \
+                raw[end : end + 1] not in (b".", b"e", b"E"):
+            return (f"has a whole number of {end - start} digits, over the limit of "
+                    f"{MAX_INT_DIGITS}")
     return None
 
 
@@ -149,6 +172,8 @@ def _gltf_counts(document: object) -> tuple[int, int] | None:
             v += verts
             t += (count(prim["indices"]) if "indices" in prim else verts) // 3
         per_mesh.append((v, t))
+    if len(nodes) > MAX_MESH_NODES:
+        raise ModelError(f"{len(nodes):,} scene nodes, over the limit of {MAX_MESH_NODES:,}")
     uses = [n.get("mesh") for n in nodes if isinstance(n, dict)]
     used = [per_mesh[m] for m in uses if isinstance(m, int) and 0 <= m < len(per_mesh)]
     used = used or per_mesh
@@ -158,7 +183,8 @@ def _gltf_counts(document: object) -> tuple[int, int] | None:
 def mesh_counts(data: bytes, suffix: str) -> tuple[int, int] | None:
     """(vertices, triangles) of a mesh file's bytes, upper bounds read from its header
     (binary STL, PLY, glTF, GLB) or counted in its text (OBJ, ASCII STL) without
-    parsing it; None when the kind is not one of these (trimesh judges it)."""
+    parsing it; None when the kind is not one of these (trimesh judges it). A glTF of
+    over MAX_MESH_NODES nodes is a ModelError (the words follow the file's name)."""
     kind = suffix.lower().lstrip(".")
     if kind == "stl":
         n = struct.unpack("<I", data[80:84])[0] if len(data) >= 84 else 0
@@ -176,16 +202,18 @@ def mesh_counts(data: bytes, suffix: str) -> tuple[int, int] | None:
         if len(data) < 20 or data[:4] != b"glTF":
             return None
         length = struct.unpack("<I", data[12:16])[0]
-        try:
-            return _gltf_counts(parse_json(data[20 : 20 + length]))
-        except ModelError:
-            return None
+        return _gltf_counts(_document(data[20 : 20 + length]))
     if kind == "gltf":
-        try:
-            return _gltf_counts(parse_json(data))
-        except ModelError:
-            return None
+        return _gltf_counts(_document(data))
     return None
+
+
+def _document(data: bytes) -> object:
+    """A glTF's JSON, or None when it is not JSON (trimesh then says what is wrong)."""
+    try:
+        return parse_json(data)
+    except ModelError:
+        return None
 
 
 _OBJ_ZERO = re.compile(rb"^f[ \t][^\n]*?(?<=[ \t])0(?=[/ \t\r\n]|$)", re.M)
@@ -198,7 +226,10 @@ def check_mesh_bytes(data: bytes, suffix: str, name: str) -> None:
     if len(data) > MAX_MESH_BYTES:
         raise ModelError(f"mesh file '{name}' is {len(data):,} bytes, over the limit of "
                          f"{MAX_MESH_BYTES:,}")
-    counts = mesh_counts(data, suffix)
+    try:
+        counts = mesh_counts(data, suffix)
+    except ModelError as e:  # a count over a limit before the totals (glTF nodes)
+        raise ModelError(f"mesh file '{name}' has {e.message}") from None
     if counts is not None:
         verts, tris = counts
         if tris > MAX_TRIANGLES:

@@ -423,8 +423,10 @@ def test_a_failed_save_keeps_the_old_file_and_the_edit(api, folders, monkeypatch
 
     monkeypatch.setattr(os, "fsync", crash)
     response = api.put("/api/robots/arm?overwrite=true")
-    assert response.status_code == 500
-    assert response.json()["detail"] == "the file could not be written: No space left on device"
+    assert response.status_code == 507  # Insufficient Storage, naming the user's file
+    assert response.json()["detail"] == ("'arm.json' could not be written: the disk is full; "
+                                         "free some space and try again (the old file, if "
+                                         "any, is whole)")
     monkeypatch.undo()
     assert path.read_text() == original
     assert sorted(p.name for p in folders.ws_robots.iterdir()) == ["arm.json"]
