@@ -121,8 +121,9 @@ def parse_json(text: str | bytes) -> object:
     problem = json_problem(text)
     if problem:
         raise ModelError(problem)
-    try:
-        return json.loads(text, parse_int=_whole)
+    try:  # bytes are UTF-8 (json.loads would also take UTF-16 and UTF-32)
+        return json.loads(text.decode("utf-8") if isinstance(text, bytes) else text,
+                          parse_int=_whole)
     except ModelError:
         raise
     except json.JSONDecodeError as e:
@@ -193,9 +194,8 @@ def mesh_counts(data: bytes, suffix: str) -> tuple[int, int] | None:
         n = data.count(b"endfacet")
         return 3 * n, n
     if kind == "obj":
-        faces = data.count(b"\nf ") + data.count(b"\nf\t") + data.startswith((b"f ", b"f\t"))
-        verts = data.count(b"\nv ") + data.count(b"\nv\t") + data.startswith((b"v ", b"v\t"))
-        return verts, faces
+        # every "f " or "v " however indented (an upper bound of the face and vertex lines)
+        return data.count(b"v ") + data.count(b"v\t"), data.count(b"f ") + data.count(b"f\t")
     if kind == "ply":
         return _ply_counts(data)
     if kind == "glb":

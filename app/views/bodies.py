@@ -16,6 +16,7 @@ meshes returned are shared, so callers must not modify them in place.
 from __future__ import annotations
 
 import math
+import threading
 import weakref
 from pathlib import Path
 
@@ -37,6 +38,7 @@ OUTLINE_ANGLE = math.radians(30)
 #: failed file is not parsed again on every draw (at most FAILED_KEPT remembered).
 FAILED_KEPT = 256
 _FAILED: dict[tuple[str, int, int], ModelError] = {}
+_FAILED_LOCK = threading.Lock()
 
 _BODIES: weakref.WeakKeyDictionary[Shape, dict] = weakref.WeakKeyDictionary()
 _OUTLINES: weakref.WeakKeyDictionary[Shape, dict] = weakref.WeakKeyDictionary()
@@ -106,9 +108,10 @@ def load_mesh_file(path: Path | str, *, file_type: str | None = None) -> trimesh
     try:
         return _read_mesh(path, file_type, info.st_size)
     except ModelError as e:
-        while len(_FAILED) >= FAILED_KEPT:
-            _FAILED.pop(next(iter(_FAILED)))
-        _FAILED[key] = e
+        with _FAILED_LOCK:  # draws run on several threads
+            while len(_FAILED) >= FAILED_KEPT:
+                _FAILED.pop(next(iter(_FAILED)))
+            _FAILED[key] = e
         raise
 
 
