@@ -58,6 +58,8 @@ MAX_MESH_COORDINATE = 1e6
 TMP_SUFFIX = ".tmp"
 PARTIAL_PREFIX = ".partial-"
 
+#: Every line of an OBJ but its faces (``f ...``, however indented).
+_NOT_FACE = re.compile(rb"(?m)^(?![ \t]*f[ \t])[^\n]*\n?")
 _DIGITS = re.compile(rb"[0-9]{%d,}" % (MAX_INT_DIGITS + 1))
 _OPEN = np.zeros(256, dtype=np.int8)
 _OPEN[[ord("["), ord("{")]] = 1
@@ -194,8 +196,15 @@ def mesh_counts(data: bytes, suffix: str) -> tuple[int, int] | None:
         n = data.count(b"endfacet")
         return 3 * n, n
     if kind == "obj":
-        # every "f " or "v " however indented (an upper bound of the face and vertex lines)
-        return data.count(b"v ") + data.count(b"v\t"), data.count(b"f ") + data.count(b"f\t")
+        # every "v " however indented: an upper bound of the vertex lines
+        verts = data.count(b"v ") + data.count(b"v\t")
+        if data.count(b"f ") + data.count(b"f\t") > MAX_TRIANGLES:  # cheap first look
+            return verts, data.count(b"f ") + data.count(b"f\t")
+        # a face of n corners is fanned into n - 2 triangles: at most the blanks of its
+        # line less 2 (one polygon line of a million corners is a million triangles)
+        faces = _NOT_FACE.sub(b"", data)
+        lines = faces.count(b"\n") + (not faces.endswith(b"\n") and len(faces) > 0)
+        return verts, max(faces.count(b" ") + faces.count(b"\t") - 2 * lines, 0)
     if kind == "ply":
         return _ply_counts(data)
     if kind == "glb":

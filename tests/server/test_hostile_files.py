@@ -170,6 +170,7 @@ def test_a_failed_mesh_is_remembered_and_not_parsed_again(tmp_path, parses):
         {"count": 9_000_000}, {"count": 27_000_000}], "meshes": [{"primitives": [
             {"attributes": {"POSITION": 0}, "indices": 1}]}]}).encode()),
     (".obj", _many_faces(MAX_TRIANGLES + 1)),
+    (".obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\n  f " + b"1 2 3 " * 700_000 + b"\n"),  # one polygon
 ])
 def test_triangle_counts_are_read_from_the_header_before_any_parse(suffix, data):
     with pytest.raises(ModelError, match="over the limit of"):
