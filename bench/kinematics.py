@@ -639,8 +639,8 @@ def _first_use(empty_cache: bool) -> float:
 def run_closed_form(targets: int, rng: np.random.Generator) -> None:
     """The closed form beside LM and the toolbox's analytic Puma solver
     (``ikine_a``), every answer checked by our FK, our tolerances and the limits."""
-    from app.kinematics.analytic import closed_form, closed_form_solutions
-    from app.kinematics.ik import _goal
+    from app.kinematics.goals import parse_goal
+    from app.kinematics.ik import closed_form, closed_form_solutions
 
     chain = load_chain(ROBOTS_DIR / "puma560.chain.json")
     kin = kinematics(chain)
@@ -657,7 +657,7 @@ def run_closed_form(targets: int, rng: np.random.Generator) -> None:
     rows = [["per target", "solved (our check)", "median µs", "ratio"]]
     results: list[tuple[str, int, float]] = []
     seeds = q0[None]
-    one = [_goal(T, 1, batched=False) for T in goals]
+    one = [parse_goal(T, 1, batched=False) for T in goals]
     results.append(
         (
             "closed form: 8 branches, compiled (no check)",
@@ -738,7 +738,7 @@ def run_closed_form(targets: int, rng: np.random.Generator) -> None:
         qs = random_q(k, targets, rng)
         Ts = k.forward(qs)[:, 0]
         found = [closed_form_solutions(k, T) for T in Ts]
-        path = k._paths[0][0]
+        path = k.paths[0][0]
         ok = sum(bool(len(f)) and check(path, f[0], T) for f, T in zip(found, Ts, strict=True))
         us = _median_us(lambda i, k=k, Ts=Ts: closed_form_solutions(k, Ts[i]), targets)
         rows.append([name, other.kind, f"{ok}/{targets}", f"{us:.1f}"])

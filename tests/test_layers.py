@@ -102,3 +102,141 @@ def test_the_checker_catches_an_upward_import(tmp_path, layer, source, ok):
     (root / layer).mkdir(parents=True)
     (root / layer / "mod.py").write_text(source)
     assert (upward_imports(root) == []) is ok
+
+
+# -- no circle of imports, no private name across modules -------------------------------------
+def _is_module(name: str, root: Path) -> bool:
+    """Whether ``app.x.y`` is a module (or package) under ``root``."""
+    rel = Path(*name.split(".")[1:])
+    return (root / rel).with_suffix(".py").is_file() or (root / rel / "__init__.py").is_file()
+
+
+def module_imports(path: Path, root: Path = APP) -> list[tuple[int, str, str | None]]:
+    """Every import of an app module by the file at ``path``, at module level or
+    inside a function: (line, module, name imported from it or None). ``from
+    app.kinematics import compiled`` imports the module app.kinematics.compiled."""
+    tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+    found: list[tuple[int, str, str | None]] = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            found += [(node.lineno, a.name, None) for a in node.names if a.name.startswith("app.")]
+        elif isinstance(node, ast.ImportFrom) and node.module and not node.level:
+            if node.module.split(".")[0] != "app":
+                continue
+            for a in node.names:
+                sub = f"{node.module}.{a.name}"
+                if _is_module(sub, root):
+                    found.append((node.lineno, sub, None))
+                else:
+                    found.append((node.lineno, node.module, a.name))
+    return found
+
+
+def import_graph(root: Path = APP) -> dict[str, set[str]]:
+    """Module -> the app modules it imports (anywhere in it)."""
+    graph: dict[str, set[str]] = {}
+    for path in sorted(root.rglob("*.py")):
+        here = module_name(path, root)
+        graph[here] = {m for _, m, _ in module_imports(path, root) if m != here}
+    return graph
+
+
+def import_cycles(root: Path = APP) -> list[list[str]]:
+    """Every strongly connected group of two or more modules (Tarjan): each is a
+    circle of imports, module level or inside functions."""
+    graph = import_graph(root)
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on: set[str] = set()
+    groups: list[list[str]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on.add(v)
+        for w in sorted(graph.get(v, ())):
+            if w not in graph:
+                continue
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            group = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                group.append(w)
+                if w == v:
+                    break
+            if len(group) > 1:
+                groups.append(sorted(group))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return groups
+
+
+def private_imports(root: Path = APP) -> list[str]:
+    """Sentences for every private name (``_x``) one app module takes from another:
+    imported by name, or read as an attribute of an imported module."""
+    bad = []
+    for path in sorted(root.rglob("*.py")):
+        here = module_name(path, root)
+        imports = module_imports(path, root)
+        for line, module, name in imports:
+            if name and name.startswith("_") and module != here:
+                bad.append(f"{path.relative_to(root.parent)}:{line}: imports {name} from {module}")
+        tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+        aliases: dict[str, str] = {}  # local name -> imported app module
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom) and node.module and not node.level:
+                for a in node.names:
+                    if _is_module(f"{node.module}.{a.name}", root):
+                        aliases[a.asname or a.name] = f"{node.module}.{a.name}"
+            elif isinstance(node, ast.Import):
+                aliases.update({a.asname: a.name for a in node.names if a.asname})
+        for node in ast.walk(tree):
+            if (isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name)
+                    and node.value.id in aliases and node.attr.startswith("_")
+                    and not node.attr.startswith("__")):
+                bad.append(f"{path.relative_to(root.parent)}:{node.lineno}: reads "
+                           f"{node.attr} of {aliases[node.value.id]}")
+    return bad
+
+
+def test_no_import_cycles():
+    assert import_cycles() == []
+
+
+def test_no_private_name_crosses_modules():
+    assert private_imports() == []
+
+
+@pytest.mark.parametrize(
+    ("files", "cycle", "private"),
+    [
+        ({"a.py": "from app.kinematics import b\n",
+          "b.py": "def f():\n    import app.kinematics.a\n"}, True, False),
+        ({"a.py": "from app.kinematics.b import g\n", "b.py": "def g():\n    pass\n"},
+         False, False),
+        ({"a.py": "from app.kinematics.b import _g\n", "b.py": "def _g():\n    pass\n"},
+         False, True),
+        ({"a.py": "from app.kinematics import b\nb._g()\n", "b.py": "def _g():\n    pass\n"},
+         False, True),
+        ({"a.py": "def _g():\n    pass\n_g()\n", "b.py": "from app.kinematics import a\n"},
+         False, False),
+    ],
+)
+def test_the_checkers_catch_a_cycle_and_a_private_name(tmp_path, files, cycle, private):
+    root = tmp_path / "app"
+    (root / "kinematics").mkdir(parents=True)
+    (root / "__init__.py").write_text("")
+    (root / "kinematics" / "__init__.py").write_text("")
+    for name, source in files.items():
+        (root / "kinematics" / name).write_text(source)
+    assert bool(import_cycles(root)) is cycle
+    assert bool(private_imports(root)) is private

@@ -49,37 +49,47 @@ first of the pair.
 Detection also solves a few random poses of the arm (within its limits) and
 accepts the arm only when every one is reached, so an arm that meets the
 conditions only by rounding is refused rather than answered wrongly.
+
+This module knows chains, joint bounds and compiled programs, not the
+kinematics object: ``Kinematics.closed_form`` (app.kinematics.jacobian) keeps
+the :class:`ClosedForm` that :func:`detect_closed_form` finds for its tool,
+and app.kinematics.solvers answers with it.
 """
 
 from __future__ import annotations
 
 import math
 import time
-import weakref
-from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
 from numba import njit
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
 
 from app.engine.errors import ModelError
-from app.engine.model import Assembly
 from app.engine.tolerances import TOL
 from app.engine.transforms import Array
-from app.kinematics import compiled
 from app.kinematics.chain import FORMAT, Chain, chain_from_dict, forward
-from app.kinematics.compiled import _answer, _evaluate, _work
-from app.kinematics.ik import (
-    _Goal,
-    _goal,
-    _project,
-    _reached,
-    distinct,
-    random_q,
+from app.kinematics.goals import Goal, parse_goal, reached
+from app.kinematics.joints import JointBounds, periodic_difference
+from app.kinematics.kernels import ProgramArrays, evaluate, verdict_at, work_space, wrap_angle
+from app.kinematics.program import Program, build_program, errors
+from app.kinematics.program import forward as compiled_forward
+from app.kinematics.subproblems import (
+    angle_about,
+    angle_each,
+    dot3,
+    mat_mul3,
+    mat_tmul3,
+    mat_vec3,
+    rotation3,
+    turn3,
+    turns_to_distance,
+    turns_to_distance_each,
+    turns_to_dot,
+    two_axes,
 )
-from app.kinematics.jacobian import Kinematics, ToolSpec, kinematics
 
 KINDS = ("spherical wrist", "planar", "cartesian")
 #: :func:`_nearest_turns` arguments of an arm: lower and upper limits, revolute, free, periodic.
@@ -88,8 +98,6 @@ _Turns = tuple[Array, Array, NDArray[np.bool_], NDArray[np.bool_], NDArray[np.bo
 MEET = 1e-9
 #: |w_a × w_b| below this makes two unit axis directions parallel.
 PARALLEL = 1e-9
-#: A point this close (relative) to the axis it turns about leaves the angle free.
-DEGENERATE = 1e-9
 #: Random poses solved when an arm is detected, each of which must be reached.
 SELF_TEST = 12
 
@@ -129,31 +137,19 @@ class _Axis:
         return np.eye(3) + s * self.K + (1.0 - c) * self.K2
 
     def angle(self, u: Array, v: Array, fallback: Array) -> Array:
-        """Paden-Kahan 1: the turn about w taking vector u (..., 3) onto v
-        (their parts across w); ``fallback`` (broadcast) where either part is
-        (nearly) zero, as the angle is then free."""
-        uw, vw = _dot(u, self.w), _dot(v, self.w)
-        num = _dot(u @ self.K.T, v)  # w · (u × v)
-        den = _dot(u, v) - uw * vw
-        uu = _dot(u, u) - uw * uw
-        vv = _dot(v, v) - vw * vw
-        free = (uu <= DEGENERATE**2 * np.maximum(_dot(u, u), 1e-300)) | (
-            vv <= DEGENERATE**2 * np.maximum(_dot(v, v), 1e-300)
-        )
-        return np.where(free, fallback, np.arctan2(num, den))
+        """Paden-Kahan 1 (app.kinematics.subproblems.angle_about) over arrays:
+        the turn about w taking vector u (..., 3) onto v (their parts across w);
+        ``fallback`` (broadcast) where either part is (nearly) zero, as the
+        angle is then free."""
+        return angle_each(self.w, u, v, np.asarray(fallback, dtype=np.float64))
 
     def to_distance(self, u: Array, v: Array, delta: Array) -> Array:
-        """Paden-Kahan 3: the two turns (..., 2) about w after which u (from a
-        point on the axis) is ``delta`` from v (from the same point). Out of
-        reach, both give the nearest approach (the arccos clipped)."""
-        uw, vw = _dot(u, self.w), _dot(v, self.w)
-        up, vp = u - uw[..., None] * self.w, v - vw[..., None] * self.w
-        a2, b2 = _dot(up, up), _dot(vp, vp)
-        d2 = delta * delta - (uw - vw) ** 2
-        base = np.arctan2(_dot(up @ self.K.T, vp), _dot(up, vp))
-        cos = (a2 + b2 - d2) / np.maximum(2.0 * np.sqrt(a2 * b2), 1e-300)
-        phi = np.arccos(np.clip(cos, -1.0, 1.0))
-        return base[..., None] + np.stack([phi, -phi], axis=-1)
+        """Paden-Kahan 3 (app.kinematics.subproblems.turns_to_distance) over
+        arrays: the two turns (..., 2) about w after which u (from a point on
+        the axis) is ``delta`` from v (from the same point). Out of reach, both
+        give the nearest approach (the arccos clipped)."""
+        plus, minus = turns_to_distance_each(self.w, u, v, np.asarray(delta, dtype=np.float64))
+        return np.stack([plus, minus], axis=-1)
 
 
 def _meet(a: _Axis, b: _Axis, scale: float) -> Array | None:
@@ -188,143 +184,6 @@ def _across(w: Array) -> Array:
 
 
 # -- the spherical wrist, compiled: one target at a time, its 8 branches ------------------
-# Paden and Kahan's subproblems on scalars for numba (numpy's per-call overhead
-# would be most of the time for one target): 1 as _Axis.angle, 3 as
-# _Axis.to_distance, 4 (_plane1: the turn that gives a dot product) and 2
-# (_two1: two meeting axes).
-@njit(cache=True)
-def _d3(a: Array, b: Array) -> float:
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-
-
-@njit(cache=True)
-def _x3(a: Array, b: Array) -> Array:
-    out = np.empty(3)
-    out[0] = a[1] * b[2] - a[2] * b[1]
-    out[1] = a[2] * b[0] - a[0] * b[2]
-    out[2] = a[0] * b[1] - a[1] * b[0]
-    return out
-
-
-@njit(cache=True)
-def _turn3(w: Array, v: Array, t: float) -> Array:
-    c, s = math.cos(t), math.sin(t)
-    k = _x3(w, v)
-    wv = _d3(w, v) * (1.0 - c)
-    return v * c + k * s + w * wv
-
-
-@njit(cache=True)
-def _triple(a: Array, b: Array, c: Array) -> float:
-    """a · (b × c), with no vector made."""
-    return (a[0] * (b[1] * c[2] - b[2] * c[1]) + a[1] * (b[2] * c[0] - b[0] * c[2])
-            + a[2] * (b[0] * c[1] - b[1] * c[0]))
-
-
-# The wrist's rotations run 12 times a target: written into scratch arrays the
-# caller keeps (a small array made per call would be most of the time).
-@njit(cache=True)
-def _rot3(w: Array, t: float, R: Array) -> None:
-    """R (3, 3) := the turn by t about the unit axis w."""
-    c, s = math.cos(t), math.sin(t)
-    v = 1.0 - c
-    x, y, z = w[0], w[1], w[2]
-    R[0, 0], R[0, 1], R[0, 2] = c + x * x * v, x * y * v - z * s, x * z * v + y * s
-    R[1, 0], R[1, 1], R[1, 2] = y * x * v + z * s, c + y * y * v, y * z * v - x * s
-    R[2, 0], R[2, 1], R[2, 2] = z * x * v - y * s, z * y * v + x * s, c + z * z * v
-
-
-@njit(cache=True)
-def _mm3(A: Array, B: Array, C: Array) -> None:
-    """C := A B (3, 3); C is neither A nor B."""
-    for i in range(3):
-        for j in range(3):
-            C[i, j] = A[i, 0] * B[0, j] + A[i, 1] * B[1, j] + A[i, 2] * B[2, j]
-
-
-@njit(cache=True)
-def _mtm3(A: Array, B: Array, C: Array) -> None:
-    """C := Aᵀ B (3, 3); C is neither A nor B."""
-    for i in range(3):
-        for j in range(3):
-            C[i, j] = A[0, i] * B[0, j] + A[1, i] * B[1, j] + A[2, i] * B[2, j]
-
-
-@njit(cache=True)
-def _mv3(A: Array, v: Array, out: Array) -> None:
-    """out := A v (3,)."""
-    for i in range(3):
-        out[i] = A[i, 0] * v[0] + A[i, 1] * v[1] + A[i, 2] * v[2]
-
-
-@njit(cache=True)
-def _angle1(w: Array, u: Array, v: Array, fallback: float) -> float:
-    uw, vw = _d3(u, w), _d3(v, w)
-    uu, vv = _d3(u, u), _d3(v, v)
-    if uu - uw * uw <= DEGENERATE**2 * max(uu, 1e-300) or vv - vw * vw <= DEGENERATE**2 * max(
-        vv, 1e-300
-    ):
-        return fallback
-    return math.atan2(_triple(w, u, v), _d3(u, v) - uw * vw)
-
-
-@njit(cache=True)
-def _distance1(w: Array, u: Array, v: Array, delta: float) -> tuple[float, float]:
-    uw, vw = _d3(u, w), _d3(v, w)
-    up, vp = u - uw * w, v - vw * w
-    a2, b2 = _d3(up, up), _d3(vp, vp)
-    d2 = delta * delta - (uw - vw) ** 2
-    base = math.atan2(_triple(w, up, vp), _d3(up, vp))
-    cos = (a2 + b2 - d2) / max(2.0 * math.sqrt(a2 * b2), 1e-300)
-    phi = math.acos(min(1.0, max(-1.0, cos)))
-    return base + phi, base - phi
-
-
-@njit(cache=True)
-def _plane1(w: Array, a: Array, b: Array, h: float, fallback: float) -> tuple[float, float]:
-    aw = _d3(a, w)
-    A = _d3(b, a - aw * w)
-    B = _triple(b, w, a)
-    C = h - aw * _d3(b, w)
-    size = math.sqrt(A * A + B * B)
-    if size <= DEGENERATE * max(math.sqrt(_d3(b, b)), 1e-300):
-        return fallback, fallback
-    base = math.atan2(B, A)
-    phi = math.acos(min(1.0, max(-1.0, C / size)))
-    return base + phi, base - phi
-
-
-@njit(cache=True)
-def _two1(
-    wa: Array, wb: Array, u: Array, v: Array, fallback: float, zp: Array, zm: Array
-) -> tuple[float, float, float, float]:
-    """(θa, θb) of both solutions with R(wa, θa) R(wb, θb) u = v; zp, zm (3,)
-    scratch (the two points the first turn takes u to)."""
-    c = _d3(wa, wb)
-    n0 = wa[1] * wb[2] - wa[2] * wb[1]
-    n1 = wa[2] * wb[0] - wa[0] * wb[2]
-    n2 = wa[0] * wb[1] - wa[1] * wb[0]
-    ub, va = _d3(u, wb), _d3(v, wa)
-    den = c * c - 1.0
-    alpha = (c * ub - va) / den
-    beta = (c * va - ub) / den
-    g2 = (_d3(u, u) - alpha * alpha - beta * beta - 2.0 * c * alpha * beta) / (
-        n0 * n0 + n1 * n1 + n2 * n2
-    )
-    gamma = math.sqrt(max(g2, 0.0))
-    zp[0], zp[1], zp[2] = n0 * gamma, n1 * gamma, n2 * gamma
-    for i in range(3):
-        z0 = alpha * wa[i] + beta * wb[i]
-        zm[i] = z0 - zp[i]
-        zp[i] += z0
-    return (
-        _angle1(wa, zp, v, fallback),
-        _angle1(wb, u, zp, fallback),
-        _angle1(wa, zm, v, fallback),
-        _angle1(wb, u, zm, fallback),
-    )
-
-
 @njit(cache=True)
 def _wrist_branches(
     w: Array,
@@ -350,53 +209,53 @@ def _wrist_branches(
     G, H, RM = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
     c, aim, turned, zp, zm = np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3)
     for n in range(n_targets):
-        _mv3(R[n], in_tool, c)
+        mat_vec3(R[n], in_tool, c)
         c += p[n]
         if meet:
             s = shoulder
             cs = c - s
-            ea, eb = _distance1(w2, arm, s - r2, math.sqrt(_d3(cs, cs)))
+            ea, eb = turns_to_distance(w2, arm, s - r2, math.sqrt(dot3(cs, cs)))
             for e in range(2):
                 te = ea if e == 0 else eb
-                elbow = r2 + _turn3(w2, arm, te)
-                a1, b1, a2, b2 = _two1(w0, w1, elbow - s, cs, seed[n, 0], zp, zm)
+                elbow = r2 + turn3(w2, arm, te)
+                a1, b1, a2, b2 = two_axes(w0, w1, elbow - s, cs, seed[n, 0], zp, zm)
                 t1[e], t2[e], t3[e] = a1, b1, te
                 t1[2 + e], t2[2 + e], t3[2 + e] = a2, b2, te
         else:
             cr = c - r0
-            sa, sb = _plane1(w0, w1, cr, _d3(w1, centre - r0), seed[n, 0])
+            sa, sb = turns_to_dot(w0, w1, cr, dot3(w1, centre - r0), seed[n, 0])
             for sh in range(2):
                 ts = sa if sh == 0 else sb
-                c1 = r0 + _turn3(w0, cr, -ts)
+                c1 = r0 + turn3(w0, cr, -ts)
                 d = c1 - r1
-                ea, eb = _distance1(w2, arm, r1 - r2, math.sqrt(_d3(d, d)))
+                ea, eb = turns_to_distance(w2, arm, r1 - r2, math.sqrt(dot3(d, d)))
                 for e in range(2):
                     te = ea if e == 0 else eb
-                    elbow = r2 + _turn3(w2, arm, te)
+                    elbow = r2 + turn3(w2, arm, te)
                     t1[2 * sh + e] = ts
-                    t2[2 * sh + e] = _angle1(w1, elbow - r1, d, seed[n, 1])
+                    t2[2 * sh + e] = angle_about(w1, elbow - r1, d, seed[n, 1])
                     t3[2 * sh + e] = te
         for i in range(3):
             for j in range(3):
                 RM[i, j] = R[n, i, 0] * MR[j, 0] + R[n, i, 1] * MR[j, 1] + R[n, i, 2] * MR[j, 2]
         for a in range(4):
-            _rot3(w0, t1[a], Ra)
-            _rot3(w1, t2[a], Rb)
-            _mm3(Ra, Rb, AB)
-            _rot3(w2, t3[a], Ra)
-            _mm3(AB, Ra, R3)
-            _mtm3(R3, RM, G)
-            _mv3(G, w5, aim)
-            f4a, f5a, f4b, f5b = _two1(w3, w4, w5, aim, seed[n, 3], zp, zm)
+            rotation3(w0, t1[a], Ra)
+            rotation3(w1, t2[a], Rb)
+            mat_mul3(Ra, Rb, AB)
+            rotation3(w2, t3[a], Ra)
+            mat_mul3(AB, Ra, R3)
+            mat_tmul3(R3, RM, G)
+            mat_vec3(G, w5, aim)
+            f4a, f5a, f4b, f5b = two_axes(w3, w4, w5, aim, seed[n, 3], zp, zm)
             for f in range(2):
                 t4 = f4a if f == 0 else f4b
                 t5 = f5a if f == 0 else f5b
-                _rot3(w3, t4, Ra)
-                _rot3(w4, t5, Rb)
-                _mm3(Ra, Rb, AB)
-                _mtm3(AB, G, H)
-                _mv3(H, across, turned)
-                t6 = _angle1(w5, across, turned, seed[n, 5])
+                rotation3(w3, t4, Ra)
+                rotation3(w4, t5, Rb)
+                mat_mul3(Ra, Rb, AB)
+                mat_tmul3(AB, G, H)
+                mat_vec3(H, across, turned)
+                t6 = angle_about(w5, across, turned, seed[n, 5])
                 k = 2 * a + f
                 out[n, k, 0], out[n, k, 1], out[n, k, 2] = t1[a], t2[a], t3[a]
                 out[n, k, 3], out[n, k, 4], out[n, k, 5] = t4, t5, t6
@@ -577,15 +436,17 @@ def _detect(chain: Chain) -> tuple[str, _Solver] | None:
 @dataclass(frozen=True, eq=False)
 class ClosedForm:
     """The closed form of one tool of an arm: kind (one of :data:`KINDS`),
-    the :class:`Kinematics` it answers for, the tool's path as a chain and the
-    columns of q that path takes (None: all, in order; the other joints keep
-    the seed's values)."""
+    the tool's path as a chain and the columns of q that path takes (None:
+    all, in order; the other joints keep the seed's values), the solver of
+    its kind, and the arm's joint bounds and compiled program (the checks of
+    every candidate)."""
 
     kind: str
-    kin: Kinematics
     chain: Chain
     columns: NDArray[np.int64] | None
     solver: _Solver
+    bounds: JointBounds
+    program: Program
 
     @property
     def branches(self) -> int:
@@ -596,7 +457,7 @@ class ClosedForm:
         """Whether targets of this kind (positions, or full poses) have a closed form."""
         return self.solver.positions if position_only else self.solver.poses
 
-    def candidates(self, goal: _Goal, seeds: Array) -> tuple[Array, NDArray[np.bool_], Array]:
+    def candidates(self, goal: Goal, seeds: Array) -> tuple[Array, NDArray[np.bool_], Array]:
         """Every branch (N, B, J) for the targets of ``goal`` from seeds (N, J),
         each revolute joint taken by whole turns to the value within its limits
         nearest the seed (without limits: into [-pi, pi)); whether every joint
@@ -604,7 +465,7 @@ class ClosedForm:
         seed (N, B), joints that can make a full turn compared modulo 2 pi."""
         return _nearest_turns(self._branches(goal, seeds), seeds, *self._turns)
 
-    def _branches(self, goal: _Goal, seeds: Array) -> Array:
+    def _branches(self, goal: Goal, seeds: Array) -> Array:
         """The solver's branches (N, B, J) as they come, joints off the tool's
         path keeping the seed's values."""
         cols = self.columns
@@ -619,43 +480,44 @@ class ClosedForm:
     @cached_property
     def _turns(self) -> _Turns:
         """:func:`_nearest_turns`' arguments of the arm: limits, revolute, free, periodic."""
-        kin = self.kin
-        lo, hi = np.ascontiguousarray(kin.limits[:, 0]), np.ascontiguousarray(kin.limits[:, 1])
-        return lo, hi, ~kin.prismatic, kin.free, kin.periodic
+        b = self.bounds
+        lo, hi = np.ascontiguousarray(b.lower), np.ascontiguousarray(b.upper)
+        return lo, hi, ~b.prismatic, b.free, b.periodic
 
-    def solve(self, goal: _Goal, seeds: Array) -> tuple[Array, NDArray[np.bool_], Array, Array]:
+    def solve(self, goal: Goal, seeds: Array) -> tuple[Array, NDArray[np.bool_], Array, Array]:
         """Candidates (N, B, J); which are solutions (N, B): within limits and on
         the target by forward kinematics (the strict IK check); their distance
         from the seed (N, B); and their worst position and orientation errors
         (N, B, 2), by the compiled forward kinematics."""
         Q, inside, gap = self.candidates(goal, seeds)
         err = self.errors(goal, Q)
-        ok = inside & _reached(err[..., 0], err[..., 1])
+        ok = inside & reached(err[..., 0], err[..., 1])
         return Q, ok, gap, err
 
     def first(
-        self, goal: _Goal, seeds: Array, dex: bool
+        self, goal: Goal, seeds: Array, dex: bool
     ) -> tuple[Array, NDArray[np.bool_], Array]:
-        """:func:`first_answer` of this arm: its branches, then :func:`_choose`."""
-        n, J = len(seeds), self.kin.dof
+        """Per problem the closed-form solution nearest its seed (N, J), which
+        problems have one (N,), and the verdict there (N, 4): worst position
+        and orientation errors and, with ``dex``, the manipulability and
+        condition number (else NaN). A problem without one gets instead the
+        seed the numeric solver should start from: the candidate closest to
+        the target once put within the limits (an arm stretched toward a
+        target out of its reach), or its own seed when that is as close.
+        Its branches, then :func:`_choose`."""
+        n, J = len(seeds), self.bounds.dof
         best, solved, verdict = np.empty((n, J)), np.empty(n, dtype=np.bool_), np.empty((n, 4))
         seeds = np.ascontiguousarray(seeds, dtype=np.float64)
         GR = np.zeros((n, goal.p.shape[1], 3, 3)) if goal.R is None else goal.R
-        _choose(self._branches(goal, seeds), seeds, *self._turns, self._program.arrays, goal.p,
+        _choose(self._branches(goal, seeds), seeds, *self._turns, self.program.arrays, goal.p,
                 GR, goal.R is not None, TOL.ik_position, TOL.ik_orientation, dex, best, solved,
                 verdict)
         return best, solved, verdict
 
-    def errors(self, goal: _Goal, Q: Array) -> Array:
+    def errors(self, goal: Goal, Q: Array) -> Array:
         """The worst position and orientation errors (N, B, 2) of configurations
         Q (N, B, J), each against its problem's target."""
-        return compiled.errors(self._program, Q, goal.p, goal.R)
-
-    @cached_property
-    def _program(self) -> compiled.Program:
-        prog = compiled.program(self.kin)
-        assert prog is not None  # a closed form is of one tool on a chain of joints
-        return prog
+        return errors(self.program, Q, goal.p, goal.R)
 
 
 @njit(cache=True)
@@ -685,7 +547,7 @@ def _nearest_turns(
                 q = Q[i, k, j]
                 if revolute[j] and free[j]:
                     if not -math.pi <= q < math.pi:
-                        q = (q + math.pi) % two_pi - math.pi
+                        q = wrap_angle(q)
                 elif revolute[j]:  # whole turns of the value itself: a seed's stays exact
                     best, found = q, False
                     for m in range(-3, 4):
@@ -701,39 +563,27 @@ def _nearest_turns(
                 out[i, k, j] = q
                 d = q - seeds[i, j]
                 if periodic[j]:
-                    d = (d + math.pi) % two_pi - math.pi
+                    d = wrap_angle(d)
                 total += d * d
             gap[i, k] = math.sqrt(total)
     return out, inside, gap
 
 
-_FOUND: weakref.WeakKeyDictionary[Kinematics, ClosedForm | None] = weakref.WeakKeyDictionary()
-
-
-def closed_form(
-    model: Chain | Assembly | Kinematics, tool: ToolSpec | Sequence[ToolSpec] = None
+def detect_closed_form(
+    chain: Chain, columns: NDArray[np.int64] | None, bounds: JointBounds, program: Program
 ) -> ClosedForm | None:
-    """The closed form of the arm's tool, or None where there is none (several
-    tools, seven axes, axes that meet no condition of the module docstring).
+    """The closed form of a tool whose path is ``chain`` (taking the columns
+    ``columns`` of q, None: all) on an arm of joints ``bounds`` compiled as
+    ``program`` (one tool), or None where there is none (seven axes, axes that
+    meet no condition of the module docstring).
 
-    Detected once per :class:`Kinematics` from its geometry and confirmed on
-    ``SELF_TEST`` random poses within the limits (each must be reached)."""
-    kin = model if isinstance(model, Kinematics) else kinematics(model, tool)
-    if kin in _FOUND:
-        return _FOUND[kin]
-    found = None
-    if len(kin.tools) == 1:
-        if isinstance(kin.model, Chain):
-            path: tuple[Chain, NDArray[np.int64] | None] | None = (kin.model, None)
-        else:
-            path = kin._paths[0] if kin._paths else None
-        detected = None if path is None else _detect(path[0])
-        if detected is not None and path is not None:
-            found = ClosedForm(detected[0], kin, path[0], path[1], detected[1])
-            if not _confirmed(found):
-                found = None
-    _FOUND[kin] = found
-    return found
+    Detected from the chain's geometry and confirmed on ``SELF_TEST`` random
+    poses within the limits (each must be reached)."""
+    detected = _detect(chain)
+    if detected is None:
+        return None
+    found = ClosedForm(detected[0], chain, columns, detected[1], bounds, program)
+    return found if _confirmed(found) else None
 
 
 def _confirmed(cf: ClosedForm) -> bool:
@@ -742,21 +592,21 @@ def _confirmed(cf: ClosedForm) -> bool:
     link of length 0 leaving two angles only their sum) is refused, as the
     branches would not be all its solutions."""
     rng = np.random.default_rng(0)
-    kin = cf.kin
-    q = random_q(kin, SELF_TEST, rng)
-    T = kin.forward(q, check=False)
+    bounds = cf.bounds
+    q = bounds.random(SELF_TEST, rng)
+    T = compiled_forward(cf.program, q)
     for position_only in (False, True):
         if cf.handles(position_only):
             target = T[:, 0, :3, 3] if position_only else T[:, 0]
-            seeds = _project(kin, q + 0.1)
-            kept = [] if cf.columns is None else list(np.setdiff1d(np.arange(kin.dof), cf.columns))
+            seeds = bounds.project(q + 0.1)
+            kept = [] if cf.columns is None else list(np.setdiff1d(np.arange(bounds.dof),
+                                                                   cf.columns))
             if position_only:
                 off = list(cf.solver.kept)
                 kept += off if cf.columns is None else [int(cf.columns[j]) for j in off]
             seeds[:, kept] = q[:, kept]  # joints that keep the seed's value
-            Q, ok = cf.solve(_goal(target, 1, batched=True), seeds)[:2]
-            d = Q - q[:, None]
-            d = np.where(kin.periodic, (d + np.pi) % (2 * np.pi) - np.pi, d)
+            Q, ok = cf.solve(parse_goal(target, 1, batched=True), seeds)[:2]
+            d = periodic_difference(Q - q[:, None], bounds.periodic)
             if not (ok & (np.abs(d).max(axis=-1) < 1e-6)).any(axis=1).all():
                 return False
     return True
@@ -771,7 +621,7 @@ def _choose(
     revolute: NDArray[np.bool_],
     free: NDArray[np.bool_],
     periodic: NDArray[np.bool_],
-    prog: tuple,
+    prog: ProgramArrays,
     GP: Array,
     GR: Array,
     pose: bool,
@@ -782,18 +632,19 @@ def _choose(
     solved: NDArray[np.bool_],
     verdict: Array,
 ) -> None:
-    """:func:`first_answer` in one kernel: the branches Q (N, B, J) by whole
+    """:meth:`ClosedForm.first` in one kernel: the branches Q (N, B, J) by whole
     turns as :func:`_nearest_turns`; per problem n the solved one (within
     limits, on the target to the tolerances) nearest its seed into best[n],
     solved[n]; else the start LM should take, the seed or a branch put within
     the limits, whichever is closest to the target (least squared errors).
     verdict (N, 4): position and orientation errors at best[n], and with
     ``dex`` its manipulability and condition number (else NaN), as
-    app.kinematics.compiled._answer."""
+    app.kinematics.kernels.verdict_at."""
     Q, inside, gap = _nearest_turns(Q, seeds, lo, hi, revolute, free, periodic)
     n_problems, branches, J = Q.shape
-    m = (len(prog[0]) - 1) * (6 if pose else 3)
-    M, ax, pt, jac, e, R, w = _work(prog, J, m)[:7]
+    m = (len(prog.ts) - 1) * (6 if pose else 3)
+    W = work_space(prog, J, m)
+    M, ax, pt, jac, e, R, w = W.M, W.ax, W.pt, W.jac, W.e, W.R, W.w
     trial = np.empty(J)
     out = np.empty(4)
     order = np.empty(branches, dtype=np.int64)
@@ -808,7 +659,7 @@ def _choose(
         for i in range(branches):
             b = order[i]
             if inside[n, b]:
-                _, pos, ori = _evaluate(Q[n, b], prog, GP[n], GR[n], pose, M, ax, pt, jac, e, R,
+                _, pos, ori = evaluate(Q[n, b], prog, GP[n], GR[n], pose, M, ax, pt, jac, e, R,
                                         w, False)
                 if pos <= tol_p and ori <= tol_o:
                     pick = int(b)
@@ -818,72 +669,23 @@ def _choose(
             best[n] = Q[n, pick]
         else:  # the seed, or a branch within the limits, nearest the target
             best[n] = seeds[n]
-            least, _, _ = _evaluate(seeds[n], prog, GP[n], GR[n], pose, M, ax, pt, jac, e, R, w,
+            least, _, _ = evaluate(seeds[n], prog, GP[n], GR[n], pose, M, ax, pt, jac, e, R, w,
                                     False)
             for b in range(branches):
                 for j in range(J):
                     trial[j] = min(max(Q[n, b, j], lo[j]), hi[j])
-                c, _, _ = _evaluate(trial, prog, GP[n], GR[n], pose, M, ax, pt, jac, e, R, w,
+                c, _, _ = evaluate(trial, prog, GP[n], GR[n], pose, M, ax, pt, jac, e, R, w,
                                     False)
                 if c < least:
                     least = c
                     best[n] = trial
         if dex:
-            _answer(best[n], prog, GP[n], GR[n], pose, out)
+            verdict_at(best[n], prog, GP[n], GR[n], pose, out)
             verdict[n] = out
         else:
-            _, verdict[n, 0], verdict[n, 1] = _evaluate(best[n], prog, GP[n], GR[n], pose, M, ax,
+            _, verdict[n, 0], verdict[n, 1] = evaluate(best[n], prog, GP[n], GR[n], pose, M, ax,
                                                         pt, jac, e, R, w, False)
             verdict[n, 2], verdict[n, 3] = np.nan, np.nan
-
-
-def first_answer(
-    kin: Kinematics, goal: _Goal, seeds: Array, dex: bool = False
-) -> tuple[Array, NDArray[np.bool_], Array] | None:
-    """For :func:`app.kinematics.ik.solve_ik`: None when the arm has no closed
-    form for these targets; else per problem the closed-form solution nearest
-    its seed (N, J), which problems have one (N,), and the verdict there (N,
-    4): worst position and orientation errors and, with ``dex``, the
-    manipulability and condition number (else NaN). A problem without one
-    gets instead the seed the numeric solver should start from: the candidate
-    closest to the target once put within the limits (an arm stretched toward
-    a target out of its reach), or its own seed when that is as close."""
-    cf = closed_form(kin)
-    if cf is None or not cf.handles(goal.R is None):
-        return None
-    return cf.first(goal, seeds, dex)
-
-
-def closed_form_solutions(
-    model: Chain | Assembly | Kinematics,
-    target: ArrayLike,
-    tool: ToolSpec = None,
-    *,
-    seed: ArrayLike | None = None,
-) -> Array:
-    """Every solution of one target by formula (m, J), m up to 8: each within
-    the limits and on the target by forward kinematics, told apart modulo 2 pi
-    where a joint can make a full turn, nearest ``seed`` first (default: the
-    assembly's joint values, or zeros; put within the limits as solve_ik does,
-    and kept by joints off the tool's path). Empty where the target has none;
-    ModelError when the arm has no closed form."""
-    kin = model if isinstance(model, Kinematics) else kinematics(model, tool)
-    cf = closed_form(kin)
-    goal = _goal(target, len(kin.tools), batched=False)
-    if cf is None or not cf.handles(goal.R is None):
-        what = "position" if goal.R is None else "pose"
-        raise ModelError(
-            f"this arm has no closed-form inverse kinematics for a {what} target (it takes "
-            "a six-axis spherical wrist, parallel axes or slides; see docs/kinematics.md)"
-        )
-    if seed is None:
-        s = kin.model.joint_values() if isinstance(kin.model, Assembly) else np.zeros(kin.dof)
-    else:
-        s = kin.check_q(seed).reshape(-1)
-    s = _project(kin, np.asarray(s, dtype=np.float64))  # as solve_ik takes a seed
-    Q, ok, gap, _ = cf.solve(goal, s[None])
-    found = Q[0][ok[0]]
-    return distinct(kin, found[np.argsort(gap[0][ok[0]], kind="stable")])
 
 
 def warm_up() -> float:
@@ -900,9 +702,10 @@ def warm_up() -> float:
         {"d": 0.0, "a": 0.0, "alpha": 0.0},
     ]
     chain = chain_from_dict({"format": FORMAT, "convention": "dh", "links": links})
-    cf = closed_form(chain)
+    bounds = JointBounds.of(chain.prismatic, chain.limits)
+    cf = detect_closed_form(chain, None, bounds, build_program(((chain, None),), bounds))
     if cf is None:  # the kernels of candidates ran in its self-test
         raise ModelError("the closed form's warm-up arm was not detected")
-    goal = _goal(cf.kin.forward(np.full((1, 6), 0.3), check=False)[:, 0], 1, batched=True)
+    goal = parse_goal(compiled_forward(cf.program, np.full((1, 6), 0.3))[:, 0], 1, batched=True)
     cf.first(goal, np.zeros((1, 6)), True)  # the first answer's kernel
     return time.perf_counter() - start

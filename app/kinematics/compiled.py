@@ -1,69 +1,54 @@
-"""Compiled forward kinematics, Jacobians, damped least squares and null-space aims.
+"""The compiled solver: damped least squares with restarts and null-space aims, in numba.
 
-The same maths as app.kinematics.jacobian and app.kinematics.ik (the numpy
-reference), compiled by numba (``@njit(cache=True)``) so that one solve does
-not pay numpy's per-call overhead, and batches run in parallel (``prange``).
+The same LM as app.kinematics.reference (the numpy reference it is tested
+against), one problem at a time in a kernel (``@njit(cache=True)``) so that a
+solve does not pay numpy's per-call overhead, and batches in parallel
+(``prange``). The kernels read a :class:`~app.kinematics.program.Program`
+(the kinematics object keeps its own: ``Kinematics.program``) and build on
+app.kinematics.kernels (forward kinematics, Jacobians, errors, the joint
+limits, Cholesky). The task error and Jacobian rows are app.kinematics.goals':
+per tool ``[p_target − p; rotation vector of R_target · Rᵀ]`` (m, rad, world
+frame), or the first three alone for a position-only target.
 
-A :class:`Program` is a :class:`~app.kinematics.jacobian.Kinematics` packed
-into flat arrays: per tool k its chain ``F0 · V1(q[c1] + o1) · F1 · ... ·
-Vn(q[cn] + on) · Fn`` (a chain's own, or an assembly tool's path written as a
-chain, app.kinematics.chain.assembly_to_chain), each move a turn about or a
-slide along one coordinate axis, reading joint column c of q. The stacked
-error and Jacobian rows are those of app.kinematics.ik: per tool
-``[p_target − p; rotation vector of R_target · Rᵀ]`` (m, rad, world frame),
-or the first three alone for a position-only target; Jacobian rows ``vx vy vz
-wx wy wz``, revolute column ``[c × (p_tool − p); c]``, prismatic ``[c; 0]``.
-
-Numba compiles on first call and keeps the machine code in its cache
-(``__pycache__`` beside this file, or ``NUMBA_CACHE_DIR``; when neither is
-writable, a folder under the system's temporary directory). :func:`warm`
-compiles (or loads) every kernel ahead of use; the server calls it at start.
-No linear algebra from LAPACK is used inside the kernels (small Cholesky
-factorisations written out), so numba needs nothing beyond numpy here.
+:func:`warm` compiles (or loads from numba's cache) every kernel ahead of use;
+the server calls it at start. The Program's own calls (forward kinematics,
+Jacobians, errors, the verdict at an answer: app.kinematics.program) are
+named here too, as the compiled engine's.
 """
 
 from __future__ import annotations
 
-import math
-import os
-import tempfile
 import threading
 import time
-import weakref
-from dataclasses import dataclass
-from pathlib import Path
 
+import numba
 import numpy as np
+from numba import njit, prange
 from numpy.typing import ArrayLike, NDArray
 
 from app.engine.transforms import Array
+from app.kinematics.chain import FORMAT, chain_from_dict
+from app.kinematics.goals import AIM_BELOW
+from app.kinematics.jacobian import Kinematics, kinematics
+from app.kinematics.kernels import (
+    cholesky_solve,
+    evaluate,
+    first_bad_pose,
+    jacobian_rows,
+    next_uniform,
+    project_into,
+    seed_stream,
+    verdict_at,
+    work_space,
+)
+from app.kinematics.program import Program, Single, answer, errors, forward, forward_jacobian
 
+__all__ = [
+    "AIM_FLAT", "AIM_REACH", "AIM_STEPS", "AT_LIMIT", "PARALLEL_FROM", "Program", "Single",
+    "aim", "answer", "errors", "first_bad_pose", "forward", "forward_jacobian", "numba_threads",
+    "program", "solve", "warm", "warm_in_background", "warmed",
+]
 
-def _cache_dir() -> None:
-    """Point numba's cache somewhere writable before it is imported."""
-    if os.environ.get("NUMBA_CACHE_DIR"):
-        return
-    here = Path(__file__).parent / "__pycache__"
-    try:
-        here.mkdir(exist_ok=True)
-        probe = here / f".numba-probe-{os.getpid()}"
-        probe.write_bytes(b"")
-        probe.unlink()
-    except OSError:
-        os.environ["NUMBA_CACHE_DIR"] = str(Path(tempfile.gettempdir()) / "robot-builder-numba")
-
-
-_cache_dir()
-
-import numba  # noqa: E402
-from numba import njit, prange  # noqa: E402
-
-# numba.config sets its options at run time (from the environment), undeclared for mypy:
-if os.environ.get("NUMBA_CACHE_DIR") and not numba.config.CACHE_DIR:  # type: ignore[attr-defined]
-    numba.config.CACHE_DIR = os.environ["NUMBA_CACHE_DIR"]  # type: ignore[attr-defined]
-
-#: Success tolerance fraction a run stops at (as app.kinematics.ik._AIM_BELOW).
-_BELOW = 1e-2
 #: Batches below this size are solved on the calling thread (no thread start-up).
 PARALLEL_FROM = 8
 #: Null-space aims: steps at most, the longest step (rad or m), and the size of
@@ -80,375 +65,20 @@ _RESTORE = 12
 _FREE_WEIGHT = 1e-6
 
 
-@dataclass(frozen=True, eq=False)
-class Program:
-    """A Kinematics as arrays the kernels read.
-
-    ts : (K + 1,) tool k's moves are ts[k] .. ts[k + 1] − 1; base : (K, 4, 4)
-    each tool's F0; after : (S, 4, 4) the constant after each move; col,
-    axis : (S,) the joint column and coordinate axis of each move; slide :
-    (S,) a slide (else a turn); offset : (S,) added to q; bounds : (7, J)
-    lower, upper, wrap (no limits, revolute: wrapped into [-pi, pi)), turn
-    (limits a full turn apart: turned by 2 pi back inside), turn base, and the
-    low and high of random starts (as app.kinematics.ik.random_q).
-    """
-
-    ts: NDArray[np.int64]
-    base: Array
-    after: Array
-    col: NDArray[np.int64]
-    axis: NDArray[np.int64]
-    slide: NDArray[np.bool_]
-    offset: Array
-    bounds: Array
-    dof: int
-
-    @property
-    def tools(self) -> int:
-        return len(self.ts) - 1
-
-    @property
-    def arrays(self) -> tuple[np.ndarray, ...]:
-        return (self.ts, self.base, self.after, self.col, self.axis, self.slide, self.offset)
-
-
-_PROGRAMS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-
-
-def program(kin) -> Program | None:
-    """The :class:`Program` of a Kinematics (built once, kept with it), or None
-    when a tool has no chain (an assembly posed whole by app.engine.pose)."""
-    found = _PROGRAMS.get(kin, False)
-    if found is not False:
-        return found
-    from app.kinematics.chain import Chain
-
-    paths = ((kin.model, None),) if isinstance(kin.model, Chain) else kin._paths
-    prog = None
-    if paths:
-        ts: list[int] = [0]
-        base: list[Array] = []
-        after: list[Array] = []
-        col: list[int] = []
-        axis: list[int] = []
-        slide: list[bool] = []
-        offset: list[float] = []
-        for chain, cols in paths:
-            base.append(chain.constants[0])
-            after.extend(chain.constants[1:])
-            col.extend(range(chain.dof) if cols is None else cols)
-            axis.extend(chain.axis)
-            slide.extend(chain.prismatic)
-            offset.extend(chain.offset)
-            ts.append(len(col))
-        from app.kinematics.ik import _FREE_SPAN, _bounds
-
-        b = _bounds(kin)
-        J = kin.dof
-        reach = np.where(kin.prismatic, _FREE_SPAN[True], _FREE_SPAN[False])
-        lo, hi = kin.limits[:, 0], kin.limits[:, 1]
-        low = np.where(np.isfinite(lo), lo, np.where(np.isfinite(hi), hi - 2 * reach, -reach))
-        high = np.where(np.isfinite(hi), hi, low + 2 * reach)
-        bounds = np.array(
-            [
-                b.lower,
-                b.upper,
-                np.zeros(J) if b.wrap is None else b.wrap.astype(np.float64),
-                np.zeros(J) if b.turn is None else b.turn.astype(np.float64),
-                b.base,
-                low,
-                high,
-            ]
-        )
-        prog = Program(
-            np.array(ts, dtype=np.int64),
-            np.ascontiguousarray(base, dtype=np.float64).reshape(-1, 4, 4),
-            np.ascontiguousarray(after, dtype=np.float64).reshape(-1, 4, 4),
-            np.array(col, dtype=np.int64),
-            np.array(axis, dtype=np.int64),
-            np.array(slide, dtype=np.bool_),
-            np.array(offset, dtype=np.float64),
-            np.ascontiguousarray(bounds, dtype=np.float64),
-            J,
-        )
-    _PROGRAMS[kin] = prog
-    return prog
-
-
-# -- kernels: forward kinematics and the Jacobian ------------------------------------------
-@njit(cache=True)
-def _forward(q, prog, M, ax, pt):
-    """Tool frames M (K, 3, 4) (top rows of each T) at q (J,); ax, pt (S, 3)
-    receive each move's world axis and the origin of the frame before it."""
-    ts, base, after, col, axis, slide, offset = prog
-    for k in range(len(ts) - 1):
-        for r in range(3):
-            for c in range(4):
-                M[k, r, c] = base[k, r, c]
-        for s in range(ts[k], ts[k + 1]):
-            a = axis[s]
-            i1 = (a + 1) % 3
-            i2 = (a + 2) % 3
-            for r in range(3):
-                ax[s, r] = M[k, r, a]
-                pt[s, r] = M[k, r, 3]
-            v = q[col[s]] + offset[s]
-            if slide[s]:
-                for r in range(3):
-                    M[k, r, 3] += v * M[k, r, a]
-            else:
-                cs = math.cos(v)
-                sn = math.sin(v)
-                for r in range(3):
-                    x = M[k, r, i1]
-                    y = M[k, r, i2]
-                    M[k, r, i1] = cs * x + sn * y
-                    M[k, r, i2] = cs * y - sn * x
-            F = after[s]
-            for r in range(3):
-                m0, m1, m2, m3 = M[k, r, 0], M[k, r, 1], M[k, r, 2], M[k, r, 3]
-                for c in range(4):
-                    M[k, r, c] = m0 * F[0, c] + m1 * F[1, c] + m2 * F[2, c]
-                M[k, r, 3] += m3
-
-
-@njit(cache=True)
-def _jacobian(prog, M, ax, pt, rows, jac):
-    """The stacked Jacobian jac (K·rows, J) from a pass of :func:`_forward`
-    (rows 6: full, 3: position only)."""
-    ts, col, slide = prog[0], prog[3], prog[5]
-    jac[:] = 0.0
-    for k in range(len(ts) - 1):
-        px, py, pz = M[k, 0, 3], M[k, 1, 3], M[k, 2, 3]
-        r0 = rows * k
-        for s in range(ts[k], ts[k + 1]):
-            c = col[s]
-            cx, cy, cz = ax[s, 0], ax[s, 1], ax[s, 2]
-            if slide[s]:
-                jac[r0, c] += cx
-                jac[r0 + 1, c] += cy
-                jac[r0 + 2, c] += cz
-            else:
-                rx, ry, rz = px - pt[s, 0], py - pt[s, 1], pz - pt[s, 2]
-                jac[r0, c] += cy * rz - cz * ry
-                jac[r0 + 1, c] += cz * rx - cx * rz
-                jac[r0 + 2, c] += cx * ry - cy * rx
-                if rows == 6:
-                    jac[r0 + 3, c] += cx
-                    jac[r0 + 4, c] += cy
-                    jac[r0 + 5, c] += cz
-
-
-@njit(cache=True)
-def _store(M, T):
-    """The K tool frames M (K, 3, 4) as homogeneous transforms into T (K, 4, 4)."""
-    for k in range(M.shape[0]):
-        for r in range(3):
-            for c in range(4):
-                T[k, r, c] = M[k, r, c]
-        T[k, 3, 0] = 0.0
-        T[k, 3, 1] = 0.0
-        T[k, 3, 2] = 0.0
-        T[k, 3, 3] = 1.0
-
-
-@njit(cache=True)
-def _fk_jac_batch(Q, prog, T, jac):
-    """Forward kinematics T (N, K, 4, 4) and Jacobians jac (N, K·6, J) at Q (N, J)."""
-    S = len(prog[3])
-    K = len(prog[0]) - 1
-    M = np.empty((K, 3, 4))
-    ax = np.empty((S, 3))
-    pt = np.empty((S, 3))
-    for n in range(len(Q)):
-        _forward(Q[n], prog, M, ax, pt)
-        _jacobian(prog, M, ax, pt, 6, jac[n])
-        _store(M, T[n])
-
-
-@njit(cache=True)
-def _fk_batch(Q, prog, T):
-    """Forward kinematics alone: T (N, K, 4, 4) at Q (N, J)."""
-    S = len(prog[3])
-    K = len(prog[0]) - 1
-    M = np.empty((K, 3, 4))
-    ax = np.empty((S, 3))
-    pt = np.empty((S, 3))
-    for n in range(len(Q)):
-        _forward(Q[n], prog, M, ax, pt)
-        _store(M, T[n])
-
-
-@njit(cache=True)
-def _first_bad_pose(T, tol):
-    """The first of T (N, 4, 4) that is not a rigid transform (bottom row not
-    [0, 0, 0, 1], rotation block not orthonormal within tol or a reflection), or -1."""
-    for n in range(len(T)):
-        bad = abs(T[n, 3, 0]) > tol or abs(T[n, 3, 1]) > tol or abs(T[n, 3, 2]) > tol
-        bad = bad or abs(T[n, 3, 3] - 1.0) > tol
-        for i in range(3):
-            for j in range(3):
-                d = T[n, 0, i] * T[n, 0, j] + T[n, 1, i] * T[n, 1, j] + T[n, 2, i] * T[n, 2, j]
-                if abs(d - (1.0 if i == j else 0.0)) > tol:
-                    bad = True
-        det = (T[n, 0, 0] * (T[n, 1, 1] * T[n, 2, 2] - T[n, 1, 2] * T[n, 2, 1])
-               - T[n, 0, 1] * (T[n, 1, 0] * T[n, 2, 2] - T[n, 1, 2] * T[n, 2, 0])
-               + T[n, 0, 2] * (T[n, 1, 0] * T[n, 2, 1] - T[n, 1, 1] * T[n, 2, 0]))
-        if bad or det < 0:
-            return n
-    return -1
-
-
-def first_bad_pose(T: Array, tol: float) -> int:
-    """Index of the first of the poses T (N, 4, 4) that is not rigid, or -1
-    (as app.engine.transforms.check_transform judges one)."""
-    return int(_first_bad_pose(np.ascontiguousarray(T, dtype=np.float64), float(tol)))
-
-
-# -- kernels: errors ---------------------------------------------------------------------
-@njit(cache=True)
-def _rotvec(R, out):
-    """The rotation vector (axis times angle, [0, pi]) of R (3, 3) into out (3,),
-    as app.engine.rotations.rotation_vector (the symmetric part beyond 120 degrees)."""
-    vx = 0.5 * (R[2, 1] - R[1, 2])
-    vy = 0.5 * (R[0, 2] - R[2, 0])
-    vz = 0.5 * (R[1, 0] - R[0, 1])
-    c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
-    s = math.sqrt(vx * vx + vy * vy + vz * vz)
-    angle = math.atan2(s, c)
-    if c < -0.5:
-        k = 0
-        best = R[0, 0] - c
-        for i in range(1, 3):
-            if R[i, i] - c > best:
-                best = R[i, i] - c
-                k = i
-        n0 = 0.5 * (R[0, k] + R[k, 0]) - (c if k == 0 else 0.0)
-        n1 = 0.5 * (R[1, k] + R[k, 1]) - (c if k == 1 else 0.0)
-        n2 = 0.5 * (R[2, k] + R[k, 2]) - (c if k == 2 else 0.0)
-        norm = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
-        sign = -1.0 if n0 * vx + n1 * vy + n2 * vz < 0 else 1.0
-        f = sign * angle / norm
-        out[0], out[1], out[2] = n0 * f, n1 * f, n2 * f
-    else:
-        f = angle / s if s > 0 else 1.0
-        out[0], out[1], out[2] = vx * f, vy * f, vz * f
-
-
-@njit(cache=True)
-def _evaluate(q, prog, gp, gR, pose, M, ax, pt, jac, e, R, w, with_jac=True):
-    """Forward kinematics, the stacked Jacobian jac (m, J) (unless not
-    ``with_jac``: then :func:`_jacobian` from M, ax, pt gives it later) and
-    error e (m,) at q: returns (cost Σe², worst position error, worst
-    orientation error). gp (K, 3) and gR (K, 3, 3) the targets; R (3, 3), w (3,)
-    scratch."""
-    _forward(q, prog, M, ax, pt)
-    rows = 6 if pose else 3
-    if with_jac:
-        _jacobian(prog, M, ax, pt, rows, jac)
-    cost = 0.0
-    pos = 0.0
-    ori = 0.0
-    for k in range(len(gp)):
-        r0 = rows * k
-        d = 0.0
-        for i in range(3):
-            x = gp[k, i] - M[k, i, 3]
-            e[r0 + i] = x
-            d += x * x
-        pos = max(pos, d)
-        cost += d
-        if pose:
-            for i in range(3):
-                for j in range(3):
-                    R[i, j] = gR[k, i, 0] * M[k, j, 0] + gR[k, i, 1] * M[k, j, 1] + (
-                        gR[k, i, 2] * M[k, j, 2]
-                    )
-            _rotvec(R, w)
-            d = w[0] * w[0] + w[1] * w[1] + w[2] * w[2]
-            e[r0 + 3], e[r0 + 4], e[r0 + 5] = w[0], w[1], w[2]
-            ori = max(ori, d)
-            cost += d
-    return cost, math.sqrt(pos), math.sqrt(ori)
-
-
-# -- kernels: joint space ----------------------------------------------------------------
-@njit(cache=True)
-def _project(q, bounds):
-    """Keep q within the limits in place, as app.kinematics.ik._project."""
-    two_pi = 2.0 * math.pi
-    for j in range(len(q)):
-        x = q[j]
-        if bounds[2, j] != 0.0:
-            x = (x + math.pi) % two_pi - math.pi
-        lo, hi = bounds[0, j], bounds[1, j]
-        if x < lo or x > hi:
-            if bounds[3, j] != 0.0:
-                b = bounds[4, j]
-                x = b + (x - b) % two_pi
-            x = min(max(x, lo), hi)
-        q[j] = x
-
-
-@njit(cache=True)
-def _next(state):
-    """xorshift64*: the next uniform number in [0, 1) from state (1,) uint64."""
-    x = state[0]
-    x ^= x >> np.uint64(12)
-    x ^= x << np.uint64(25)
-    x ^= x >> np.uint64(27)
-    state[0] = x
-    return float((x * np.uint64(2685821657736338717)) >> np.uint64(11)) * (1.0 / 9007199254740992.0)
-
-
-@njit(cache=True)
-def _seed_state(seed, i, state):
-    """splitmix64 of (seed, problem i): independent streams per problem."""
-    z = np.uint64(seed) + np.uint64(i + 1) * np.uint64(0x9E3779B97F4A7C15)
-    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
-    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
-    z = z ^ (z >> np.uint64(31))
-    state[0] = z if z != np.uint64(0) else np.uint64(1)
-
-
-@njit(cache=True)
-def _cholesky_solve(A, b, x):
-    """Solve A x = b for a symmetric positive definite A (n, n) (overwritten by
-    its factor); False when A is not positive definite."""
-    n = len(b)
-    for j in range(n):
-        d = A[j, j]
-        for k in range(j):
-            d -= A[j, k] * A[j, k]
-        if not d > 0.0:
-            return False
-        d = math.sqrt(d)
-        A[j, j] = d
-        for i in range(j + 1, n):
-            s = A[i, j]
-            for k in range(j):
-                s -= A[i, k] * A[j, k]
-            A[i, j] = s / d
-    for i in range(n):
-        s = b[i]
-        for k in range(i):
-            s -= A[i, k] * x[k]
-        x[i] = s / A[i, i]
-    for i in range(n - 1, -1, -1):
-        s = x[i]
-        for k in range(i + 1, n):
-            s -= A[k, i] * x[k]
-        x[i] = s / A[i, i]
-    return True
+def program(kin: Kinematics) -> Program | None:
+    """The :class:`Program` of a Kinematics (``kin.program``: built once, kept
+    with it), or None when a tool has no chain (an assembly posed whole by
+    app.engine.pose)."""
+    return kin.program
 
 
 # -- kernels: damped least squares -------------------------------------------------------
 @njit(cache=True)
 def _lm(q, prog, bounds, gp, gR, pose, max_iter, tol_p, tol_o, W):
-    """Damped least squares from q (J,) in place, as app.kinematics.ik._lm on one
+    """Damped least squares from q (J,) in place, as app.kinematics.reference.lm_runs on one
     run: returns (cost, position error, orientation error, iterations).
 
-    W is the work space of :func:`_work`. λ starts at 1e-2 times the squared
+    W is the work space of :func:`work_space`. λ starts at 1e-2 times the squared
     error (within [1e-9, 1e-2]), ×0.3 on a kept step, ×5 on a refused one; the
     run stops once within 1 % of the tolerances, or stuck (λ > 1e6, or a kept
     step that gains less than one part in a million), or after max_iter steps.
@@ -456,12 +86,12 @@ def _lm(q, prog, bounds, gp, gR, pose, max_iter, tol_p, tol_o, W):
     M, ax, pt, jac, e, R, w, jac2, e2, A, b, x, qn = W
     J = len(q)
     m = len(e)
-    _project(q, bounds)
-    cost, pos, ori = _evaluate(q, prog, gp, gR, pose, M, ax, pt, jac, e, R, w)
+    project_into(q, bounds)
+    cost, pos, ori = evaluate(q, prog, gp, gR, pose, M, ax, pt, jac, e, R, w)
     lam = min(max(1e-2 * cost, 1e-9), 1e-2)
     it = 0
     cn, pn, on = 0.0, 0.0, 0.0
-    while it < max_iter and not (pos <= tol_p * _BELOW and ori <= tol_o * _BELOW):
+    while it < max_iter and not (pos <= tol_p * AIM_BELOW and ori <= tol_o * AIM_BELOW):
         for i in range(J):
             s = 0.0
             for r in range(m):
@@ -476,18 +106,18 @@ def _lm(q, prog, bounds, gp, gR, pose, max_iter, tol_p, tol_o, W):
             A[i, i] += lam
         it += 1
         stalled = False
-        if _cholesky_solve(A, b, x):
+        if cholesky_solve(A, b, x):
             for i in range(J):
                 qn[i] = q[i] + x[i]
-            _project(qn, bounds)
-            cn, pn, on = _evaluate(qn, prog, gp, gR, pose, M, ax, pt, jac2, e2, R, w, False)
+            project_into(qn, bounds)
+            cn, pn, on = evaluate(qn, prog, gp, gR, pose, M, ax, pt, jac2, e2, R, w, False)
             better = cn < cost
         else:
             better = False
         if better:  # M, ax, pt are the kept step's: its Jacobian from them
             stalled = cost - cn < 1e-6 * cost
             q[:] = qn
-            _jacobian(prog, M, ax, pt, 6 if pose else 3, jac)
+            jacobian_rows(prog, M, ax, pt, 6 if pose else 3, jac)
             e[:] = e2
             cost, pos, ori = cn, pn, on
             lam *= 0.3
@@ -498,26 +128,6 @@ def _lm(q, prog, bounds, gp, gR, pose, max_iter, tol_p, tol_o, W):
             break
     return cost, pos, ori, it
 
-
-@njit(cache=True)
-def _work(prog, J, m):
-    S = len(prog[3])
-    K = len(prog[0]) - 1
-    return (
-        np.empty((K, 3, 4)),
-        np.empty((S, 3)),
-        np.empty((S, 3)),
-        np.empty((m, J)),
-        np.empty(m),
-        np.empty((3, 3)),
-        np.empty(3),
-        np.empty((m, J)),
-        np.empty(m),
-        np.empty((J, J)),
-        np.empty(J),
-        np.empty(J),
-        np.empty(J),
-    )
 
 
 @njit(cache=True)
@@ -536,21 +146,21 @@ def _solve_one(q0, prog, bounds, gp, gR, pose, restarts, seed_iter, max_iter, to
     q[:] = trial
     iters = it
     used = 0
-    if pos <= tol_p * _BELOW and ori <= tol_o * _BELOW:
+    if pos <= tol_p * AIM_BELOW and ori <= tol_o * AIM_BELOW:
         return cost, pos, ori, iters, used
     state = np.empty(1, dtype=np.uint64)
-    _seed_state(seed, i, state)
+    seed_stream(seed, i, state)
     while used < restarts:
         for j in range(J):
             lo, hi = bounds[5, j], bounds[6, j]
-            trial[j] = lo + (hi - lo) * _next(state)
+            trial[j] = lo + (hi - lo) * next_uniform(state)
         used += 1
         c, p, o, it = _lm(trial, prog, bounds, gp, gR, pose, max_iter, tol_p, tol_o, W)
         iters += it
         if c < cost:
             cost, pos, ori = c, p, o
             q[:] = trial
-        if p <= tol_p * _BELOW and o <= tol_o * _BELOW:
+        if p <= tol_p * AIM_BELOW and o <= tol_o * AIM_BELOW:
             break
     return cost, pos, ori, iters, used
 
@@ -560,15 +170,15 @@ def _solve_serial(Q0, prog, bounds, GP, GR, pose, restarts, seed_iter, max_iter,
                   Q, out, counts):
     """:func:`_solve_one` for each problem n on this thread: answers Q (N, J),
     out (N, 5) cost, errors, manipulability and condition number at the answer
-    (:func:`_answer`), counts (N, 2) iterations and random starts."""
+    (:func:`verdict_at`), counts (N, 2) iterations and random starts."""
     J = Q0.shape[1]
     m = GP.shape[1] * (6 if pose else 3)
-    W = _work(prog, J, m)
+    W = work_space(prog, J, m)
     verdict = np.empty(4)
     for n in range(len(Q0)):
         c, p, o, it, used = _solve_one(Q0[n], prog, bounds, GP[n], GR[n], pose, restarts,
                                        seed_iter, max_iter, tol_p, tol_o, seed, n, W, Q[n])
-        _answer(Q[n], prog, GP[n], GR[n], pose, verdict)
+        verdict_at(Q[n], prog, GP[n], GR[n], pose, verdict)
         out[n, 0], out[n, 1], out[n, 2] = c, p, o
         out[n, 3], out[n, 4] = verdict[2], verdict[3]
         counts[n, 0], counts[n, 1] = it, used
@@ -584,7 +194,7 @@ def _solve_parallel(Q0, prog, bounds, GP, GR, pose, restarts, seed_iter, max_ite
     N = len(Q0)
     blocks = (N + 15) // 16
     for blk in prange(blocks):
-        W = _work(prog, J, m)
+        W = work_space(prog, J, m)
         for n in range(16 * blk, min(16 * blk + 16, N)):
             c, p, o, it, used = _solve_one(Q0[n], prog, bounds, GP[n], GR[n], pose, restarts,
                                            seed_iter, max_iter, tol_p, tol_o, seed, n, W, Q[n])
@@ -624,7 +234,7 @@ def _kkt_step(jac, e, g, hinv, S, mu, rhs, d):
         scale = max(scale, S[r, r])
     for r in range(m):
         S[r, r] += 1e-12 * scale + 1e-300
-    if not _cholesky_solve(S, rhs, mu):
+    if not cholesky_solve(S, rhs, mu):
         return False
     for j in range(J):
         s = -g[j]
@@ -651,8 +261,7 @@ def _aim_one(q, prog, bounds, gp, gR, pose, values, weights, tol_p, tol_o, W, in
     and the projected gradient below AIM_FLAT, no held joint to let go),
     the reach left, the held joints. Returns the aim's value.
     """
-    M, ax, pt, jac, e, R, w, jac2, e2 = W[0], W[1], W[2], W[3], W[4], W[5], W[6], W[7], W[8]
-    x = W[11]
+    M, ax, pt, jac, e, R, w, jac2, e2, x = W.M, W.ax, W.pt, W.jac, W.e, W.R, W.w, W.jac2, W.e2, W.x
     J = len(q)
     m = len(e)
     S = np.empty((m, m))
@@ -676,7 +285,7 @@ def _aim_one(q, prog, bounds, gp, gR, pose, values, weights, tol_p, tol_o, W, in
     f = _aim_value(q, values, weights)
     optimum = 0.0
     steps = 0
-    _evaluate(q, prog, gp, gR, pose, M, ax, pt, jac, e, R, w)
+    evaluate(q, prog, gp, gR, pose, M, ax, pt, jac, e, R, w)
     for _ in range(AIM_STEPS):
         for j in range(J):
             g[j] = weights[j] * (q[j] - values[j])
@@ -743,8 +352,8 @@ def _aim_one(q, prog, bounds, gp, gR, pose, values, weights, tol_p, tol_o, W, in
         # back onto the target: Gauss-Newton along J d = e, held joints still
         restored = False
         for _r in range(_RESTORE):
-            _, p2, o2 = _evaluate(trial, prog, gp, gR, pose, M, ax, pt, jac2, e2, R, w)
-            if p2 <= tol_p * _BELOW and o2 <= tol_o * _BELOW:
+            _, p2, o2 = evaluate(trial, prog, gp, gR, pose, M, ax, pt, jac2, e2, R, w)
+            if p2 <= tol_p * AIM_BELOW and o2 <= tol_o * AIM_BELOW:
                 restored = True
                 break
             if not _kkt_step(jac2, e2, zero_g, hinv, S, mu, rhs, x):
@@ -779,190 +388,15 @@ def _aim_serial(Q, prog, bounds, GP, GR, pose, values, weights, tol_p, tol_o, ro
     """:func:`_aim_one` on the problems ``rows`` of Q (N, J), in place; info (N, 4)."""
     J = Q.shape[1]
     m = GP.shape[1] * (6 if pose else 3)
-    W = _work(prog, J, m)
+    W = work_space(prog, J, m)
     for t in range(len(rows)):
         n = rows[t]
         _aim_one(Q[n], prog, bounds, GP[n], GR[n], pose, values, weights, tol_p, tol_o, W,
                  info[n])
 
 
-@njit(cache=True)
-def _singular_values(jac, out):
-    """Singular values of jac (m, J) into out (min(m, J),), largest first, by
-    one-sided Jacobi rotations (Hestenes) on the columns of jac or its transpose."""
-    m, n = jac.shape
-    A = jac.copy() if n <= m else jac.T.copy()
-    rows, cols = A.shape
-    for _sweep in range(60):
-        off = 0.0
-        for i in range(cols - 1):
-            for j in range(i + 1, cols):
-                a = 0.0
-                b = 0.0
-                c = 0.0
-                for r in range(rows):
-                    a += A[r, i] * A[r, i]
-                    b += A[r, j] * A[r, j]
-                    c += A[r, i] * A[r, j]
-                if abs(c) <= 1e-13 * math.sqrt(a * b):
-                    continue
-                off = max(off, abs(c) / math.sqrt(a * b))
-                zeta = (b - a) / (2.0 * c)
-                t = math.copysign(1.0, zeta) / (abs(zeta) + math.sqrt(1.0 + zeta * zeta))
-                cs = 1.0 / math.sqrt(1.0 + t * t)
-                sn = cs * t
-                for r in range(rows):
-                    x = A[r, i]
-                    y = A[r, j]
-                    A[r, i] = cs * x - sn * y
-                    A[r, j] = sn * x + cs * y
-        if off == 0.0:
-            break
-    for j in range(cols):
-        s = 0.0
-        for r in range(rows):
-            s += A[r, j] * A[r, j]
-        out[j] = math.sqrt(s)
-    out[:cols] = np.sort(out[:cols])[::-1]
-
-
-@njit(cache=True)
-def _answer(q, prog, gp, gR, pose, out):
-    """The verdict at q (J,) into out (4,): the worst position and orientation
-    errors, the manipulability (product of the singular values) and the
-    condition number (largest over smallest, inf when it is 0) of the stacked
-    Jacobian (full rows, or the position rows when not ``pose``)."""
-    S = len(prog[3])
-    K = len(prog[0]) - 1
-    rows = 6 if pose else 3
-    M = np.empty((K, 3, 4))
-    ax = np.empty((S, 3))
-    pt = np.empty((S, 3))
-    jac = np.empty((rows * K, len(q)))
-    e = np.empty(rows * K)
-    _, pos, ori = _evaluate(q, prog, gp, gR, pose, M, ax, pt, jac, e, np.empty((3, 3)),
-                            np.empty(3))
-    sv = np.empty(min(rows * K, len(q)))
-    _singular_values(jac, sv)
-    p = 1.0
-    for v in sv:
-        p *= v
-    out[0] = pos
-    out[1] = ori
-    out[2] = p
-    out[3] = sv[0] / sv[-1] if sv[-1] > 0 else np.inf
-
-
-@njit(cache=True)
-def _errors_of(Q, prog, GP, GR, pose, out):
-    """The worst position and orientation errors (N, B, 2) of the candidates
-    Q (N, B, J) of each problem n against its targets GP[n] (K, 3), GR[n]
-    (K, 3, 3), as app.kinematics.ik._errors (no Jacobian)."""
-    m = (len(prog[0]) - 1) * (6 if pose else 3)
-    M, ax, pt, jac, e, R, w = _work(prog, Q.shape[2], m)[:7]
-    for n in range(Q.shape[0]):
-        for b in range(Q.shape[1]):
-            _, pos, ori = _evaluate(Q[n, b], prog, GP[n], GR[n], pose, M, ax, pt, jac, e, R, w,
-                                    False)
-            out[n, b, 0] = pos
-            out[n, b, 1] = ori
-
-
-@njit(cache=True)
-def _fk_one(q, prog, T):
-    """One configuration: the first tool's T (4, 4) at q (J,)."""
-    S = len(prog[3])
-    K = len(prog[0]) - 1
-    M = np.empty((K, 3, 4))
-    ax = np.empty((S, 3))
-    pt = np.empty((S, 3))
-    _forward(q, prog, M, ax, pt)
-    for r in range(3):
-        for c in range(4):
-            T[r, c] = M[0, r, c]
-    T[3, 0] = 0.0
-    T[3, 1] = 0.0
-    T[3, 2] = 0.0
-    T[3, 3] = 1.0
-
-
-@njit(cache=True)
-def _jac_one(q, prog, jac):
-    """One configuration: the stacked Jacobian jac (K·6, J) at q (J,)."""
-    S = len(prog[3])
-    K = len(prog[0]) - 1
-    M = np.empty((K, 3, 4))
-    ax = np.empty((S, 3))
-    pt = np.empty((S, 3))
-    _forward(q, prog, M, ax, pt)
-    _jacobian(prog, M, ax, pt, 6, jac)
-
 
 # -- Python side ---------------------------------------------------------------------------
-class Single:
-    """Forward kinematics and the Jacobian of one configuration at a time, with as
-    little Python between the caller and the kernel as can be (for callers at
-    60 Hz or in a loop): ``forward(q) -> (4, 4)`` (the first tool),
-    ``jacobian(q) -> (K·6, J)``. q must be a float64 (J,) array."""
-
-    def __init__(self, prog: Program) -> None:
-        self._arrays = prog.arrays
-        self._rows = 6 * prog.tools
-        self._dof = prog.dof
-
-    def forward(self, q: Array) -> Array:
-        T = np.empty((4, 4))
-        _fk_one(q, self._arrays, T)
-        return T
-
-    def jacobian(self, q: Array) -> Array:
-        jac = np.empty((self._rows, self._dof))
-        _jac_one(q, self._arrays, jac)
-        return jac
-
-
-def forward_jacobian(prog: Program, Q: Array) -> tuple[Array, Array]:
-    """T (N, K, 4, 4) and Jacobians (N, K, 6, J) at Q (N, J), as
-    Kinematics.forward_jacobian."""
-    Q = np.ascontiguousarray(Q, dtype=np.float64).reshape(-1, prog.dof)
-    T = np.empty((len(Q), prog.tools, 4, 4))
-    jac = np.empty((len(Q), prog.tools * 6, prog.dof))
-    _fk_jac_batch(Q, prog.arrays, T, jac)
-    return T, jac.reshape(len(Q), prog.tools, 6, prog.dof)
-
-
-def forward(prog: Program, Q: Array) -> Array:
-    """T (N, K, 4, 4) at Q (N, J), as Kinematics.forward."""
-    Q = np.ascontiguousarray(Q, dtype=np.float64).reshape(-1, prog.dof)
-    T = np.empty((len(Q), prog.tools, 4, 4))
-    _fk_batch(Q, prog.arrays, T)
-    return T
-
-
-def answer(prog: Program, q: Array, gp: Array, gR: Array | None) -> tuple[float, ...]:
-    """(position error, orientation error, manipulability, condition number) at
-    q (J,) for targets gp (K, 3), gR (K, 3, 3) or None (position only): the
-    errors as app.kinematics.ik._errors, the rest as
-    app.kinematics.jacobian.dexterity_of on the stacked Jacobian."""
-    out = np.empty(4)
-    pose = gR is not None
-    _answer(np.ascontiguousarray(q, dtype=np.float64), prog.arrays, np.ascontiguousarray(gp),
-            np.ascontiguousarray(gR) if pose else np.zeros((len(gp), 3, 3)), pose, out)
-    return float(out[0]), float(out[1]), float(out[2]), float(out[3])
-
-
-def errors(prog: Program, Q: Array, gp: Array, gR: Array | None) -> Array:
-    """The worst position and orientation errors (N, B, 2) of candidates Q
-    (N, B, J) for the targets gp (N, K, 3), gR (N, K, 3, 3) or None (position
-    only) of their problem, as app.kinematics.ik._errors."""
-    pose = gR is not None
-    out = np.empty((Q.shape[0], Q.shape[1], 2))
-    _errors_of(np.ascontiguousarray(Q, dtype=np.float64), prog.arrays, np.ascontiguousarray(gp),
-               np.ascontiguousarray(gR) if pose else np.zeros((len(gp), gp.shape[1], 3, 3)),
-               pose, out)
-    return out
-
-
 def solve(
     prog: Program,
     Q0: Array,
@@ -1048,9 +482,6 @@ def warm_in_background() -> None:
 
 
 def _warm() -> float:
-    from app.kinematics.chain import FORMAT, chain_from_dict
-    from app.kinematics.jacobian import kinematics
-
     t = time.perf_counter()
     chain = chain_from_dict({"format": FORMAT, "convention": "ets", "transforms": [
         {"rz": "q1"}, {"tx": 0.5}, {"ry": "q2"}, {"tz": "q3"}, {"tx": 0.3}, {"rx": "q4"}],

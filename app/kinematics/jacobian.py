@@ -10,7 +10,11 @@ rows ``vx vy vz wx wy wz``, a revolute column ``[c × (p_tool − p); c]`` for t
 world hinge axis c through p, a prismatic column ``[c; 0]``; joints that do
 not carry the tool have zero columns. :class:`Kinematics` gives forward
 kinematics and Jacobians of one or several tools, batched over N
-configurations; it is what inverse kinematics and the workspace use.
+configurations; it is what inverse kinematics and the workspace use, and it
+keeps what they derive from it once (cached properties): each tool's path as
+a chain (``paths``), the joint bounds (``bounds``, app.kinematics.joints),
+the compiled program (``program``, app.kinematics.program) and the closed
+form (``closed_form``, app.kinematics.analytic).
 """
 
 from __future__ import annotations
@@ -28,6 +32,7 @@ from app.engine.errors import ModelError
 from app.engine.model import Assembly
 from app.engine.pose import compiled, pose_batch
 from app.engine.transforms import Array
+from app.kinematics.analytic import ClosedForm, detect_closed_form
 from app.kinematics.chain import (
     Chain,
     assembly_to_chain,
@@ -35,6 +40,8 @@ from app.kinematics.chain import (
     check_joint_values,
     forward,
 )
+from app.kinematics.joints import JointBounds
+from app.kinematics.program import Program, ToolPath, build_program
 
 #: A Jacobian whose condition number exceeds this is flagged as near a singularity.
 SINGULAR_CONDITION = 1e4
@@ -133,16 +140,37 @@ class Kinematics:
         return len(self.joint_names)
 
     @cached_property
+    def bounds(self) -> JointBounds:
+        """The joints as the solvers see them: limits, full turns, random starts."""
+        return JointBounds.of(self.prismatic, self.limits)
+
+    @property
     def free(self) -> NDArray[np.bool_]:
         """(J,) revolute joints without limits."""
-        return ~self.prismatic & np.all(~np.isfinite(self.limits), axis=1)
+        return self.bounds.free
 
-    @cached_property
+    @property
     def periodic(self) -> NDArray[np.bool_]:
         """(J,) revolute joints that can make a full turn (no limits, or limits
         at least 2 pi apart): q and q + 2 pi put every limb in the same place."""
-        span = self.limits[:, 1] - self.limits[:, 0]
-        return ~self.prismatic & (span >= 2 * np.pi - 1e-9)
+        return self.bounds.periodic
+
+    @cached_property
+    def program(self) -> Program | None:
+        """The compiled program (app.kinematics.program) of the tools' paths, or
+        None when a tool has no chain (an assembly posed whole by app.engine.pose)."""
+        paths = ((self.model, None),) if isinstance(self.model, Chain) else self.paths
+        return build_program(paths, self.bounds) if paths else None
+
+    @cached_property
+    def closed_form(self) -> ClosedForm | None:
+        """The closed form of the one tool (app.kinematics.analytic), or None
+        where there is none (several tools, seven axes, axes that meet none of
+        its conditions). Detected once, and confirmed on random poses."""
+        if len(self.tools) != 1 or self.program is None:
+            return None
+        chain, cols = (self.model, None) if isinstance(self.model, Chain) else self.paths[0]
+        return detect_closed_form(chain, cols, self.bounds, self.program)
 
     def check_q(self, q: ArrayLike) -> Array:
         """q as (J,) or (N, J) float64, or a ModelError naming the joints."""
@@ -154,12 +182,12 @@ class Kinematics:
         (a hexapod's other legs are not on one foot's path)."""
         if isinstance(self.model, Chain):
             return True
-        return bool(self._paths) and all(
-            cols is None or len(cols) == self.dof for _, cols in self._paths
+        return bool(self.paths) and all(
+            cols is None or len(cols) == self.dof for _, cols in self.paths
         )
 
     @cached_property
-    def _paths(self) -> tuple[tuple[Chain, NDArray[np.int64] | None], ...]:
+    def paths(self) -> tuple[ToolPath, ...]:
         """Per tool of an assembly: its path from the root as a chain
         (app.kinematics.chain.assembly_to_chain: the same frames as posing the assembly, to
         1e-12) and the columns of q it takes (None: all, in order). Empty for a
@@ -179,9 +207,9 @@ class Kinematics:
         q = np.atleast_2d(self.check_q(q) if check else q)
         if isinstance(self.model, Chain):
             return forward(self.model, q, check=False)[0][:, None]
-        if self._paths:
+        if self.paths:
             return np.stack(
-                [forward(ch, _take(q, cols), check=False)[0] for ch, cols in self._paths], axis=1
+                [forward(ch, _take(q, cols), check=False)[0] for ch, cols in self.paths], axis=1
             )
         return self._tool_frames(pose_batch(self.model, q))
 
@@ -200,12 +228,12 @@ class Kinematics:
         q = np.atleast_2d(self.check_q(q) if check else q)
         if isinstance(self.model, Chain):
             return _chain_forward_jacobian(self.model, q)
-        if len(self._paths) == 1 and self._paths[0][1] is None:
-            return _chain_forward_jacobian(self._paths[0][0], q)
-        if self._paths:
+        if len(self.paths) == 1 and self.paths[0][1] is None:
+            return _chain_forward_jacobian(self.paths[0][0], q)
+        if self.paths:
             frames = []
-            jac = np.zeros((len(q), len(self._paths), 6, self.dof))
-            for k, (chain, cols) in enumerate(self._paths):
+            jac = np.zeros((len(q), len(self.paths), 6, self.dof))
+            for k, (chain, cols) in enumerate(self.paths):
                 T, jk = _chain_forward_jacobian(chain, _take(q, cols))
                 frames.append(T[:, 0])
                 jac[:, k][..., slice(None) if cols is None else cols] = jk[:, 0]
@@ -230,11 +258,12 @@ class Kinematics:
         return T, m.spread(jac) if len(m.limb) > self.dof else jac
 
 
-_Path = tuple[Chain, NDArray[np.int64] | None]
-_PATHS: weakref.WeakKeyDictionary[Assembly, dict[tuple, _Path | None]] = weakref.WeakKeyDictionary()
+_PATHS: weakref.WeakKeyDictionary[Assembly, dict[tuple, ToolPath | None]] = (
+    weakref.WeakKeyDictionary()
+)
 
 
-def _path(assembly: Assembly, limb: int, point: Array) -> _Path | None:
+def _path(assembly: Assembly, limb: int, point: Array) -> ToolPath | None:
     """The path to ``point`` on limb ``limb`` as a chain and the columns of q
     it takes (None: all, in order), or None when no movable joint is on it.
     Compiled once per (immutable) assembly, limb and point; dropped with the assembly."""

@@ -15,9 +15,15 @@ from app.engine.errors import ModelError
 from app.engine.files import ROBOTS_DIR
 from app.engine.model import Assembly, Limb, Shape
 from app.formats import load_assembly
-from app.kinematics.analytic import closed_form, closed_form_solutions
 from app.kinematics.chain import FORMAT, chain_from_dict, chain_to_assembly, load_chain
-from app.kinematics.ik import all_solutions, random_q, solve_ik, solve_ik_batch
+from app.kinematics.ik import (
+    all_solutions,
+    closed_form,
+    closed_form_solutions,
+    random_q,
+    solve_ik,
+    solve_ik_batch,
+)
 from app.kinematics.jacobian import kinematics
 from tests.kinematics.test_ik import assert_reached, tool_pose, within_limits, wrapped
 

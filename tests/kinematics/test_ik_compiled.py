@@ -15,11 +15,9 @@ from app.engine.tolerances import TOL
 from app.formats import load_assembly
 from app.kinematics import compiled
 from app.kinematics.chain import load_chain
+from app.kinematics.goals import Goal, parse_goal, task_errors
 from app.kinematics.ik import (
     Aim,
-    _errors,
-    _Goal,
-    _goal,
     all_solutions,
     keep_joint,
     random_q,
@@ -73,7 +71,7 @@ def test_random_trees_with_several_tools_match(assembly, seed):
     kin = kinematics(assembly, limbs)
     prog = compiled.program(kin)
     if prog is None:  # a tool with no movable joint above it: posed whole, numpy only
-        assert not kin._paths
+        assert not kin.paths
         return
     q = rng.uniform(-2, 2, (5, kin.dof))
     T, jac = kin.forward_jacobian(q)
@@ -108,18 +106,18 @@ def test_answer_kernel_matches_dexterity_of():
 @pytest.mark.parametrize("pose", [True, False])
 def test_errors_kernel_matches_the_numpy_errors(pose):
     """compiled.errors (the closed form's check of its candidates) against
-    app.kinematics.ik._errors, for a batch of problems with several candidates
+    app.kinematics.goals.task_errors, for a batch of problems with several candidates
     each, on the hexapod's six feet at once."""
     hexapod, feet = hexapod_feet()
     kin = kinematics(hexapod, feet)
     prog = compiled.program(kin)
     rng = np.random.default_rng(4)
-    goal = _goal(kin.forward(random_q(kin, 5, rng)), len(feet), batched=True)
+    goal = parse_goal(kin.forward(random_q(kin, 5, rng)), len(feet), batched=True)
     if not pose:
-        goal = _Goal(goal.p, None)
+        goal = Goal(goal.p, None)
     Q = random_q(kin, 5 * 3, rng).reshape(5, 3, kin.dof)
     got = compiled.errors(prog, Q, goal.p, goal.R)
-    _, pos, ori = _errors(kin.forward(Q.reshape(15, -1)), goal.repeat(3))
+    _, pos, ori = task_errors(kin.forward(Q.reshape(15, -1)), goal.repeat(3))
     assert_close(got[..., 0], pos.reshape(5, 3), atol=1e-12)
     assert_close(got[..., 1], ori.reshape(5, 3), atol=1e-12)
 
