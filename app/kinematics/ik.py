@@ -226,7 +226,8 @@ def solve_ik(
     solver = choose_solver(kin, method, engine, closed_form and aim is None)
     run = solver.solve(kin, goal, start[None], restarts=restarts, rng=rng, dex=True)
     if aim is not None:
-        q, reports = _polish(kin, goal, run.q, aim, reached(run[1], run[2]), engine)
+        got = reached(run.position_error, run.orientation_error)
+        q, reports = _polish(kin, goal, run.q, aim, got, engine)
         return _result(kin, goal, q[0], run.iterations[0], run.restarts[0], aim=reports[0])
     return _result(kin, goal, run.q[0], run.iterations[0], run.restarts[0],
                    verdict=_verdict(run, 0))
