@@ -73,7 +73,7 @@ from app.engine.transforms import Array
 from app.kinematics.chain import FORMAT, Chain, chain_from_dict, forward
 from app.kinematics.goals import Goal, parse_goal, reached
 from app.kinematics.joints import JointBounds, periodic_difference
-from app.kinematics.kernels import ProgramArrays, evaluate, verdict_at, work_space, wrap_angle
+from app.kinematics.kernels import TS, ProgramArrays, evaluate, verdict_at, work_space, wrap_angle
 from app.kinematics.program import Program, build_program, errors
 from app.kinematics.program import forward as compiled_forward
 from app.kinematics.subproblems import (
@@ -642,7 +642,7 @@ def _choose(
     app.kinematics.kernels.verdict_at."""
     Q, inside, gap = _nearest_turns(Q, seeds, lo, hi, revolute, free, periodic)
     n_problems, branches, J = Q.shape
-    m = (len(prog.ts) - 1) * (6 if pose else 3)
+    m = (len(prog[TS]) - 1) * (6 if pose else 3)
     W = work_space(prog, J, m)
     M, ax, pt, jac, e, R, w = W.M, W.ax, W.pt, W.jac, W.e, W.R, W.w
     trial = np.empty(J)

@@ -1,7 +1,7 @@
 """The numba building blocks of the compiled kinematics (``@njit(cache=True)``).
 
 Everything here works on the flat arrays of a
-:class:`~app.kinematics.program.Program` (:class:`ProgramArrays`: per tool k
+:class:`~app.kinematics.program.Program` (:data:`ProgramArrays`: per tool k
 its chain ``F0 · V1(q[c1] + o1) · F1 · ... · Vn(q[cn] + on) · Fn``, each move
 a turn about or a slide along one coordinate axis, reading joint column c of
 q) and on scratch arrays the caller keeps (:class:`Work`), so that a solve
@@ -64,20 +64,15 @@ if os.environ.get("NUMBA_CACHE_DIR") and not numba.config.CACHE_DIR:  # type: ig
     numba.config.CACHE_DIR = os.environ["NUMBA_CACHE_DIR"]  # type: ignore[attr-defined]
 
 
-class ProgramArrays(NamedTuple):
-    """The arrays the kernels read of a :class:`~app.kinematics.program.Program`:
-    ts (K + 1,) tool k's moves are ts[k] .. ts[k + 1] − 1; base (K, 4, 4) each
-    tool's F0; after (S, 4, 4) the constant after each move; col, axis (S,)
-    the joint column and coordinate axis of each move; slide (S,) a slide
-    (else a turn); offset (S,) added to q."""
-
-    ts: np.ndarray
-    base: np.ndarray
-    after: np.ndarray
-    col: np.ndarray
-    axis: np.ndarray
-    slide: np.ndarray
-    offset: np.ndarray
+#: A Program's arrays as the kernels take them (``Program.arrays``): a plain tuple
+#: ``(ts, base, after, col, axis, slide, offset)`` read at these positions. ts (K
+#: + 1,) tool k's moves are ts[k] .. ts[k + 1] − 1; base (K, 4, 4) each tool's
+#: F0; after (S, 4, 4) the constant after each move; col, axis (S,) the joint
+#: column and coordinate axis of each move; slide (S,) a slide (else a turn);
+#: offset (S,) added to q. Not a named tuple: numba takes a plain tuple from
+#: Python several µs a call faster, which counts for a handle dragged at 60 Hz.
+ProgramArrays = tuple[np.ndarray, ...]
+TS, BASE, AFTER, COL, AXIS, SLIDE, OFFSET = range(7)
 
 
 class Work(NamedTuple):
@@ -106,8 +101,8 @@ class Work(NamedTuple):
 @njit(cache=True)
 def frame_space(prog):
     """Scratch for :func:`fk_pass`: M (K, 3, 4), and ax, pt (S, 3)."""
-    S = len(prog.col)
-    K = len(prog.ts) - 1
+    S = len(prog[COL])
+    K = len(prog[TS]) - 1
     return np.empty((K, 3, 4)), np.empty((S, 3)), np.empty((S, 3))
 
 
@@ -151,7 +146,7 @@ def fk_pass(q, prog, M, ax, pt):
 def jacobian_rows(prog, M, ax, pt, rows, jac):
     """The stacked Jacobian jac (K·rows, J) from a pass of :func:`fk_pass`
     (rows 6: full, 3: position only)."""
-    ts, col, slide = prog.ts, prog.col, prog.slide
+    ts, col, slide = prog[TS], prog[COL], prog[SLIDE]
     jac[:] = 0.0
     for k in range(len(ts) - 1):
         px, py, pz = M[k, 0, 3], M[k, 1, 3], M[k, 2, 3]
@@ -441,7 +436,7 @@ def verdict_at(q, prog, gp, gR, pose, out):
     errors, the manipulability (product of the singular values) and the
     condition number (largest over smallest, inf when it is 0) of the stacked
     Jacobian (full rows, or the position rows when not ``pose``)."""
-    K = len(prog.ts) - 1
+    K = len(prog[TS]) - 1
     rows = 6 if pose else 3
     M, ax, pt = frame_space(prog)
     jac = np.empty((rows * K, len(q)))
@@ -464,7 +459,7 @@ def errors_of(Q, prog, GP, GR, pose, out):
     """The worst position and orientation errors (N, B, 2) of the candidates
     Q (N, B, J) of each problem n against its targets GP[n] (K, 3), GR[n]
     (K, 3, 3), as app.kinematics.goals.task_errors (no Jacobian)."""
-    m = (len(prog.ts) - 1) * (6 if pose else 3)
+    m = (len(prog[TS]) - 1) * (6 if pose else 3)
     W = work_space(prog, Q.shape[2], m)
     for n in range(Q.shape[0]):
         for b in range(Q.shape[1]):

@@ -66,9 +66,7 @@ class Program:
 
     @property
     def arrays(self) -> ProgramArrays:
-        return ProgramArrays(
-            self.ts, self.base, self.after, self.col, self.axis, self.slide, self.offset
-        )
+        return (self.ts, self.base, self.after, self.col, self.axis, self.slide, self.offset)
 
 
 def build_program(paths: Sequence[ToolPath], bounds: JointBounds) -> Program:
