@@ -24,7 +24,7 @@ os.environ["ROBOT_BUILDER_WORKSPACE"] = tempfile.mkdtemp(prefix="robot-builder-s
 
 from playwright.sync_api import sync_playwright  # noqa: E402
 
-from app.engine.files import ROBOTS_DIR  # noqa: E402
+from app.engine.resources import ROBOTS_DIR  # noqa: E402
 from app.formats import load_assembly  # noqa: E402
 from app.server.run import Builder  # noqa: E402
 from tests.server.test_browser import CHROMIUM_ARGS  # noqa: E402

@@ -19,14 +19,13 @@ from app.engine.bounds import check_text
 from app.engine.drive import Drive
 from app.engine.errors import ModelError, check_fields
 from app.engine.model import MESH_PRIMITIVES, Assembly, Limb, MeshItem, Mimic, Shape
+from app.engine.resources import PARTS_DIR
+from app.engine.resources import ROBOTS_DIR as ROBOTS_DIR  # its old home, kept
 
 FORMAT = "robot-builder.assembly"
 VERSION = 1
 #: Largest file the loaders read (bytes).
 MAX_FILE_BYTES = 16 * 2**20
-ROOT = Path(__file__).resolve().parents[2]
-PARTS_DIR = Path(os.environ.get("ROBOT_BUILDER_PARTS", ROOT / "parts"))
-ROBOTS_DIR = Path(os.environ.get("ROBOT_BUILDER_ROBOTS", ROOT / "robots"))
 
 _LIMB_KEYS = {
     "name",

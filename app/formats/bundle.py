@@ -34,8 +34,9 @@ from dataclasses import replace
 from pathlib import Path, PurePosixPath
 
 from app.engine.errors import ModelError
-from app.engine.files import PARTS_DIR, mesh_path
+from app.engine.files import mesh_path
 from app.engine.model import Assembly, Shape
+from app.engine.resources import PARTS_DIR
 from app.formats.native import load_assembly
 from app.formats.urdf import Imported, read_urdf
 from app.views.bodies import MAX_MESH_BYTES

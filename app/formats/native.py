@@ -15,8 +15,8 @@ from pathlib import Path
 
 from app.engine import files
 from app.engine.errors import ModelError
-from app.engine.files import PARTS_DIR
 from app.engine.model import Assembly
+from app.engine.resources import PARTS_DIR
 from app.kinematics.chain import FORMAT as CHAIN_FORMAT
 from app.kinematics.chain import chain_from_dict, chain_to_assembly
 
