@@ -25,7 +25,7 @@ import tracemalloc
 import numpy as np
 
 from app.engine.model import Assembly, Limb, Shape
-from app.engine.pose import pose_batch, solve, world_points
+from app.engine.pose import pose, pose_batch, world_points
 from app.kinematics.book import book_limb_transforms, subtrees
 
 BAR = Shape.create(
@@ -68,12 +68,12 @@ def row(n: int, topology: str) -> list[str]:
     rng = np.random.default_rng(1)
     J = len(a.joint_names)
     q = rng.uniform(-1, 1, J)
-    solve(a, q)  # compile once, as the server does when a robot is opened
-    ours = best(lambda: solve(a, q), 7 if n <= 1000 else 3)
+    pose(a, q)  # compile once, as the server does when a robot is opened
+    ours = best(lambda: pose(a, q), 7 if n <= 1000 else 3)
     sub = subtrees(a)
     book_one = best(lambda: world_points(a, book_limb_transforms(a, q, sub)), 3 if n <= 1000 else 1)
     with np.errstate(all="ignore"):  # the book's way can overflow on deep chains
-        drift = np.abs(book_limb_transforms(a, q, sub)[:, :3, 3] - solve(a, q).transforms[:, :3, 3])
+        drift = np.abs(book_limb_transforms(a, q, sub)[:, :3, 3] - pose(a, q).transforms[:, :3, 3])
     drift_text = f"{np.nanmax(drift):.1e}" if np.isfinite(drift).all() else "overflow"
     N = int(min(10_000, 2**30 // (n * 128)))
     Q = rng.uniform(-1, 1, (N, J))

@@ -12,6 +12,7 @@ poses ``N`` joint-value sets at once and works in chunks to bound its memory.
 
 from __future__ import annotations
 
+import warnings
 import weakref
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -410,7 +411,14 @@ def world_points(assembly: Assembly, transforms: Array) -> Array:
     return np.einsum("...pij,pj->...pi", T[..., :3, :3], c.local_points) + T[..., :3, 3]
 
 
-def solve(assembly: Assembly, q: ArrayLike | None = None) -> Pose:
+def pose(assembly: Assembly, q: ArrayLike | None = None) -> Pose:
     """Pose ``assembly`` at ``q`` (default its own values): transforms and world points."""
     T = limb_transforms(assembly, q)
     return Pose(assembly, T, world_points(assembly, T))
+
+
+def solve(assembly: Assembly, q: ArrayLike | None = None) -> Pose:
+    """The old name of :func:`pose`, kept for one release (DeprecationWarning)."""
+    warnings.warn("app.engine.pose.solve is now pose (the old name goes in the next release)",
+                  DeprecationWarning, stacklevel=2)
+    return pose(assembly, q)

@@ -2,17 +2,26 @@
 
 Above the engine and kinematics: a format reads a file into an
 :class:`~app.engine.model.Assembly` or writes one out; nothing below imports it.
+Public names imported when first used (app.engine.lazy): opening the project's
+own files loads no trimesh.
 """
 
-from app.formats.native import assembly_from_dict, load_assembly
-from app.formats.registry import (
-    READERS,
-    WRITERS,
-    export_assembly,
-    import_robot,
-    reader_for,
-    writer_for,
-)
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from app.engine.lazy import exports
+
+if TYPE_CHECKING:
+    from app.formats.native import assembly_from_dict, load_assembly
+    from app.formats.registry import (
+        READERS,
+        WRITERS,
+        export_assembly,
+        import_robot,
+        reader_for,
+        writer_for,
+    )
 
 __all__ = [
     "READERS",
@@ -24,3 +33,14 @@ __all__ = [
     "reader_for",
     "writer_for",
 ]
+__getattr__, __dir__ = exports(__name__, {
+    "app.formats.native": ["assembly_from_dict", "load_assembly"],
+    "app.formats.registry": [
+        "READERS",
+        "WRITERS",
+        "export_assembly",
+        "import_robot",
+        "reader_for",
+        "writer_for",
+    ],
+})

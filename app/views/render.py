@@ -32,7 +32,8 @@ from PIL import Image, ImageDraw, ImageFont
 
 from app.engine.errors import ModelError
 from app.engine.model import Assembly, Shape
-from app.engine.pose import compiled, solve
+from app.engine.pose import compiled
+from app.engine.pose import pose as pose_of
 from app.engine.transforms import Array
 from app.views.bodies import part_outline
 from app.views.projection import View, project
@@ -121,7 +122,7 @@ def drawing(
         raise ModelError(
             f"picture size must be from 16x16 to {MAX_SIZE}x{MAX_SIZE}, not {width}x{height}"
         )
-    pose = solve(assembly, q)
+    pose = pose_of(assembly, q)
     c = compiled(assembly)
     P = pose.points
     extent = float(np.ptp(P, axis=0).max()) if len(P) else 1.0

@@ -19,7 +19,7 @@ from hypothesis import strategies as st
 
 from app.engine.files import FORMAT, PARTS_DIR, ROBOTS_DIR, load_shape
 from app.engine.model import Assembly
-from app.engine.pose import solve
+from app.engine.pose import pose as pose_of
 from app.formats import load_assembly
 from app.kinematics.chain import load_chain
 from tests.helpers import assert_close
@@ -45,7 +45,7 @@ def robot(name: str) -> Assembly:
 
 
 def limb_points(assembly: Assembly, q, limb: str) -> np.ndarray:
-    return solve(assembly, np.asarray(q, dtype=float)).points_of(assembly.index[limb])
+    return pose_of(assembly, np.asarray(q, dtype=float)).points_of(assembly.index[limb])
 
 
 def values_within_limits(assembly: Assembly):
@@ -69,12 +69,12 @@ def test_part_loads_with_lines_and_a_colour(path: Path):
 
 @pytest.mark.parametrize("path", ROBOT_FILES, ids=lambda p: p.stem)
 def test_robot_loads_and_poses(path: Path):
-    assert np.all(np.isfinite(solve(load_assembly(path)).points))
+    assert np.all(np.isfinite(pose_of(load_assembly(path)).points))
 
 
 @pytest.mark.parametrize("name", LIBRARY_ROBOTS)
 def test_library_robot_stands_above_the_ground(name: str):
-    assert solve(robot(name)).points[:, 2].min() >= -1e-9, "a point is below the ground"
+    assert pose_of(robot(name)).points[:, 2].min() >= -1e-9, "a point is below the ground"
 
 
 @pytest.mark.parametrize("name", LIBRARY_ROBOTS)
@@ -140,7 +140,7 @@ def book_puma(q) -> np.ndarray:
 
 
 def test_puma_at_zero_is_straight_out_along_x():
-    pose = solve(robot("puma"), np.zeros(6))
+    pose = pose_of(robot("puma"), np.zeros(6))
     tip = pose.points_of(robot("puma").index["gripper"])[GRIPPER_TIP]
     assert_close(tip, [L + M + TOOL, A, H])
 
@@ -151,7 +151,7 @@ PUMA = robot("puma")
 @settings(max_examples=60, deadline=None)
 @given(values_within_limits(PUMA))
 def test_puma_tip_follows_the_book_chain(q):
-    pose = solve(PUMA, q)
+    pose = pose_of(PUMA, q)
     expected = book_puma(q)
     gripper = PUMA.index["gripper"]
     assert_close(pose.points_of(gripper)[GRIPPER_TIP], expected[:3, 3], what="tip position")
@@ -175,7 +175,7 @@ def test_puma_tip_follows_the_book_chain(q):
     ],
 )
 def test_puma_tip_at_hand_worked_poses(q, tip):
-    pose = solve(PUMA, np.array(q, dtype=float))
+    pose = pose_of(PUMA, np.array(q, dtype=float))
     assert_close(pose.points_of(PUMA.index["gripper"])[GRIPPER_TIP], tip)
 
 
@@ -229,7 +229,7 @@ def test_hexapod_has_six_three_joint_legs_on_the_body():
 
 
 def feet(q=None) -> np.ndarray:
-    pose = solve(HEXAPOD, q)
+    pose = pose_of(HEXAPOD, q)
     return np.array([pose.points_of(HEXAPOD.index[f"{leg}_tibia"])[FOOT] for leg in LEGS])
 
 
@@ -262,7 +262,7 @@ ARM7 = robot("arm7")
 
 
 def test_arm7_axes_alternate_roll_and_pitch_on_a_vertical_line_at_zero():
-    pose = solve(ARM7, np.zeros(7))
+    pose = pose_of(ARM7, np.zeros(7))
     axes = []
     for name in ARM7.joint_names:
         limb = ARM7.limb(name)
@@ -279,7 +279,7 @@ def test_arm7_axes_alternate_roll_and_pitch_on_a_vertical_line_at_zero():
 def twist_jacobian(assembly: Assembly, q, tool_limb: str) -> np.ndarray:
     """(6, J): each revolute axis (unit w through p, from the posed hinge points) moves
     the tool point at w x (tip - p) and turns it at w."""
-    pose = solve(assembly, q)
+    pose = pose_of(assembly, q)
     tip = pose.points_of(assembly.index[tool_limb])[GRIPPER_TIP]
     columns = []
     for name in assembly.joint_names:
@@ -297,8 +297,8 @@ def test_arm7_is_redundant_one_motion_keeps_the_tool_still(q):
     assert np.linalg.matrix_rank(jac, tol=1e-6) == 6
     null = np.linalg.svd(jac)[2][-1]  # the one direction the tool does not feel
     eps = 1e-4
-    before = solve(ARM7, q)
-    after = solve(ARM7, q + eps * null)
+    before = pose_of(ARM7, q)
+    after = pose_of(ARM7, q + eps * null)
     g = ARM7.index["a7"]
     assert np.linalg.norm(after.transforms[g] - before.transforms[g]) < 1e-6
     elbow = ARM7.index["a4"]
@@ -344,7 +344,7 @@ def test_puma_matches_the_shipped_book_chain():
     q = np.random.default_rng(7).uniform(*PUMA.joint_limits().T, size=(20, 6))
     gripper = PUMA.index["gripper"]
     for row in q:
-        T = solve(PUMA, row).transforms[gripper] @ _move(x=TOOL)
+        T = pose_of(PUMA, row).transforms[gripper] @ _move(x=TOOL)
         assert_close(chain.forward(row), T)
 
 
@@ -352,7 +352,7 @@ def test_gantry_carriage_and_tool_stay_inside_the_frame_at_every_corner_of_trave
     limits = GANTRY.joint_limits()
     corners = np.array(np.meshgrid(*limits, indexing="ij")).reshape(3, -1).T
     for q in corners:
-        pose = solve(GANTRY, q)
+        pose = pose_of(GANTRY, q)
         for limb in ("carriage", "quill", "gripper"):
             p = pose.points_of(GANTRY.index[limb])
             assert p[:, 0].min() >= 0 and p[:, 0].max() <= 1.0, (limb, q)

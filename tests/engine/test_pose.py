@@ -14,8 +14,8 @@ from app.engine.pose import (
     iter_pose_batch,
     limb_transforms,
     pose_batch,
-    solve,
 )
+from app.engine.pose import pose as pose_of
 from app.formats import assembly_from_dict
 from app.kinematics.book import book_limb_transforms
 from tests.helpers import assemblies, assert_close, joint_vectors
@@ -46,7 +46,7 @@ FORMAT_EXAMPLE = {
 
 def test_spec_example_worked_by_hand():
     a = assembly_from_dict(FORMAT_EXAMPLE)
-    pose = solve(a)
+    pose = pose_of(a)
     # Hinge: P0 = (0,0,1), v = (1,0,-1)/√2. Q0→Q1 = +z is turned onto v, Q0 onto P0.
     r = 1 / np.sqrt(2)
     q1_at_datum = np.array([r, 0, 1 - r])
@@ -110,7 +110,7 @@ def _tree_properties(a: Assembly, q: np.ndarray) -> None:
     assert_close(np.swapaxes(R, 1, 2) @ R, np.broadcast_to(np.eye(3), R.shape), atol=1e-9)
     assert_close(np.linalg.det(R), np.ones(len(T)), atol=1e-9)
     assert_close(T[:, 3], np.broadcast_to([0, 0, 0, 1], (len(T), 4)), atol=0)
-    pose = solve(a, q)
+    pose = pose_of(a, q)
     for i, limb in enumerate(a.limbs):
         if limb.parent is None:
             continue
@@ -142,10 +142,10 @@ def test_points_on_a_hinge_line_do_not_move_when_it_turns(a, seed):
         limb = a.limb(name)
         if limb.joint != "revolute":
             continue
-        before = solve(a, q)
+        before = pose_of(a, q)
         q2 = q.copy()
         q2[k] += rng.uniform(-2, 2)
-        after = solve(a, q2)
+        after = pose_of(a, q2)
         p = a.index[limb.parent]
         p0, p1 = before.points_of(p)[list(limb.parent_points)]
         on_line = p0 + rng.uniform(-2, 2, (5, 1)) * (p1 - p0)
@@ -165,10 +165,10 @@ def test_prismatic_moves_its_subtree_along_the_hinge_only(a, step):
         limb = a.limb(name)
         if limb.joint != "prismatic":
             continue
-        before = solve(a, q)
+        before = pose_of(a, q)
         q2 = q.copy()
         q2[k] += step
-        after = solve(a, q2)
+        after = pose_of(a, q2)
         p0, p1 = before.points_of(a.index[limb.parent])[list(limb.parent_points)]
         v = (p1 - p0) / np.linalg.norm(p1 - p0)
         moved = np.abs(after.points - before.points).max(axis=1) > 1e-12
@@ -237,7 +237,7 @@ def test_many_slider_changes_end_where_a_fresh_solve_does():
         k = int(rng.integers(len(names)))
         a = a.with_values({names[k]: float(rng.uniform(-3, 3))})
         if step % 2000 == 0:
-            solve(a)  # the redraw a slider drag makes
+            pose_of(a)  # the redraw a slider drag makes
     fresh = Assembly.create(
         "chain",
         shapes,
@@ -246,9 +246,9 @@ def test_many_slider_changes_end_where_a_fresh_solve_does():
             for lb in a.limbs
         ],
     )
-    assert_close(solve(a).transforms, solve(fresh).transforms, atol=0)
+    assert_close(pose_of(a).transforms, pose_of(fresh).transforms, atol=0)
     # ...and the book's incremental way agrees with it to rounding
-    assert_close(solve(a).transforms, book_limb_transforms(fresh), atol=1e-9)
+    assert_close(pose_of(a).transforms, book_limb_transforms(fresh), atol=1e-9)
 
 
 def test_several_roots_and_root_transforms():
@@ -264,7 +264,7 @@ def test_several_roots_and_root_transforms():
             Limb("c", "bar", "b", (0, 1), (0, 1), "prismatic", 0.5),
         ],
     )
-    pose = solve(a)
+    pose = pose_of(a)
     assert_close(pose.points_of(1), [[1, 2, 3], [1, 2, 4]])
     assert_close(pose.points_of(2), [[1, 2, 3.5], [1, 2, 4.5]])
 

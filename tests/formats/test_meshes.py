@@ -3,7 +3,7 @@ one mesh in world coordinates, and every solid format written and read back by t
 
 Independent derivations: a tube's vertices are checked by their distance from the
 segment's line and their position along it; a sphere's by the distance from its point;
-the posed solid by the world points of app.engine.pose.solve.
+the posed solid by the world points of app.engine.pose.pose.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 
 from app.engine.errors import ModelError
 from app.engine.files import ROBOTS_DIR
-from app.engine.pose import solve
+from app.engine.pose import pose as pose_of
 from app.formats import load_assembly
 from app.formats.meshes import (
     SOLID_SUFFIXES,
@@ -101,7 +101,7 @@ def test_the_posed_solid_wraps_the_posed_skeleton(name):
     q = np.clip(q, *a.joint_limits().T)
     r = 0.01
     mesh = robot_solid(a, q, radius=r)
-    pose = solve(a, q)
+    pose = pose_of(a, q)
     segs = np.concatenate([pose.points_of(i)[a.shapes[lb.shape].lines]
                            for i, lb in enumerate(a.limbs)])
     to_seg, to_pt = nearest_skeleton_distance(np.asarray(mesh.vertices), segs, pose.points)
@@ -128,7 +128,7 @@ def test_faces_are_coloured_by_limb():
 
 def test_the_default_radius_follows_the_robot_size():
     a = load_assembly(ROBOTS_DIR / "puma.json")
-    extent = np.ptp(solve(a).points, axis=0).max()
+    extent = np.ptp(pose_of(a).points, axis=0).max()
     assert default_radius(a) == pytest.approx(0.012 * extent)
 
 
@@ -157,7 +157,7 @@ def test_part_meshes_are_posed_by_their_limbs(tmp_path: Path):
     from tests.formats.robots import meshed
 
     a = meshed(tmp_path).with_values({"upper": 0.9, "fore": 0.2, "hand": 0.03})
-    T = solve(a).transforms
+    T = pose_of(a).transforms
     mesh = robot_solid(a)
     V = np.asarray(mesh.vertices)
     # The OBJ read by trimesh, scaled, placed by its transform, then by T_limb: by hand.

@@ -21,7 +21,7 @@ from PIL import Image
 from playwright.sync_api import expect, sync_playwright
 
 from app.engine.files import assembly_to_dict, load_shape
-from app.engine.pose import solve
+from app.engine.pose import pose as pose_of
 from app.formats import load_assembly
 from app.server.run import Builder
 from app.views.projection import View, project
@@ -167,7 +167,7 @@ def test_design_attach_drag_undo_export_import(page, builder, tmp_path, update):
     session, viewer = builder.session, builder.viewer
     # The page shows what the server holds: the posed world points it sent are the engine's.
     sent = np.array(page.evaluate("Array.from(window.builder.state().points)")).reshape(-1, 3)
-    assert_close(sent, solve(session.assembly).points, atol=1e-6)
+    assert_close(sent, pose_of(session.assembly).points, atol=1e-6)
 
     # Design a part: three points, one line by indices and one by clicking two points.
     page.click("#tab-part")
@@ -245,7 +245,7 @@ def test_design_attach_drag_undo_export_import(page, builder, tmp_path, update):
         return {view: d.view, xy: Array.from(d.xy, (v) => Number.isNaN(v) ? null : v),
                 visible: Array.from(d.visible)}; })()""")
     v = drawn["view"]
-    xy, visible = project(solve(session.assembly).points,
+    xy, visible = project(pose_of(session.assembly).points,
                           View(v["kind"], v["distance"], v["azimuth"], v["elevation"]))
     assert np.array_equal(np.array(drawn["visible"], dtype=bool), visible)
     page_xy = np.array([np.nan if c is None else c for c in drawn["xy"]]).reshape(-1, 2)
@@ -358,7 +358,7 @@ def test_opening_a_robot_frames_the_3d_camera_on_it(page, builder):
     page.click("#new")
     wait_until(lambda: builder.session.file is None, "the new robot")
     builder.session.commit(lambda _: big, file="library/arm", history=False, origin="open")
-    points = solve(big).points
+    points = pose_of(big).points
     centre = (points.min(axis=0) + points.max(axis=0)) / 2
     for client in builder.viewer.server.get_clients().values():
         # the camera's state comes back from the browser a moment after it is set

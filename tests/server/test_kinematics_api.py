@@ -1,6 +1,6 @@
 """The builder's kinematics routes (/api/kinematics) and the viser drag handle.
 
-Every IK answer is checked by posing the session's assembly with app.engine.pose.solve (the
+Every IK answer is checked by posing the session's assembly with app.engine.pose.pose (the
 tool is point 19 of the Puma's gripper: its world position is the gripper's world
 transform applied to that shape point), not by the solver's own check. Refused
 requests must leave the state as it was.
@@ -21,7 +21,7 @@ from websockets.sync.client import connect
 
 from app.engine.files import ROBOTS_DIR
 from app.engine.model import Assembly, Limb
-from app.engine.pose import solve
+from app.engine.pose import pose as pose_of
 from app.formats import load_assembly
 from app.server import ik_service
 from app.server.ik_handle import HANDLE, IKHandle, pose_matrix
@@ -45,7 +45,7 @@ def tool_pose(assembly, q=None, limb="gripper", point=19) -> np.ndarray:
     a = assembly
     if q is not None:
         a = assembly.with_values(dict(zip(assembly.joint_names, q, strict=True)))
-    T = solve(a).transforms[a.index[limb]].copy()
+    T = pose_of(a).transforms[a.index[limb]].copy()
     T[:3, 3] = T[:3, :3] @ a.shapes[a.limb(limb).shape].points[point] + T[:3, 3]
     return T
 
@@ -312,7 +312,7 @@ def test_elbow_up_and_down_are_told_apart_by_where_the_elbow_is(api):
     sols = api.get("/api/kinematics/solutions").json()["solutions"]
     for s in sols:
         a = api.session.assembly.with_values(s["values"])
-        T = solve(a).transforms
+        T = pose_of(a).transforms
         lb = {n: a.limb(n) for n in ("forearm", "upper_arm", "wrist_pitch")}
         hinge = {n: T[a.index[lb[n].parent]] @ np.append(
             a.shapes[a.limb(lb[n].parent).shape].points[lb[n].parent_points[0]], 1)

@@ -18,7 +18,7 @@ import pytest
 from playwright.sync_api import expect
 
 from app.engine.files import assembly_to_dict
-from app.engine.pose import solve
+from app.engine.pose import pose as pose_of
 from app.formats import load_assembly
 from app.server.routers.motion import player_of
 from tests.server.test_browser import (  # noqa: F401
@@ -299,7 +299,7 @@ def test_after_a_motion_reopening_puts_every_view_back(tabs, builder, browser): 
         expect(t.get_by_test_id("play")).to_be_disabled()
         expect(t.get_by_test_id("motion-summary")).to_have_text("")
         xy = np.array(t.evaluate("Array.from(window.builder.state().points)")).reshape(-1, 3)
-        assert np.allclose(xy, solve(builder.session.assembly).points, atol=1e-5)
+        assert np.allclose(xy, pose_of(builder.session.assembly).points, atol=1e-5)
     # viser: the motion's path and label are gone, and the open tabs show what a new one does.
     assert "/motion/limit" not in server.scene._handle_from_node_name
     fresh = new_tab(browser, builder)
@@ -389,7 +389,7 @@ def test_fit_aims_the_camera_and_the_projection_refits(tabs, builder):
     for client in server.get_clients().values():
         client.camera.look_at = np.array([5.0, 5.0, 5.0])
     builder.session.set_values({"upper_arm": -1.5, "forearm": 0.0})  # stretched up: taller
-    points = solve(builder.session.assembly).points
+    points = pose_of(builder.session.assembly).points
     centre = (points.min(axis=0) + points.max(axis=0)) / 2
     tab.click("#fit")
     for client in server.get_clients().values():

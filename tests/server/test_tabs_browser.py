@@ -22,7 +22,7 @@ import pytest
 from playwright.sync_api import expect
 
 from app.engine.files import assembly_to_dict
-from app.engine.pose import solve
+from app.engine.pose import pose
 from app.formats import load_assembly
 from app.server.routers.motion import player_of
 from tests.server.test_browser import (  # noqa: F401
@@ -108,7 +108,7 @@ def shows_the_session(tab, builder) -> None:
     tab.wait_for_function("r => window.builder.drawn.revision >= r", arg=revision)
     a = builder.session.assembly
     points = np.array(tab.evaluate("Array.from(window.builder.state().points)")).reshape(-1, 3)
-    assert np.allclose(points, solve(a).points, atol=1e-5)
+    assert np.allclose(points, pose(a).points, atol=1e-5)
     sliders = tab.locator("#joints input[type=range]")
     expect(sliders).to_have_count(len(a.joint_names))
     names = [sliders.nth(i).get_attribute("data-joint") for i in range(sliders.count())]

@@ -111,7 +111,7 @@ def test_viser_is_reachable_through_the_app_port(setup):
 
 def test_a_big_robot_is_drawn_as_one_world_space_wire(setup):
     from app.engine.model import Assembly, Limb, Shape
-    from app.engine.pose import solve
+    from app.engine.pose import pose
     from app.server.viewer import TREE_LIMIT, WIRE
 
     bar = Shape.create("bar", [[0, 0, 0], [0, 0.1, 0], [0.2, 0, 0], [0.2, 0.1, 0]],
@@ -129,7 +129,7 @@ def test_a_big_robot_is_drawn_as_one_world_space_wire(setup):
         with pytest.raises(ModelError, match="drawn as one wire"):
             viewer.node_name("l7")
         session.set_values({"l3": 0.4, "l50": -0.2})
-        points = solve(session.assembly).points
+        points = pose(session.assembly).points
         assert_close(names[f"{WIRE}/points"].points, points, atol=1e-6)
         assert_close(names[f"{WIRE}/lines"].points[4], points[[4, 6]], atol=1e-6)  # l1's bar
     finally:

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from app.engine.pose import solve
+from app.engine.pose import pose
 from app.views.bodies import part_body, part_outline
 from app.views.projection import View, project
 from app.views.render import drawing, render_svg
@@ -25,7 +25,7 @@ def test_a_picture_draws_each_mesh_by_its_outline(tmp_path: Path):
         if shape.mesh:
             assert 0 < len(outline) < 3 * len(part_body(shape).faces)
     # The outline is posed by T_limb: its projected ends span what the front view shows.
-    T = solve(a).transforms[0]
+    T = pose(a).transforms[0]
     ends = part_outline(a.shapes["ringed"]) @ T[:3, :3].T + T[:3, 3]
     xy, _ = project(ends, View("front"))
     assert np.ptp(xy[..., 0]) > 0.19  # the ring is 0.2 m across (radius 1 scaled by 0.1)
