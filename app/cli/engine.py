@@ -9,9 +9,10 @@ import re
 import sys
 from pathlib import Path
 
+from app.cli.robots import ROBOT_HELP, robot_path
 from app.engine.errors import ModelError
 from app.engine.model import Assembly
-from app.engine.pose import solve
+from app.engine.pose import pose as pose_of
 from app.formats import load_assembly
 from app.views.projection import VIEWS, View
 from app.views.render import DrawingOptions, render_png, render_svg
@@ -66,13 +67,13 @@ def describe(assembly: Assembly) -> str:
 
 
 def _check(args: argparse.Namespace) -> int:
-    print(f"{args.file}: ok, {describe(load_assembly(args.file))}")
+    print(f"{args.file}: ok, {describe(load_assembly(robot_path(args.file)))}")
     return 0
 
 
 def _pose(args: argparse.Namespace) -> int:
-    assembly = apply_settings(load_assembly(args.file), args.set)
-    pose = solve(assembly)
+    assembly = apply_settings(load_assembly(robot_path(args.file)), args.set)
+    pose = pose_of(assembly)
     out = {
         "limbs": [
             {
@@ -89,7 +90,7 @@ def _pose(args: argparse.Namespace) -> int:
 
 
 def _render(args: argparse.Namespace) -> int:
-    assembly = apply_settings(load_assembly(args.file), args.set)
+    assembly = apply_settings(load_assembly(robot_path(args.file)), args.set)
     width, height = parse_size(args.size)
     view = view_from_args(args)
     options = DrawingOptions(
@@ -170,7 +171,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="validate an assembly file and say what it holds",
         description="Exit 0 and describe the file, or exit 1 with the error.",
     )
-    p.add_argument("file")
+    p.add_argument("file", help=ROBOT_HELP)
     p.set_defaults(run=_check)
 
     p = sub.add_parser(
@@ -178,7 +179,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="print every limb's world transform and points as JSON",
         description='Print {"limbs": [{"name", "transform", "points"}]} in file order.',
     )
-    p.add_argument("file")
+    p.add_argument("file", help=ROBOT_HELP)
     add_set_option(p)
     p.add_argument("--compact", action="store_true", help="one line of JSON")
     p.set_defaults(run=_pose)
@@ -188,7 +189,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="draw the robot to a PNG or SVG picture",
         description="Render the posed robot headless in one of four views.",
     )
-    p.add_argument("file")
+    p.add_argument("file", help=ROBOT_HELP)
     add_set_option(p)
     # the builder page's default view: azimuth 30°, elevation 20°
     add_view_options(p, default="perspective", azimuth=30.0, elevation=20.0)

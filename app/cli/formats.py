@@ -11,6 +11,7 @@ import argparse
 import sys
 
 from app.cli.engine import add_set_option, apply_settings
+from app.cli.robots import ROBOT_HELP, robot_path
 from app.formats import (
     READERS,
     WRITERS,
@@ -46,7 +47,7 @@ def _import(args: argparse.Namespace) -> int:
 
 def _export(args: argparse.Namespace) -> int:
     writer_for(args.out)  # an unknown extension is refused before anything is read
-    assembly = apply_settings(load_assembly(args.file), args.set)
+    assembly = apply_settings(load_assembly(robot_path(args.file)), args.set)
     options = {} if args.radius is None else {"radius": args.radius}
     summary = export_assembly(assembly, args.out, **options)
     print(f"wrote {args.out}: {summary}")
@@ -79,7 +80,7 @@ def register(sub: argparse._SubParsersAction) -> None:
             ".json, .urdf and .xml write the parts' mesh files beside them in X_meshes/."
         ),
     )
-    p.add_argument("file")
+    p.add_argument("file", help=ROBOT_HELP)
     p.add_argument("--out", required=True, help="X.json, X.urdf, ...")
     add_set_option(p)
     p.add_argument("--radius", type=_positive, default=None,

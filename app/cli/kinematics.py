@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from app.cli.engine import add_view_options, parse_quantity, parse_size, view_from_args
+from app.cli.robots import ROBOT_HELP, robot_path
 from app.engine.errors import ModelError
 from app.engine.files import read_json, write_json_atomic
 from app.engine.model import Assembly
@@ -45,7 +46,9 @@ MAX_TARGETS = 10_000
 
 
 def load_model(path: str) -> Chain | Assembly:
-    """A chain file as a :class:`Chain`, anything else as an assembly."""
+    """A chain file as a :class:`Chain`, anything else as an assembly (``path`` may name a
+    robot of the workspace or the library: app.cli.robots)."""
+    path = str(robot_path(path))
     data = read_json(path)
     try:
         if isinstance(data, dict) and data.get("format") == CHAIN_FORMAT:
@@ -239,7 +242,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="forward kinematics: the tool's 4x4 world transform",
         description='Print {"transform": 4x4} of the tool at joint values --q.',
     )
-    p.add_argument("file")
+    p.add_argument("file", help=ROBOT_HELP)
     p.add_argument(
         "--q",
         required=True,
@@ -255,7 +258,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         '"solutions", ...}; exit 0 when reached, 2 when not (closest pose printed), '
         "1 on bad input.",
     )
-    p.add_argument("file")
+    p.add_argument("file", help=ROBOT_HELP)
     p.add_argument("--target-pose", action="append", help="4x4 JSON pose of the tool; repeatable")
     p.add_argument("--target-position", action="append", help="X,Y,Z in metres; repeatable")
     p.add_argument("--tool", action="append", help=tool_help + "; one per target")
@@ -290,7 +293,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="the cloud of reachable tool points, coloured by manipulability",
         description="Sample joint values within limits; write a PNG picture or JSON points.",
     )
-    p.add_argument("file")
+    p.add_argument("file", help=ROBOT_HELP)
     p.add_argument("--samples", type=int, required=True, help="number of sampled configurations")
     p.add_argument("--out", required=True, help="FILE.png or FILE.json")
     p.add_argument("--tool", help=tool_help)

@@ -8,6 +8,7 @@ import json
 import math
 from pathlib import Path
 
+from app.cli.robots import robot_path
 from app.engine.drive import load_figures, matched_pulley, ratio_table
 from app.engine.errors import ModelError
 from app.engine.files import write_json_atomic, write_text_atomic
@@ -144,7 +145,7 @@ def _move(args: argparse.Namespace) -> int:
         raise ModelError(f"--out {args.out!r} must end in .csv or .json")
     if not out.parent.is_dir():
         raise ModelError(f"--out {args.out!r}: the folder {str(out.parent)!r} does not exist")
-    assembly = load_assembly(args.file)
+    assembly = load_assembly(robot_path(args.file))
     kind = "linear" if args.linear else "joint"
     steps = [(args.start, kind), *parse_steps(args.via or "", kind), (args.goal, kind)]
     limits = axis_limits(assembly, speed=args.speed, acceleration=args.accel, jerk=args.jerk)
@@ -186,7 +187,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="All axes start and finish together, each within its drive's speed, "
         "acceleration and jerk; --linear moves the tool in a straight line.",
     )
-    p.add_argument("file", help="assembly file with keyframes")
+    p.add_argument("file", help="assembly file with keyframes (or a robot's name)")
     p.add_argument("--from", dest="start", required=True, help="keyframe to start from")
     p.add_argument("--to", dest="goal", required=True, help="keyframe to end at")
     p.add_argument("--via", help="keyframes on the way, comma-separated; prefix one with "
