@@ -6,7 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from app.engine.files import ROBOTS_DIR
+from app.cli.robots import ROBOT_HELP, robot_path
+from app.engine.resources import ROBOTS_DIR
 from app.formats import load_assembly
 
 DEFAULT_ROBOT = ROBOTS_DIR / "puma.json"
@@ -18,8 +19,8 @@ def _serve(args: argparse.Namespace) -> int:
     from app.server.routers.library import file_label
     from app.server.run import Builder
 
-    path = Path(args.file or DEFAULT_ROBOT)
     workspace = Path(args.workspace).expanduser() if args.workspace else default_workspace()
+    path = robot_path(args.file, workspace) if args.file else DEFAULT_ROBOT
     assembly = load_assembly(path)
     # A file from the library or the workspace is saved back there; any other is "save as".
     folder = path.resolve().parent
@@ -30,7 +31,7 @@ def _serve(args: argparse.Namespace) -> int:
         file = file_label(WORKSPACE, path)
     builder = Builder(assembly, file=file, host=args.host, port=args.port,
                       viser_port=args.viser_port, allow_hosts=args.allow_host,
-                      workspace=workspace, edit_library=args.edit_library)
+                      workspace=workspace, edit_library=args.edit_library, warm="background")
     if not is_loopback(args.host):
         print(f"warning: --host {args.host} lets other machines reach the builder, which "
               "reads and writes files here; only those with the address below (its access "
@@ -38,7 +39,7 @@ def _serve(args: argparse.Namespace) -> int:
     builder.serve(lambda b: print(
         f"Robot Builder: open {b.url}  ({assembly.name}, {path}; your files in {workspace}; "
         "Ctrl+C stops)", flush=True
-    ))
+    ), say=lambda words: print(words, flush=True))
     return 0
 
 
@@ -50,7 +51,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "view, all at one address.",
     )
     p.add_argument(
-        "file", nargs="?", help=f"assembly or chain to open (default robots/{DEFAULT_ROBOT.name})"
+        "file", nargs="?", help=f"{ROBOT_HELP} (default {DEFAULT_ROBOT.stem})"
     )
     p.add_argument("--host", default="127.0.0.1",
                    help="address to bind (default 127.0.0.1; any other one needs the access "

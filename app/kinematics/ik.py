@@ -693,12 +693,14 @@ def _result(
     state: Array | None = None,
     aim: dict | None = None,
     verdict: tuple[float, float, float, float] | None = None,
+    engine: str = "auto",
 ) -> IKResult:
     """The answer at q (J,), judged by forward kinematics there: ``state`` is
     the :func:`_state` at q (1, W) when the caller has it, ``verdict`` the
     compiled engine's (position error, orientation error, manipulability,
-    condition number) at q."""
-    prog = compiled.program(kin) if state is None and verdict is None else None
+    condition number) at q; judged by numpy on the numpy ``engine``."""
+    compiled_ok = state is None and verdict is None and engine != "numpy"
+    prog = compiled.program(kin) if compiled_ok else None
     if verdict is not None and not np.isnan(verdict[2]):
         pos, ori, manip, condition = verdict
     elif prog is not None:  # forward kinematics, the errors and the Jacobian at q, compiled
@@ -768,11 +770,11 @@ def solve_ik(
     )
     if aim is not None:
         q, reports = _polish(kin, goal, q, aim, _reached(pos, ori), engine)
-        return _result(kin, goal, q[0], it[0], used[0], aim=reports[0])
+        return _result(kin, goal, q[0], it[0], used[0], aim=reports[0], engine=engine)
     if dex is not None:  # the compiled kernel judged q already
         return _result(kin, goal, q[0], it[0], used[0],
                        verdict=(float(pos[0]), float(ori[0]), float(dex[0, 0]), float(dex[0, 1])))
-    return _result(kin, goal, q[0], it[0], used[0])
+    return _result(kin, goal, q[0], it[0], used[0], engine=engine)
 
 
 def _closed_form(
@@ -979,8 +981,9 @@ def all_solutions(
     if not len(found):
         best = _run(kin, goal, first[None], method="lm", restarts=None, rng=rng,
                     engine=engine)[0]
-        return _result(kin, goal, best[0], int(it.sum()), len(q0))
+        return _result(kin, goal, best[0], int(it.sum()), len(q0), engine=engine)
     gap = found - first
     gap = np.where(kin.periodic, (gap + np.pi) % (2 * np.pi) - np.pi, gap)
     found = found[np.argsort(np.linalg.norm(gap, axis=1), kind="stable")]
-    return _result(kin, goal, found[0], int(it.sum()), len(q0) - 1, tuple(found))
+    return _result(kin, goal, found[0], int(it.sum()), len(q0) - 1, tuple(found),
+                   engine=engine)

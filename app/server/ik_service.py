@@ -47,6 +47,7 @@ from app.kinematics.jacobian import (
 )
 from app.kinematics.workspace import Workspace, colours, workspace_points
 from app.server.state import Change, EditSession
+from app.server.warmup import WARMUP, Warmup
 
 #: Most workspace samples one request may ask for.
 MAX_WORKSPACE = 20_000
@@ -154,9 +155,12 @@ class Cloud:
 class KinematicsService:
     """IK for one :class:`EditSession`; thread-safe (the session's lock guards the state)."""
 
-    def __init__(self, session: EditSession) -> None:
+    def __init__(self, session: EditSession, warmup: Warmup = WARMUP) -> None:
         # compile (or load) the IK kernels now, in a thread: the first drag finds them ready
-        compiled.warm_in_background()
+        # (robot-builder serve defers it until it listens, on the numpy engine until then)
+        self.warmup = warmup
+        if not warmup.deferred:
+            warmup.start()
         self.session = session
         self._tool = Tool()
         self._cache: tuple[tuple, Kinematics, float] | None = None
@@ -262,6 +266,15 @@ class KinematicsService:
         return reading
 
     # -- inverse kinematics ---------------------------------------------------
+    def engine_options(self, closed_form: bool = True) -> dict:
+        """The engine arguments of app.kinematics.ik now: the defaults (compiled, and the
+        closed form) once numba is ready or may be waited for, the numpy engine alone
+        while a deferred warm-up runs (app.server.warmup), so no solve waits for numba."""
+        if self.warmup.engine == "numpy":
+            return {"engine": "numpy", "closed_form": False} if closed_form else {
+                "engine": "numpy"}
+        return {}
+
     def solve(
         self,
         target: ArrayLike,
@@ -286,7 +299,7 @@ class KinematicsService:
             raise ModelError("the robot has no movable joint")
         aim = None if keep is None else keep_joint(kin.model, keep[0], float(keep[1]))
         result = solve_ik(kin, target, seed=before.assembly.joint_values(), method=method,
-                          restarts=restarts, aim=aim)
+                          restarts=restarts, aim=aim, **self.engine_options())
         with self.session.lock:
             self._same_structure(before.structure)
             change = self.session.set_values(
@@ -308,7 +321,8 @@ class KinematicsService:
             kin = self.kinematics(before)
             q_now = before.assembly.joint_values()
             target = self.reading(before).pose
-        result = all_solutions(kin, target, seed=q_now, starts=starts)
+        result = all_solutions(kin, target, seed=q_now, starts=starts,
+                               **self.engine_options(closed_form=False))
         Q = np.array(result.solutions).reshape(-1, kin.dof)
         T = kin.forward(Q)[:, 0] if len(Q) else np.zeros((0, 4, 4))
         pos = np.linalg.norm(T[:, :3, 3] - target[:3, 3], axis=1)

@@ -25,7 +25,8 @@ from fastapi.staticfiles import StaticFiles
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from app.engine.errors import ModelError
-from app.engine.files import PARTS_DIR, ROBOTS_DIR, remove_stale_temporaries
+from app.engine.files import remove_stale_temporaries
+from app.engine.resources import PARTS_DIR, ROBOTS_DIR, WEB_DIR
 from app.server.deps import Library, default_workspace
 from app.server.guard import Guard, allowed_hosts
 from app.server.ik_handle import IKHandle
@@ -33,6 +34,7 @@ from app.server.ik_service import KinematicsService
 from app.server.routers import (
     assembly,
     edit,
+    engine,
     export,
     kinematics,
     library,
@@ -45,15 +47,15 @@ from app.server.routers import (
 )
 from app.server.state import EditSession
 from app.server.viewer import Viewer
+from app.server.warmup import WARMUP, Warmup
 
-WEB_DIR = Path(__file__).resolve().parents[2] / "web"
 #: Largest request body accepted (bytes).
 MAX_BODY = 4 * 2**20
 #: Larger bodies some routes take (bytes): a robot imported with its mesh files.
 LARGER_BODIES = {"/api/import/files": 64 * 2**20}
 ROUTERS = [assembly.router, edit.router, library.router, render.router, live.router,
            motion.router, kinematics.router, viser_proxy.router, export.router, meshes.router,
-           view.router]
+           view.router, engine.router]
 
 
 class BodyLimit:
@@ -158,6 +160,7 @@ def create_app(
     token: str | None = None,
     workspace: Path | None = None,
     edit_library: bool = False,
+    warmup: Warmup = WARMUP,
 ) -> FastAPI:
     """The builder app over ``session``; ``viewer`` adds the 3D view at /viser/.
 
@@ -165,6 +168,7 @@ def create_app(
     app.server.guard); ``token``: an access token every request must carry.
     ``robots``/``parts`` are the shipped library (read-only unless ``edit_library``);
     the page saves into ``workspace`` (default :func:`~app.server.deps.default_workspace`).
+    ``warmup``: the compiled kinematics' readiness (app.server.warmup), this process's.
     """
 
     @contextlib.asynccontextmanager
@@ -192,7 +196,7 @@ def create_app(
             remove_stale_temporaries(folder)  # left by saves killed part way
     app.state.hub = live.Hub(session)
     app.state.hub.follow(motion.player_of(app))  # every page hears of plans and playing
-    app.state.kinematics = KinematicsService(session)
+    app.state.kinematics = KinematicsService(session, warmup)
     app.state.hub.follow_kinematics(app.state.kinematics)  # every page sees each cloud
     app.state.ik_handle = IKHandle(app.state.kinematics, viewer) if viewer is not None else None
 

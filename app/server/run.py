@@ -13,19 +13,19 @@ import threading
 import time
 from collections.abc import Callable, Iterable
 from pathlib import Path
+from typing import Literal
 
 import uvicorn
 
-from app.engine.files import PARTS_DIR, ROBOTS_DIR
 from app.engine.model import Assembly
-from app.kinematics import compiled
-from app.kinematics.analytic import warm_up
+from app.engine.resources import PARTS_DIR, ROBOTS_DIR
 from app.server.guard import TOKEN_PARAM, allowed_hosts, is_loopback, new_token
 from app.server.main import create_app
 from app.server.routers.motion import player_of
 from app.server.state import EditSession
 from app.server.timeline import Timeline
 from app.server.viewer import Viewer
+from app.server.warmup import WARMUP, Say
 
 #: Largest websocket message uvicorn accepts (viser renders come back through the proxy).
 WS_MAX_SIZE = 64 * 2**20
@@ -57,7 +57,11 @@ class Builder:
         token: str | None = None,
         workspace: Path | None = None,
         edit_library: bool = False,
+        warm: Literal["wait", "background"] = "wait",
     ) -> None:
+        self.warm = warm
+        if warm == "background":
+            WARMUP.defer()  # the numpy engine until serve() has warmed the compiled one
         self.token = token if token is not None or is_loopback(host) else new_token()
         self.session = EditSession(assembly, file=file)
         self.viewer = Viewer(self.session, host="127.0.0.1", port=viser_port, deferred=True)
@@ -89,12 +93,16 @@ class Builder:
         query = f"?{TOKEN_PARAM}={self.token}" if self.token is not None else ""
         return f"http://{shown}:{self.port}/{query}"
 
-    def serve(self, ready: Callable[[Builder], None] | None = None) -> None:
+    def serve(self, ready: Callable[[Builder], None] | None = None, say: Say = print) -> None:
         """Run until interrupted (Ctrl+C), then stop; ``ready(self)`` is called once the
-        app listens (its port is then known, even when 0 was asked for)."""
+        app listens (its port is then known, even when 0 was asked for). With
+        ``warm="background"`` numba compiles after that, in the background, and ``say``
+        hears when it begins and ends (app.server.warmup)."""
         self.start()
         if ready is not None:
             ready(self)
+        if self.warm == "background":
+            WARMUP.start(say, own_process=True)
         try:
             while self._thread is not None and self._thread.is_alive():
                 self._thread.join(0.5)
@@ -106,13 +114,14 @@ class Builder:
     def start(self, timeout: float = 20.0) -> Builder:
         """Run uvicorn in a daemon thread; return once it accepts connections.
 
-        The IK kernels are compiled (or loaded from numba's cache) first, before
-        the server listens: loading them holds the interpreter for a while, which
-        must not stall the page's first requests nor its first drag. The same for
-        the closed form's kernels. Then every object made so far is frozen out of
-        the garbage collector's passes (``gc.freeze``)."""
-        compiled.warm()  # waits for the service's own warm-up if it has begun
-        warm_up()
+        With ``warm="wait"`` the IK kernels and the closed form's are compiled (or
+        loaded from numba's cache) first, before the server listens: loading them
+        holds the interpreter for a while, which must not stall the page's first
+        requests nor its first drag (``"background"``: serve() warms them after, on
+        the numpy engine until then). Then every object made so far is frozen out
+        of the garbage collector's passes (``gc.freeze``)."""
+        if self.warm == "wait":
+            WARMUP.wait()  # waits for the service's own warm-up if it has begun
         # What exists now (libraries, kernels, the robot) lives as long as the process:
         # keep it out of the collector's full passes, which otherwise walk it all (a
         # 78 ms stop of every thread under eight dragging pages, against 3.5 ms).
@@ -128,6 +137,7 @@ class Builder:
         return self
 
     def stop(self) -> None:
+        WARMUP.stop()
         self.server.should_exit = True
         if self._thread is not None:
             self._thread.join(timeout=10)

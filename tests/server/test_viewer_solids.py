@@ -1,5 +1,5 @@
 """Solids in viser: batched tubes, spheres and part meshes follow the joints, and the Draw
-toggle shows lines, solids or both. Expected poses come from app.engine.pose.solve: a
+toggle shows lines, solids or both. Expected poses come from app.engine.pose.pose: a
 sphere sits on its world point, a tube's centre is its segment's midpoint and its axis
 (the template's z) runs along the segment; a part mesh's instance is at T_limb."""
 
@@ -12,8 +12,8 @@ import pytest
 import viser.transforms as vtf
 
 from app.engine.errors import ModelError
-from app.engine.files import ROBOTS_DIR
-from app.engine.pose import solve
+from app.engine.pose import pose as pose_of
+from app.engine.resources import ROBOTS_DIR
 from app.formats import load_assembly
 from app.server.scene import global_lines
 from app.server.state import EditSession
@@ -35,7 +35,7 @@ def puma():
 
 
 def check_skeleton_solids(viewer: Viewer, assembly) -> None:
-    pose = solve(assembly)
+    pose = pose_of(assembly)
     h = handles(viewer)
     spheres = h["/solids/spheres"]
     assert np.abs(spheres.batched_positions - pose.points).max() < 1e-5
@@ -99,7 +99,7 @@ def test_part_meshes_are_instances_at_their_limbs(tmp_path: Path):
     try:
         assert viewer.draw == "both"  # a robot with meshes opens with its solids shown
         session.set_values({"upper": 1.1, "hand": 0.07})
-        T = solve(session.assembly).transforms
+        T = pose_of(session.assembly).transforms
         h = handles(viewer)
         meshes = sorted(n for n in h if n.startswith("/solids/mesh"))
         assert len(meshes) == 3  # three shapes with bodies: ringed (twice), boxed, pipe
