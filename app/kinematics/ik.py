@@ -154,12 +154,13 @@ def _result(
     solutions: tuple[Array, ...] = (),
     aim: dict | None = None,
     verdict: tuple[float, float, float, float] | None = None,
+    engine: str = "auto",
 ) -> IKResult:
     """The answer at q (J,), judged by forward kinematics there: ``verdict`` is
     the solver's (position error, orientation error, manipulability, condition
     number) at q when it measured them; else compiled (where the kinematics
-    compile) or by the numpy reference."""
-    prog = kin.program
+    compile, and the ``engine`` is not ``"numpy"``) or by the numpy reference."""
+    prog = kin.program if engine != "numpy" else None
     if verdict is not None and not np.isnan(verdict[2]):
         pos, ori, manip, condition = verdict
     elif prog is not None:  # forward kinematics, the errors and the Jacobian at q, compiled
@@ -228,9 +229,10 @@ def solve_ik(
     if aim is not None:
         got = reached(run.position_error, run.orientation_error)
         q, reports = _polish(kin, goal, run.q, aim, got, engine)
-        return _result(kin, goal, q[0], run.iterations[0], run.restarts[0], aim=reports[0])
+        return _result(kin, goal, q[0], run.iterations[0], run.restarts[0], aim=reports[0],
+                       engine=engine)
     return _result(kin, goal, run.q[0], run.iterations[0], run.restarts[0],
-                   verdict=_verdict(run, 0))
+                   verdict=_verdict(run, 0), engine=engine)
 
 
 def _polish(
@@ -379,10 +381,11 @@ def all_solutions(
     found = distinct(kin, q[reached(pos, ori)])
     if not len(found):
         best = solver.solve(kin, goal, first[None], restarts=None, rng=rng).q
-        return _result(kin, goal, best[0], int(it.sum()), len(q0))
+        return _result(kin, goal, best[0], int(it.sum()), len(q0), engine=engine)
     gap = periodic_difference(found - first, kin.periodic)
     found = found[np.argsort(np.linalg.norm(gap, axis=1), kind="stable")]
-    return _result(kin, goal, found[0], int(it.sum()), len(q0) - 1, tuple(found))
+    return _result(kin, goal, found[0], int(it.sum()), len(q0) - 1, tuple(found),
+                   engine=engine)
 
 
 # -- the closed form -------------------------------------------------------------------------
