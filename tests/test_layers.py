@@ -18,11 +18,12 @@ ALLOWED: dict[str, set[str]] = {
     "engine": set(),
     "views": {"engine"},
     "kinematics": {"engine", "views"},
-    "motion": {"engine", "views", "kinematics"},
-    "formats": {"engine", "views", "kinematics"},
-    "server": {"engine", "views", "kinematics", "motion", "formats"},
-    "cli": {"engine", "views", "kinematics", "motion", "formats", "server"},
-    "app": {"engine", "views", "kinematics", "motion", "formats"},
+    "dynamics": {"engine", "views", "kinematics"},
+    "motion": {"engine", "views", "kinematics", "dynamics"},
+    "formats": {"engine", "views", "kinematics", "dynamics"},
+    "server": {"engine", "views", "kinematics", "dynamics", "motion", "formats"},
+    "cli": {"engine", "views", "kinematics", "dynamics", "motion", "formats", "server"},
+    "app": {"engine", "views", "kinematics", "dynamics", "motion", "formats"},
 }
 
 

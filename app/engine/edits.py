@@ -14,6 +14,7 @@ from typing import TypedDict
 
 from app.engine.drive import Drive
 from app.engine.errors import ModelError
+from app.engine.inertia import Payload
 from app.engine.model import Assembly, Limb, Mimic, Shape
 
 LIMB_FIELDS = tuple(f.name for f in fields(Limb))
@@ -36,6 +37,9 @@ class LimbChanges(TypedDict, total=False):
     twist: float
     mimic: Mimic | None
     joint_name: str | None
+    effort: float | None
+    velocity: float | None
+    payload: Payload | None
 
 
 def put_shape(assembly: Assembly, name: str, shape: Shape) -> Assembly:
@@ -63,7 +67,8 @@ def add_limb(assembly: Assembly, limb: Limb, shape: Shape | None = None) -> Asse
     if shape is not None:
         shapes[limb.shape] = shape
     return Assembly.create(
-        assembly.name, shapes, (*assembly.limbs, limb), assembly.meta, assembly.keyframes
+        assembly.name, shapes, (*assembly.limbs, limb), assembly.meta, assembly.keyframes,
+        gravity=assembly.gravity,
     )
 
 

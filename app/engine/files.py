@@ -18,6 +18,7 @@ from pathlib import Path
 from app.engine.bounds import check_text
 from app.engine.drive import Drive
 from app.engine.errors import ModelError, check_fields
+from app.engine.inertia import DEFAULT_GRAVITY, Inertial, Payload
 from app.engine.model import MESH_PRIMITIVES, Assembly, Limb, MeshItem, Mimic, Shape
 
 FORMAT = "robot-builder.assembly"
@@ -43,10 +44,13 @@ _LIMB_KEYS = {
     "twist",
     "mimic",
     "joint_name",
+    "effort",
+    "velocity",
+    "payload",
 }
 _MIMIC_KEYS = {"limb", "multiplier", "offset"}
-_TOP_KEYS = {"format", "version", "name", "shapes", "limbs", "keyframes"}
-_SHAPE_KEYS = {"points", "lines", "color", "mesh"}
+_TOP_KEYS = {"format", "version", "name", "shapes", "limbs", "keyframes", "gravity"}
+_SHAPE_KEYS = {"points", "lines", "color", "mesh", "inertial"}
 _MESH_KEYS = {"file", "scale", "transform", *MESH_PRIMITIVES}
 #: Most mesh items one shape may list.
 MAX_MESH_ITEMS = 1000
@@ -100,7 +104,10 @@ def shape_from_dict(name: str, data: object, base: Path | str | None = None) -> 
     if "points" not in data:
         raise ModelError(f"shape '{name}' has no points")
     mesh = mesh_from_dict(name, data["mesh"], base) if "mesh" in data else ()
-    return Shape.create(name, data["points"], data.get("lines", []), data.get("color"), mesh)
+    inertial = (Inertial.from_dict(data["inertial"], f"shape '{name}'")
+                if "inertial" in data else None)
+    return Shape.create(name, data["points"], data.get("lines", []), data.get("color"), mesh,
+                        inertial=inertial)
 
 
 def _mimic(where: str, value: object) -> Mimic | None:
@@ -165,6 +172,10 @@ def limb_from_dict(data: object, position: int) -> Limb:
         twist=data.get("twist", 0.0),
         mimic=_mimic(where, data.get("mimic")),
         joint_name=data.get("joint_name"),
+        effort=data.get("effort"),
+        velocity=data.get("velocity"),
+        payload=(None if data.get("payload") is None
+                 else Payload.from_dict(data["payload"], where)),
     )
 
 
@@ -214,7 +225,8 @@ def assembly_from_dict(
         isinstance(v, Mapping) for v in keyframes.values()
     ):
         raise ModelError('keyframes must be an object of named poses {"name": {"limb": value}}')
-    return Assembly.create(name, shapes, limbs, keyframes=keyframes)
+    return Assembly.create(name, shapes, limbs, keyframes=keyframes,
+                           gravity=data.get("gravity", DEFAULT_GRAVITY))
 
 
 def limb_to_dict(limb: Limb) -> dict:
@@ -243,6 +255,11 @@ def limb_to_dict(limb: Limb) -> dict:
                         "offset": float(limb.mimic.offset)}
     if limb.joint_name is not None:
         out["joint_name"] = limb.joint_name
+    for name in ("effort", "velocity"):
+        if getattr(limb, name) is not None:
+            out[name] = float(getattr(limb, name))
+    if limb.payload is not None:
+        out["payload"] = limb.payload.to_dict()
     return out
 
 
@@ -276,6 +293,8 @@ def assembly_to_dict(assembly: Assembly, relative_to: Path | str | None = None) 
     }
     if assembly.keyframes:
         out["keyframes"] = {k: dict(v) for k, v in assembly.keyframes.items()}
+    if assembly.gravity != DEFAULT_GRAVITY:
+        out["gravity"] = list(assembly.gravity)
     return out
 
 

@@ -21,6 +21,15 @@ from numpy.typing import ArrayLike, NDArray
 from app.engine.bounds import COORDINATE, JOINT, check_text, shown
 from app.engine.drive import Drive
 from app.engine.errors import ModelError
+from app.engine.inertia import (
+    DEFAULT_GRAVITY,
+    EFFORT,
+    VELOCITY,
+    Inertial,
+    Payload,
+    check_gravity,
+    check_limit,
+)
 from app.engine.tolerances import TOL
 from app.engine.transforms import check_transform
 
@@ -112,12 +121,14 @@ def _numbers(value: object, n: int, field: str) -> tuple[float, ...]:
 @dataclass(frozen=True, eq=False)
 class Shape:
     """A part: ``points`` (M, 3) float metres, ``lines`` (K, 2) int 0-based, a colour,
-    and ``mesh``, its solid body (:class:`MeshItem` s, empty for none)."""
+    and ``mesh``, its solid body (:class:`MeshItem` s, empty for none); ``inertial``
+    its mass (app.engine.inertia.Inertial), None for a massless part."""
 
     points: NDArray[np.float64]
     lines: NDArray[np.int64]
     color: str | None = None
     mesh: tuple[MeshItem, ...] = ()
+    inertial: Inertial | None = None
 
     @classmethod
     def create(
@@ -127,6 +138,8 @@ class Shape:
         lines: ArrayLike = (),
         color: str | None = None,
         mesh: Iterable[MeshItem] = (),
+        *,
+        inertial: Inertial | None = None,
     ) -> Shape:
         """Check and build a shape; ``name`` is only used in error messages."""
         where = f"shape '{shown(str(name))}'"
@@ -168,7 +181,9 @@ class Shape:
         mesh = tuple(mesh)
         if not all(isinstance(m, MeshItem) for m in mesh):
             raise ModelError(f"{where}: mesh must be a list of mesh items")
-        return cls(_frozen(P), _frozen(L), color, mesh)
+        if inertial is not None and not isinstance(inertial, Inertial):
+            raise ModelError(f"{where}: inertial must be an Inertial")
+        return cls(_frozen(P), _frozen(L), color, mesh, inertial)
 
     def to_dict(self) -> dict:
         out: dict = {"points": self.points.tolist(), "lines": self.lines.tolist()}
@@ -177,6 +192,8 @@ class Shape:
         if self.mesh:
             items = [m.to_dict() for m in self.mesh]
             out["mesh"] = items[0] if len(items) == 1 else items
+        if self.inertial is not None:
+            out["inertial"] = self.inertial.to_dict()
         return out
 
 
@@ -201,7 +218,9 @@ class Limb:
     A ``mimic`` limb's value follows another limb's (it is kept equal to
     ``multiplier · value(source) + offset``; its limits are not enforced).
     ``joint_name`` is the joint's name in another format (URDF), accepted
-    beside the limb name wherever a joint is named.
+    beside the limb name wherever a joint is named. ``effort`` (N m or N) and
+    ``velocity`` (rad/s or m/s) are the joint's limits, ``payload`` a point mass
+    it carries (docs/format.md, "A part's physics").
     """
 
     name: str
@@ -218,6 +237,24 @@ class Limb:
     twist: float = 0.0
     mimic: Mimic | None = None
     joint_name: str | None = None
+    effort: float | None = None
+    velocity: float | None = None
+    payload: Payload | None = None
+
+    @property
+    def effort_limit(self) -> float | None:
+        """``effort``, else the drive's at the joint: stall torque · η / r (N m or N,
+        r the drive's effective pulley), else None."""
+        if self.effort is not None or self.drive is None:
+            return self.effort
+        return self.drive.motor.stall_torque * self.drive.efficiency / self.drive.pulley
+
+    @property
+    def velocity_limit(self) -> float | None:
+        """``velocity``, else the drive's at the joint: no-load speed · r, else None."""
+        if self.velocity is not None or self.drive is None:
+            return self.velocity
+        return self.drive.motor.no_load_speed * self.drive.pulley
 
     @property
     def moves(self) -> bool:
@@ -260,6 +297,8 @@ class Assembly:
     meta: Mapping[str, object] = field(default_factory=dict)
     keyframes: Mapping[str, Mapping[str, float]] = field(default_factory=dict)
     structure: Structure = field(default_factory=Structure, repr=False)
+    #: (gx, gy, gz) m/s², world axes (docs/format.md, "A part's physics").
+    gravity: tuple[float, float, float] = DEFAULT_GRAVITY
 
     @classmethod
     def create(
@@ -269,14 +308,18 @@ class Assembly:
         limbs: Iterable[Limb],
         meta: Mapping[str, object] | None = None,
         keyframes: Mapping[str, Mapping[str, float]] | None = None,
+        *,
+        gravity: object = DEFAULT_GRAVITY,
     ) -> Assembly:
         frames = {str(k): dict(v) if isinstance(v, Mapping) else v
                   for k, v in (keyframes or {}).items()}
-        assembly = cls(str(name), dict(shapes), tuple(limbs), dict(meta or {}), frames)
+        g = check_gravity(gravity)
+        assembly = cls(str(name), dict(shapes), tuple(limbs), dict(meta or {}), frames,
+                       gravity=g)
         assembly._validate()
         if any(lb.mimic is not None for lb in assembly.limbs):
             assembly = cls(assembly.name, assembly.shapes, assembly._follow(assembly.limbs),
-                           assembly.meta, assembly.keyframes)
+                           assembly.meta, assembly.keyframes, gravity=g)
         return assembly
 
     def _follow(self, limbs: tuple[Limb, ...]) -> tuple[Limb, ...]:
@@ -386,7 +429,7 @@ class Assembly:
         if self.mimics:
             limbs = list(self._follow(tuple(limbs)))
         new = Assembly(self.name, self.shapes, tuple(limbs), self.meta, self.keyframes,
-                       self.structure)
+                       self.structure, gravity=self.gravity)
         for key in _STRUCTURAL:
             if key in self.__dict__:
                 new.__dict__[key] = self.__dict__[key]
@@ -410,17 +453,26 @@ class Assembly:
         movable = {lb.name for lb in limbs if lb.movable}
         frames = {k: {n: x for n, x in v.items() if n in movable}
                   for k, v in (self.keyframes if keyframes is None else keyframes).items()}
-        return Assembly.create(self.name, self.shapes, limbs, self.meta, frames)
+        return Assembly.create(self.name, self.shapes, limbs, self.meta, frames,
+                               gravity=self.gravity)
 
     def with_shapes(self, shapes: Mapping[str, Shape]) -> Assembly:
-        return Assembly.create(self.name, shapes, self.limbs, self.meta, self.keyframes)
+        return Assembly.create(self.name, shapes, self.limbs, self.meta, self.keyframes,
+                               gravity=self.gravity)
 
     def renamed(self, name: str) -> Assembly:
-        return Assembly.create(name, self.shapes, self.limbs, self.meta, self.keyframes)
+        return Assembly.create(name, self.shapes, self.limbs, self.meta, self.keyframes,
+                               gravity=self.gravity)
+
+    def with_gravity(self, gravity: object) -> Assembly:
+        """The same robot under ``gravity`` (gx, gy, gz) m/s²."""
+        return Assembly.create(self.name, self.shapes, self.limbs, self.meta, self.keyframes,
+                               gravity=gravity)
 
     def with_keyframes(self, keyframes: Mapping[str, Mapping[str, float]]) -> Assembly:
         """The same robot with these named poses (all of them, replacing the old)."""
-        return Assembly.create(self.name, self.shapes, self.limbs, self.meta, keyframes)
+        return Assembly.create(self.name, self.shapes, self.limbs, self.meta, keyframes,
+                               gravity=self.gravity)
 
     def keyframe(self, name: str) -> NDArray[np.float64]:
         """(J,) float: the joint vector of keyframe ``name``, in :attr:`joint_names` order."""
@@ -506,6 +558,7 @@ class Assembly:
             _check_value(limb)
         else:
             self._check_mimic(limb)
+        _check_physics(limb)
         if limb.drive is not None:
             if not isinstance(limb.drive, Drive):
                 raise ModelError(f"{where}: drive must be a Drive")
@@ -635,3 +688,17 @@ def _check_value(limb: Limb) -> None:
                 f"{where}: value {limb.value:g} is outside its limits [{lo:g}, {hi:g}]"
             )
 
+
+def _check_physics(limb: Limb) -> None:
+    """A limb's ``effort`` and ``velocity`` (positive, only on a joint that moves) and
+    its ``payload`` (a Payload)."""
+    where = f"limb '{limb.name}'"
+    for name, bound in (("effort", EFFORT), ("velocity", VELOCITY)):
+        value = getattr(limb, name)
+        if value is None:
+            continue
+        if not limb.moves:
+            raise ModelError(f"{where}: {name} is only for a revolute or prismatic joint")
+        check_limit(value, f"{where}: {name}", bound)
+    if limb.payload is not None and not isinstance(limb.payload, Payload):
+        raise ModelError(f"{where}: payload must be a Payload")

@@ -275,7 +275,8 @@ def _meshes_inside(assembly: Assembly, folder: Path, library: Path | None) -> Im
                         continue
             keep.append(item)
         if touched:
-            shapes[name] = Shape.create(name, shape.points, shape.lines, shape.color, keep)
+            shapes[name] = Shape.create(name, shape.points, shape.lines, shape.color, keep,
+                                        inertial=shape.inertial)
             changed = True
     return Imported(assembly.with_shapes(shapes) if changed else assembly, warnings)
 

@@ -28,21 +28,23 @@ from numpy.typing import ArrayLike, NDArray
 from app.engine.errors import ModelError
 from app.engine.files import write_bytes_atomic
 from app.engine.model import Assembly, MeshItem, Shape
-from app.engine.pose import compiled, limb_transforms, world_points
+from app.engine.pose import compiled, limb_transforms
 from app.engine.tolerances import TOL
 from app.engine.transforms import Array
-from app.views.bodies import has_mesh, mesh_item_body, part_body
+from app.views.bodies import (  # the tube radius lives with the bodies; named here too
+    SPHERE_FACTOR,
+    default_radius,
+    has_mesh,
+    mesh_item_body,
+    part_body,
+)
 
 _log = logging.getLogger(__name__)
 #: Solid file types written through trimesh (the suffix picks the type).
 SOLID_SUFFIXES = (".glb", ".gltf", ".stl", ".obj", ".ply")
-#: Default tube radius as a fraction of the robot's largest extent.
-RADIUS_FRACTION = 0.012
 #: Sides of a tube and subdivisions of a sphere's icosahedron (detail of the templates).
 TUBE_SECTIONS = 12
 SPHERE_SUBDIVISIONS = 1
-#: A point's sphere is this many times the tube radius.
-SPHERE_FACTOR = 1.6
 #: Largest radius accepted (metres): a typo like 5 instead of 0.005 is refused.
 MAX_RADIUS = 10.0
 #: Most triangles one mesh file written beside an export holds (MuJoCo's limit for a
@@ -158,16 +160,6 @@ def instanced_mesh(template: trimesh.Trimesh, instances: Instances) -> tuple[Arr
     )
     faces = F[None] + (np.arange(n, dtype=np.int64) * len(V))[:, None, None]
     return verts.reshape(-1, 3), faces.reshape(-1, 3)
-
-
-def default_radius(assembly: Assembly, q: ArrayLike | None = None) -> float:
-    """Tube radius from the robot's size: RADIUS_FRACTION of its largest extent (metres):
-    the largest side of the box around its points posed at ``q`` (default its values),
-    or of 1 m when the points all coincide. Every format that draws tubes and spheres
-    for a part without a mesh (solids, the 3D view, MJCF, URDF) takes this default."""
-    points = world_points(assembly, limb_transforms(assembly, q))
-    extent = float(np.ptp(points, axis=0).max()) if len(points) else 0.0
-    return RADIUS_FRACTION * (extent if extent > TOL.length else 1.0)
 
 
 def check_radius(radius: float) -> float:
@@ -413,7 +405,8 @@ def meshes_beside(
             for piece in pieces:
                 files[piece.file] = piece.data
                 items.append(MeshItem.create(piece.name, "file", file=piece.file, base=where))
-        shapes[name] = Shape.create(name, shape.points, shape.lines, shape.color, items)
+        shapes[name] = Shape.create(name, shape.points, shape.lines, shape.color, items,
+                                    inertial=shape.inertial)
         changed = True
     return (assembly.with_shapes(shapes) if changed else assembly), files
 

@@ -28,6 +28,7 @@ from numpy.typing import ArrayLike
 from app.engine.bounds import JOINT
 from app.engine.errors import ModelError
 from app.engine.files import MAX_FILE_BYTES
+from app.engine.inertia import Inertial, inertia_six
 from app.engine.model import Assembly, Limb, MeshItem, Mimic, Shape
 from app.engine.pose import attach_rotation
 from app.engine.transforms import Array, transform_from
@@ -85,6 +86,9 @@ class Visual:
 class UrdfLink:
     name: str
     visuals: tuple[Visual, ...] = ()
+    #: ``<inertial>`` in the link frame: (mass kg, com (3,), inertia (3, 3) about the
+    #: com, link axes), or None (none, or a mass of zero)
+    inertial: tuple[float, Array, Array] | None = None
 
 
 @dataclass(frozen=True)
@@ -100,6 +104,9 @@ class UrdfJoint:
     axis: Array
     limits: tuple[float, float] | None = None
     mimic: tuple[str, float, float] | None = None
+    #: ``<limit effort velocity>`` (N m or N; rad/s or m/s), None where absent or zero
+    effort: float | None = None
+    velocity: float | None = None
 
 
 @dataclass(frozen=True)
@@ -185,6 +192,25 @@ def _origin(element: ET.Element | None, where: str) -> Array:
     return origin_matrix(xyz, rpy)
 
 
+def _inertial(element: ET.Element | None, where: str) -> tuple[float, Array, Array] | None:
+    """An ``<inertial>`` in the link frame: its origin's rpy turns the inertia,
+    ``I_link = R I Rᵀ``, and its xyz is the centre of mass. A mass of zero is none."""
+    if element is None:
+        return None
+    mass_el = element.find("mass")
+    mass = _number(None if mass_el is None else mass_el.get("value"), f"{where} mass", 0.0)
+    if mass == 0:
+        return None
+    T = _origin(element.find("origin"), where)
+    i = element.find("inertia")
+    get = {k: _number(None if i is None else i.get(k), f"{where} {k}", 0.0)
+           for k in ("ixx", "iyy", "izz", "ixy", "ixz", "iyz")}
+    I = np.array([[get["ixx"], get["ixy"], get["ixz"]], [get["ixy"], get["iyy"], get["iyz"]],
+                  [get["ixz"], get["iyz"], get["izz"]]])
+    R = T[:3, :3]
+    return mass, T[:3, 3].copy(), R @ I @ R.T
+
+
 def _materials(robot: ET.Element) -> dict[str, str]:
     """Top-level ``<material name><color rgba>`` -> #rrggbb."""
     out: dict[str, str] = {}
@@ -257,7 +283,8 @@ def parse_urdf(text: str | bytes) -> UrdfRobot:
         seen.add(name)
         visuals = [_visual(v, f"link '{name}': visual {k}", materials)
                    for k, v in enumerate(el.findall("visual"))]
-        links.append(UrdfLink(name, tuple(v for v in visuals if v is not None)))
+        links.append(UrdfLink(name, tuple(v for v in visuals if v is not None),
+                              _inertial(el.find("inertial"), f"link '{name}': inertial")))
     if not links:
         raise ModelError("has no links (a URDF robot needs at least one <link>)")
     joints, names = [], set()
@@ -311,6 +338,10 @@ def _joint(el: ET.Element, links: set[str]) -> UrdfJoint:
         # Some files write "no limit" as a huge one (-1e16); past the bound every joint
         # value keeps (app.engine.bounds.JOINT), the joint is read as unlimited.
         limits = None if max(abs(lo), abs(hi)) > JOINT.hi else (lo, hi)
+    effort = velocity = None
+    if kind != "fixed" and limit is not None:
+        effort = _number(limit.get("effort"), f"{where}: limit effort", 0.0) or None
+        velocity = _number(limit.get("velocity"), f"{where}: limit velocity", 0.0) or None
     mimic: tuple[str, float, float] | None = None
     m = el.find("mimic")
     if m is not None and kind != "fixed":
@@ -320,7 +351,9 @@ def _joint(el: ET.Element, links: set[str]) -> UrdfJoint:
         mimic = (followed, _number(m.get("multiplier"), f"{where}: mimic multiplier", 1.0),
                  _number(m.get("offset"), f"{where}: mimic offset", 0.0))
     return UrdfJoint(name, kind, ends["parent"], ends["child"],
-                     _origin(el.find("origin"), where), axis, limits, mimic)
+                     _origin(el.find("origin"), where), axis, limits, mimic,
+                     None if effort is None else abs(effort),
+                     None if velocity is None else abs(velocity))
 
 
 # -- to an assembly -------------------------------------------------------------
@@ -410,15 +443,32 @@ def urdf_to_assembly(robot: UrdfRobot, folder: Path | str, within: Path | None =
             points=(0, 1), joint=kind, value=value, datum=0.0,
             limits=j.limits if kind != "fixed" else None, twist=twist,
             joint_name=j.name,
+            effort=j.effort if kind != "fixed" else None,
+            velocity=j.velocity if kind != "fixed" else None,
         )
     _mimics(robot, limbs, joint_of, warnings)
     shapes = {}
     for lk in robot.links:
         mesh, color = _meshes(lk, folder, warnings, within)
         shapes[lk.name] = Shape.create(lk.name, np.array(points[lk.name]), lines[lk.name],
-                                       color, mesh)
+                                       color, mesh, inertial=_link_inertial(lk, warnings))
     ordered = [limbs[root]] + [limbs[j.child] for j in order]
     return Imported(Assembly.create(robot.name, shapes, ordered, {"urdf": True}), warnings)
+
+
+def _link_inertial(link: UrdfLink, warnings: list[str]) -> Inertial | None:
+    """A link's inertial as the part's; one the model refuses (a mass below zero, an
+    inertia not positive definite or breaking the triangle inequality, as many
+    published files have) is left out with a warning: the link imports massless,
+    never with a mass made up."""
+    if link.inertial is None:
+        return None
+    mass, com, I = link.inertial
+    try:
+        return Inertial.explicit(f"link '{link.name}'", mass, com, inertia_six(I))
+    except ModelError as e:
+        warnings.append(f"{e.message}; the link is imported without its mass ({mass:g} kg)")
+        return None
 
 
 def _fixed_axis(origin: Array) -> Array:

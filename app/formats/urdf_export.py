@@ -16,8 +16,14 @@ Roots: one root at the identity is the URDF root link; otherwise a base link
 (``base_link``, or a free variant) holds every root by a fixed joint at its
 ``transform``. Revolute joints with limits are ``revolute``, without
 ``continuous``; URDF needs limits on a prismatic joint, so one without gets
-+-:data:`UNLIMITED_SLIDE`; ``effort`` and ``velocity`` (which URDF requires
-and the assembly does not have) are :data:`EFFORT` and :data:`VELOCITY`.
++-:data:`UNLIMITED_SLIDE`; ``effort`` and ``velocity`` are the limb's (its
+``effort``/``velocity``, else its drive's), and where it has none (URDF requires
+them) :data:`EFFORT` and :data:`VELOCITY`; a continuous joint with its own gets a
+``<limit>`` carrying only them. A part with mass (app.dynamics.mass: explicit,
+from a density or a mass alone) gets ``<inertial>``: origin its centre of mass
+with rpy 0, the inertia along the shape's axes; a massless part and the
+``__hinge`` links have none (URDF's massless link). A limb's payload is not
+written (it is the project's own).
 Mimics are carried as ``<mimic>``. Visuals: the part's mesh (boxes,
 cylinders, spheres; mesh files written beside the URDF by :func:`write_urdf`,
 as STL in the shape's coordinates in ``STEM_meshes/``, the files and names
@@ -35,6 +41,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from app.dynamics.mass import LimbMasses, limb_masses
 from app.engine.errors import ModelError
 from app.engine.files import mesh_path, write_text_atomic
 from app.engine.model import Assembly, Limb, MeshItem
@@ -98,8 +105,10 @@ def assembly_to_urdf(assembly: Assembly, folder: Path | str | None = None,
     if len(roots) > 1 or roots[0].transform is not None:
         base = _unique("base_link", links)
         ET.SubElement(robot, "link", name=base)
-    for limb in assembly.limbs:
+    masses = limb_masses(assembly, payload=False)
+    for i, limb in enumerate(assembly.limbs):
         _link(robot, assembly, limb, folder, r)
+        _inertial(robot[-1], masses, i)
     for i, limb in enumerate(assembly.limbs):
         if limb.parent is None:
             if base is not None:
@@ -169,10 +178,14 @@ def _joint(robot: ET.Element, name: str, kind: str, parent: str, child: str, ori
         return
     assert axis is not None  # a moving joint is always given its axis
     ET.SubElement(el, "axis", xyz=_vec(axis))
+    effort, velocity = limb.effort_limit, limb.velocity_limit
+    figures = {"effort": _num(EFFORT if effort is None else effort),
+               "velocity": _num(VELOCITY if velocity is None else velocity)}
     if kind != "continuous":
         lo, hi = limb.limits if limb.limits is not None else (-UNLIMITED_SLIDE, UNLIMITED_SLIDE)
-        ET.SubElement(el, "limit", lower=_num(lo), upper=_num(hi), effort=_num(EFFORT),
-                      velocity=_num(VELOCITY))
+        ET.SubElement(el, "limit", {"lower": _num(lo), "upper": _num(hi), **figures})
+    elif effort is not None or velocity is not None:
+        ET.SubElement(el, "limit", figures)
     if limb.mimic is not None and joint_name is not None:
         ET.SubElement(el, "mimic", joint=joint_name[limb.mimic.limb],
                       multiplier=_num(limb.mimic.multiplier), offset=_num(limb.mimic.offset))
@@ -193,6 +206,19 @@ def _link(robot: ET.Element, assembly: Assembly, limb: Limb, folder: Path | str 
         g.append(geometry)
         mat = ET.SubElement(vis, "material", name=f"{limb.name}_{n}")
         ET.SubElement(mat, "color", rgba=rgba)
+
+
+def _inertial(link: ET.Element, masses: LimbMasses, i: int) -> None:
+    """Limb i's part mass as ``<inertial>`` (none for a massless part)."""
+    if masses.mass[i] <= 0:
+        return
+    el = ET.Element("inertial")
+    ET.SubElement(el, "origin", xyz=_vec(masses.com[i]), rpy="0 0 0")
+    ET.SubElement(el, "mass", value=_num(masses.mass[i]))
+    I = masses.inertia[i]
+    ET.SubElement(el, "inertia", ixx=_num(I[0, 0]), ixy=_num(I[0, 1]), ixz=_num(I[0, 2]),
+                  iyy=_num(I[1, 1]), iyz=_num(I[1, 2]), izz=_num(I[2, 2]))
+    link.insert(0, el)
 
 
 def _mesh_visual(item: MeshItem, folder: Path | str | None) -> tuple[Array, ET.Element]:

@@ -21,9 +21,12 @@ from pathlib import Path
 
 import numpy as np
 import trimesh
+from numpy.typing import ArrayLike
 
 from app.engine.errors import ModelError
-from app.engine.model import MeshItem, Shape
+from app.engine.model import Assembly, MeshItem, Shape
+from app.engine.pose import limb_transforms, world_points
+from app.engine.tolerances import TOL
 from app.engine.transforms import Array
 
 #: A mesh edge is drawn when its two faces turn by more than this (radians): 30 degrees.
@@ -31,9 +34,24 @@ OUTLINE_ANGLE = math.radians(30)
 #: Largest mesh file read (bytes) and the most triangles a part's body may have.
 MAX_MESH_BYTES = 64 * 2**20
 MAX_TRIANGLES = 2_000_000
+#: Default tube radius as a fraction of the robot's largest extent.
+RADIUS_FRACTION = 0.012
+#: A point's sphere is this many times the tube radius.
+SPHERE_FACTOR = 1.6
 
 _BODIES: weakref.WeakKeyDictionary[Shape, dict] = weakref.WeakKeyDictionary()
 _OUTLINES: weakref.WeakKeyDictionary[Shape, dict] = weakref.WeakKeyDictionary()
+
+
+def default_radius(assembly: Assembly, q: ArrayLike | None = None) -> float:
+    """Tube radius from the robot's size: RADIUS_FRACTION of its largest extent (metres):
+    the largest side of the box around its points posed at ``q`` (default its values),
+    or of 1 m when the points all coincide. Every format that draws tubes and spheres
+    for a part without a mesh (solids, the 3D view, MJCF, URDF) takes this default, and
+    so does a mesh-less part's solid for its mass (app.dynamics.mass, at the datum pose)."""
+    points = world_points(assembly, limb_transforms(assembly, q))
+    extent = float(np.ptp(points, axis=0).max()) if len(points) else 0.0
+    return RADIUS_FRACTION * (extent if extent > TOL.length else 1.0)
 
 
 def has_mesh(shape: Shape) -> bool:

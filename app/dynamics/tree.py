@@ -1,0 +1,141 @@
+"""The rigid-body tree the dynamics runs on, built once per robot structure.
+
+Each limb is a body whose frame is T_limb (app.engine.pose), carrying its part's
+mass and its payload (app.dynamics.mass). Each joint that moves (the free ones,
+then the mimics) turns or slides its limb about the hinge line fixed in the
+parent (point P0 and unit v in the parent's shape coordinates), so in world
+coordinates its motion axis is the spatial vector
+
+- revolute: ``S = (R_p v, (T_p P0) × R_p v)``; prismatic: ``S = (0, R_p v)``
+
+(angular part first, linear part the velocity of the point at the world origin),
+with ``T_p`` the parent's world transform. A mimic's value is
+``gain · q[source] + offset`` and its torque is carried by its source, times the
+gain (docs/dynamics.md). Roots are fixed to the world.
+"""
+
+from __future__ import annotations
+
+import weakref
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from app.dynamics.mass import limb_masses
+from app.engine.errors import ModelError
+from app.engine.model import Assembly, Structure
+from app.engine.pose import compiled
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True, eq=False)
+class Tree:
+    """Arrays for the dynamics kernels (every one contiguous float64 or int64).
+
+    order : (L,) limbs parents first; parent : (L,) -1 for a root; attach : (L, 4, 4);
+    joint_of : (L,) the moving joint of each limb or -1; for the K moving joints:
+    limb, kind (0 revolute, 1 prismatic), point (K, 3) P0 and axis (K, 3) v in the
+    parent's coordinates, swing and fold (K, 4, 4) (J·A = A + α swing + β fold),
+    datum, source, gain, offset (K,); free : J, the joint-vector length; mass (L,),
+    com (L, 3), inertia (L, 3, 3) in shape coordinates; names : the joint vector's
+    limb names; massless : the limbs without mass.
+    """
+
+    order: NDArray[np.int64]
+    parent: NDArray[np.int64]
+    attach: Array
+    joint_of: NDArray[np.int64]
+    limb: NDArray[np.int64]
+    kind: NDArray[np.int64]
+    point: Array
+    axis: Array
+    swing: Array
+    fold: Array
+    datum: Array
+    source: NDArray[np.int64]
+    gain: Array
+    offset: Array
+    free: int
+    mass: Array
+    com: Array
+    inertia: Array
+    names: tuple[str, ...]
+    massless: tuple[str, ...]
+
+    def reduce(self, full: Array) -> Array:
+        """(..., K) per moving joint -> (..., J): each mimic's entry, times its gain,
+        added to its source's (the torque a leader carries for its mimics)."""
+        return full @ self.selection()
+
+    def selection(self) -> Array:
+        """(K, J) the matrix E with moving rates ``qd_K = E qd``."""
+        E = np.zeros((len(self.source), self.free))
+        E[np.arange(len(self.source)), self.source] = self.gain
+        return E
+
+
+_CACHE: weakref.WeakKeyDictionary[Structure, dict[bool, Tree]] = weakref.WeakKeyDictionary()
+
+
+def tree_of(assembly: Assembly, *, payload: bool = True) -> Tree:
+    """The dynamics tree of ``assembly`` (with its limbs' payloads when ``payload``),
+    cached per structure (joint values and gravity are given per call)."""
+    cached = _CACHE.setdefault(assembly.structure, {})
+    if payload in cached:
+        return cached[payload]
+    c = compiled(assembly)
+    m = c.moving
+    masses = limb_masses(assembly, payload=payload)
+    L = len(assembly.limbs)
+    joint_of = np.full(L, -1, dtype=np.int64)
+    joint_of[m.limb] = np.arange(len(m.limb))
+
+    def arr(x: ArrayLike, dtype: type = np.float64) -> NDArray:
+        return np.ascontiguousarray(np.asarray(x, dtype=dtype))
+
+    out = Tree(
+        order=arr(assembly.order, np.int64), parent=arr(c.parent, np.int64),
+        attach=arr(c.attach), joint_of=joint_of, limb=arr(m.limb, np.int64),
+        kind=arr(m.kind, np.int64), point=arr(m.hinge_point).reshape(-1, 3),
+        axis=arr(m.hinge_dir).reshape(-1, 3), swing=arr(m.swing).reshape(-1, 4, 4),
+        fold=arr(m.fold).reshape(-1, 4, 4), datum=arr(m.datum), source=arr(m.source, np.int64),
+        gain=arr(m.gain), offset=arr(m.offset), free=int(m.free),
+        mass=arr(masses.mass), com=arr(masses.com), inertia=arr(masses.inertia),
+        names=assembly.joint_names, massless=masses.massless,
+    )
+    cached[payload] = out
+    return out
+
+
+def check_states(tree: Tree, q: ArrayLike, qd: ArrayLike | None = None,
+                 qdd: ArrayLike | None = None) -> tuple[Array, Array, Array]:
+    """q, q̇, q̈ as (n, J) float arrays (a (J,) one becomes one row; missing rates are
+    zero); wrong shapes or non-finite numbers are refused with a sentence."""
+    J = tree.free
+    out: list[Array] = []
+    for label, x in (("q", q), ("qd", qd), ("qdd", qdd)):
+        if x is None:
+            out.append(np.zeros_like(out[0]))
+            continue
+        a = np.asarray(x, dtype=np.float64)
+        if a.ndim == 1:
+            a = a[None]
+        if a.ndim != 2 or a.shape[1] != J:
+            raise ModelError(f"{label} must have {J} values per sample "
+                             f"({', '.join(tree.names) or 'no joints'}), not shape {a.shape}")
+        if out and a.shape != out[0].shape:
+            raise ModelError(f"{label} has {a.shape[0]} samples and q has {out[0].shape[0]}")
+        if not np.all(np.isfinite(a)):
+            raise ModelError(f"{label} has a non-finite number")
+        out.append(np.ascontiguousarray(a))
+    return out[0], out[1], out[2]
+
+
+def check_gravity_vector(gravity: ArrayLike) -> Array:
+    """(3,) finite gravity, m/s²."""
+    g = np.asarray(gravity, dtype=np.float64).reshape(-1)
+    if g.shape != (3,) or not np.all(np.isfinite(g)):
+        raise ModelError("gravity must be 3 finite numbers [gx, gy, gz] in m/s²")
+    return g
