@@ -18,6 +18,18 @@ Geoms: a part's mesh as mesh assets (STL files written beside the XML, in
 capsule along every line and a sphere on every point (radius as for solids,
 app.formats.meshes). A geom's colour is its limb's. Numbers are written with
 17 significant digits, so MuJoCo reads back the same doubles.
+
+Mass: ``<compiler inertiafromgeom="false">``, so MuJoCo never gives a geom a mass
+of its own; a part with mass (app.dynamics.mass) gets ``<inertial pos=com mass
+fullinertia>`` in its body's frame, a massless part none. MuJoCo refuses a moving
+body whose welded group has no mass at all; when a robot has one, the compiler
+gets ``boundmass`` and ``boundinertia`` of :data:`MASS_FLOOR` and
+:data:`INERTIA_FLOOR`, MuJoCo's own floor (the file still states no mass for the
+part; its torques differ from the massless ones by under 1e-11 N m per metre of
+arm). The assembly's ``gravity`` is ``<option gravity>``. A limb's effort limit
+(its ``effort``, else its drive's) is a ``<motor>`` actuator on its joint with
+``forcerange`` and ``ctrlrange`` ±effort (gear 1); MJCF has no velocity limit.
+The payload is not written.
 """
 
 from __future__ import annotations
@@ -28,6 +40,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike
 
+from app.dynamics.mass import LimbMasses, limb_masses
 from app.engine.errors import ModelError
 from app.engine.files import write_text_atomic
 from app.engine.model import Assembly, MeshItem, Shape
@@ -47,6 +60,8 @@ from app.views.bodies import has_mesh
 
 #: The name MuJoCo gives its world body: a limb may only take it as a root at the identity.
 WORLD = "world"
+#: MuJoCo's compiler floor (kg, kg m²) written only when a moving body has no mass at all.
+MASS_FLOOR, INERTIA_FLOOR = 1e-12, 1e-12
 
 
 def _num(x: float) -> str:
@@ -104,7 +119,13 @@ def mjcf_tree(
     r = default_radius(assembly) if radius is None else check_radius(radius)
     colors = limb_colors(assembly)
     root = ET.Element("mujoco", model=assembly.name)
-    ET.SubElement(root, "compiler", angle="radian", autolimits="false")
+    masses = limb_masses(assembly, payload=False)
+    compiler = ET.SubElement(root, "compiler", angle="radian", autolimits="false",
+                             inertiafromgeom="false")
+    if weightless_bodies(assembly, masses):
+        compiler.set("boundmass", _num(MASS_FLOOR))
+        compiler.set("boundinertia", _num(INERTIA_FLOOR))
+    ET.SubElement(root, "option", gravity=_vec(assembly.gravity))
     asset = ET.Element("asset")
     world = ET.SubElement(root, "worldbody")
     files: dict[str, bytes] = {}
@@ -134,15 +155,53 @@ def mjcf_tree(
         bodies[i] = body
         if limb.parent is not None and limb.joint != "fixed":
             _joint(body, assembly, i, A)
-        if not _geoms(body, assembly, i, r, colors[i], asset, files, mesh_names, folder, base):
-            ET.SubElement(body, "inertial", pos="0 0 0", mass="0.001",
-                          diaginertia="1e-06 1e-06 1e-06")
+        _inertial(body, masses, i)
+        _geoms(body, assembly, i, r, colors[i], asset, files, mesh_names, folder, base)
     if len(asset):
-        root.insert(1, asset)
+        root.insert(2, asset)
+    actuators = _actuators(assembly)
+    if len(actuators):
+        root.append(actuators)
     equality = _mimics(assembly)
     if len(equality):
         root.append(equality)
     return root, files
+
+
+def weightless_bodies(assembly: Assembly, masses: LimbMasses) -> list[str]:
+    """The limbs with a joint that moves whose welded group (the limb and the limbs
+    held to it by fixed joints) has no mass: MuJoCo refuses such a body."""
+    group = np.arange(len(assembly.limbs))
+    for i in assembly.order:  # a fixed child belongs to its parent's group
+        limb = assembly.limbs[i]
+        if limb.parent is not None and not limb.moves:
+            group[i] = group[assembly.index[limb.parent]]
+    total = np.zeros(len(assembly.limbs))
+    np.add.at(total, group, masses.mass)
+    return [lb.name for i, lb in enumerate(assembly.limbs) if lb.moves and total[i] <= 0]
+
+
+def _inertial(body: ET.Element, masses: LimbMasses, i: int) -> None:
+    """Limb i's part mass as ``<inertial>`` in its body frame (none when massless)."""
+    if masses.mass[i] <= 0:
+        return
+    I = masses.inertia[i]
+    ET.SubElement(body, "inertial", pos=_vec(masses.com[i]), mass=_num(masses.mass[i]),
+                  fullinertia=_vec([I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]]))
+
+
+def _actuators(assembly: Assembly) -> ET.Element:
+    """A ``<motor>`` per joint with an effort limit: forcerange and ctrlrange ±effort."""
+    actuator = ET.Element("actuator")
+    for i, limb in enumerate(assembly.limbs):
+        effort = limb.effort_limit if limb.moves else None
+        if effort is None:
+            continue
+        span = _vec([-effort, effort])
+        ET.SubElement(actuator, "motor", name=joint_name(assembly, i),
+                      joint=joint_name(assembly, i), gear="1", ctrllimited="true",
+                      ctrlrange=span, forcelimited="true", forcerange=span)
+    return actuator
 
 
 def _joint(body: ET.Element, assembly: Assembly, i: int, A: np.ndarray) -> None:
