@@ -104,8 +104,10 @@ def item_properties(item: MeshItem, density: float, base: Path | str | None = No
         local = sphere_properties(item.size[0], density)
     else:
         body = mesh_item_body(item, base)  # already scaled and placed
-        solid = body if body.is_watertight else body.convex_hull
-        solid = trimesh.Trimesh(solid.vertices, solid.faces, process=False)
+        # merged vertices (an STL repeats them per face), so a closed mesh reads closed
+        solid = trimesh.Trimesh(body.vertices, body.faces, process=True)
+        if not solid.is_watertight:
+            solid = solid.convex_hull
         solid.density = density
         if not solid.volume > 0:
             raise ModelError(f"mesh file '{item.file}' encloses no volume, so a density "
