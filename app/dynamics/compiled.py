@@ -8,6 +8,7 @@ over the cores. Numba compiles on first use and caches the machine code
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 from numba import njit, prange
 from numpy.typing import ArrayLike
@@ -24,107 +25,125 @@ def _cross(a0: float, a1: float, a2: float, b0: float, b1: float, b2: float
     return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
+# The tree travels as two flat arrays (few arguments: a numba call costs per argument):
+# ints  = [L, K, order (L), parent (L), joint_of (L), limb (K), kind (K), source (K)]
+# reals = [attach (16 L), swing (16 K), fold (16 K), point (3 K), axis (3 K), datum (K),
+#          gain (K), offset (K), mass (L), com (3 L), inertia (9 L)]
+
+
+@njit(cache=True, inline="always")
+def _sizes(ints):  # pragma: no cover - compiled
+    return ints[0], ints[1]
+
+
 @njit(cache=True)
-def _pose_axes(q, order, parent, attach, joint_of, kind, point, axis, swing, fold, datum,
-               source, gain, offset, T, S):  # pragma: no cover - compiled
+def _pose_axes(q, ints, reals, T, S):  # pragma: no cover - compiled
     """World transforms T (L, 4, 4) and motion axes S (K, 6) of one sample q (J,)."""
-    for idx in range(order.shape[0]):
-        i = order[idx]
-        k = joint_of[i]
-        p = parent[i]
-        local = np.empty((4, 4))
+    L, K = _sizes(ints)
+    o_par, o_jof, o_src = 2 + L, 2 + 2 * L, 2 + 3 * L + 2 * K
+    o_kind = 2 + 3 * L + K
+    o_sw, o_fo = 16 * L, 16 * L + 16 * K
+    o_pt, o_ax = 16 * L + 32 * K, 16 * L + 35 * K
+    o_dat, o_gain, o_off = 16 * L + 38 * K, 16 * L + 39 * K, 16 * L + 40 * K
+    for idx in range(L):
+        i = ints[2 + idx]
+        k = ints[o_jof + i]
+        p = ints[o_par + i]
+        al = 0.0
+        be = 0.0
         if k >= 0:
-            d = q[source[k]] * gain[k] + offset[k] - datum[k]
-            if kind[k] == 0:
+            d = q[ints[o_src + k]] * reals[o_gain + k] + reals[o_off + k] - reals[o_dat + k]
+            if ints[o_kind + k] == 0:
                 al = np.sin(d)
                 be = 2.0 * np.sin(0.5 * d) ** 2
             else:
                 al = d
-                be = 0.0
-            for r in range(4):
-                for c in range(4):
-                    local[r, c] = attach[i, r, c] + al * swing[k, r, c] + be * fold[k, r, c]
-        else:
-            for r in range(4):
-                for c in range(4):
-                    local[r, c] = attach[i, r, c]
+        a0 = 16 * i
+        s0 = o_sw + 16 * k
+        f0 = o_fo + 16 * k
         if p < 0:
-            for r in range(4):
+            for r in range(3):
                 for c in range(4):
-                    T[i, r, c] = local[r, c]
-            continue
-        for r in range(3):
-            for c in range(4):
-                acc = T[p, r, 0] * local[0, c] + T[p, r, 1] * local[1, c] \
-                    + T[p, r, 2] * local[2, c]
-                if c == 3:
-                    acc += T[p, r, 3]
-                T[i, r, c] = acc
+                    x = reals[a0 + 4 * r + c]
+                    if k >= 0:
+                        x += al * reals[s0 + 4 * r + c] + be * reals[f0 + 4 * r + c]
+                    T[i, r, c] = x
+        else:
+            for r in range(3):
+                for c in range(4):
+                    acc = T[p, r, 3] if c == 3 else 0.0
+                    for t in range(3):
+                        x = reals[a0 + 4 * t + c]
+                        if k >= 0:
+                            x += al * reals[s0 + 4 * t + c] + be * reals[f0 + 4 * t + c]
+                        acc += T[p, r, t] * x
+                    T[i, r, c] = acc
         T[i, 3, 0] = 0.0
         T[i, 3, 1] = 0.0
         T[i, 3, 2] = 0.0
         T[i, 3, 3] = 1.0
-        if k >= 0:
-            ax = np.empty(3)
-            for r in range(3):
-                ax[r] = T[p, r, 0] * axis[k, 0] + T[p, r, 1] * axis[k, 1] \
-                    + T[p, r, 2] * axis[k, 2]
-            if kind[k] == 0:
-                pt = np.empty(3)
-                for r in range(3):
-                    pt[r] = T[p, r, 0] * point[k, 0] + T[p, r, 1] * point[k, 1] \
-                        + T[p, r, 2] * point[k, 2] + T[p, r, 3]
-                m0, m1, m2 = _cross(pt[0], pt[1], pt[2], ax[0], ax[1], ax[2])
-                S[k, 0], S[k, 1], S[k, 2] = ax[0], ax[1], ax[2]
+        if k >= 0 and p >= 0:
+            v0, v1, v2 = reals[o_ax + 3 * k], reals[o_ax + 3 * k + 1], reals[o_ax + 3 * k + 2]
+            ax0 = T[p, 0, 0] * v0 + T[p, 0, 1] * v1 + T[p, 0, 2] * v2
+            ax1 = T[p, 1, 0] * v0 + T[p, 1, 1] * v1 + T[p, 1, 2] * v2
+            ax2 = T[p, 2, 0] * v0 + T[p, 2, 1] * v1 + T[p, 2, 2] * v2
+            if ints[o_kind + k] == 0:
+                w0, w1, w2 = reals[o_pt + 3 * k], reals[o_pt + 3 * k + 1], reals[o_pt + 3 * k + 2]
+                pt0 = T[p, 0, 0] * w0 + T[p, 0, 1] * w1 + T[p, 0, 2] * w2 + T[p, 0, 3]
+                pt1 = T[p, 1, 0] * w0 + T[p, 1, 1] * w1 + T[p, 1, 2] * w2 + T[p, 1, 3]
+                pt2 = T[p, 2, 0] * w0 + T[p, 2, 1] * w1 + T[p, 2, 2] * w2 + T[p, 2, 3]
+                m0, m1, m2 = _cross(pt0, pt1, pt2, ax0, ax1, ax2)
+                S[k, 0], S[k, 1], S[k, 2] = ax0, ax1, ax2
                 S[k, 3], S[k, 4], S[k, 5] = m0, m1, m2
             else:
                 S[k, 0], S[k, 1], S[k, 2] = 0.0, 0.0, 0.0
-                S[k, 3], S[k, 4], S[k, 5] = ax[0], ax[1], ax[2]
+                S[k, 3], S[k, 4], S[k, 5] = ax0, ax1, ax2
 
 
 @njit(cache=True)
-def _world_body(T, i, com, inertia, c, Ic):  # pragma: no cover - compiled
+def _world_body(T, i, reals, L, K, c, Ic):  # pragma: no cover - compiled
     """Limb i's centre c (3,) and inertia Ic (3, 3) in world coordinates."""
+    o_com = 16 * L + 41 * K + L + 3 * i
+    o_in = 16 * L + 41 * K + 4 * L + 9 * i
     for r in range(3):
-        c[r] = T[i, r, 0] * com[i, 0] + T[i, r, 1] * com[i, 1] + T[i, r, 2] * com[i, 2] \
-            + T[i, r, 3]
-    RI = np.empty((3, 3))
-    for r in range(3):
-        for s in range(3):
-            RI[r, s] = T[i, r, 0] * inertia[i, 0, s] + T[i, r, 1] * inertia[i, 1, s] \
-                + T[i, r, 2] * inertia[i, 2, s]
+        c[r] = T[i, r, 0] * reals[o_com] + T[i, r, 1] * reals[o_com + 1] \
+            + T[i, r, 2] * reals[o_com + 2] + T[i, r, 3]
     for r in range(3):
         for s in range(3):
-            Ic[r, s] = RI[r, 0] * T[i, s, 0] + RI[r, 1] * T[i, s, 1] + RI[r, 2] * T[i, s, 2]
+            acc = 0.0
+            for a in range(3):
+                ra = T[i, r, a]
+                if ra == 0.0:
+                    continue
+                for b in range(3):
+                    acc += ra * reals[o_in + 3 * a + b] * T[i, s, b]
+            Ic[r, s] = acc
 
 
 @njit(cache=True)
-def _rnea_one(q, qd, qdd, g, order, parent, attach, joint_of, limb, kind, point, axis, swing,
-              fold, datum, source, gain, offset, mass, com, inertia, out):  # pragma: no cover
-    L = order.shape[0]
-    K = limb.shape[0]
-    T = np.empty((L, 4, 4))
-    S = np.empty((K, 6))
-    _pose_axes(q, order, parent, attach, joint_of, kind, point, axis, swing, fold, datum,
-               source, gain, offset, T, S)
-    V = np.zeros((L, 6))
-    A = np.zeros((L, 6))
-    F = np.zeros((L, 6))
-    c = np.empty(3)
-    Ic = np.empty((3, 3))
+def _rnea_one(q, qd, qdd, g, ints, reals, T, S, V, A, F, c, Ic, out):  # pragma: no cover
+    L, K = _sizes(ints)
+    o_par, o_jof, o_src = 2 + L, 2 + 2 * L, 2 + 3 * L + 2 * K
+    o_gain, o_mass = 16 * L + 39 * K, 16 * L + 41 * K
+    _pose_axes(q, ints, reals, T, S)
     for idx in range(L):
-        i = order[idx]
-        k = joint_of[i]
-        p = parent[i]
+        i = ints[2 + idx]
+        k = ints[o_jof + i]
+        p = ints[o_par + i]
         if p < 0:
-            A[i, 3], A[i, 4], A[i, 5] = -g[0], -g[1], -g[2]
+            for r in range(3):
+                V[i, r] = 0.0
+                V[i, 3 + r] = 0.0
+                A[i, r] = 0.0
+                A[i, 3 + r] = -g[r]
         else:
             for r in range(6):
                 V[i, r] = V[p, r]
                 A[i, r] = A[p, r]
             if k >= 0:
-                v = qd[source[k]] * gain[k]
-                a = qdd[source[k]] * gain[k]
+                gk = reals[o_gain + k]
+                v = qd[ints[o_src + k]] * gk
+                a = qdd[ints[o_src + k]] * gk
                 w0, w1, w2 = _cross(V[p, 0], V[p, 1], V[p, 2], S[k, 0], S[k, 1], S[k, 2])
                 x0, x1, x2 = _cross(V[p, 0], V[p, 1], V[p, 2], S[k, 3], S[k, 4], S[k, 5])
                 y0, y1, y2 = _cross(V[p, 3], V[p, 4], V[p, 5], S[k, 0], S[k, 1], S[k, 2])
@@ -137,10 +156,12 @@ def _rnea_one(q, qd, qdd, g, order, parent, attach, joint_of, limb, kind, point,
                 A[i, 3] += (x0 + y0) * v
                 A[i, 4] += (x1 + y1) * v
                 A[i, 5] += (x2 + y2) * v
-        m = mass[i]
+        for r in range(6):
+            F[i, r] = 0.0
+        m = reals[o_mass + i]
         if m == 0.0:
             continue
-        _world_body(T, i, com, inertia, c, Ic)
+        _world_body(T, i, reals, L, K, c, Ic)
         wx, wy, wz, vx, vy, vz = V[i, 0], V[i, 1], V[i, 2], V[i, 3], V[i, 4], V[i, 5]
         ax_, ay_, az_, lx, ly, lz = A[i, 0], A[i, 1], A[i, 2], A[i, 3], A[i, 4], A[i, 5]
         t0, t1, t2 = _cross(wx, wy, wz, c[0], c[1], c[2])
@@ -162,112 +183,123 @@ def _rnea_one(q, qd, qdd, g, order, parent, attach, joint_of, limb, kind, point,
     for r in range(out.shape[0]):
         out[r] = 0.0
     for idx in range(L - 1, -1, -1):
-        i = order[idx]
-        k = joint_of[i]
-        p = parent[i]
+        i = ints[2 + idx]
+        k = ints[o_jof + i]
+        p = ints[o_par + i]
         if k >= 0:
             tau = 0.0
             for r in range(6):
                 tau += S[k, r] * F[i, r]
-            out[source[k]] += gain[k] * tau
+            out[ints[o_src + k]] += reals[o_gain + k] * tau
         if p >= 0:
             for r in range(6):
                 F[p, r] += F[i, r]
 
 
-@njit(cache=True, parallel=True)
-def _rnea_batch(Q, Qd, Qdd, g, order, parent, attach, joint_of, limb, kind, point, axis, swing,
-                fold, datum, source, gain, offset, mass, com, inertia, out):  # pragma: no cover
-    for s in prange(Q.shape[0]):
-        _rnea_one(Q[s], Qd[s], Qdd[s], g, order, parent, attach, joint_of, limb, kind, point,
-                  axis, swing, fold, datum, source, gain, offset, mass, com, inertia, out[s])
-
-
 @njit(cache=True)
-def _rnea_serial(Q, Qd, Qdd, g, order, parent, attach, joint_of, limb, kind, point, axis,
-                 swing, fold, datum, source, gain, offset, mass, com, inertia, out
-                 ):  # pragma: no cover
-    for s in range(Q.shape[0]):
-        _rnea_one(Q[s], Qd[s], Qdd[s], g, order, parent, attach, joint_of, limb, kind, point,
-                  axis, swing, fold, datum, source, gain, offset, mass, com, inertia, out[s])
-
-
-@njit(cache=True)
-def _crba_one(q, order, parent, attach, joint_of, limb, kind, point, axis, swing, fold, datum,
-              source, gain, offset, mass, com, inertia, out):  # pragma: no cover
-    L = order.shape[0]
-    K = limb.shape[0]
+def _rnea_rows(Q, Qd, Qdd, g, ints, reals, out, start, stop):  # pragma: no cover
+    """Samples start..stop-1, with one workspace for them all (no allocation per sample)."""
+    L, K = _sizes(ints)
     T = np.empty((L, 4, 4))
-    S = np.empty((K, 6))
-    _pose_axes(q, order, parent, attach, joint_of, kind, point, axis, swing, fold, datum,
-               source, gain, offset, T, S)
-    IC = np.zeros((L, 6, 6))
+    S = np.empty((max(K, 1), 6))
+    V = np.empty((L, 6))
+    A = np.empty((L, 6))
+    F = np.empty((L, 6))
+    c = np.empty(3)
+    Ic = np.empty((3, 3))
+    for s in range(start, stop):
+        _rnea_one(Q[s], Qd[s], Qdd[s], g, ints, reals, T, S, V, A, F, c, Ic, out[s])
+
+
+@njit(cache=True, parallel=True)
+def _rnea_batch(Q, Qd, Qdd, g, ints, reals, out, chunks):  # pragma: no cover - compiled
+    n = Q.shape[0]
+    step = (n + chunks - 1) // chunks
+    for b in prange(chunks):
+        _rnea_rows(Q, Qd, Qdd, g, ints, reals, out, b * step, min(n, (b + 1) * step))
+
+
+@njit(cache=True)
+def _rnea_serial(Q, Qd, Qdd, g, ints, reals, out):  # pragma: no cover - compiled
+    _rnea_rows(Q, Qd, Qdd, g, ints, reals, out, 0, Q.shape[0])
+
+
+@njit(cache=True)
+def _crba_rows(Q, ints, reals, out, start, stop):  # pragma: no cover - compiled
+    L, K = _sizes(ints)
+    o_par, o_jof, o_limb, o_src = 2 + L, 2 + 2 * L, 2 + 3 * L, 2 + 3 * L + 2 * K
+    o_gain, o_mass = 16 * L + 39 * K, 16 * L + 41 * K
+    T = np.empty((L, 4, 4))
+    S = np.empty((max(K, 1), 6))
+    IC = np.empty((L, 6, 6))
     c = np.empty(3)
     Ic = np.empty((3, 3))
     C = np.empty((3, 3))
-    for i in range(L):
-        m = mass[i]
-        if m == 0.0:
-            continue
-        _world_body(T, i, com, inertia, c, Ic)
-        C[0, 0], C[0, 1], C[0, 2] = 0.0, -c[2], c[1]
-        C[1, 0], C[1, 1], C[1, 2] = c[2], 0.0, -c[0]
-        C[2, 0], C[2, 1], C[2, 2] = -c[1], c[0], 0.0
-        for r in range(3):
-            for s in range(3):
-                acc = 0.0
-                for t in range(3):
-                    acc += C[r, t] * C[s, t]
-                IC[i, r, s] = Ic[r, s] + m * acc
-                IC[i, r, 3 + s] = m * C[r, s]
-                IC[i, 3 + r, s] = m * C[s, r]
-            IC[i, 3 + r, 3 + r] = m
-    for idx in range(L - 1, -1, -1):
-        i = order[idx]
-        p = parent[i]
-        if p >= 0:
-            for r in range(6):
-                for s in range(6):
-                    IC[p, r, s] += IC[i, r, s]
-    MK = np.zeros((K, K))
+    MK = np.empty((max(K, 1), max(K, 1)))
     f = np.empty(6)
-    for k in range(K):
-        i = limb[k]
-        for r in range(6):
-            acc = 0.0
-            for s in range(6):
-                acc += IC[i, r, s] * S[k, s]
-            f[r] = acc
-        j = i
-        while j >= 0:
-            a = joint_of[j]
-            if a >= 0:
-                acc = 0.0
+    for smp in range(start, stop):
+        _pose_axes(Q[smp], ints, reals, T, S)
+        IC[:] = 0.0
+        for i in range(L):
+            m = reals[o_mass + i]
+            if m == 0.0:
+                continue
+            _world_body(T, i, reals, L, K, c, Ic)
+            C[0, 0], C[0, 1], C[0, 2] = 0.0, -c[2], c[1]
+            C[1, 0], C[1, 1], C[1, 2] = c[2], 0.0, -c[0]
+            C[2, 0], C[2, 1], C[2, 2] = -c[1], c[0], 0.0
+            for r in range(3):
+                for s in range(3):
+                    acc = 0.0
+                    for t in range(3):
+                        acc += C[r, t] * C[s, t]
+                    IC[i, r, s] = Ic[r, s] + m * acc
+                    IC[i, r, 3 + s] = m * C[r, s]
+                    IC[i, 3 + r, s] = m * C[s, r]
+                IC[i, 3 + r, 3 + r] = m
+        for idx in range(L - 1, -1, -1):
+            i = ints[2 + idx]
+            p = ints[o_par + i]
+            if p >= 0:
                 for r in range(6):
-                    acc += S[a, r] * f[r]
-                MK[a, k] = acc
-                MK[k, a] = acc
-            j = parent[j]
-    for r in range(out.shape[0]):
-        for s in range(out.shape[1]):
-            out[r, s] = 0.0
-    for a in range(K):
-        for b in range(K):
-            out[source[a], source[b]] += gain[a] * gain[b] * MK[a, b]
+                    for s in range(6):
+                        IC[p, r, s] += IC[i, r, s]
+        MK[:] = 0.0
+        for k in range(K):
+            i = ints[o_limb + k]
+            for r in range(6):
+                acc = 0.0
+                for s in range(6):
+                    acc += IC[i, r, s] * S[k, s]
+                f[r] = acc
+            j = i
+            while j >= 0:
+                a = ints[o_jof + j]
+                if a >= 0:
+                    acc = 0.0
+                    for r in range(6):
+                        acc += S[a, r] * f[r]
+                    MK[a, k] = acc
+                    MK[k, a] = acc
+                j = ints[o_par + j]
+        M = out[smp]
+        M[:] = 0.0
+        for a in range(K):
+            for b in range(K):
+                M[ints[o_src + a], ints[o_src + b]] += \
+                    reals[o_gain + a] * reals[o_gain + b] * MK[a, b]
 
 
 @njit(cache=True, parallel=True)
-def _crba_batch(Q, order, parent, attach, joint_of, limb, kind, point, axis, swing, fold, datum,
-                source, gain, offset, mass, com, inertia, out):  # pragma: no cover
-    for s in prange(Q.shape[0]):
-        _crba_one(Q[s], order, parent, attach, joint_of, limb, kind, point, axis, swing, fold,
-                  datum, source, gain, offset, mass, com, inertia, out[s])
+def _crba_batch(Q, ints, reals, out, chunks):  # pragma: no cover - compiled
+    n = Q.shape[0]
+    step = (n + chunks - 1) // chunks
+    for b in prange(chunks):
+        _crba_rows(Q, ints, reals, out, b * step, min(n, (b + 1) * step))
 
 
-def _arrays(tree: Tree) -> tuple:
-    return (tree.order, tree.parent, tree.attach, tree.joint_of, tree.limb, tree.kind,
-            tree.point, tree.axis, tree.swing, tree.fold, tree.datum, tree.source, tree.gain,
-            tree.offset, tree.mass, tree.com, tree.inertia)
+def _chunks(n: int) -> int:
+    return max(1, min(n, 4 * numba.get_num_threads()))
 
 
 def rnea(tree: Tree, q: ArrayLike, qd: ArrayLike | None = None, qdd: ArrayLike | None = None,
@@ -276,8 +308,11 @@ def rnea(tree: Tree, q: ArrayLike, qd: ArrayLike | None = None, qdd: ArrayLike |
     Q, Qd, Qdd = check_states(tree, q, qd, qdd)
     g = check_gravity_vector(gravity)
     out = np.empty((len(Q), tree.free))
-    run = _rnea_batch if len(Q) >= PARALLEL_FROM else _rnea_serial
-    run(Q, Qd, Qdd, g, *_arrays(tree), out)  # type: ignore[call-arg]
+    ints, reals = tree.packed
+    if len(Q) >= PARALLEL_FROM:
+        _rnea_batch(Q, Qd, Qdd, g, ints, reals, out, _chunks(len(Q)))
+    else:
+        _rnea_serial(Q, Qd, Qdd, g, ints, reals, out)
     return out
 
 
@@ -290,5 +325,6 @@ def mass_matrix(tree: Tree, q: ArrayLike) -> Array:
     """M(q) (n, J, J) as app.dynamics.reference.mass_matrix, compiled, in parallel."""
     Q, _, _ = check_states(tree, q)
     out = np.empty((len(Q), tree.free, tree.free))
-    _crba_batch(Q, *_arrays(tree), out)  # type: ignore[call-arg]
+    ints, reals = tree.packed
+    _crba_batch(Q, ints, reals, out, _chunks(len(Q)))
     return out

@@ -28,7 +28,10 @@ from app.dynamics.tree import Array, Tree, check_gravity_vector, check_states
 
 
 def _cross(a: Array, b: Array) -> Array:
-    return np.cross(a, b)
+    """a × b over (..., 3) arrays (written out: np.cross is slow on small arrays)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
 
 
 def _posed(tree: Tree, q: Array) -> tuple[Array, Array]:

@@ -16,8 +16,10 @@ gain (docs/dynamics.md). Roots are fixed to the world.
 
 from __future__ import annotations
 
+import math
 import weakref
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -69,6 +71,19 @@ class Tree:
         added to its source's (the torque a leader carries for its mimics)."""
         return full @ self.selection()
 
+    @cached_property
+    def packed(self) -> tuple[NDArray[np.int64], Array]:
+        """The tree as app.dynamics.compiled's two flat arrays: ints ``[L, K, order,
+        parent, joint_of, limb, kind, source]`` and reals ``[attach, swing, fold, point,
+        axis, datum, gain, offset, mass, com, inertia]``, each flattened."""
+        L, K = len(self.parent), len(self.limb)
+        ints = np.concatenate([[L, K], self.order, self.parent, self.joint_of, self.limb,
+                               self.kind, self.source]).astype(np.int64)
+        reals = np.concatenate([x.reshape(-1) for x in (
+            self.attach, self.swing, self.fold, self.point, self.axis, self.datum, self.gain,
+            self.offset, self.mass, self.com, self.inertia)]).astype(np.float64)
+        return ints, reals
+
     def selection(self) -> Array:
         """(K, J) the matrix E with moving rates ``qd_K = E qd``."""
         E = np.zeros((len(self.source), self.free))
@@ -109,33 +124,45 @@ def tree_of(assembly: Assembly, *, payload: bool = True) -> Tree:
     return out
 
 
+def _rows(x: ArrayLike, label: str, J: int, names: tuple[str, ...]) -> Array:
+    a = np.asarray(x, dtype=np.float64)
+    if a.ndim == 1:
+        a = a.reshape(1, -1)
+    if a.ndim != 2 or a.shape[1] != J:
+        raise ModelError(f"{label} must have {J} values per sample "
+                         f"({', '.join(names) or 'no joints'}), not shape {a.shape}")
+    return a if a.flags.c_contiguous else np.ascontiguousarray(a)
+
+
 def check_states(tree: Tree, q: ArrayLike, qd: ArrayLike | None = None,
                  qdd: ArrayLike | None = None) -> tuple[Array, Array, Array]:
     """q, q̇, q̈ as (n, J) float arrays (a (J,) one becomes one row; missing rates are
-    zero); wrong shapes or non-finite numbers are refused with a sentence."""
-    J = tree.free
-    out: list[Array] = []
-    for label, x in (("q", q), ("qd", qd), ("qdd", qdd)):
+    zero); wrong shapes or non-finite numbers are refused with a sentence. (Lean: one
+    call's checks cost a few numpy calls, the sums standing for the finite test.)"""
+    J, names = tree.free, tree.names
+    Q = _rows(q, "q", J, names)
+    out = [Q]
+    for label, x in (("qd", qd), ("qdd", qdd)):
         if x is None:
-            out.append(np.zeros_like(out[0]))
+            out.append(np.zeros_like(Q))
             continue
-        a = np.asarray(x, dtype=np.float64)
-        if a.ndim == 1:
-            a = a[None]
-        if a.ndim != 2 or a.shape[1] != J:
-            raise ModelError(f"{label} must have {J} values per sample "
-                             f"({', '.join(tree.names) or 'no joints'}), not shape {a.shape}")
-        if out and a.shape != out[0].shape:
-            raise ModelError(f"{label} has {a.shape[0]} samples and q has {out[0].shape[0]}")
-        if not np.all(np.isfinite(a)):
-            raise ModelError(f"{label} has a non-finite number")
-        out.append(np.ascontiguousarray(a))
+        a = _rows(x, label, J, names)
+        if a.shape[0] != Q.shape[0]:
+            raise ModelError(f"{label} has {a.shape[0]} samples and q has {Q.shape[0]}")
+        out.append(a)
+    if not math.isfinite(float(out[0].sum() + out[1].sum() + out[2].sum())):
+        for label, a in zip(("q", "qd", "qdd"), out, strict=True):
+            if not np.all(np.isfinite(a)):
+                raise ModelError(f"{label} has a non-finite number")
     return out[0], out[1], out[2]
 
 
 def check_gravity_vector(gravity: ArrayLike) -> Array:
     """(3,) finite gravity, m/s²."""
-    g = np.asarray(gravity, dtype=np.float64).reshape(-1)
-    if g.shape != (3,) or not np.all(np.isfinite(g)):
-        raise ModelError("gravity must be 3 finite numbers [gx, gy, gz] in m/s²")
+    g = gravity if isinstance(gravity, np.ndarray) and gravity.dtype == np.float64 \
+        else np.asarray(gravity, dtype=np.float64)
+    if g.shape != (3,) or not math.isfinite(float(g[0] + g[1] + g[2])):
+        g = g.reshape(-1)
+        if g.shape != (3,) or not np.all(np.isfinite(g)):
+            raise ModelError("gravity must be 3 finite numbers [gx, gy, gz] in m/s²")
     return g
