@@ -11,10 +11,10 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from app.cli import dynamics, engine, formats, kinematics, motion, serve, workspace
+from app.cli import dynamics, engine, formats, kinematics, loads, motion, serve, workspace
 from app.engine.errors import ModelError
 
-COMMAND_MODULES = [engine, formats, serve, motion, kinematics, workspace, dynamics]
+COMMAND_MODULES = [engine, formats, serve, motion, kinematics, workspace, dynamics, loads]
 
 
 def build_parser() -> argparse.ArgumentParser:
