@@ -219,6 +219,27 @@ def main() -> None:
     print(f"cores: {os.cpu_count()}; the machine is shared: figures are noisy")
     for name, path in ROBOTS.items():
         table(bench_robot(name, robots_dir() / path, sizes, repeat))
+    sizing_report(repeat)
+
+
+def sizing_report(repeat: int) -> None:
+    """The load report (app.motion.loads) of a 1 kHz joint move of about 5 s on the Panda:
+    its torques, mass-matrix diagonal and motor figures at every sample."""
+    from app.motion.coordinated import plan_joint_move
+    from app.motion.loads import motion_loads
+
+    a = read_urdf(robots_dir() / ROBOTS["Panda"]).assembly
+    J = len(a.joint_names)
+    lim = a.joint_limits()
+    q0 = a.joint_values()
+    q1 = np.clip(q0 + np.r_[1.0, 0.8, -0.9, -1.2, 1.1, 1.0, -0.9, np.zeros(J - 7)],
+                 lim[:, 0], lim[:, 1])
+    plan = plan_joint_move(a.joint_names, q0, q1, np.tile([0.3, 0.6, 6.0], (J, 1)),
+                           profile="scurve", dt=0.001)
+    motion_loads(a, plan)
+    wall, cpu = best(lambda: motion_loads(a, plan), max(3, repeat))
+    print(f"\nload report of a {plan.duration:.2f} s, {len(plan.times):,}-sample (1 kHz) move on "
+          f"the Panda: {wall * 1e3:.1f} ms wall, {cpu * 1e3:.1f} ms CPU (goal: under 100 ms)")
 
 
 if __name__ == "__main__":
