@@ -10,9 +10,10 @@ and MuJoCo's (``mj_inverse`` on our MJCF export, constraints off) to 1e-9.
 
 Rows: one call (one sample) and a batch of n samples (time per sample):
 
-- ours compiled: app.dynamics.compiled.rnea on the robot's tree (numba; a batch
-  runs in parallel over the machine's cores); "per call, from the assembly" adds
-  app.dynamics.torques.joint_torques' look-ups;
+- ours compiled: app.dynamics.compiled.InverseDynamics (one sample, checked
+  once, as pinocchio's model/data), app.dynamics.compiled.rnea on the robot's
+  tree (numba; a batch runs in parallel over the machine's cores); "per call
+  (assembly)" adds app.dynamics.torques.joint_torques' look-ups;
 - ours numpy: app.dynamics.reference.rnea (vectorised over samples);
 - pinocchio: ``pin.rnea`` in a Python loop, and ``pin.rneaInParallel`` (its own
   batched call, a ModelPool, as many threads as cores);
@@ -169,6 +170,9 @@ def bench_robot(name: str, path, sizes: list[int], repeat: int) -> list[tuple[st
     def per_call(label: str, fn: Callable[[], object], k: int = calls) -> None:
         add(label, lambda: [fn() for _ in range(k)], k, 3)
 
+    solver = compiled.InverseDynamics(tree, g)
+    q1, qd1, qdd1 = (x[0].copy() for x in one)
+    per_call("ours compiled, per call (InverseDynamics)", lambda: solver(q1, qd1, qdd1))
     per_call("ours compiled, per call (tree)", lambda: compiled.rnea(tree, *one, g))
     per_call("ours compiled, per call (assembly)",
              lambda: joint_torques(a, one[0], one[1], one[2]))

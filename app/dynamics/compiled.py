@@ -225,6 +225,20 @@ def _rnea_serial(Q, Qd, Qdd, g, ints, reals, out):  # pragma: no cover - compile
 
 
 @njit(cache=True)
+def _rnea_single(q, qd, qdd, g, ints, reals, out):  # pragma: no cover - compiled
+    """One sample (J,) arrays; False (nothing computed) when a number is not finite."""
+    for x in (q, qd, qdd):
+        for v in x:
+            if not np.isfinite(v):
+                return False
+    L, K = _sizes(ints)
+    _rnea_one(q, qd, qdd, g, ints, reals, np.empty((L, 4, 4)), np.empty((max(K, 1), 6)),
+              np.empty((L, 6)), np.empty((L, 6)), np.empty((L, 6)), np.empty(3),
+              np.empty((3, 3)), out)
+    return True
+
+
+@njit(cache=True)
 def _crba_rows(Q, ints, reals, out, start, stop):  # pragma: no cover - compiled
     L, K = _sizes(ints)
     o_par, o_jof, o_limb, o_src = 2 + L, 2 + 2 * L, 2 + 3 * L, 2 + 3 * L + 2 * K
@@ -328,3 +342,29 @@ def mass_matrix(tree: Tree, q: ArrayLike) -> Array:
     ints, reals = tree.packed
     _crba_batch(Q, ints, reals, out, _chunks(len(Q)))
     return out
+
+
+class InverseDynamics:
+    """One sample at a time with the least overhead from Python (as pinocchio's
+    ``rnea(model, data, q, v, a)``): the tree and gravity checked once, then each call
+    takes (J,) q, q̇, q̈ and returns τ (J,). Shapes are checked, finiteness inside the
+    kernel; anything else goes through :func:`rnea`'s conversions."""
+
+    def __init__(self, tree: Tree, gravity: ArrayLike = (0.0, 0.0, -9.81)) -> None:
+        self.tree = tree
+        self.gravity = check_gravity_vector(gravity)
+        self._ints, self._reals = tree.packed
+        self._zero = np.zeros(tree.free)
+
+    def __call__(self, q: Array, qd: Array | None = None, qdd: Array | None = None) -> Array:
+        J = self.tree.free
+        qd = self._zero if qd is None else qd
+        qdd = self._zero if qdd is None else qdd
+        for x in (q, qd, qdd):
+            if not (type(x) is np.ndarray and x.shape == (J,) and x.dtype == np.float64):
+                return rnea(self.tree, q, qd, qdd, self.gravity)[0]
+        out = np.empty(J)
+        if not _rnea_single(q, qd, qdd, self.gravity, self._ints, self._reals, out):
+            check_states(self.tree, q, qd, qdd)  # names the non-finite input
+        return out
+

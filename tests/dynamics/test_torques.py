@@ -154,3 +154,22 @@ def test_bad_states_are_refused_with_a_sentence():
         joint_torques(a, np.zeros((2, J)), None, np.zeros((3, J)))
     with pytest.raises(ModelError, match="gravity must be 3 finite numbers"):
         joint_torques(a, gravity=(0, 0))
+
+
+def test_the_one_sample_solver_equals_the_batch_and_checks_its_input():
+    a = walker()
+    tree = tree_of(a)
+    solve = compiled.InverseDynamics(tree, GRAVITY)
+    q, qd, qdd = states(a, n=3, seed=11)
+    for s in range(3):
+        assert_close(solve(q[s], qd[s], qdd[s]),
+                     reference.rnea(tree, q[s], qd[s], qdd[s], GRAVITY)[0], atol=1e-11)
+    assert_close(solve(list(q[0])), compiled.rnea(tree, q[0], None, None, GRAVITY)[0],
+                 atol=0.0)  # a list goes the checked way
+    bad = qd[0].copy()
+    bad[2] = np.inf
+    with pytest.raises(ModelError, match="qd has a non-finite number"):
+        solve(q[0], bad)
+    with pytest.raises(ModelError, match="q must have 7 values"):
+        solve(np.zeros(3))
+
