@@ -21,6 +21,7 @@ from app.engine.bounds import COORDINATE, JOINT, MAX_NAME, check_text
 from app.engine.edits import LIMB_FIELDS
 from app.engine.errors import ModelError
 from app.engine.files import mesh_from_dict
+from app.engine.inertia import Inertial
 from app.engine.model import Limb, Shape
 from app.server.scene import assembly_json
 from app.server.state import Change
@@ -81,6 +82,8 @@ class ShapeBody(Strict):
     lines: list[Pair] = Field(default_factory=list, max_length=20_000)
     color: str | None = Field(None, max_length=20)
     mesh: dict[str, Any] | list[dict[str, Any]] | None = Field(None, max_length=100)
+    #: the part's mass (docs/format.md, "A part's physics"), checked by the model
+    inertial: dict[str, Any] | None = Field(None, max_length=4)
 
     def to_shape(self, name: str, *, base: Path | None = None) -> Shape:
         """The shape; mesh files resolve against ``base`` (the parts folder) and must
@@ -89,7 +92,9 @@ class ShapeBody(Strict):
         for item in mesh:
             if item.kind == "file":
                 inside_folder(base, item.file, f"shape '{name}': mesh file")
-        return Shape.create(name, self.points, self.lines, self.color, mesh)
+        inertial = (None if self.inertial is None
+                    else Inertial.from_dict(self.inertial, f"shape '{name}'"))
+        return Shape.create(name, self.points, self.lines, self.color, mesh, inertial=inertial)
 
 
 def inside_folder(folder: Path | None, file: str | None, what: str) -> Path:

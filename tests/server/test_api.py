@@ -753,3 +753,15 @@ def test_a_gesture_window_splits_slow_moves_into_steps():
         session.set_values({"shoulder": v}, gesture="viser:shoulder", gesture_window=60.0)
     session.undo()
     assert session.assembly.limb("shoulder").value == 0.4
+
+
+# -- a part's mass (docs/format.md, "A part's physics") --------------------------------
+def test_a_shape_put_keeps_its_inertial_and_a_bad_one_is_refused(api):
+    inertial = {"mass": 1.5, "com": [0.1, 0.0, 0.0], "inertia": [0.01, 0.02, 0.02, 0, 0, 0]}
+    state = api.put("/api/shapes/tri", json={**TRI, "inertial": inertial}).json()
+    assert state["assembly"]["shapes"]["tri"]["inertial"] == {
+        "mass": 1.5, "com": [0.1, 0.0, 0.0], "inertia": [0.01, 0.02, 0.02, 0.0, 0.0, 0.0]}
+    before = snapshot(api)
+    refused(api.put("/api/shapes/tri", json={**TRI, "inertial": {"mass": -1}}), 400,
+            "shape 'tri': inertial mass must be more than zero, not -1")
+    assert snapshot(api) == before
