@@ -42,7 +42,7 @@ class Tree:
     parent's coordinates, swing and fold (K, 4, 4) (J·A = A + α swing + β fold),
     datum, source, gain, offset (K,); free : J, the joint-vector length; mass (L,),
     com (L, 3), inertia (L, 3, 3) in shape coordinates; names : the joint vector's
-    limb names; massless : the limbs without mass.
+    limb names; massless : the limbs a joint carries that have no mass.
     """
 
     order: NDArray[np.int64]
@@ -110,6 +110,13 @@ def tree_of(assembly: Assembly, *, payload: bool = True) -> Tree:
     def arr(x: ArrayLike, dtype: type = np.float64) -> NDArray:
         return np.ascontiguousarray(np.asarray(x, dtype=dtype))
 
+    # a limb's mass matters to the torques when a joint carries it (roots and what is
+    # fixed to them stand on the world): only those are named as massless
+    carried = np.zeros(L, dtype=bool)
+    for i in assembly.order:
+        p = c.parent[i]
+        carried[i] = joint_of[i] >= 0 or (p >= 0 and carried[p])
+    massless = tuple(n for n in masses.massless if carried[assembly.index[n]])
     out = Tree(
         order=arr(assembly.order, np.int64), parent=arr(c.parent, np.int64),
         attach=arr(c.attach), joint_of=joint_of, limb=arr(m.limb, np.int64),
@@ -118,7 +125,7 @@ def tree_of(assembly: Assembly, *, payload: bool = True) -> Tree:
         fold=arr(m.fold).reshape(-1, 4, 4), datum=arr(m.datum), source=arr(m.source, np.int64),
         gain=arr(m.gain), offset=arr(m.offset), free=int(m.free),
         mass=arr(masses.mass), com=arr(masses.com), inertia=arr(masses.inertia),
-        names=assembly.joint_names, massless=masses.massless,
+        names=assembly.joint_names, massless=massless,
     )
     cached[payload] = out
     return out

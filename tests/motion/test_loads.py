@@ -97,7 +97,7 @@ def test_the_two_link_report_by_hand():
         assert j.inertia_ratio == pytest.approx(
             mjj[:, k].max() / ratio[k] ** 2 / eta[k] / 1e-4, rel=1e-9)
         assert j.first_overload is None
-    assert not report.overloaded and report.massless == ("base",)
+    assert not report.overloaded and report.massless == ()  # the base stands on the world
 
 
 def test_a_weak_motor_overloads_where_gravity_needs_more():
