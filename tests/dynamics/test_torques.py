@@ -10,17 +10,21 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pinocchio as pin
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from app.dynamics import compiled, reference
 from app.dynamics.torques import gravity_torques, joint_torques, mass_matrix, massless_limbs
 from app.dynamics.tree import tree_of
 from app.engine.errors import ModelError
+from app.engine.inertia import Inertial, inertia_six
+from app.engine.model import Shape
 from app.formats.urdf import read_urdf
 from app.formats.urdf_export import assembly_to_urdf, urdf_joint_names
 from tests.dynamics.references import bare, mujoco_dynamics, pinocchio_dynamics
 from tests.dynamics.robots import massless_link, walker
 from tests.formats.references import robots_dir, sample_values
-from tests.helpers import assert_close
+from tests.helpers import assemblies, assert_close
 
 GRAVITY = (0.3, -0.2, -9.81)
 REAL = ["ur_description/urdf/ur5_robot.urdf", "panda_description/urdf/panda.urdf",
@@ -173,3 +177,32 @@ def test_the_one_sample_solver_equals_the_batch_and_checks_its_input():
     with pytest.raises(ModelError, match="q must have 7 values"):
         solve(np.zeros(3))
 
+
+
+@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(assemblies(max_limbs=7), st.integers(0, 2**16))
+def test_random_trees_against_pinocchio(assembly, seed):
+    """Random trees (revolute, prismatic, fixed; random hinges, datums and values), every
+    part given a random valid mass: ours (compiled and numpy) against pinocchio."""
+    rng = np.random.default_rng(seed)
+    shapes = {}
+    for name, s in assembly.shapes.items():
+        A = rng.normal(size=(3, 3))
+        I = A @ A.T + 0.05 * np.eye(3)  # positive definite; the triangle from a body:
+        moments = np.linalg.eigvalsh(I)
+        if moments[0] + moments[1] < moments[2]:
+            I = I + (moments[2] - moments[0] - moments[1]) * np.eye(3)
+        inertial = Inertial.explicit(name, rng.uniform(0.1, 3), rng.uniform(-0.5, 0.5, 3),
+                                     inertia_six(I))
+        shapes[name] = Shape.create(name, s.points, s.lines, inertial=inertial)
+    a = assembly.with_shapes(shapes)
+    if not a.joint_names:
+        return
+    tree = tree_of(a)
+    q, qd, qdd = states(a, n=3, seed=seed)
+    got = compiled.rnea(tree, q, qd, qdd, GRAVITY)
+    assert_close(got, reference.rnea(tree, q, qd, qdd, GRAVITY), atol=1e-10)
+    model = pin.buildModelFromXML(assembly_to_urdf(a))
+    want = pinocchio_dynamics(model, a, tree, urdf_joint_names(a), q, qd, qdd, GRAVITY)
+    assert_close(got, want[0], atol=1e-9)
+    assert_close(compiled.mass_matrix(tree, q), want[1], atol=1e-9)
