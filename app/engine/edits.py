@@ -63,7 +63,8 @@ def add_limb(assembly: Assembly, limb: Limb, shape: Shape | None = None) -> Asse
     if shape is not None:
         shapes[limb.shape] = shape
     return Assembly.create(
-        assembly.name, shapes, (*assembly.limbs, limb), assembly.meta, assembly.keyframes
+        assembly.name, shapes, (*assembly.limbs, limb), assembly.meta, assembly.keyframes,
+        allowed_collisions=assembly.allowed_collisions,
     )
 
 
@@ -96,7 +97,8 @@ def update_limb(assembly: Assembly, name: str, changes: LimbChanges) -> Assembly
         key: {new.name if j == name else j: v for j, v in pose.items()}
         for key, pose in assembly.keyframes.items()
     }
-    return assembly.with_limbs(limbs, renamed)
+    pairs = [[new.name if n == name else n for n in p] for p in assembly.allowed_collisions]
+    return assembly.with_limbs(limbs, renamed, allowed_collisions=pairs)
 
 
 def subtree(assembly: Assembly, name: str) -> list[str]:

@@ -18,7 +18,15 @@ from pathlib import Path
 from app.engine.bounds import check_text
 from app.engine.drive import Drive
 from app.engine.errors import ModelError, check_fields
-from app.engine.model import MESH_PRIMITIVES, Assembly, Limb, MeshItem, Mimic, Shape
+from app.engine.model import (
+    COLLISION_PRIMITIVES,
+    MESH_PRIMITIVES,
+    Assembly,
+    Limb,
+    MeshItem,
+    Mimic,
+    Shape,
+)
 
 FORMAT = "robot-builder.assembly"
 VERSION = 1
@@ -46,8 +54,11 @@ _LIMB_KEYS = {
 }
 _MIMIC_KEYS = {"limb", "multiplier", "offset"}
 _TOP_KEYS = {"format", "version", "name", "shapes", "limbs", "keyframes"}
+_TOP_KEYS |= {"allowed_collisions"}
 _SHAPE_KEYS = {"points", "lines", "color", "mesh"}
+_SHAPE_KEYS |= {"collision"}
 _MESH_KEYS = {"file", "scale", "transform", *MESH_PRIMITIVES}
+_COLLISION_KEYS = {"file", "scale", "transform", *COLLISION_PRIMITIVES}
 #: Most mesh items one shape may list.
 MAX_MESH_ITEMS = 1000
 TMP_SUFFIX = ".tmp"
@@ -55,21 +66,26 @@ _SAFE_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.\- ]{0,99}$")
 
 
 # -- dict <-> model ----------------------------------------------------------
-def mesh_from_dict(name: str, data: object, base: Path | str | None = None) -> tuple[MeshItem, ...]:
+def mesh_from_dict(name: str, data: object, base: Path | str | None = None,
+                   *, field: str = "mesh") -> tuple[MeshItem, ...]:
     """A shape's ``mesh`` (one item or a list) -> mesh items; a file's path is kept
-    as written and ``base`` (the folder of the file naming it) kept beside it."""
+    as written and ``base`` (the folder of the file naming it) kept beside it.
+    ``field="collision"`` reads a shape's ``collision`` (capsules allowed too)."""
+    primitives = COLLISION_PRIMITIVES if field == "collision" else MESH_PRIMITIVES
+    allowed = _COLLISION_KEYS if field == "collision" else _MESH_KEYS
+    listed = f"file, {', '.join(primitives[:-1])} or {primitives[-1]}"
     items = data if isinstance(data, list) else [data]
     if len(items) > MAX_MESH_ITEMS:
-        raise ModelError(f"shape '{name}': mesh has over {MAX_MESH_ITEMS} items")
+        raise ModelError(f"shape '{name}': {field} has over {MAX_MESH_ITEMS} items")
     out = []
     for k, item in enumerate(items):
-        where = f"shape '{name}': mesh item {k}"
+        where = f"shape '{name}': {field} item {k}"
         if not isinstance(item, Mapping):
-            raise ModelError(f"{where} must be an object (a file, box, cylinder or sphere)")
-        check_fields(item, _MESH_KEYS, where)
-        kinds = [key for key in ("file", *MESH_PRIMITIVES) if key in item]
+            raise ModelError(f"{where} must be an object (a {listed})")
+        check_fields(item, allowed, where)
+        kinds = [key for key in ("file", *primitives) if key in item]
         if len(kinds) != 1:
-            raise ModelError(f"{where} must have exactly one of file, box, cylinder or sphere")
+            raise ModelError(f"{where} must have exactly one of {listed}")
         kind = kinds[0]
         if kind != "file" and "scale" in item:
             raise ModelError(f"{where}: scale is only for a mesh file")
@@ -79,6 +95,7 @@ def mesh_from_dict(name: str, data: object, base: Path | str | None = None) -> t
             scale=item.get("scale", [1.0, 1.0, 1.0]),
             size=item.get(kind) if kind != "file" else (),
             base=None if base is None or kind != "file" else str(Path(base).resolve()),
+            kinds=primitives,
         ))
     return tuple(out)
 
@@ -100,7 +117,10 @@ def shape_from_dict(name: str, data: object, base: Path | str | None = None) -> 
     if "points" not in data:
         raise ModelError(f"shape '{name}' has no points")
     mesh = mesh_from_dict(name, data["mesh"], base) if "mesh" in data else ()
-    return Shape.create(name, data["points"], data.get("lines", []), data.get("color"), mesh)
+    collision = (mesh_from_dict(name, data["collision"], base, field="collision")
+                 if "collision" in data else None)
+    return Shape.create(name, data["points"], data.get("lines", []), data.get("color"), mesh,
+                        collision)
 
 
 def _mimic(where: str, value: object) -> Mimic | None:
@@ -214,7 +234,8 @@ def assembly_from_dict(
         isinstance(v, Mapping) for v in keyframes.values()
     ):
         raise ModelError('keyframes must be an object of named poses {"name": {"limb": value}}')
-    return Assembly.create(name, shapes, limbs, keyframes=keyframes)
+    return Assembly.create(name, shapes, limbs, keyframes=keyframes,
+                           allowed_collisions=data.get("allowed_collisions", ()))
 
 
 def limb_to_dict(limb: Limb) -> dict:
@@ -251,16 +272,24 @@ def shape_to_dict(shape: Shape, relative_to: Path | str | None = None) -> dict:
     mesh file paths are rewritten relative to it so they still find their files."""
     out = shape.to_dict()
     if relative_to is not None and shape.mesh:
-        items = [m.to_dict() for m in shape.mesh]
-        for m, d in zip(shape.mesh, items, strict=True):
-            if m.kind != "file" or m.base is None:
-                continue
-            assert m.file is not None  # a "file" item always has its path (MeshItem.make)
-            if not Path(m.file).is_absolute():
-                d["file"] = Path(os.path.relpath(mesh_path(m).resolve(),
-                                                 Path(relative_to).resolve())).as_posix()
+        items = _items_relative(shape.mesh, relative_to)
         out["mesh"] = items[0] if len(items) == 1 else items
+    if relative_to is not None and shape.collision:
+        out["collision"] = _items_relative(shape.collision, relative_to)
     return out
+
+
+def _items_relative(mesh: tuple[MeshItem, ...], relative_to: Path | str) -> list[dict]:
+    """The items' JSON objects, each file path rewritten relative to ``relative_to``."""
+    items = [m.to_dict() for m in mesh]
+    for m, d in zip(mesh, items, strict=True):
+        if m.kind != "file" or m.base is None:
+            continue
+        assert m.file is not None  # a "file" item always has its path (MeshItem.make)
+        if not Path(m.file).is_absolute():
+            d["file"] = Path(os.path.relpath(mesh_path(m).resolve(),
+                                             Path(relative_to).resolve())).as_posix()
+    return items
 
 
 def assembly_to_dict(assembly: Assembly, relative_to: Path | str | None = None) -> dict:
@@ -276,6 +305,8 @@ def assembly_to_dict(assembly: Assembly, relative_to: Path | str | None = None) 
     }
     if assembly.keyframes:
         out["keyframes"] = {k: dict(v) for k, v in assembly.keyframes.items()}
+    if assembly.allowed_collisions:
+        out["allowed_collisions"] = [list(p) for p in assembly.allowed_collisions]
     return out
 
 

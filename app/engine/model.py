@@ -34,6 +34,9 @@ def _frozen(array: NDArray) -> NDArray:
 
 
 MESH_PRIMITIVES = ("box", "cylinder", "sphere")
+#: A part's ``collision`` items may also be capsules (docs/format.md, "collision").
+COLLISION_PRIMITIVES = (*MESH_PRIMITIVES, "capsule")
+_SIZES = {"box": 3, "cylinder": 2, "sphere": 1, "capsule": 2}
 
 
 @dataclass(frozen=True, eq=False)
@@ -43,8 +46,10 @@ class MeshItem:
     ``kind`` is ``"file"`` (``file``: the path as written, relative to the
     folder ``base`` of the file that names it; ``scale`` (3,) per axis) or a
     primitive: ``"box"`` (``size`` = x, y, z edge lengths, centred),
-    ``"cylinder"`` (``size`` = radius, length; axis z, centred) or
-    ``"sphere"`` (``size`` = radius,). ``transform`` (4, 4) places the
+    ``"cylinder"`` (``size`` = radius, length; axis z, centred),
+    ``"sphere"`` (``size`` = radius,) or, for a collision item only,
+    ``"capsule"`` (``size`` = radius, length of its axis segment along z,
+    centred; the hemispheres add ``radius`` at each end). ``transform`` (4, 4) places the
     (scaled) mesh in the shape's coordinates. Metres throughout.
     """
 
@@ -66,8 +71,10 @@ class MeshItem:
         scale: object = (1.0, 1.0, 1.0),
         size: object = (),
         base: str | None = None,
+        kinds: tuple[str, ...] = MESH_PRIMITIVES,
     ) -> MeshItem:
-        """Check and build one mesh item; ``where`` names it in error messages."""
+        """Check and build one mesh item; ``where`` names it in error messages;
+        ``kinds`` are the primitives allowed (COLLISION_PRIMITIVES for a collision item)."""
         T = np.eye(4) if transform is None else check_transform(transform, f"{where}: transform")
         if kind == "file":
             if not isinstance(file, str) or not file.strip():
@@ -78,11 +85,12 @@ class MeshItem:
                 raise ModelError(f"{where}: scale must not be zero on any axis")
             return cls("file", _frozen(np.array(T, dtype=np.float64)), file,
                        (sc[0], sc[1], sc[2]), (), base)
-        if kind not in MESH_PRIMITIVES:
+        if kind not in kinds:
             raise ModelError(
-                f"{where}: unknown mesh kind '{kind}' (use a file, box, cylinder or sphere)"
+                f"{where}: unknown mesh kind '{shown(str(kind))}' (use a file, "
+                f"{', '.join(kinds[:-1])} or {kinds[-1]})"
             )
-        n = {"box": 3, "cylinder": 2, "sphere": 1}[kind]
+        n = _SIZES[kind]
         dims = _numbers(size, n, f"{where}: {kind}")
         if any(x <= 0 for x in dims):
             raise ModelError(f"{where}: {kind} sizes must be positive")
@@ -112,12 +120,16 @@ def _numbers(value: object, n: int, field: str) -> tuple[float, ...]:
 @dataclass(frozen=True, eq=False)
 class Shape:
     """A part: ``points`` (M, 3) float metres, ``lines`` (K, 2) int 0-based, a colour,
-    and ``mesh``, its solid body (:class:`MeshItem` s, empty for none)."""
+    ``mesh``, its solid body (:class:`MeshItem` s, empty for none), and
+    ``collision``, what collision checks use (None: the default of
+    docs/format.md, the mesh's hulls or capsules along the lines; empty: never
+    collides)."""
 
     points: NDArray[np.float64]
     lines: NDArray[np.int64]
     color: str | None = None
     mesh: tuple[MeshItem, ...] = ()
+    collision: tuple[MeshItem, ...] | None = None
 
     @classmethod
     def create(
@@ -127,6 +139,7 @@ class Shape:
         lines: ArrayLike = (),
         color: str | None = None,
         mesh: Iterable[MeshItem] = (),
+        collision: Iterable[MeshItem] | None = None,
     ) -> Shape:
         """Check and build a shape; ``name`` is only used in error messages."""
         where = f"shape '{shown(str(name))}'"
@@ -168,7 +181,11 @@ class Shape:
         mesh = tuple(mesh)
         if not all(isinstance(m, MeshItem) for m in mesh):
             raise ModelError(f"{where}: mesh must be a list of mesh items")
-        return cls(_frozen(P), _frozen(L), color, mesh)
+        if collision is not None:
+            collision = tuple(collision)
+            if not all(isinstance(m, MeshItem) for m in collision):
+                raise ModelError(f"{where}: collision must be a list of collision items")
+        return cls(_frozen(P), _frozen(L), color, mesh, collision)
 
     def to_dict(self) -> dict:
         out: dict = {"points": self.points.tolist(), "lines": self.lines.tolist()}
@@ -177,6 +194,8 @@ class Shape:
         if self.mesh:
             items = [m.to_dict() for m in self.mesh]
             out["mesh"] = items[0] if len(items) == 1 else items
+        if self.collision is not None:
+            out["collision"] = [m.to_dict() for m in self.collision]
         return out
 
 
@@ -242,7 +261,7 @@ class Structure:
 
 #: Cached properties that depend on the structure only, carried over by with_values.
 _STRUCTURAL = ("index", "parent_index", "joint_names", "joint_index", "depth", "order",
-               "mimics", "joint_aliases")
+               "mimics", "joint_aliases", "allowed_pairs")
 
 
 @dataclass(frozen=True, eq=False)
@@ -252,6 +271,8 @@ class Assembly:
     Build with :meth:`create`; limbs keep file order, ``order`` lists their
     indices parents first. ``keyframes`` are named poses, each a mapping of
     limb name -> joint value (joints it leaves out keep their ``value``).
+    ``allowed_collisions`` are pairs of limb names that may touch and are never
+    reported (a limb and its parent always may: :attr:`allowed_pairs`).
     """
 
     name: str
@@ -260,6 +281,7 @@ class Assembly:
     meta: Mapping[str, object] = field(default_factory=dict)
     keyframes: Mapping[str, Mapping[str, float]] = field(default_factory=dict)
     structure: Structure = field(default_factory=Structure, repr=False)
+    allowed_collisions: tuple[tuple[str, str], ...] = ()
 
     @classmethod
     def create(
@@ -269,14 +291,18 @@ class Assembly:
         limbs: Iterable[Limb],
         meta: Mapping[str, object] | None = None,
         keyframes: Mapping[str, Mapping[str, float]] | None = None,
+        *,
+        allowed_collisions: Iterable[Iterable[str]] = (),
     ) -> Assembly:
         frames = {str(k): dict(v) if isinstance(v, Mapping) else v
                   for k, v in (keyframes or {}).items()}
-        assembly = cls(str(name), dict(shapes), tuple(limbs), dict(meta or {}), frames)
+        allowed = _name_pairs(allowed_collisions)
+        assembly = cls(str(name), dict(shapes), tuple(limbs), dict(meta or {}), frames,
+                       allowed_collisions=allowed)
         assembly._validate()
         if any(lb.mimic is not None for lb in assembly.limbs):
             assembly = cls(assembly.name, assembly.shapes, assembly._follow(assembly.limbs),
-                           assembly.meta, assembly.keyframes)
+                           assembly.meta, assembly.keyframes, allowed_collisions=allowed)
         return assembly
 
     def _follow(self, limbs: tuple[Limb, ...]) -> tuple[Limb, ...]:
@@ -386,7 +412,7 @@ class Assembly:
         if self.mimics:
             limbs = list(self._follow(tuple(limbs)))
         new = Assembly(self.name, self.shapes, tuple(limbs), self.meta, self.keyframes,
-                       self.structure)
+                       self.structure, allowed_collisions=self.allowed_collisions)
         for key in _STRUCTURAL:
             if key in self.__dict__:
                 new.__dict__[key] = self.__dict__[key]
@@ -403,24 +429,46 @@ class Assembly:
         self,
         limbs: Iterable[Limb],
         keyframes: Mapping[str, Mapping[str, float]] | None = None,
+        *,
+        allowed_collisions: Iterable[Iterable[str]] | None = None,
     ) -> Assembly:
-        """The same robot with these limbs (and ``keyframes``, default its own);
-        keyframes forget joints that are gone (removed, renamed or made fixed)."""
+        """The same robot with these limbs (and ``keyframes`` and ``allowed_collisions``,
+        default its own); keyframes forget joints that are gone (removed, renamed or
+        made fixed), allowed pairs forget limbs that are gone."""
         limbs = tuple(limbs)
         movable = {lb.name for lb in limbs if lb.movable}
         frames = {k: {n: x for n, x in v.items() if n in movable}
                   for k, v in (self.keyframes if keyframes is None else keyframes).items()}
-        return Assembly.create(self.name, self.shapes, limbs, self.meta, frames)
+        names = {lb.name for lb in limbs}
+        pairs = self.allowed_collisions if allowed_collisions is None else allowed_collisions
+        kept = [p for p in _name_pairs(pairs) if set(p) <= names]
+        return Assembly.create(self.name, self.shapes, limbs, self.meta, frames,
+                               allowed_collisions=kept)
 
     def with_shapes(self, shapes: Mapping[str, Shape]) -> Assembly:
-        return Assembly.create(self.name, shapes, self.limbs, self.meta, self.keyframes)
+        return Assembly.create(self.name, shapes, self.limbs, self.meta, self.keyframes,
+                               allowed_collisions=self.allowed_collisions)
 
     def renamed(self, name: str) -> Assembly:
-        return Assembly.create(name, self.shapes, self.limbs, self.meta, self.keyframes)
+        return Assembly.create(name, self.shapes, self.limbs, self.meta, self.keyframes,
+                               allowed_collisions=self.allowed_collisions)
 
     def with_keyframes(self, keyframes: Mapping[str, Mapping[str, float]]) -> Assembly:
         """The same robot with these named poses (all of them, replacing the old)."""
-        return Assembly.create(self.name, self.shapes, self.limbs, self.meta, keyframes)
+        return Assembly.create(self.name, self.shapes, self.limbs, self.meta, keyframes,
+                               allowed_collisions=self.allowed_collisions)
+
+    def with_allowed_collisions(self, pairs: Iterable[Iterable[str]]) -> Assembly:
+        """The same robot with these allowed pairs (all of them, replacing the old)."""
+        return Assembly.create(self.name, self.shapes, self.limbs, self.meta, self.keyframes,
+                               allowed_collisions=pairs)
+
+    @cached_property
+    def allowed_pairs(self) -> frozenset[frozenset[str]]:
+        """Every pair of limbs never reported as colliding: each limb with its parent,
+        and the pairs of ``allowed_collisions`` (docs/format.md)."""
+        out = {frozenset((lb.name, lb.parent)) for lb in self.limbs if lb.parent is not None}
+        return frozenset(out | {frozenset(p) for p in self.allowed_collisions})
 
     def keyframe(self, name: str) -> NDArray[np.float64]:
         """(J,) float: the joint vector of keyframe ``name``, in :attr:`joint_names` order."""
@@ -464,6 +512,20 @@ class Assembly:
             aliases[j] = limb.name
         self._check_acyclic()
         self._validate_keyframes()
+        self._validate_allowed_collisions()
+
+    def _validate_allowed_collisions(self) -> None:
+        seen: set[frozenset[str]] = set()
+        for k, (a, b) in enumerate(self.allowed_collisions):
+            where = f"allowed_collisions pair {k}"
+            for name in (a, b):
+                if name not in self.index:
+                    raise ModelError(f"{where} names unknown limb '{shown(name)}'")
+            if a == b:
+                raise ModelError(f"{where} names limb '{a}' twice (a pair is two limbs)")
+            if frozenset((a, b)) in seen:
+                raise ModelError(f"{where}: limbs '{a}' and '{b}' are listed twice")
+            seen.add(frozenset((a, b)))
 
     def _validate_keyframes(self) -> None:
         for name, values in self.keyframes.items():
@@ -622,6 +684,19 @@ class Assembly:
                 d += 1
                 depth[k] = d
         return np.array(depth, dtype=np.int64)
+
+
+def _name_pairs(pairs: Iterable[Iterable[str]]) -> tuple[tuple[str, str], ...]:
+    """``pairs`` as a tuple of (name, name), or a ModelError naming the pair that is not."""
+    if isinstance(pairs, str | bytes | Mapping) or not isinstance(pairs, Iterable):
+        raise ModelError('allowed_collisions must be a list of limb pairs [["a", "b"], ...]')
+    out = []
+    for k, pair in enumerate(pairs):
+        items = list(pair) if isinstance(pair, list | tuple) else None
+        if items is None or len(items) != 2 or not all(isinstance(n, str) for n in items):
+            raise ModelError(f"allowed_collisions pair {k} must be two limb names [\"a\", \"b\"]")
+        out.append((items[0], items[1]))
+    return tuple(out)
 
 
 def _check_value(limb: Limb) -> None:

@@ -35,7 +35,7 @@ from pathlib import Path, PurePosixPath
 
 from app.engine.errors import ModelError
 from app.engine.files import PARTS_DIR, mesh_path
-from app.engine.model import Assembly, Shape
+from app.engine.model import Assembly, MeshItem, Shape
 from app.formats.native import load_assembly
 from app.formats.urdf import Imported, read_urdf
 from app.views.bodies import MAX_MESH_BYTES
@@ -252,32 +252,47 @@ def _meshes_inside(assembly: Assembly, folder: Path, library: Path | None) -> Im
     shapes = dict(assembly.shapes)
     changed = False
     for name, shape in assembly.shapes.items():
-        keep, touched = [], False
-        for k, item in enumerate(shape.mesh):
-            if item.kind == "file":
-                where = mesh_path(item).resolve()
-                beside = (Path(item.base) / PurePosixPath(str(item.file)).name
-                          if item.base else None)
-                if not (where.is_file() and any(where.is_relative_to(d) for d in allowed)):
-                    if beside is not None and beside.is_file() and \
-                            beside.resolve().is_relative_to(allowed[0]):
-                        item, touched = replace(item, file=beside.name), True
-                    elif not any(where.is_relative_to(d) for d in allowed):
-                        warnings.append(f"shape '{name}': mesh item {k} names '{item.file}', "
-                                        "which is not in the upload; the part is drawn "
-                                        "without it")
-                        touched = True
-                        continue
-                    else:
-                        warnings.append(f"shape '{name}': mesh item {k}: '{item.file}' was "
-                                        "not found in the upload; the part is drawn without it")
-                        touched = True
-                        continue
-            keep.append(item)
-        if touched:
-            shapes[name] = Shape.create(name, shape.points, shape.lines, shape.color, keep)
+        keep, touched = _items_inside(name, "mesh", shape.mesh, allowed, warnings)
+        hits: tuple | None = shape.collision
+        hit_touched = False
+        if shape.collision is not None:
+            hits, hit_touched = _items_inside(name, "collision", shape.collision, allowed,
+                                              warnings)
+        if touched or hit_touched:
+            shapes[name] = Shape.create(name, shape.points, shape.lines, shape.color, keep,
+                                        hits)
             changed = True
     return Imported(assembly.with_shapes(shapes) if changed else assembly, warnings)
+
+
+def _items_inside(name: str, field: str, items: tuple[MeshItem, ...], allowed: list[Path],
+                  warnings: list[str]) -> tuple[tuple[MeshItem, ...], bool]:
+    """The ``field`` items (mesh or collision) of shape ``name`` whose files are inside
+    ``allowed`` (one of that name beside the JSON taken instead), and whether any changed;
+    a warning for each left out."""
+    keep, touched = [], False
+    for k, item in enumerate(items):
+        if item.kind == "file":
+            where = mesh_path(item).resolve()
+            beside = (Path(item.base) / PurePosixPath(str(item.file)).name
+                      if item.base else None)
+            if not (where.is_file() and any(where.is_relative_to(d) for d in allowed)):
+                if beside is not None and beside.is_file() and \
+                        beside.resolve().is_relative_to(allowed[0]):
+                    item, touched = replace(item, file=beside.name), True
+                elif not any(where.is_relative_to(d) for d in allowed):
+                    warnings.append(f"shape '{name}': {field} item {k} names '{item.file}', "
+                                    "which is not in the upload; the part is drawn "
+                                    "without it")
+                    touched = True
+                    continue
+                else:
+                    warnings.append(f"shape '{name}': {field} item {k}: '{item.file}' was "
+                                    "not found in the upload; the part is drawn without it")
+                    touched = True
+                    continue
+        keep.append(item)
+    return tuple(keep), touched
 
 
 def fresh_folder(parent: Path, stem: str) -> Path:

@@ -413,7 +413,8 @@ def meshes_beside(
             for piece in pieces:
                 files[piece.file] = piece.data
                 items.append(MeshItem.create(piece.name, "file", file=piece.file, base=where))
-        shapes[name] = Shape.create(name, shape.points, shape.lines, shape.color, items)
+        shapes[name] = Shape.create(name, shape.points, shape.lines, shape.color, items,
+                                    shape.collision)
         changed = True
     return (assembly.with_shapes(shapes) if changed else assembly), files
 

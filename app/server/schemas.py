@@ -81,15 +81,19 @@ class ShapeBody(Strict):
     lines: list[Pair] = Field(default_factory=list, max_length=20_000)
     color: str | None = Field(None, max_length=20)
     mesh: dict[str, Any] | list[dict[str, Any]] | None = Field(None, max_length=100)
+    #: docs/format.md "collision": left out, the default geometry; [] never collides.
+    collision: dict[str, Any] | list[dict[str, Any]] | None = Field(None, max_length=100)
 
     def to_shape(self, name: str, *, base: Path | None = None) -> Shape:
         """The shape; mesh files resolve against ``base`` (the parts folder) and must
         stay inside it (a request never names a file elsewhere on the disk)."""
         mesh = () if self.mesh is None else mesh_from_dict(name, self.mesh, base)
-        for item in mesh:
+        collision = (None if self.collision is None else
+                     mesh_from_dict(name, self.collision, base, field="collision"))
+        for item in (*mesh, *(collision or ())):
             if item.kind == "file":
                 inside_folder(base, item.file, f"shape '{name}': mesh file")
-        return Shape.create(name, self.points, self.lines, self.color, mesh)
+        return Shape.create(name, self.points, self.lines, self.color, mesh, collision)
 
 
 def inside_folder(folder: Path | None, file: str | None, what: str) -> Path:
