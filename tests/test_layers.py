@@ -24,6 +24,10 @@ ALLOWED: dict[str, set[str]] = {
     "cli": {"engine", "views", "kinematics", "motion", "formats", "server"},
     "app": {"engine", "views", "kinematics", "motion", "formats"},
 }
+#: Self-collision (app/collision/) reads its geometry through formats; server and CLI use it.
+ALLOWED["collision"] = {"engine", "views", "kinematics", "formats"}
+ALLOWED["server"].add("collision")
+ALLOWED["cli"].add("collision")
 
 
 def layer_of(module: str) -> str:

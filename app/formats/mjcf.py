@@ -18,6 +18,17 @@ Geoms: a part's mesh as mesh assets (STL files written beside the XML, in
 capsule along every line and a sphere on every point (radius as for solids,
 app.formats.meshes). A geom's colour is its limb's. Numbers are written with
 17 significant digits, so MuJoCo reads back the same doubles.
+
+Collision (docs/collision.md): a part without ``collision`` collides by its
+default geometry, which these geoms already are (its mesh geoms, which MuJoCo
+checks as their convex hulls, or the capsules along its lines); the spheres on
+its points are drawn only (``contype="0" conaffinity="0"``). A part with its
+own ``collision`` has every drawn geom set not to collide and one geom per
+collision item, ``group="3"``, ``density="0"`` (mass comes from what is
+drawn, as before): a box, cylinder, sphere or capsule (MuJoCo's half sizes),
+a mesh file as its convex hull written beside the XML
+(``SHAPE_collision_K.stl``). Every allowed pair (limb/parent and
+``allowed_collisions``) is a ``<contact><exclude body1 body2/>``.
 """
 
 from __future__ import annotations
@@ -34,6 +45,7 @@ from app.engine.model import Assembly, MeshItem, Shape
 from app.engine.pose import compiled
 from app.engine.tolerances import TOL
 from app.engine.transforms import invert
+from app.formats.collision_geometry import collision_pieces
 from app.formats.meshes import (
     SPHERE_FACTOR,
     check_radius,
@@ -47,6 +59,10 @@ from app.views.bodies import has_mesh
 
 #: The name MuJoCo gives its world body: a limb may only take it as a root at the identity.
 WORLD = "world"
+#: A geom that is drawn and never collides.
+DRAWN_ONLY = {"contype": "0", "conaffinity": "0"}
+#: The group of collision geoms (MuJoCo's viewer shows groups 0-2 by default).
+COLLISION_GROUP = "3"
 
 
 def _num(x: float) -> str:
@@ -137,12 +153,57 @@ def mjcf_tree(
         if not _geoms(body, assembly, i, r, colors[i], asset, files, mesh_names, folder, base):
             ET.SubElement(body, "inertial", pos="0 0 0", mass="0.001",
                           diaginertia="1e-06 1e-06 1e-06")
+    done: set[str] = set()
+    for i, limb in enumerate(assembly.limbs):
+        shape = assembly.shapes[limb.shape]
+        placed = bodies[i]
+        if shape.collision is not None and placed is not None:
+            _collision_geoms(placed, limb.shape, shape, asset, files, done, folder, base)
     if len(asset):
         root.insert(1, asset)
+    contact = _excludes(assembly)
+    if len(contact):
+        root.append(contact)
     equality = _mimics(assembly)
     if len(equality):
         root.append(equality)
     return root, files
+
+
+def _excludes(assembly: Assembly) -> ET.Element:
+    """``<contact>`` with an ``<exclude>`` per allowed pair (limb/parent and
+    allowed_collisions), in file order."""
+    contact = ET.Element("contact")
+    names = [lb.name for lb in assembly.limbs]
+    for a in range(len(names)):
+        for b in range(a + 1, len(names)):
+            if frozenset((names[a], names[b])) in assembly.allowed_pairs:
+                ET.SubElement(contact, "exclude", body1=names[a], body2=names[b])
+    return contact
+
+
+def _collision_geoms(body: ET.Element, shape_name: str, shape: Shape, asset: ET.Element,
+                     files: dict[str, bytes], done: set[str], folder: str,
+                     base: Path | None) -> int:
+    """Add a part's own collision items to ``body`` (see the module); returns how many."""
+    pieces = collision_pieces(shape_name, shape, folder, base)
+    if shape_name not in done:
+        done.add(shape_name)
+        for piece in pieces.values():
+            files[piece.file] = piece.data
+            ET.SubElement(asset, "mesh", name=piece.name, file=piece.file)
+    for k, item in enumerate(shape.collision or ()):
+        common = {"group": COLLISION_GROUP, "density": "0", "rgba": "0.9 0.2 0.2 0.4"}
+        if item.kind == "file":
+            ET.SubElement(body, "geom", common, type="mesh", mesh=pieces[k].name)
+            continue
+        T = np.asarray(item.transform, dtype=np.float64)
+        s = np.asarray(item.size, dtype=np.float64)  # MuJoCo takes half sizes
+        size = s / 2 if item.kind == "box" else s[:1] if item.kind == "sphere" else \
+            np.array([s[0], s[1] / 2])
+        ET.SubElement(body, "geom", common, type=item.kind, size=_vec(size),
+                      pos=_vec(T[:3, 3]), quat=_vec(quaternion_wxyz(T[:3, :3])))
+    return len(shape.collision or ())
 
 
 def _joint(body: ET.Element, assembly: Assembly, i: int, A: np.ndarray) -> None:
@@ -200,6 +261,7 @@ def _geoms(
     shape = assembly.shapes[limb.shape]
     rgba = _rgba(color)
     count = 0
+    drawn = {} if shape.collision is None else DRAWN_ONLY  # the default collides as drawn
     if has_mesh(shape) and limb.shape not in mesh_names:
         mesh_names[limb.shape] = _mesh_assets(limb.shape, shape, asset, files, folder, base)
     items = mesh_names.get(limb.shape) or []
@@ -207,13 +269,13 @@ def _geoms(
         T = np.asarray(item.transform, dtype=np.float64)
         if item.kind == "file":  # the STL pieces are already in shape coordinates
             for name in names:
-                ET.SubElement(body, "geom", type="mesh", mesh=name, rgba=rgba)
+                ET.SubElement(body, "geom", drawn, type="mesh", mesh=name, rgba=rgba)
                 count += 1
             continue
         s = np.asarray(item.size, dtype=np.float64)  # MuJoCo takes half sizes
         size = {"box": s / 2, "cylinder": np.array([s[0], s[-1] / 2]),
                 "sphere": s[:1]}[item.kind]
-        ET.SubElement(body, "geom", type=item.kind, size=_vec(size), pos=_vec(T[:3, 3]),
+        ET.SubElement(body, "geom", drawn, type=item.kind, size=_vec(size), pos=_vec(T[:3, 3]),
                       quat=_vec(quaternion_wxyz(T[:3, :3])), rgba=rgba)
         count += 1
     if items:
@@ -222,12 +284,12 @@ def _geoms(
     for a, b in shape.lines:
         if np.linalg.norm(P[b] - P[a]) <= TOL.length:
             continue
-        ET.SubElement(body, "geom", type="capsule", fromto=_vec([P[a], P[b]]), size=_num(r),
-                      rgba=rgba)
+        ET.SubElement(body, "geom", drawn, type="capsule", fromto=_vec([P[a], P[b]]),
+                      size=_num(r), rgba=rgba)
         count += 1
     for p in P:
-        ET.SubElement(body, "geom", type="sphere", pos=_vec(p), size=_num(r * SPHERE_FACTOR),
-                      rgba=rgba)
+        ET.SubElement(body, "geom", DRAWN_ONLY, type="sphere", pos=_vec(p),
+                      size=_num(r * SPHERE_FACTOR), rgba=rgba)
         count += 1
     return count
 

@@ -12,6 +12,12 @@ the attached child so its frame is the origin's rotation exactly, datum 0 and
 value the URDF joint value. Conventions: docs/conventions.md.
 
 URDF's ``rpy`` is fixed-axis roll, pitch, yaw: ``R = Rz(yaw) · Ry(pitch) · Rx(roll)``.
+
+A link's ``<collision>`` elements become its part's ``collision`` items (a link
+without one never collides: ``"collision": []``); a ``<capsule radius length>``
+(an extension some tools read) is a capsule, and so is a cylinder followed by
+two spheres of its radius at its ends, the three of one name (how the export
+writes a capsule).
 """
 
 from __future__ import annotations
@@ -28,7 +34,15 @@ from numpy.typing import ArrayLike
 from app.engine.bounds import JOINT
 from app.engine.errors import ModelError
 from app.engine.files import MAX_FILE_BYTES
-from app.engine.model import Assembly, Limb, MeshItem, Mimic, Shape
+from app.engine.model import (
+    COLLISION_PRIMITIVES,
+    MESH_PRIMITIVES,
+    Assembly,
+    Limb,
+    MeshItem,
+    Mimic,
+    Shape,
+)
 from app.engine.pose import attach_rotation
 from app.engine.transforms import Array, transform_from
 
@@ -79,12 +93,14 @@ class Visual:
     scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
     size: tuple[float, ...] = ()
     color: str | None = None
+    name: str | None = None
 
 
 @dataclass(frozen=True)
 class UrdfLink:
     name: str
     visuals: tuple[Visual, ...] = ()
+    collisions: tuple[Visual, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -238,6 +254,44 @@ def _visual(element: ET.Element, where: str, materials: dict[str, str]) -> Visua
     return None  # capsule and other extensions: not drawn
 
 
+def _collision(element: ET.Element, where: str) -> Visual | None:
+    """One ``<collision>`` as a Visual (its ``name`` kept), a ``<capsule>`` read too."""
+    g = element.find("geometry")
+    name = element.get("name")
+    if g is not None and len(g) and g[0].tag == "capsule":
+        r = _number(g[0].get("radius"), f"{where}: capsule radius", 0.0)
+        length = _number(g[0].get("length"), f"{where}: capsule length", 0.0)
+        return Visual("capsule", _origin(element.find("origin"), where), size=(r, length),
+                      name=name)
+    found = _visual(element, where, {})
+    return None if found is None else replace(found, name=name, color=None)
+
+
+def merge_capsules(items: list[Visual]) -> list[Visual]:
+    """A cylinder followed by two spheres of its radius at the ends of its axis, all
+    three of one name, becomes one capsule (how the export writes one)."""
+    out, k = [], 0
+    while k < len(items):
+        c = items[k]
+        ends = items[k + 1:k + 3]
+        if (c.kind == "cylinder" and c.name and len(ends) == 2
+                and all(e.kind == "sphere" and e.name == c.name for e in ends)):
+            r, length = c.size
+            tips = sorted(float((c.origin[:3, :3].T @ (e.origin[:3, 3] - c.origin[:3, 3]))[2])
+                          for e in ends)
+            along = [np.linalg.norm(np.cross(c.origin[:3, 2], e.origin[:3, 3] - c.origin[:3, 3]))
+                     for e in ends]
+            if (all(abs(e.size[0] - r) <= 1e-9 * max(r, 1.0) for e in ends)
+                    and np.allclose(tips, [-length / 2, length / 2], atol=1e-9)
+                    and max(along) <= 1e-9):
+                out.append(Visual("capsule", c.origin, size=(r, length), name=c.name))
+                k += 3
+                continue
+        out.append(c)
+        k += 1
+    return out
+
+
 def parse_urdf(text: str | bytes) -> UrdfRobot:
     """Parse URDF text; a bad file raises ModelError naming the joint or link."""
     try:
@@ -257,7 +311,10 @@ def parse_urdf(text: str | bytes) -> UrdfRobot:
         seen.add(name)
         visuals = [_visual(v, f"link '{name}': visual {k}", materials)
                    for k, v in enumerate(el.findall("visual"))]
-        links.append(UrdfLink(name, tuple(v for v in visuals if v is not None)))
+        hits = [_collision(v, f"link '{name}': collision {k}")
+                for k, v in enumerate(el.findall("collision"))]
+        links.append(UrdfLink(name, tuple(v for v in visuals if v is not None),
+                              tuple(merge_capsules([h for h in hits if h is not None]))))
     if not links:
         raise ModelError("has no links (a URDF robot needs at least one <link>)")
     joints, names = [], set()
@@ -415,8 +472,9 @@ def urdf_to_assembly(robot: UrdfRobot, folder: Path | str, within: Path | None =
     shapes = {}
     for lk in robot.links:
         mesh, color = _meshes(lk, folder, warnings, within)
+        hits, _ = _meshes(lk, folder, warnings, within, collision=True)
         shapes[lk.name] = Shape.create(lk.name, np.array(points[lk.name]), lines[lk.name],
-                                       color, mesh)
+                                       color, mesh, hits)
     ordered = [limbs[root]] + [limbs[j.child] for j in order]
     return Imported(Assembly.create(robot.name, shapes, ordered, {"urdf": True}), warnings)
 
@@ -466,11 +524,13 @@ def _mimics(robot: UrdfRobot, limbs: dict[str, Limb], joint_of: dict[str, UrdfJo
 
 
 
-def _meshes(link: UrdfLink, folder: Path, warnings: list[str], within: Path | None = None
-            ) -> tuple[list[MeshItem], str | None]:
+def _meshes(link: UrdfLink, folder: Path, warnings: list[str], within: Path | None = None,
+            *, collision: bool = False) -> tuple[list[MeshItem], str | None]:
+    """The link's visuals (or, ``collision``, its collisions) as mesh items, and a colour."""
     out, color = [], None
-    for k, vis in enumerate(link.visuals):
-        where = f"link '{link.name}': visual {k}"
+    field = "collision" if collision else "visual"
+    for k, vis in enumerate(link.collisions if collision else link.visuals):
+        where = f"link '{link.name}': {field} {k}"
         color = color or vis.color
         if vis.filename is not None:
             found = find_mesh(vis.filename, folder, within)
@@ -478,16 +538,20 @@ def _meshes(link: UrdfLink, folder: Path, warnings: list[str], within: Path | No
                 looked = (f"beside {folder} and in its parents" if within is None else
                           "in the files imported with it")
                 warnings.append(f"{where}: mesh '{vis.filename}' was not found (looked "
-                                f"{looked}); the link is drawn without it")
+                                f"{looked}); the link is "
+                                f"{'checked' if collision else 'drawn'} without it")
                 continue
             rel = os.path.relpath(found.resolve(), folder.resolve())
             out.append(MeshItem.create(where, "file", transform=vis.origin, file=rel,
                                        scale=vis.scale, base=str(folder.resolve())))
         else:
             try:
-                out.append(MeshItem.create(where, vis.kind, transform=vis.origin, size=vis.size))
+                out.append(MeshItem.create(where, vis.kind, transform=vis.origin, size=vis.size,
+                                           kinds=COLLISION_PRIMITIVES if collision
+                                           else MESH_PRIMITIVES))
             except ModelError as e:
-                warnings.append(f"{e}; the link is drawn without it")
+                warnings.append(f"{e}; the link is {'checked' if collision else 'drawn'} "
+                                "without it")
     return out, color
 
 

@@ -24,6 +24,14 @@ as STL in the shape's coordinates in ``STEM_meshes/``, the files and names
 MJCF writes, app.formats.meshes.meshes_beside), or for a part without one a
 cylinder along every line and a sphere on every point (radius
 app.formats.meshes.default_radius, spheres SPHERE_FACTOR times it).
+
+Collisions (docs/collision.md): a ``<collision>`` per collision item of the part
+(its own ``collision``, else its default: its mesh items, or a capsule along
+every line), boxes, cylinders, spheres and meshes as they are (a mesh file of
+the part's own ``collision`` is written beside as its convex hull,
+``SHAPE_collision_K.stl``); URDF has no capsule, so a capsule is a cylinder
+and a sphere at each end, the three named ``capsule_K`` (the importer reads
+them back as one capsule). A part whose ``collision`` is ``[]`` has none.
 """
 
 from __future__ import annotations
@@ -40,6 +48,7 @@ from app.engine.files import mesh_path, write_text_atomic
 from app.engine.model import Assembly, Limb, MeshItem
 from app.engine.pose import Compiled, attach_rotation, compiled
 from app.engine.transforms import Array, rotation_about_line, transform_from, translation
+from app.formats.collision_geometry import collision_beside, collision_items
 from app.formats.meshes import (
     SPHERE_FACTOR,
     check_radius,
@@ -193,6 +202,26 @@ def _link(robot: ET.Element, assembly: Assembly, limb: Limb, folder: Path | str 
         g.append(geometry)
         mat = ET.SubElement(vis, "material", name=f"{limb.name}_{n}")
         ET.SubElement(mat, "color", rgba=rgba)
+    for k, item in enumerate(collision_items(shape, r, limb.shape)):
+        for name, T, geometry in _collision_geometry(item, folder, k):
+            hit = ET.SubElement(el, "collision", {"name": name} if name else {})
+            _origin(hit, T)
+            ET.SubElement(hit, "geometry").append(geometry)
+
+
+def _collision_geometry(item: MeshItem, folder: Path | str | None, k: int
+                        ) -> list[tuple[str | None, Array, ET.Element]]:
+    """One collision item as URDF geometries: itself, or for a capsule a cylinder and a
+    sphere at each end of its segment, all three named ``capsule_K``."""
+    if item.kind != "capsule":
+        T, g = _mesh_visual(item, folder)
+        return [(None, T, g)]
+    r, length = item.size
+    T = np.asarray(item.transform, dtype=np.float64)
+    name: str | None = f"capsule_{k}"
+    ends = [T @ translation([0.0, 0.0, z]) for z in (-length / 2, length / 2)]
+    return [(name, T, ET.Element("cylinder", radius=_num(r), length=_num(length)))] + [
+        (name, E, ET.Element("sphere", radius=_num(r))) for E in ends]
 
 
 def _mesh_visual(item: MeshItem, folder: Path | str | None) -> tuple[Array, ET.Element]:
@@ -240,6 +269,8 @@ def write_urdf(assembly: Assembly, path: Path | str, *, radius: float | None = N
     if not path.parent.is_dir():
         raise ModelError(f"cannot write '{path}': the folder '{path.parent}' does not exist")
     carried, files = meshes_beside(assembly, path.parent, mesh_folder(path))
+    carried, hulls = collision_beside(carried, path.parent, mesh_folder(path))
+    files.update(hulls)
     text = assembly_to_urdf(carried, path.parent, radius=radius)
     written = write_beside(path.parent, files)
     write_text_atomic(path, text)

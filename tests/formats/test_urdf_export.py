@@ -288,8 +288,8 @@ def test_urdf_and_mjcf_take_the_default_tube_radius_the_docs_state(tmp_path):
     r = 0.012 * float((P.max(axis=0) - P.min(axis=0)).max())
     assert default_radius(a) == pytest.approx(r, rel=1e-12)
     root = ET.fromstring(assembly_to_urdf(a))
-    radii = [float(c.get("radius")) for c in root.iter("cylinder")]
-    spheres = [float(c.get("radius")) for c in root.iter("sphere")]
+    radii = [float(c.get("radius")) for c in root.iterfind(".//visual/geometry/cylinder")]
+    spheres = [float(c.get("radius")) for c in root.iterfind(".//visual/geometry/sphere")]
     assert radii and np.allclose(radii, r, rtol=1e-12, atol=0)
     assert spheres and np.allclose(spheres, 1.6 * r, rtol=1e-12, atol=0)
     mjcf = ET.fromstring(mjcf_string(a)[0])

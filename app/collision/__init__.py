@@ -1,0 +1,9 @@
+"""Self-collision: the limbs' collision geometry in coal (the FCL family), checks of a
+pose or a batch of poses, and proposals of pairs to allow (docs/collision.md)."""
+
+from app.collision.check import Collisions, check, check_transforms
+from app.collision.geometry import CollisionModel, collision_model
+from app.collision.pairs import Proposal, find_pairs
+
+__all__ = ["CollisionModel", "Collisions", "Proposal", "check", "check_transforms",
+           "collision_model", "find_pairs"]

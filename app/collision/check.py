@@ -1,0 +1,151 @@
+"""Self-collision checks of one pose or a batch (docs/collision.md).
+
+Broad phase first, over the whole batch in numpy: each geometry's bounding
+sphere is carried to the world (``c_world = T_limb @ local @ c``) and a pair's
+distance is at least ``|c_a - c_b| - r_a - r_b``. Only the pairs whose bound is
+at most ``margin`` go to the narrow phase, coal's GJK/EPA distance between the
+two convex geometries (signed: negative is the depth by which they overlap).
+The closest pair of each pose is then found exactly: pairs whose bound is
+below the smallest distance found so far are computed, nearest bound first,
+until none is left.
+
+A pair collides when its signed distance is at most 0 (touching counts).
+Metres; poses are joint vectors in ``assembly.joint_names`` order or limb
+transforms (N, L, 4, 4) from app.engine.pose.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import coal
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from app.collision.geometry import CollisionModel, collision_model
+from app.engine.errors import ModelError
+from app.engine.model import Assembly
+from app.engine.pose import pose_batch
+
+
+@dataclass(frozen=True, eq=False)
+class Collisions:
+    """The verdicts of N poses over the K limb pairs checked (``pairs``).
+
+    ``distance`` (N, K) signed metres: exact where ``exact`` is true, else a lower
+    bound above the margin (the broad phase proved the pair that far apart);
+    ``colliding`` (N, K) bool; ``closest`` (N,) the index of each pose's closest
+    pair (-1 when no pair is checked), its distance always exact.
+    """
+
+    pairs: tuple[tuple[str, str], ...]
+    distance: NDArray[np.float64]
+    exact: NDArray[np.bool_]
+    colliding: NDArray[np.bool_]
+    closest: NDArray[np.int64]
+
+    def __len__(self) -> int:
+        return len(self.closest)
+
+    def colliding_pairs(self, n: int = 0) -> list[tuple[str, str]]:
+        """The pairs that collide at pose ``n``, in ``pairs`` order."""
+        return [self.pairs[k] for k in np.flatnonzero(self.colliding[n])]
+
+    def colliding_limbs(self, n: int = 0) -> list[str]:
+        """Every limb in a colliding pair at pose ``n`` (first appearance order)."""
+        return list(dict.fromkeys(name for p in self.colliding_pairs(n) for name in p))
+
+    def closest_pair(self, n: int = 0) -> tuple[tuple[str, str], float] | None:
+        """Pose ``n``'s closest pair and its signed distance (metres), None without pairs."""
+        k = int(self.closest[n])
+        return None if k < 0 else (self.pairs[k], float(self.distance[n, k]))
+
+    def summary(self, n: int = 0) -> dict:
+        """Pose ``n`` as the CLI prints it: ``{"colliding", "pairs", "closest"}``."""
+        best = self.closest_pair(n)
+        return {"colliding": bool(self.colliding[n].any()),
+                "pairs": [list(p) for p in self.colliding_pairs(n)],
+                "closest": None if best is None else {"pair": list(best[0]),
+                                                      "distance": best[1]}}
+
+
+def check(assembly: Assembly, q: ArrayLike | None = None, *, margin: float = 0.0,
+          exact: bool = False, radius: float | None = None,
+          base: Path | str | None = None) -> Collisions:
+    """Check ``assembly`` at joint vectors ``q`` ((J,) or (N, J), default its own values).
+
+    ``margin`` (metres, >= 0): pairs nearer than this get exact distances (beside the
+    closest); ``exact``: every pair's distance exact (no broad phase).
+    """
+    q = assembly.joint_values() if q is None else np.asarray(q, dtype=np.float64)
+    T = pose_batch(assembly, np.atleast_2d(q))
+    return check_transforms(collision_model(assembly, radius=radius, base=base), T,
+                            margin=margin, exact=exact)
+
+
+def check_transforms(model: CollisionModel, transforms: ArrayLike, *, margin: float = 0.0,
+                     exact: bool = False) -> Collisions:
+    """Check limb transforms ``transforms`` ((L, 4, 4) or (N, L, 4, 4), world) against
+    ``model`` (see :func:`check`)."""
+    if not (np.isfinite(margin) and margin >= 0):
+        raise ModelError(f"margin must be a number of metres of at least 0, not {margin!r}")
+    T = np.asarray(transforms, dtype=np.float64)
+    T = T[None] if T.ndim == 3 else T
+    N, K, P = len(T), len(model.pairs), len(model.geom_a)
+    if K == 0:
+        empty = np.zeros((N, 0))
+        return Collisions((), empty, empty.astype(bool), empty.astype(bool),
+                          np.full(N, -1, dtype=np.int64))
+    W = T[:, model.owner] @ model.local  # (N, G, 4, 4) each geometry in the world
+    C = np.einsum("ngij,gj->ngi", W[..., :3, :3], model.center) + W[..., :3, 3]
+    ga, gb = model.geom_a, model.geom_b
+    bound = (np.linalg.norm(C[:, ga] - C[:, gb], axis=-1)
+             - model.radius[ga] - model.radius[gb])  # (N, P)
+    need = np.ones((N, P), dtype=bool) if exact else bound <= margin
+    d = np.full((N, P), np.nan)
+    narrow = _Narrow(model, W)
+    for n, p in zip(*np.nonzero(need), strict=True):
+        d[n, p] = narrow(n, p)
+    for n in range(N):  # the closest pair, exactly
+        done = need[n]
+        best = np.min(d[n, done]) if done.any() else np.inf
+        for p in np.argsort(np.where(done, np.inf, bound[n]), kind="stable"):
+            if done[p] or bound[n, p] >= best:
+                break
+            d[n, p] = narrow(n, p)
+            need[n, p] = True
+            best = min(best, d[n, p])
+    ex = np.where(need, d, np.inf)
+    lb = np.where(need, np.inf, bound)
+    ex_min = np.minimum.reduceat(ex, model.starts, axis=1)  # (N, K)
+    lb_min = np.minimum.reduceat(lb, model.starts, axis=1)
+    distance = np.minimum(ex_min, lb_min)
+    return Collisions(model.pair_names, distance, ex_min <= lb_min, ex_min <= 0.0,
+                      np.argmin(np.where(ex_min <= lb_min, distance, np.inf), axis=1))
+
+
+class _Narrow:
+    """coal's signed distance of geometry pair ``p`` at pose ``n``, transforms set lazily."""
+
+    def __init__(self, model: CollisionModel, W: NDArray[np.float64]) -> None:
+        self.model, self.W = model, W
+        self.tf = [coal.Transform3s() for _ in model.geometries]
+        self.at = np.full(len(model.geometries), -1)
+        self.request, self.result = coal.DistanceRequest(), coal.DistanceResult()
+        self.solvers = model.solvers
+
+    def _place(self, n: int, g: int) -> coal.Transform3s:
+        if self.at[g] != n:
+            M = self.W[n, g]
+            self.tf[g].setRotation(np.ascontiguousarray(M[:3, :3]))
+            self.tf[g].setTranslation(np.ascontiguousarray(M[:3, 3]))
+            self.at[g] = n
+        return self.tf[g]
+
+    def __call__(self, n: int, p: int) -> float:
+        a, b = int(self.model.geom_a[p]), int(self.model.geom_b[p])
+        self.result.clear()
+        return float(self.solvers[p](self._place(n, a), self._place(n, b), self.request,
+                                     self.result))
+

@@ -1,0 +1,147 @@
+"""The limbs' collision geometry as coal objects, with bounding spheres (docs/collision.md).
+
+Each limb's items come from app.formats.collision_geometry (a part's
+``collision``, else its mesh, else capsules along its lines). A mesh file is
+its convex hull (trimesh); box, cylinder, sphere and capsule are coal's own
+primitives (a coal Box takes full edge lengths, a Cylinder and a Capsule
+radius and full length along z, as the file does). Every geometry carries a
+bounding sphere in its own coordinates, for the broad phase.
+
+The pairs checked are every pair of limbs that both have geometry and are not
+allowed (:attr:`~app.engine.model.Assembly.allowed_pairs`: limb/parent and the
+assembly's ``allowed_collisions``), each limb pair standing for all pairs of
+their geometries. The model is cached per assembly structure (a slider move
+keeps it). Metres; ``p_limb = local @ p_geometry``.
+"""
+
+from __future__ import annotations
+
+import weakref
+from dataclasses import dataclass
+from pathlib import Path
+
+import coal
+import numpy as np
+from numpy.typing import NDArray
+
+from app.engine.model import Assembly, MeshItem, Structure
+from app.formats.collision_geometry import item_hull, limb_collision_items
+
+_MODELS: weakref.WeakKeyDictionary[Structure, dict] = weakref.WeakKeyDictionary()
+
+
+@dataclass(frozen=True, eq=False)
+class CollisionModel:
+    """The collision geometry of one assembly structure.
+
+    ``owner`` (G,) the limb of each geometry; ``local`` (G, 4, 4) its place in the
+    limb's shape coordinates; ``center`` (G, 3), ``radius`` (G,) its bounding sphere
+    in its own coordinates; ``geometries`` the coal objects. ``pairs`` (K, 2) the limb
+    pairs checked (file order, lower index first), ``pair_names`` their names;
+    ``geom_a``, ``geom_b`` (P,) every geometry pair checked, grouped by limb pair,
+    ``starts`` (K,) where each limb pair's geometry pairs begin (K empty: no pair);
+    ``solvers`` (P,) coal's distance of each geometry pair.
+    """
+
+    limb_names: tuple[str, ...]
+    owner: NDArray[np.int64]
+    local: NDArray[np.float64]
+    center: NDArray[np.float64]
+    radius: NDArray[np.float64]
+    kinds: tuple[str, ...]
+    geometries: tuple[coal.CollisionGeometry, ...]
+    pairs: NDArray[np.int64]
+    geom_a: NDArray[np.int64]
+    geom_b: NDArray[np.int64]
+    geom_pair: NDArray[np.int64]
+    starts: NDArray[np.int64]
+    solvers: tuple[coal.ComputeDistance, ...]
+
+    @property
+    def pair_names(self) -> tuple[tuple[str, str], ...]:
+        return tuple((self.limb_names[a], self.limb_names[b]) for a, b in self.pairs)
+
+    @property
+    def colliding_limbs(self) -> tuple[str, ...]:
+        """The limbs that have collision geometry."""
+        return tuple(self.limb_names[i] for i in sorted(set(self.owner.tolist())))
+
+
+def collision_model(assembly: Assembly, *, radius: float | None = None,
+                    base: Path | str | None = None) -> CollisionModel:
+    """The collision geometry of ``assembly`` (cached per structure and radius).
+
+    ``radius``: of the default capsules along lines (default the mesh export's tube
+    radius); ``base`` resolves relative mesh files that name no folder of their own.
+    A mesh file that cannot be read, or whose hull is flat, is a ModelError naming it.
+    """
+    key = (radius, None if base is None else str(base))
+    cached = _MODELS.setdefault(assembly.structure, {})
+    if key not in cached:
+        cached[key] = _build(assembly, radius, base)
+    return cached[key]
+
+
+def _build(assembly: Assembly, radius: float | None, base: Path | str | None) -> CollisionModel:
+    owner, local, center, rad, kinds, geoms = [], [], [], [], [], []
+    for i, items in enumerate(limb_collision_items(assembly, radius)):
+        limb = assembly.limbs[i]
+        for k, item in enumerate(items):
+            g, T, c, r = _geometry(item, f"limb '{limb.name}' (shape '{limb.shape}'): "
+                                   f"collision item {k}", base)
+            owner.append(i)
+            local.append(T)
+            center.append(c)
+            rad.append(r)
+            kinds.append(item.kind)
+            geoms.append(g)
+    owner_a = np.array(owner, dtype=np.int64)
+    has = sorted(set(owner))
+    allowed = assembly.allowed_pairs
+    names = [lb.name for lb in assembly.limbs]
+    pairs = [(a, b) for n, a in enumerate(has) for b in has[n + 1:]
+             if frozenset((names[a], names[b])) not in allowed]
+    ga: list[int] = []
+    gb: list[int] = []
+    gp: list[int] = []
+    starts: list[int] = []
+    for k, (a, b) in enumerate(pairs):
+        starts.append(len(ga))
+        ia, ib = np.flatnonzero(owner_a == a), np.flatnonzero(owner_a == b)
+        A, B = np.meshgrid(ia, ib, indexing="ij")
+        ga += A.ravel().tolist()
+        gb += B.ravel().tolist()
+        gp += [k] * A.size
+    return CollisionModel(
+        tuple(names), owner_a, np.array(local).reshape(-1, 4, 4),
+        np.array(center).reshape(-1, 3), np.array(rad, dtype=np.float64), tuple(kinds),
+        tuple(geoms), np.array(pairs, dtype=np.int64).reshape(-1, 2),
+        np.array(ga, dtype=np.int64), np.array(gb, dtype=np.int64),
+        np.array(gp, dtype=np.int64), np.array(starts, dtype=np.int64),
+        tuple(coal.ComputeDistance(geoms[a], geoms[b]) for a, b in zip(ga, gb, strict=True)))
+
+
+def _geometry(item: MeshItem, where: str, base: Path | str | None
+              ) -> tuple[coal.CollisionGeometry, NDArray, NDArray, float]:
+    """(coal geometry, its transform in the shape, bounding-sphere centre, radius)."""
+    s = item.size
+    T = np.asarray(item.transform, dtype=np.float64)
+    if item.kind == "box":
+        return coal.Box(*s), T, np.zeros(3), float(np.linalg.norm(s) / 2)
+    if item.kind == "cylinder":
+        return coal.Cylinder(s[0], s[1]), T, np.zeros(3), float(np.hypot(s[0], s[1] / 2))
+    if item.kind == "sphere":
+        return coal.Sphere(s[0]), T, np.zeros(3), float(s[0])
+    if item.kind == "capsule":
+        return coal.Capsule(s[0], s[1]), T, np.zeros(3), float(s[0] + s[1] / 2)
+    hull = item_hull(item, where, base)
+    vertices = np.asarray(hull.vertices, dtype=np.float64)
+    points = coal.StdVec_Vec3s()
+    points.extend(list(vertices))
+    faces = coal.StdVec_Triangle()
+    faces.extend([coal.Triangle(int(a), int(b), int(c)) for a, b, c in hull.faces])
+    lo, hi = vertices.min(axis=0), vertices.max(axis=0)
+    c = (lo + hi) / 2
+    return (coal.Convex(points, faces), np.eye(4), c,
+            float(np.linalg.norm(vertices - c, axis=1).max()))
+
