@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 from pathlib import Path
 
 import numpy as np
@@ -41,7 +42,7 @@ def every_kind(folder: Path, **extra) -> object:
     }
     names = ["base", "cyl", "ball", "cap", "blob", "bare"]
     limbs = [{"name": "base", "shape": "base"}]
-    for parent, name in zip(names, names[1:], strict=False):
+    for parent, name in itertools.pairwise(names):
         limbs.append({"name": name, "shape": name, "parent": parent, "parent_points": [1, 2],
                       "points": [0, 2], "joint": "revolute", "limits": [-2.6, 2.6]})
     return assembly_from_dict({"name": "every kind", "shapes": shapes, "limbs": limbs,

@@ -77,7 +77,7 @@ def test_every_primitive_kind_matches_mujoco(tmp_path):
                                  "anymal_b_simple_description/robots/anymal.urdf"])
 def test_example_robot_data_matches_mujoco(tmp_path, rel):
     a = read_urdf(robots_dir() / rel).assembly
-    hits, misses = compare(a, tmp_path, 25, 2, 5e-4)
+    _hits, misses = compare(a, tmp_path, 25, 2, 5e-4)
     assert misses > 0
 
 
