@@ -104,18 +104,13 @@ def check_transforms(model: CollisionModel, transforms: ArrayLike, *, margin: fl
              - model.radius[ga] - model.radius[gb])  # (N, P)
     need = np.ones((N, P), dtype=bool) if exact else bound <= margin
     d = np.full((N, P), np.nan)
-    narrow = _Narrow(model, W)
-    for n, p in zip(*np.nonzero(need), strict=True):
-        d[n, p] = narrow(n, p)
-    for n in range(N):  # the closest pair, exactly
-        done = need[n]
-        best = np.min(d[n, done]) if done.any() else np.inf
-        for p in np.argsort(np.where(done, np.inf, bound[n]), kind="stable"):
-            if done[p] or bound[n, p] >= best:
-                break
+    with model.workspace.lock:
+        narrow = _Narrow(model, W)
+        rows, cols = np.nonzero(need)
+        for n, p in zip(rows.tolist(), cols.tolist(), strict=True):
             d[n, p] = narrow(n, p)
-            need[n, p] = True
-            best = min(best, d[n, p])
+        for n in range(N):  # the closest pair, exactly
+            _closest(narrow, n, need[n], d[n], bound[n])
     ex = np.where(need, d, np.inf)
     lb = np.where(need, np.inf, bound)
     ex_min = np.minimum.reduceat(ex, model.starts, axis=1)  # (N, K)
@@ -125,26 +120,42 @@ def check_transforms(model: CollisionModel, transforms: ArrayLike, *, margin: fl
                       np.argmin(np.where(ex_min <= lb_min, distance, np.inf), axis=1))
 
 
+def _closest(narrow: _Narrow, n: int, done: NDArray[np.bool_], d: NDArray[np.float64],
+             bound: NDArray[np.float64]) -> None:
+    """Compute pose ``n``'s pairs (in place in ``d``, marked in ``done``) whose bound is
+    below the smallest distance known, nearest bound first, until none is left."""
+    best = float(d[done].min()) if done.any() else np.inf
+    left = np.flatnonzero(~done & (bound < best))
+    for b, p in sorted(zip(bound[left].tolist(), left.tolist(), strict=True)):
+        if b >= best:
+            break
+        d[p] = narrow(n, p)
+        done[p] = True
+        best = min(best, d[p])
+
+
 class _Narrow:
     """coal's signed distance of geometry pair ``p`` at pose ``n``, transforms set lazily."""
 
     def __init__(self, model: CollisionModel, W: NDArray[np.float64]) -> None:
-        self.model, self.W = model, W
-        self.tf = [coal.Transform3s() for _ in model.geometries]
-        self.at = np.full(len(model.geometries), -1)
-        self.request, self.result = coal.DistanceRequest(), coal.DistanceResult()
+        self.model = model
+        self.R = np.ascontiguousarray(W[..., :3, :3])  # (N, G, 3, 3): each [n, g] contiguous
+        self.t = np.ascontiguousarray(W[..., :3, 3])
+        work = model.workspace
+        self.tf, self.request, self.result = work.transforms, work.request, work.result
+        self.at = [-1] * len(model.geometries)
         self.solvers = model.solvers
+        self.ga, self.gb = model.geom_lists
 
     def _place(self, n: int, g: int) -> coal.Transform3s:
         if self.at[g] != n:
-            M = self.W[n, g]
-            self.tf[g].setRotation(np.ascontiguousarray(M[:3, :3]))
-            self.tf[g].setTranslation(np.ascontiguousarray(M[:3, 3]))
+            self.tf[g].setRotation(self.R[n, g])
+            self.tf[g].setTranslation(self.t[n, g])
             self.at[g] = n
         return self.tf[g]
 
     def __call__(self, n: int, p: int) -> float:
-        a, b = int(self.model.geom_a[p]), int(self.model.geom_b[p])
+        a, b = self.ga[p], self.gb[p]
         self.result.clear()
         return float(self.solvers[p](self._place(n, a), self._place(n, b), self.request,
                                      self.result))

@@ -16,8 +16,10 @@ keeps it). Metres; ``p_limb = local @ p_geometry``.
 
 from __future__ import annotations
 
+import threading
 import weakref
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 import coal
@@ -28,6 +30,16 @@ from app.engine.model import Assembly, MeshItem, Structure
 from app.formats.collision_geometry import item_hull, limb_collision_items
 
 _MODELS: weakref.WeakKeyDictionary[Structure, dict] = weakref.WeakKeyDictionary()
+
+
+@dataclass(frozen=True, eq=False)
+class Workspace:
+    """coal objects one check at a time reuses (one transform per geometry)."""
+
+    transforms: list[coal.Transform3s]
+    request: coal.DistanceRequest
+    result: coal.DistanceResult
+    lock: threading.Lock
 
 
 @dataclass(frozen=True, eq=False)
@@ -57,9 +69,20 @@ class CollisionModel:
     starts: NDArray[np.int64]
     solvers: tuple[coal.ComputeDistance, ...]
 
-    @property
+    @cached_property
     def pair_names(self) -> tuple[tuple[str, str], ...]:
-        return tuple((self.limb_names[a], self.limb_names[b]) for a, b in self.pairs)
+        return tuple((self.limb_names[a], self.limb_names[b]) for a, b in self.pairs.tolist())
+
+    @cached_property
+    def geom_lists(self) -> tuple[list[int], list[int]]:
+        """``geom_a`` and ``geom_b`` as Python lists (read once per narrow-phase call)."""
+        return self.geom_a.tolist(), self.geom_b.tolist()
+
+    @cached_property
+    def workspace(self) -> Workspace:
+        """Reusable coal transforms and request/result objects, with the lock guarding them."""
+        return Workspace([coal.Transform3s() for _ in self.geometries], coal.DistanceRequest(),
+                         coal.DistanceResult(), threading.Lock())
 
     @property
     def colliding_limbs(self) -> tuple[str, ...]:

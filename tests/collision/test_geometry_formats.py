@@ -130,7 +130,6 @@ def test_mjcf_excludes_the_allowed_pairs_and_draws_without_colliding(tmp_path):
     assert seen and all(frozenset(p) in {frozenset(x) for x in ours.pairs} for p in seen)
     clear = np.abs(theirs) > 2e-3
     assert np.array_equal(ours.colliding[clear], (theirs < 0)[clear])
-    assert np.array_equal(ours.colliding[clear], (theirs < 0)[clear])
 
 
 def test_find_pairs_proposes_adjacent_default_and_always(tmp_path):
