@@ -22,7 +22,12 @@ allowed pairs as <exclude>). One pose is: set the joints, then
 - MuJoCo: ``qpos``, ``mj_kinematics``, ``mj_collision``.
 
 pybullet and MuJoCo report contacts only (no distance for separated pairs);
-ours also gives the closest pair's exact distance. The machine is shared and the
+ours also gives the closest pair's exact distance.
+
+Then the builder's hot path on the Panda: a slider move (``EditSession.set_values``)
+with and without app.server.collisions.CollisionWatch listening (it only hands
+the change to its worker), and the worker's check of each move (the time from
+the move to the report). The machine is shared and the
 figures are noisy: read the ratios, measured side by side in one run.
 """
 
@@ -131,6 +136,31 @@ def mj(a: Assembly, values: list[dict[int, float]], folder: Path) -> tuple[float
     return per_pose(run, len(values)), hits
 
 
+def hot_path(a: Assembly, q: np.ndarray) -> tuple[float, float, float]:
+    """Per move: set_values alone, set_values with the watch, the watch's check."""
+    from app.server.collisions import CollisionWatch
+    from app.server.state import EditSession
+
+    moves = [dict(zip(a.joint_names, qn.tolist(), strict=True)) for qn in q]
+    times = []
+    for watching in (False, True):
+        session = EditSession(a, file="bench")
+        watch = CollisionWatch(session) if watching else None
+        if watch is not None:
+            watch.wait(60)
+        t = time.perf_counter()
+        checks = []
+        for values in moves:
+            session.set_values(values)
+            if watch is not None:  # one move at a time, as a slider sends them
+                checks.append(watch.wait(10).seconds)
+        times.append((time.perf_counter() - t) / len(moves))
+        if watch is not None:
+            times.append(float(np.median(checks)))
+            watch.close()
+    return times[0], times[1], times[2]
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--poses", type=int, default=200)
@@ -158,6 +188,19 @@ def main() -> None:
         print(f"| {label} | {g} | {k} | {s * 1e6:.0f} | {t * 1e6:.0f} | {b * 1e6:.0f} | "
               f"{p * 1e6:.0f} | {j * 1e6:.0f} | {b / p:.2f} | {b / j:.2f} | {hits} |")
 
+
+    a = read_urdf(robots_dir() / ROBOTS_HOT).assembly
+    a = a.with_allowed_collisions([p.pair for p in find_pairs(a, 300)])
+    q = sample_values(a, min(args.poses, 100), 1)
+    alone, watched, worker = hot_path(a, q)
+    print(f"\nSlider moves on the Panda (hulls), {len(q)} moves, milliseconds per move:\n")
+    print("| set_values alone | set_values + collision watch (move to report) | "
+          "the watch's check alone (median) |")
+    print("|---:|---:|---:|")
+    print(f"| {alone * 1e3:.2f} | {watched * 1e3:.2f} | {worker * 1e3:.2f} |")
+
+
+ROBOTS_HOT = "panda_description/urdf/panda.urdf"
 
 if __name__ == "__main__":
     main()

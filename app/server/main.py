@@ -26,6 +26,7 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from app.engine.errors import ModelError
 from app.engine.files import PARTS_DIR, ROBOTS_DIR, remove_stale_temporaries
+from app.server.collisions import CollisionWatch
 from app.server.deps import Library, default_workspace
 from app.server.guard import Guard, allowed_hosts
 from app.server.ik_handle import IKHandle
@@ -43,6 +44,7 @@ from app.server.routers import (
     view,
     viser_proxy,
 )
+from app.server.routers import collisions as collisions_router
 from app.server.state import EditSession
 from app.server.viewer import Viewer
 
@@ -54,6 +56,7 @@ LARGER_BODIES = {"/api/import/files": 64 * 2**20}
 ROUTERS = [assembly.router, edit.router, library.router, render.router, live.router,
            motion.router, kinematics.router, viser_proxy.router, export.router, meshes.router,
            view.router]
+ROUTERS.append(collisions_router.router)
 
 
 class BodyLimit:
@@ -195,6 +198,7 @@ def create_app(
     app.state.kinematics = KinematicsService(session)
     app.state.hub.follow_kinematics(app.state.kinematics)  # every page sees each cloud
     app.state.ik_handle = IKHandle(app.state.kinematics, viewer) if viewer is not None else None
+    app.state.collisions = CollisionWatch(session)  # GET /api/collisions
 
     @app.exception_handler(ModelError)
     async def model_error(_: Request, e: ModelError) -> JSONResponse:
