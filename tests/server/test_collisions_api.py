@@ -79,3 +79,22 @@ def test_watchers_hear_each_report_and_the_hot_path_only_hands_over(tmp_path):
             **{**report_of(session.current()).to_dict(), "seconds": report.seconds})
     finally:
         watch.close()
+
+
+def test_a_part_put_with_its_collision_is_checked_by_it_and_bad_items_are_refused(api):
+    api.put("/api/values", json={"values": {"cap": 2.6, "blob": 2.6}})
+    blob = api.session.assembly.shapes["blob"]
+    body = {"points": blob.points.tolist(), "lines": blob.lines.tolist(), "collision": []}
+    state = api.put("/api/shapes/blob", json=body).json()
+    assert state["assembly"]["shapes"]["blob"]["collision"] == []
+    got = api.get("/api/collisions").json()
+    assert not got["colliding"] and all("blob" not in p for p in got["pairs"])
+    before = api.session.assembly
+    bad = api.put("/api/shapes/blob", json={**body, "collision": [{"capsule": [0.1]}]})
+    assert bad.status_code == 400
+    assert bad.json()["detail"] == "shape 'blob': collision item 0: capsule must be 2 numbers"
+    assert api.session.assembly is before
+    ok = api.put("/api/shapes/blob", json={**body, "collision": [
+        {"capsule": [0.05, 0.3], "transform": np.eye(4).tolist()}]})
+    assert ok.status_code == 200
+    assert api.get("/api/collisions").json()["revision"] == ok.json()["revision"]
