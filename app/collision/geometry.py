@@ -5,7 +5,8 @@ Each limb's items come from app.formats.collision_geometry (a part's
 its convex hull (trimesh); box, cylinder, sphere and capsule are coal's own
 primitives (a coal Box takes full edge lengths, a Cylinder and a Capsule
 radius and full length along z, as the file does). Every geometry carries a
-bounding sphere in its own coordinates, for the broad phase.
+bounding sphere in its own coordinates, for the broad phase (a hull's is its
+smallest enclosing sphere, trimesh's ``minimum_nsphere``).
 
 The pairs checked are every pair of limbs that both have geometry and are not
 allowed (:attr:`~app.engine.model.Assembly.allowed_pairs`: limb/parent and the
@@ -24,6 +25,7 @@ from pathlib import Path
 
 import coal
 import numpy as np
+import trimesh
 from numpy.typing import NDArray
 
 from app.engine.model import Assembly, MeshItem, Structure
@@ -163,8 +165,7 @@ def _geometry(item: MeshItem, where: str, base: Path | str | None
     points.extend(list(vertices))
     faces = coal.StdVec_Triangle()
     faces.extend([coal.Triangle(int(a), int(b), int(c)) for a, b, c in hull.faces])
-    lo, hi = vertices.min(axis=0), vertices.max(axis=0)
-    c = (lo + hi) / 2
-    return (coal.Convex(points, faces), np.eye(4), c,
+    c, _ = trimesh.nsphere.minimum_nsphere(vertices)  # the smallest enclosing sphere
+    return (coal.Convex(points, faces), np.eye(4), np.asarray(c, dtype=np.float64),
             float(np.linalg.norm(vertices - c, axis=1).max()))
 
