@@ -1011,6 +1011,7 @@ function drawPart() {
 function partBody() {
   const body = { points: part.points, lines: part.lines, color: $("part-color").value };
   if (partMesh) body.mesh = partMesh.item;
+  if (part.collision !== undefined) body.collision = part.collision; // kept as loaded (docs/collision.md)
   return body;
 }
 
@@ -1089,6 +1090,7 @@ function wirePart() {
   });
   $("part-clear").onclick = () => {
     Object.assign(part, { points: [[0, 0, 0]], lines: [] });
+    delete part.collision;
     partMesh = null;
     showPartMesh();
     renderPartTables();
@@ -1099,6 +1101,7 @@ function wirePart() {
     const { name, shape } = await loadShape(source);
     part.points = shape.points.map((p) => [...p]);
     part.lines = shape.lines.map((l) => [...l]);
+    part.collision = shape.collision;
     $("part-color").value = shape.color || "#4a90d9";
     $("part-name").value = name;
     await loadPartMesh(shape);
