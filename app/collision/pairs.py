@@ -87,8 +87,7 @@ def find_pairs(assembly: Assembly, samples: int = 1000, *, seed: int = 0,
         raise ModelError(f"always must be a fraction in (0, 1], not {always!r}")
     model = collision_model(assembly, base=base)
     q = random_poses(assembly, samples, seed)
-    hits = check(assembly, q, base=base).colliding.mean(axis=0) if len(q[0]) else \
-        check(assembly, base=base).colliding.mean(axis=0)
+    hits = check(assembly, q, base=base).colliding.mean(axis=0)
     at_values = check(assembly, base=base).colliding[0]
     adjacent = rigid_neighbours(assembly)
     out = []
