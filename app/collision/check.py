@@ -156,7 +156,10 @@ class _Narrow:
 
     def __call__(self, n: int, p: int) -> float:
         a, b = self.ga[p], self.gb[p]
+        solver = self.solvers.get(p)
+        if solver is None:
+            g = self.model.geometries
+            solver = self.solvers[p] = coal.ComputeDistance(g[a], g[b])
         self.result.clear()
-        return float(self.solvers[p](self._place(n, a), self._place(n, b), self.request,
-                                     self.result))
+        return float(solver(self._place(n, a), self._place(n, b), self.request, self.result))
 

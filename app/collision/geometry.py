@@ -28,10 +28,13 @@ import numpy as np
 import trimesh
 from numpy.typing import NDArray
 
+from app.engine.errors import ModelError
 from app.engine.model import Assembly, MeshItem, Structure
 from app.formats.collision_geometry import item_hull, limb_collision_items
 
 _MODELS: weakref.WeakKeyDictionary[Structure, dict] = weakref.WeakKeyDictionary()
+#: Most pairs of geometries one robot may have to check (memory and time bound).
+MAX_GEOMETRY_PAIRS = 250_000
 
 
 @dataclass(frozen=True, eq=False)
@@ -54,7 +57,7 @@ class CollisionModel:
     pairs checked (file order, lower index first), ``pair_names`` their names;
     ``geom_a``, ``geom_b`` (P,) every geometry pair checked, grouped by limb pair,
     ``starts`` (K,) where each limb pair's geometry pairs begin (K empty: no pair);
-    ``solvers`` (P,) coal's distance of each geometry pair.
+    ``solvers`` coal's distance of each geometry pair, made the first time it is needed.
     """
 
     limb_names: tuple[str, ...]
@@ -69,7 +72,7 @@ class CollisionModel:
     geom_b: NDArray[np.int64]
     geom_pair: NDArray[np.int64]
     starts: NDArray[np.int64]
-    solvers: tuple[coal.ComputeDistance, ...]
+    solvers: dict[int, coal.ComputeDistance]
 
     @cached_property
     def pair_names(self) -> tuple[tuple[str, str], ...]:
@@ -121,29 +124,48 @@ def _build(assembly: Assembly, radius: float | None, base: Path | str | None) ->
             kinds.append(item.kind)
             geoms.append(g)
     owner_a = np.array(owner, dtype=np.int64)
-    has = sorted(set(owner))
-    allowed = assembly.allowed_pairs
+    ga_, gb_ = _geometry_pairs(assembly, owner_a)
+    key = owner_a[ga_] * len(assembly.limbs) + owner_a[gb_]
+    order = np.argsort(key, kind="stable")  # each limb pair's geometry pairs together
+    ga_, gb_, key = ga_[order], gb_[order], key[order]
+    keys, first, gp_ = np.unique(key, return_index=True, return_inverse=True)
+    pairs = np.column_stack([keys // len(assembly.limbs), keys % len(assembly.limbs)])
     names = [lb.name for lb in assembly.limbs]
-    pairs = [(a, b) for n, a in enumerate(has) for b in has[n + 1:]
-             if frozenset((names[a], names[b])) not in allowed]
-    ga: list[int] = []
-    gb: list[int] = []
-    gp: list[int] = []
-    starts: list[int] = []
-    for k, (a, b) in enumerate(pairs):
-        starts.append(len(ga))
-        ia, ib = np.flatnonzero(owner_a == a), np.flatnonzero(owner_a == b)
-        A, B = np.meshgrid(ia, ib, indexing="ij")
-        ga += A.ravel().tolist()
-        gb += B.ravel().tolist()
-        gp += [k] * A.size
     return CollisionModel(
         tuple(names), owner_a, np.array(local).reshape(-1, 4, 4),
         np.array(center).reshape(-1, 3), np.array(rad, dtype=np.float64), tuple(kinds),
-        tuple(geoms), np.array(pairs, dtype=np.int64).reshape(-1, 2),
-        np.array(ga, dtype=np.int64), np.array(gb, dtype=np.int64),
-        np.array(gp, dtype=np.int64), np.array(starts, dtype=np.int64),
-        tuple(coal.ComputeDistance(geoms[a], geoms[b]) for a, b in zip(ga, gb, strict=True)))
+        tuple(geoms), pairs.astype(np.int64).reshape(-1, 2), ga_, gb_,
+        gp_.astype(np.int64).ravel(), first.astype(np.int64), {})
+
+
+def _geometry_pairs(assembly: Assembly, owner: NDArray[np.int64]
+                    ) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Every pair (g, h) of geometries of two limbs that may collide, g < h, grouped by
+    limb pair in file order (``owner`` is non-decreasing); a ModelError past
+    MAX_GEOMETRY_PAIRS."""
+    L = len(assembly.limbs)
+    counts = np.bincount(owner, minlength=L)
+    total = (int(counts.sum()) ** 2 - int((counts ** 2).sum())) // 2
+    if total > MAX_GEOMETRY_PAIRS:
+        raise ModelError(
+            f"the robot has {total:,} pairs of collision geometry to check, over the limit "
+            f"of {MAX_GEOMETRY_PAIRS:,}: give its parts fewer collision items (a capsule "
+            'per limb, say), or "collision": [] to the parts that never touch')
+    allowed = np.zeros((L, L), dtype=bool)
+    for pair in assembly.allowed_pairs:
+        a, b = (assembly.index[n] for n in pair)
+        allowed[a, b] = allowed[b, a] = True
+    ends = np.cumsum(counts)
+    out_a, out_b = [], []
+    for a in np.flatnonzero(counts).tolist():
+        ia = np.arange(ends[a] - counts[a], ends[a])
+        ib = np.flatnonzero((owner > a) & ~allowed[a][owner])
+        A, B = np.meshgrid(ia, ib, indexing="ij")
+        out_a.append(A.ravel())
+        out_b.append(B.ravel())
+    ga = np.concatenate(out_a) if out_a else np.zeros(0, dtype=np.int64)
+    gb = np.concatenate(out_b) if out_b else np.zeros(0, dtype=np.int64)
+    return ga.astype(np.int64), gb.astype(np.int64)
 
 
 def _geometry(item: MeshItem, where: str, base: Path | str | None

@@ -150,3 +150,17 @@ def test_find_pairs_proposes_adjacent_default_and_always(tmp_path):
     assert never  # pairs that do not always collide are left to be checked
     assert all(check(a, sample_values(a, 50, 1)).colliding[:, collision_model(a)
                .pair_names.index(p)].mean() < 0.95 for p in never)
+
+
+def test_too_many_geometry_pairs_is_a_sentence(tmp_path, monkeypatch):
+    import app.collision.geometry as geometry
+    from app.engine.errors import ModelError
+
+    a = every_kind(tmp_path)
+    monkeypatch.setattr(geometry, "MAX_GEOMETRY_PAIRS", 10)
+    try:
+        collision_model(a.with_allowed_collisions([]))  # a new structure: not cached
+    except ModelError as e:
+        assert "pairs of collision geometry to check, over the limit of 10" in str(e)
+    else:
+        raise AssertionError("the limit was not enforced")
