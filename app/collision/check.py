@@ -28,6 +28,9 @@ from app.engine.errors import ModelError
 from app.engine.model import Assembly
 from app.engine.pose import pose_batch
 
+#: Most (pose, geometry pair) entries one pass of the broad phase holds (a batch is cut).
+CHUNK_PAIRS = 1_000_000
+
 
 @dataclass(frozen=True, eq=False)
 class Collisions:
@@ -97,6 +100,13 @@ def check_transforms(model: CollisionModel, transforms: ArrayLike, *, margin: fl
         empty = np.zeros((N, 0))
         return Collisions((), empty, empty.astype(bool), empty.astype(bool),
                           np.full(N, -1, dtype=np.int64))
+    step = max(1, CHUNK_PAIRS // max(P, 1))
+    if N > step:  # a chunk of poses at a time, so the (N, P) arrays stay bounded
+        parts = [check_transforms(model, T[i:i + step], margin=margin, exact=exact)
+                 for i in range(0, N, step)]
+        return Collisions(parts[0].pairs, *(np.concatenate([getattr(c, f) for c in parts])
+                                            for f in ("distance", "exact", "colliding",
+                                                      "closest")))
     W = T[:, model.owner] @ model.local  # (N, G, 4, 4) each geometry in the world
     C = np.einsum("ngij,gj->ngi", W[..., :3, :3], model.center) + W[..., :3, 3]
     ga, gb = model.geom_a, model.geom_b

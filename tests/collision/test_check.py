@@ -128,3 +128,16 @@ def test_never_colliding_part_has_no_pairs(tmp_path):
     b = a.with_shapes(shapes)
     assert "cap" not in collision_model(b).colliding_limbs
     assert all("cap" not in p for p in collision_model(b).pair_names)
+
+
+def test_a_batch_cut_in_chunks_gives_the_same_answer(tmp_path, monkeypatch):
+    import sys
+
+    checking = sys.modules["app.collision.check"]  # the package's `check` is the function
+    a = every_kind(tmp_path)
+    q = sample_values(a, 40, 12)
+    whole = check(a, q)
+    monkeypatch.setattr(checking, "CHUNK_PAIRS", len(collision_model(a).geom_a) * 7)
+    cut = check(a, q)
+    for f in ("distance", "exact", "colliding", "closest"):
+        assert np.array_equal(getattr(whole, f), getattr(cut, f))
