@@ -175,6 +175,7 @@ def create_app(
         async with httpx.AsyncClient(timeout=30) as client:
             app.state.http = client
             yield
+        app.state.collisions.close()  # its worker thread
 
     app = FastAPI(
         title="Robot Builder",
