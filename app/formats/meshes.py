@@ -406,7 +406,7 @@ def meshes_beside(
                 files[piece.file] = piece.data
                 items.append(MeshItem.create(piece.name, "file", file=piece.file, base=where))
         shapes[name] = Shape.create(name, shape.points, shape.lines, shape.color, items,
-                                    inertial=shape.inertial)
+                                    shape.collision, inertial=shape.inertial)
         changed = True
     return (assembly.with_shapes(shapes) if changed else assembly), files
 

@@ -29,6 +29,7 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 from app.engine.errors import ModelError
 from app.engine.resources import PARTS_DIR, ROBOTS_DIR, WEB_DIR
 from app.engine.untrusted import MAX_MESH_BYTES, disk_refusal, json_problem, remove_leftovers
+from app.server.collisions import CollisionWatch
 from app.server.deps import Library, default_workspace
 from app.server.guard import Guard, allowed_hosts
 from app.server.ik_handle import IKHandle
@@ -47,6 +48,7 @@ from app.server.routers import (
     view,
     viser_proxy,
 )
+from app.server.routers import collisions as collisions_router
 from app.server.state import EditSession
 from app.server.viewer import Viewer
 from app.server.warmup import WARMUP, Warmup
@@ -58,7 +60,7 @@ LARGER_BODIES = {"/api/import/files": 64 * 2**20,
                  "/api/meshes": MAX_MESH_BYTES + 2**16}  # one mesh: the limit a zip's has
 ROUTERS = [assembly.router, edit.router, library.router, render.router, live.router,
            motion.router, kinematics.router, viser_proxy.router, export.router, meshes.router,
-           view.router, engine.router]
+           view.router, engine.router, collisions_router.router]
 
 
 class BodyLimit:
@@ -209,6 +211,7 @@ def create_app(
         async with httpx.AsyncClient(timeout=30) as client:
             app.state.http = client
             yield
+        app.state.collisions.close()  # its worker thread
 
     app = FastAPI(
         title="Robot Builder",
@@ -230,6 +233,7 @@ def create_app(
     app.state.kinematics = KinematicsService(session, warmup)
     app.state.hub.follow_kinematics(app.state.kinematics)  # every page sees each cloud
     app.state.ik_handle = IKHandle(app.state.kinematics, viewer) if viewer is not None else None
+    app.state.collisions = CollisionWatch(session)  # GET /api/collisions
 
     @app.exception_handler(ModelError)
     async def model_error(_: Request, e: ModelError) -> JSONResponse:
