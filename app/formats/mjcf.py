@@ -37,7 +37,8 @@ checks as their convex hulls, or the capsules along its lines); the spheres on
 its points are drawn only (``contype="0" conaffinity="0"``). A part with its
 own ``collision`` has every drawn geom set not to collide and one geom per
 collision item, ``group="3"``, ``density="0"`` (no mass of their own): a box,
-cylinder, sphere or capsule (MuJoCo's half sizes), a mesh file as its convex hull written beside the XML
+cylinder, sphere or capsule (MuJoCo's half sizes), a mesh file as its convex hull
+written beside the XML
 (``SHAPE_collision_K.stl``). Every allowed pair (limb/parent and
 ``allowed_collisions``) is a ``<contact><exclude body1 body2/>``.
 """
