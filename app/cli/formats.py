@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 from app.cli.engine import add_set_option, apply_settings
 from app.formats import (
@@ -19,6 +20,8 @@ from app.formats import (
     load_assembly,
     writer_for,
 )
+from app.formats.meshes import write_beside
+from app.formats.xacro_import import parse_args
 
 
 def _positive(text: str) -> float:
@@ -33,10 +36,13 @@ def _positive(text: str) -> float:
 
 def _import(args: argparse.Namespace) -> int:
     writer_for(args.out)  # an unknown --out extension is refused before anything is read
-    imported = import_robot(args.file)  # everything checked before anything is written
+    # everything checked before anything is written
+    imported = import_robot(args.file, out=Path(args.out), args=parse_args(args.arg))
     a = apply_settings(imported.assembly, args.set)
     for warning in imported.warnings:
         print(f"warning: {warning}", file=sys.stderr)
+    # the mesh files an import made (MJCF's), in OUT_meshes/ beside --out
+    write_beside(Path(args.out).parent, getattr(imported, "files", {}))
     # a .json refers to the meshes where they are (an export carries them along)
     summary = export_assembly(a, args.out, carry_meshes=False)
     print(f"wrote {args.out}: '{a.name}', {len(a.limbs)} limbs, {len(a.joint_names)} joints "
@@ -56,16 +62,22 @@ def _export(args: argparse.Namespace) -> int:
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "import",
-        help="read another tool's robot file (URDF) into an assembly file",
+        help="read another tool's robot file (URDF, MJCF, xacro) into an assembly file",
         description=(
             "Read ROBOT (" + ", ".join(sorted(READERS)) + ") and write it to --out (its "
             "extension names the format, usually .json). Every URDF link becomes a limb "
-            "named after it; joint names are kept. A mesh that cannot be found is a "
-            "warning; a bad file writes nothing and exits 1."
+            "named after it; joint names are kept. An MJCF .xml is read by MuJoCo: every "
+            "body becomes a limb named after it (docs/format.md, 'MJCF in'); the meshes "
+            "it needs are written in OUT_meshes/ beside --out. A .xacro (.urdf.xacro) is "
+            "expanded by the xacro package with the --arg values, $(find PKG) found as "
+            "package:// is, then read as URDF. A mesh that cannot be "
+            "found is a warning; a bad file writes nothing and exits 1."
         ),
     )
     p.add_argument("file", metavar="ROBOT")
     p.add_argument("--out", required=True, help="robots/NAME.json")
+    p.add_argument("--arg", action="append", default=[], metavar="NAME=VALUE",
+                   help="a xacro argument ($(arg NAME)); repeat for several")
     add_set_option(p)
     p.set_defaults(run=_import)
 

@@ -2,9 +2,10 @@
 (docs/format.md, "Import with meshes").
 
 The builder page's Import sends a ``.zip`` (a URDF and its mesh folders, with
-``package://PKG/...`` or relative paths; or an exported JSON and its
-``NAME_meshes/``), or several files (a ``.urdf`` and its mesh files side by
-side). :func:`unpack` writes them into a fresh folder, refusing anything that
+``package://PKG/...`` or relative paths; an MJCF model with the files it
+includes and its meshes; a ROS package with its ``.urdf.xacro``; or an exported
+JSON and its ``NAME_meshes/``), or several files (a ``.urdf`` and its mesh files
+side by side). :func:`unpack` writes them into a fresh folder, refusing anything that
 could leave it or fill the disk; :func:`robot_file` picks the one robot file
 among them; :func:`read_bundle` reads it with its meshes found inside the folder
 only. Nothing here knows about the server; ``import_bundle`` does it all and
@@ -27,6 +28,7 @@ import io
 import re
 import shutil
 import stat
+import xml.etree.ElementTree as ET
 import zipfile
 import zlib
 from collections.abc import Sequence
@@ -36,8 +38,11 @@ from pathlib import Path, PurePosixPath
 from app.engine.errors import ModelError
 from app.engine.files import PARTS_DIR, mesh_path
 from app.engine.model import Assembly, Shape
+from app.formats.meshes import write_beside
+from app.formats.mjcf_import import read_mjcf
 from app.formats.native import load_assembly
 from app.formats.urdf import Imported, read_urdf
+from app.formats.xacro_import import read_xacro
 from app.views.bodies import MAX_MESH_BYTES
 
 #: Most files one upload may hold (a zip's members, or files chosen at once).
@@ -46,8 +51,10 @@ MAX_MEMBERS = 1000
 MAX_MEMBER_BYTES = MAX_MESH_BYTES
 #: Largest total (bytes, uncompressed) of one upload.
 MAX_TOTAL_BYTES = 256 * 2**20
-#: Robot files, in the order they are preferred when an upload holds both kinds.
-ROBOT_SUFFIXES = (".urdf", ".json")
+#: Robot files, in the order they are preferred when an upload holds several kinds
+#: (an ``.xml`` counts when it is a MuJoCo model, ``<mujoco>``; an ``.xml`` or
+#: ``.xacro`` another one includes is not a robot file of its own).
+ROBOT_SUFFIXES = (".urdf", ".xml", ".xacro", ".json")
 #: Longest member name (characters) and folder depth.
 MAX_NAME = 400
 MAX_DEPTH = 32
@@ -197,9 +204,51 @@ def write_files(files: Sequence[tuple[str, bytes]], folder: Path) -> list[PurePo
     return [rel for rel, _ in checked]
 
 
-def robot_file(names: Sequence[PurePosixPath], chosen: str | None = None) -> PurePosixPath:
-    """The one robot file among ``names``: the ``.urdf`` (else the ``.json``), or
-    ``chosen``; several of the same kind raise :class:`Ambiguous` naming them."""
+def _included(folder: Path, names: Sequence[PurePosixPath]) -> set[str]:
+    """The file names (last part) that an ``.xml`` or ``.xacro`` among ``names``
+    includes (``<include file>``, ``<xacro:include filename>``)."""
+    out: set[str] = set()
+    for n in names:
+        if n.suffix.lower() not in (".xml", ".xacro"):
+            continue
+        try:
+            tree = ET.parse(folder.joinpath(*n.parts))
+        except (ET.ParseError, OSError):
+            continue
+        for el in tree.iter():
+            if isinstance(el.tag, str) and el.tag.rsplit("}", 1)[-1] == "include":
+                target = el.get("file") or el.get("filename") or ""
+                out.add(target.replace("\\", "/").rsplit("/", 1)[-1].rsplit(")", 1)[-1])
+    return out
+
+
+def _is_mujoco(path: Path) -> bool:
+    try:
+        for _, el in ET.iterparse(path, events=("start",)):
+            return el.tag == "mujoco"
+    except (ET.ParseError, OSError):
+        return False
+    return False
+
+
+def _candidates(names: Sequence[PurePosixPath], folder: Path | None) -> list[PurePosixPath]:
+    """The robot files among ``names``: with ``folder`` (where they are), an ``.xml``
+    only when it is a MuJoCo model, and no file another one includes."""
+    found = [n for n in names if n.suffix.lower() in ROBOT_SUFFIXES]
+    if folder is None:
+        return found
+    included = _included(folder, names)
+    return [n for n in found
+            if not (n.suffix.lower() in (".xml", ".xacro") and n.name in included)
+            and (n.suffix.lower() != ".xml" or _is_mujoco(folder.joinpath(*n.parts)))]
+
+
+def robot_file(names: Sequence[PurePosixPath], chosen: str | None = None,
+               folder: Path | None = None) -> PurePosixPath:
+    """The one robot file among ``names`` (in ``folder``, when given, to tell an MJCF
+    model from other XML and the files others include): the ``.urdf``, else the
+    MJCF ``.xml``, the ``.xacro``, the ``.json``; or ``chosen``; several of the same
+    kind raise :class:`Ambiguous` naming them."""
     if chosen:
         want = member_path(chosen)
         if want in names and want.suffix.lower() in ROBOT_SUFFIXES:
@@ -207,19 +256,17 @@ def robot_file(names: Sequence[PurePosixPath], chosen: str | None = None) -> Pur
         robots = [str(n) for n in names if n.suffix.lower() in ROBOT_SUFFIXES]
         raise ModelError(f"there is no robot file '{chosen}' in the upload (it holds "
                          f"{_listed(robots) or 'none'})")
+    candidates = _candidates(names, folder)
     for suffix in ROBOT_SUFFIXES:
-        found = sorted(n for n in names if n.suffix.lower() == suffix)
+        found = sorted(n for n in candidates if n.suffix.lower() == suffix)
         if len(found) == 1:
             return found[0]
         if found:
             shown = [str(n) for n in found]
             raise Ambiguous(f"the upload holds {len(found)} {suffix[1:].upper()} files "
                             f"({_listed(shown)}): choose the one to import", shown)
-    xacro = [str(n) for n in names if n.suffix.lower() == ".xacro"]
-    if xacro:
-        raise ModelError(f"the upload holds {_listed(xacro)} but no .urdf: expand the xacro "
-                         "first (xacro ROBOT.urdf.xacro > ROBOT.urdf)")
-    raise ModelError("the upload holds no robot file (a .urdf, or an assembly .json)")
+    raise ModelError("the upload holds no robot file (a .urdf, an MJCF .xml, a .xacro, or "
+                     "an assembly .json)")
 
 
 def _listed(names: Sequence[str], most: int = 5) -> str:
@@ -227,18 +274,29 @@ def _listed(names: Sequence[str], most: int = 5) -> str:
     return shown + (f" and {len(names) - most} more" if len(names) > most else "")
 
 
-def read_bundle(folder: Path, robot: PurePosixPath, *, library: Path | None = PARTS_DIR
-                ) -> Imported:
+def read_bundle(folder: Path, robot: PurePosixPath, *, library: Path | None = PARTS_DIR,
+                args: dict[str, str] | None = None) -> Imported:
     """Read the robot file ``robot`` (relative to ``folder``) with its meshes: a URDF's
-    are looked for inside ``folder`` only; a JSON's mesh files must lie inside it and
+    are looked for inside ``folder`` only; an MJCF model's files must lie inside it
+    (the meshes it makes are written beside it, in ``STEM_meshes/``); a xacro is
+    expanded with ``args`` inside it; a JSON's mesh files must lie inside it and
     exist (else the item is left out, a warning naming it)."""
     path = folder.joinpath(*robot.parts)
+    if args and robot.suffix.lower() != ".xacro":
+        raise ModelError(f"arguments are for a .xacro file, and '{robot}' is not one")
     try:  # errors name the file as the upload does, not the server's folder
         if robot.suffix.lower() == ".urdf":
             return read_urdf(path, root=folder)
+        if robot.suffix.lower() == ".xacro":
+            return read_xacro(path, root=folder, args=args)
+        if robot.suffix.lower() == ".xml":
+            imported = read_mjcf(path, root=folder, out=path)
+            write_beside(path.parent, imported.files)
+            return imported
         assembly = load_assembly(path, library=library)
-    except ModelError as e:
-        raise ModelError(e.message, source=str(robot)) from None
+    except ModelError as e:  # MuJoCo's and xacro's sentences may name the folder
+        message = e.message.replace(f"{folder.resolve()}/", "").replace(f"{folder}/", "")
+        raise ModelError(message, source=str(robot)) from None
     return _meshes_inside(assembly, folder, library)
 
 
@@ -307,13 +365,15 @@ def upload_stem(uploads: Sequence[tuple[str, bytes]]) -> str:
 
 
 def import_bundle(uploads: Sequence[tuple[str, bytes]], parent: Path, *,
-                  robot: str | None = None, library: Path | None = PARTS_DIR
-                  ) -> tuple[Imported, Path]:
+                  robot: str | None = None, library: Path | None = PARTS_DIR,
+                  args: dict[str, str] | None = None) -> tuple[Imported, Path]:
     """Unpack ``uploads`` (one zip, or several files: name, bytes) into a fresh folder
-    under ``parent`` and read the robot in it; returns what was imported and the
-    folder. A refusal (ModelError) removes the folder: nothing is left behind."""
+    under ``parent`` and read the robot in it (a xacro with ``args``); returns what
+    was imported and the folder. A refusal (ModelError) removes the folder: nothing
+    is left behind."""
     if not uploads:
-        raise ModelError("choose a robot file to import (a .urdf, .json or .zip)")
+        raise ModelError("choose a robot file to import (a .urdf, .xml, .xacro, .json or "
+                         ".zip)")
     zips = [n for n, _ in uploads if n.lower().endswith(".zip")]
     if zips and len(uploads) > 1:
         raise ModelError(f"a zip is imported on its own, not with other files ({zips[0]})")
@@ -323,7 +383,8 @@ def import_bundle(uploads: Sequence[tuple[str, bytes]], parent: Path, *,
             names = unpack_zip(uploads[0][1], folder, f"'{uploads[0][0]}'")
         else:
             names = write_files(uploads, folder)
-        return read_bundle(folder, robot_file(names, robot), library=library), folder
+        return read_bundle(folder, robot_file(names, robot, folder), library=library,
+                           args=args), folder
     except BaseException:
         shutil.rmtree(folder, ignore_errors=True)
         raise

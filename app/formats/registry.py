@@ -3,7 +3,9 @@
 ``WRITERS`` maps an extension (lower case, with its dot) to a function
 ``write(assembly, path, **options) -> str`` that writes the file (atomically)
 and returns a one-line summary; ``READERS`` maps an extension to
-``read(path) -> Imported`` (the assembly and its warnings). A format module
+``read(path, **options) -> Imported`` (the assembly and its warnings; ``options``
+a reader does not use are ignored: ``out``, the file the import is written to, for
+the mesh files MJCF's reader makes; ``args``, xacro's arguments). A format module
 adds its own lines here; :func:`writer_for` and :func:`reader_for` refuse an
 unknown extension with a sentence naming the known ones.
 """
@@ -24,11 +26,17 @@ from app.formats.meshes import (
     write_solid,
 )
 from app.formats.mjcf import write_mjcf
+from app.formats.mjcf_import import read_mjcf
 from app.formats.urdf import Imported, read_urdf
 from app.formats.urdf_export import write_urdf
+from app.formats.xacro_import import read_xacro
 
 Writer = Callable[..., str]
-Reader = Callable[[Path], Imported]
+Reader = Callable[..., Imported]
+
+
+def _read_urdf(path: Path, **_: object) -> Imported:
+    return read_urdf(path)
 
 
 def write_json(assembly: Assembly, path: Path | str, *, carry_meshes: bool = True,
@@ -58,7 +66,9 @@ WRITERS: dict[str, Writer] = {
 }
 
 READERS: dict[str, Reader] = {
-    ".urdf": read_urdf,
+    ".urdf": _read_urdf,
+    ".xml": read_mjcf,
+    ".xacro": read_xacro,
 }
 
 
@@ -86,6 +96,11 @@ def export_assembly(assembly: Assembly, path: Path | str, **options: object) -> 
     return writer_for(path)(assembly, Path(path), **options)
 
 
-def import_robot(path: Path | str) -> Imported:
-    """Read another tool's robot file (by its extension) into an assembly."""
-    return reader_for(path)(Path(path))
+def import_robot(path: Path | str, **options: object) -> Imported:
+    """Read another tool's robot file (by its extension) into an assembly; ``options``
+    go to the reader (see the module's docstring). xacro ``args`` given for a file of
+    another kind are refused."""
+    reader = reader_for(path)
+    if options.get("args") and reader is not read_xacro:
+        raise ModelError(f"--arg is for a .xacro file, and '{path}' is not one")
+    return reader(Path(path), **options)

@@ -212,7 +212,7 @@ def test_two_urdfs_ask_which_and_robot_chooses(tmp_path):
     ([("robot.zip", b"")], "'robot.zip' is not a zip file"),
     ([("robot.zip", package_zip()), ("a.stl", b"")], "a zip is imported on its own"),
     ([("a.stl", b"solid")], "the upload holds no robot file"),
-    ([("r.urdf.xacro", b"<robot/>")], "expand the xacro first"),
+    ([("r.urdf.xacro", b"<robot/>")], "r.urdf.xacro: has no links"),
     ([("r.urdf", b"<robot name='x'><link name='a'/><joint name='j' type='fixed'>"
       b"<parent link='a'/><child link='b'/></joint></robot>")],
      "r.urdf: joint 'j' names child link 'b', which the robot does not have"),

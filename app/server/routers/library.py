@@ -37,6 +37,7 @@ from app.engine.files import (
 )
 from app.formats import assembly_from_dict, load_assembly
 from app.formats.bundle import Ambiguous, import_bundle
+from app.formats.xacro_import import xacro_form_args
 from app.server.deps import LIBRARY, WORKSPACE, Library, LibraryDep, SessionDep
 from app.server.schemas import AssemblyBody, Rename, ShapeBody, State
 
@@ -274,19 +275,23 @@ async def import_files(
                                             ".json) and its mesh files")],
     robot: Annotated[str | None, Form(max_length=400, description="the robot file to "
                                       "import, when there are several")] = None,
+    args: Annotated[str | None, Form(max_length=20_000, description="a .xacro's "
+                                     "arguments: a JSON object {\"NAME\": \"VALUE\"}")] = None,
 ) -> ImportAnswer | JSONResponse:
     """The files go into a fresh folder of the workspace's ``imports/`` (never the
     shipped library), checked as app.formats.bundle says; the robot file in them
     becomes the edited robot, not yet saved, its meshes read from that folder. Several
     robot files: 409 with a sentence naming them and their list, ``choices`` (send one
-    as ``robot``). Refused:
+    as ``robot``). A ``.xacro`` is expanded with ``args`` (``$(arg NAME)``; a name it
+    does not declare is refused). Refused:
     400 with one sentence, nothing kept, the session as it was."""
+    xacro_args = xacro_form_args(args)
     uploads = [(f.filename or "upload", await f.read()) for f in files]
 
     def run() -> ImportAnswer | JSONResponse:
         try:
             imported, folder = import_bundle(uploads, library.imports, robot=robot,
-                                             library=library.parts)
+                                             library=library.parts, args=xacro_args)
         except Ambiguous as e:
             return JSONResponse(status_code=409, content=Choices(detail=e.message,
                                                                  choices=e.choices).model_dump())
