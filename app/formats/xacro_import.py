@@ -235,9 +235,7 @@ def expand_xacro(path: Path | str, args: Mapping[str, object] | None = None, *,
             raise e.with_source(str(path)) from None
         except xml.parsers.expat.ExpatError as e:
             raise ModelError(f"is not XML ({e})", source=str(path)) from None
-        except (xacro.XacroException, substitution_args.SubstitutionException, NameError,
-                TypeError, ValueError, KeyError, ZeroDivisionError, AttributeError,
-                IndexError, SyntaxError, RecursionError, OSError) as e:
+        except Exception as e:  # the file's own expressions run here: any error is its sentence
             inner = getattr(e, "exc", None)
             if isinstance(inner, ModelError):
                 raise inner.with_source(str(path)) from None

@@ -1,0 +1,3 @@
+shoulder:
+  lower: -1.5
+  upper: 2.0
