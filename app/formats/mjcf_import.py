@@ -491,6 +491,8 @@ def mjcf_to_assembly(model: mujoco.MjModel, *, name: str, folder: str = "meshes"
                 shapes[limb] = {}
             previous = limb
         shapes[body] = shape_of(b, body)
+    if not order:
+        raise ModelError("has no body and no geom in its worldbody to import")
     _mimic_equalities(model, parts, joint_of, warnings)
     data: dict = {"name": name, "shapes": {}, "limbs": []}
     shape_fields = {f.name for f in dataclasses.fields(Shape)}
