@@ -74,12 +74,14 @@ _SKIPPED = {int(_G.mjGEOM_PLANE): "plane", int(_G.mjGEOM_HFIELD): "height field"
 class MjcfImported(Imported):
     """An imported MJCF model: the assembly, its warnings, ``files`` (mesh files the
     assembly names that are still to be written: path relative to the output folder
-    -> bytes), ``physics`` (:func:`body_physics`, by limb name) and ``model`` (the
-    compiled ``MjModel``)."""
+    -> bytes), ``physics`` (:func:`body_physics` and ``effort``, by limb name),
+    ``model`` (the compiled ``MjModel``) and ``joints`` (MuJoCo joint id -> the limbs
+    it became: one for a hinge or slide, three for a ball)."""
 
     files: dict[str, bytes] = field(default_factory=dict)
     physics: dict[str, dict] = field(default_factory=dict)
     model: mujoco.MjModel | None = None
+    joints: dict[int, tuple[str, ...]] = field(default_factory=dict)
 
 
 # -- reading the file ---------------------------------------------------------------
@@ -324,11 +326,13 @@ def excluded_pairs(model: mujoco.MjModel, names: dict[int, str]) -> list[list[st
     return out
 
 
-def body_physics(model: mujoco.MjModel, geoms: _Geoms, b: int, body: str) -> dict:
-    """Body ``b``'s physics in the SPEC's dict form: ``{"inertial": {...} | None,
-    "collision": [items]}`` (its colliding geoms, in the body frame)."""
-    collision = [item for g in range(model.ngeom) if model.geom_bodyid[g] == b
-                 and _collides(model, g) and int(model.geom_type[g]) not in _SKIPPED
+def body_physics(model: mujoco.MjModel, geoms: _Geoms, b: int, of_body: list[int],
+                 body: str) -> dict:
+    """Body ``b``'s physics in the SPEC's dict form, ``of_body`` its geoms (ids):
+    ``{"inertial": {...} | None, "collision": [items]}`` (its colliding geoms, in the
+    body frame)."""
+    collision = [item for g in of_body
+                 if _collides(model, g) and int(model.geom_type[g]) not in _SKIPPED
                  for item in geoms.items(g, body, collision=True)]
     return {"inertial": inertial_of(model, b), "collision": collision}
 
@@ -421,14 +425,17 @@ def mjcf_to_assembly(model: mujoco.MjModel, *, name: str, folder: str = "meshes"
     taken = set(bodies.values())
     parts: dict[str, _Part] = {}
     order: list[str] = []
-    joint_of: dict[int, str] = {}  # MuJoCo joint id -> limb name (a ball: its z limb)
+    limbs_of: dict[int, list[str]] = {}  # MuJoCo joint id -> its limbs (a ball: three)
     efforts = joint_efforts(model)
     physics: dict[str, dict] = {}
-    world_geoms = [g for g in range(model.ngeom) if model.geom_bodyid[g] == 0]
+    geoms_of: dict[int, list[int]] = {}
+    for g, b in enumerate(model.geom_bodyid.tolist()):
+        geoms_of.setdefault(b, []).append(g)
+    world_geoms = geoms_of.get(0, [])
     shapes: dict[str, dict] = {}
 
     def shape_of(b: int, limb: str) -> dict:
-        drawn = [g for g in range(model.ngeom) if model.geom_bodyid[g] == b]
+        drawn = geoms_of.get(b, [])
         visual = [g for g in drawn if not _collides(model, g)]
         mesh = [item for g in (visual or drawn) for item in geoms.items(g, limb,
                                                                           collision=False)]
@@ -437,7 +444,7 @@ def mjcf_to_assembly(model: mujoco.MjModel, *, name: str, folder: str = "meshes"
         out: dict = {"mesh": mesh} if mesh else {}
         if colors:
             out["color"] = colors[0]
-        physics.setdefault(limb, {}).update(body_physics(model, geoms, b, limb))
+        physics.setdefault(limb, {}).update(body_physics(model, geoms, b, drawn, limb))
         return out
 
     if any(int(model.geom_type[g]) not in _SKIPPED for g in world_geoms):
@@ -484,7 +491,7 @@ def mjcf_to_assembly(model: mujoco.MjModel, *, name: str, folder: str = "meshes"
                 part.limb["joint_name"] = mo["joint_name"]
             if mo["component"] is None and mo["joint"] in efforts:
                 physics.setdefault(limb, {})["effort"] = efforts[mo["joint"]]
-            joint_of.setdefault(mo["joint"], limb)
+            limbs_of.setdefault(mo["joint"], []).append(limb)
             parts[limb] = part
             order.append(limb)
             if not last:
@@ -493,7 +500,7 @@ def mjcf_to_assembly(model: mujoco.MjModel, *, name: str, folder: str = "meshes"
         shapes[body] = shape_of(b, body)
     if not order:
         raise ModelError("has no body and no geom in its worldbody to import")
-    _mimic_equalities(model, parts, joint_of, warnings)
+    _mimic_equalities(model, parts, {j: n[0] for j, n in limbs_of.items()}, warnings)
     data: dict = {"name": name, "shapes": {}, "limbs": []}
     shape_fields = {f.name for f in dataclasses.fields(Shape)}
     limb_fields = {f.name for f in dataclasses.fields(Limb)}
@@ -518,7 +525,8 @@ def mjcf_to_assembly(model: mujoco.MjModel, *, name: str, folder: str = "meshes"
         if pairs:
             data["allowed_collisions"] = pairs
     assembly = assembly_from_dict(data, library=None, base=base)
-    return MjcfImported(assembly, warnings, geoms.files, physics, model)
+    return MjcfImported(assembly, warnings, geoms.files, physics, model,
+                        {j: tuple(n) for j, n in limbs_of.items()})
 
 
 def _hang(part: _Part, parent: _Part, h: dict, kind: str) -> None:
@@ -557,38 +565,12 @@ def joint_values(imported: MjcfImported, qpos: Array) -> dict[str, float]:
     qpos, a ball's three :func:`ball_angles`."""
     m = imported.model
     assert m is not None
-    a = imported.assembly
     out: dict[str, float] = {}
-    for j in range(m.njnt):
+    for j, names in imported.joints.items():
         adr = int(m.jnt_qposadr[j])
-        kind = int(m.jnt_type[j])
-        if kind in (_J.mjJNT_HINGE, _J.mjJNT_SLIDE):
-            name = _limb_of_joint(m, a, j)
-            out[name] = float(qpos[adr])
-        elif kind == _J.mjJNT_BALL:
-            names = _ball_limbs(m, a, j)
-            for n, v in zip(names, ball_angles(qpos[adr : adr + 4]), strict=True):
-                out[n] = float(v)
+        values = ball_angles(qpos[adr : adr + 4]) if len(names) == 3 else [qpos[adr]]
+        out.update((n, float(v)) for n, v in zip(names, values, strict=True))
     return out
-
-
-def _limb_of_joint(m: mujoco.MjModel, a: Assembly, j: int) -> str:
-    """The limb that a hinge or slide became (found by its joint name or its body)."""
-    b = int(m.jnt_bodyid[j])
-    name = mujoco.mj_id2name(m, _OBJ.mjOBJ_JOINT, j)
-    body = mujoco.mj_id2name(m, _OBJ.mjOBJ_BODY, b) or f"body{b}"
-    last = m.body_jntadr[b] + m.body_jntnum[b] - 1
-    if j == last:
-        return body
-    return name or f"{body}_joint{j}"
-
-
-def _ball_limbs(m: mujoco.MjModel, a: Assembly, j: int) -> list[str]:
-    b = int(m.jnt_bodyid[j])
-    body = mujoco.mj_id2name(m, _OBJ.mjOBJ_BODY, b) or f"body{b}"
-    label = mujoco.mj_id2name(m, _OBJ.mjOBJ_JOINT, j) or f"{body}_ball"
-    last = m.body_jntadr[b] + m.body_jntnum[b] - 1
-    return [f"{label}_x", f"{label}_y", body if j == last else f"{label}_z"]
 
 
 def read_mjcf(path: Path | str, *, root: Path | None = None, out: Path | str | None = None,

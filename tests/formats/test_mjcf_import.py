@@ -326,3 +326,37 @@ def test_an_upload_may_not_name_files_outside_it(tmp_path):
     with pytest.raises(ModelError, match=r"the mesh file .* is outside the files imported"):
         compile_mjcf(up / "m.xml", root=up)
     compile_mjcf(up / "m.xml")  # a local file (the CLI) may
+
+
+def test_names_that_clash_and_a_body_with_only_an_inertial(tmp_path):
+    """A joint named like another body, unnamed bodies and joints, a joint in a root
+    body, an explicit inertial without geoms: still MuJoCo's frames, no name lost."""
+    path = tmp_path / "clash.xml"
+    path.write_text("""<mujoco>
+      <worldbody>
+        <body name="a" pos="0.1 0 0">
+          <joint name="b" axis="0 0 1"/><joint axis="1 0 0" pos="0 0.1 0"/>
+          <geom size="0.05"/>
+          <body name="b" pos="0 0 0.3" euler="0.3 0.2 0.1">
+            <joint type="slide" axis="0 1 1"/>
+            <inertial pos="0.01 0.02 0.03" mass="2" fullinertia="0.3 0.2 0.25 0.01 0.02 0.03"/>
+            <body pos="0 0 0.2"><joint type="ball"/><geom size="0.02"/></body>
+          </body>
+        </body>
+      </worldbody>
+    </mujoco>""")
+    imported = read_mjcf(path, out=tmp_path / "x.json")
+    m, a = imported.model, imported.assembly
+    names = [lb.name for lb in a.limbs]
+    assert len(set(names)) == len(names) and {"a", "b", "b_2", "a_base"} <= set(names)
+    rng = np.random.default_rng(2)
+    for _ in range(20):
+        d, T = posed(imported, random_qpos(m, rng))
+        for b in range(1, m.nbody):
+            i = a.index[body_limb(m, b)]
+            assert_close(T[i, :3, 3], d.xpos[b])
+            assert_close(T[i, :3, :3], d.xmat[b].reshape(3, 3))
+    got = imported.physics["b"]["inertial"]
+    assert got["mass"] == 2
+    assert_close(got["com"], [0.01, 0.02, 0.03])
+    assert_close(got["inertia"], [0.3, 0.2, 0.25, 0.01, 0.02, 0.03], atol=1e-12)
