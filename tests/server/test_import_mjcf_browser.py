@@ -1,0 +1,72 @@
+"""The page's Import of an MJCF model and of a xacro package in a real browser
+(Playwright + Debian's Chromium): the zipped MJCF model (with the file it includes
+and its mesh) opens as the edited robot, MuJoCo's warnings listed; a ROS package
+with its .urdf.xacro opens with the file's default args; a file MuJoCo refuses is
+its sentence in the status and changes nothing."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from playwright.sync_api import expect
+
+from app.formats import load_assembly
+from tests.server.test_browser import (  # noqa: F401
+    TIMEOUT,
+    browser,
+    open_tab,
+    running_builder,
+    wait_until,
+)
+from tests.server.test_import_mjcf_xacro_api import zipped
+
+pytestmark = pytest.mark.browser
+DATA = Path(__file__).parents[1] / "data"
+ARM = DATA / "arm.json"
+
+
+@pytest.fixture(scope="module")
+def builder(tmp_path_factory):
+    yield from running_builder(tmp_path_factory, [ARM])
+
+
+@pytest.fixture
+def page(builder, browser):  # noqa: F811
+    builder.session.commit(lambda _: load_assembly(builder.robots / "arm.json"),
+                           file="library/arm", history=False)
+    context = browser.new_context(viewport={"width": 1500, "height": 900})
+    tab = context.new_page()
+    tab.set_default_timeout(TIMEOUT)
+    errors: list[str] = []
+    tab.on("pageerror", lambda e: errors.append(str(e)))
+    open_tab(tab, builder)
+    yield tab
+    context.close()
+    assert not errors, errors
+
+
+def upload(name: str, data: bytes) -> dict:
+    return {"name": name, "mimeType": "application/octet-stream", "buffer": data}
+
+
+def test_an_mjcf_zip_and_a_xacro_package_open_from_the_page(page, builder):
+    accept = page.get_attribute("#import-file", "accept")
+    assert ".xml" in accept and ".xacro" in accept
+    page.set_input_files("#import-file", [upload("mjcf.zip", zipped(DATA / "mjcf"))])
+    wait_until(lambda: builder.session.assembly.name == "test robot", "the MJCF robot")
+    expect(page.locator("#robot-name")).to_have_value("test robot")
+    expect(page.get_by_test_id("slider-shin")).to_be_visible()
+    expect(page.get_by_test_id("import-warnings")).to_contain_text("'floor' is a plane")
+    page.set_input_files("#import-file", [upload("demo.zip",
+                                                 zipped(DATA / "xacro" / "demo_description"))])
+    wait_until(lambda: builder.session.assembly.name == "demo", "the xacro robot")
+    expect(page.get_by_test_id("slider-upper")).to_be_visible()
+
+
+def test_a_file_mujoco_refuses_is_its_sentence(page, builder):
+    before = builder.session.current().revision
+    page.set_input_files("#import-file", [upload("bad.xml", b"<mujoco><worldbody><body>"
+                                                            b"<joint/></body></worldbody></mujoco>")])
+    expect(page.get_by_test_id("status")).to_contain_text("MuJoCo refuses it")
+    assert builder.session.current().revision == before
