@@ -16,8 +16,10 @@ the doors of xacro's evaluator closed: every file it opens must lie inside
 ``root``; ``$(env)``, ``$(optenv)`` and ``$(eval)`` are refused; a ``${...}``
 expression may use only names, attributes without a leading underscore, calls,
 subscripts, operators and literals (no lambda, comprehension or walrus), and
-neither ``python.type`` nor ``python.vars`` nor a string's ``format``: the ways
-out of xacro's own sandbox to the interpreter (docs/security.md).
+neither ``python.type`` nor ``python.vars`` (taken out of its symbols) nor a
+string's ``format``, and ``**`` only to a constant power up to MAX_EXPONENT: the
+ways out of xacro's own sandbox to the interpreter, and one way to keep the
+server busy (docs/security.md).
 """
 
 from __future__ import annotations
@@ -55,6 +57,9 @@ _SAFE_NODES = (ast.Expression, ast.BoolOp, ast.BinOp, ast.UnaryOp, ast.Compare, 
 #: Attributes an uploaded file's expressions may not reach (string formatting walks
 #: attributes by name; type and vars lead to every class of the interpreter).
 _CLOSED = frozenset({"format", "format_map", "type", "vars", "mro"})
+#: Largest constant exponent an uploaded file's ``**`` may use (``10**10**9`` would
+#: keep the server busy).
+MAX_EXPONENT = 100
 
 
 def parse_args(pairs: list[str] | None) -> dict[str, str]:
@@ -156,6 +161,25 @@ def _check_expression(expr: str) -> None:
                                                         or node.slice.value in _CLOSED):
             raise ModelError(f"the expression ${{{expr.strip()}}} uses "
                              f"'{node.slice.value}', which an uploaded xacro may not")
+        if isinstance(node, ast.BinOp) and isinstance(node.op, ast.Pow) and not (
+                isinstance(node.right, ast.Constant)
+                and isinstance(node.right.value, int | float)
+                and abs(node.right.value) <= MAX_EXPONENT):
+            raise ModelError(f"the expression ${{{expr.strip()}}} raises to a power that is "
+                             f"not a number up to {MAX_EXPONENT}, which an uploaded xacro "
+                             "may not")
+
+
+def _closed_symbols(symbols: dict) -> dict:
+    """xacro's global symbols without ``python.type`` and ``python.vars`` (a
+    subscript built at run time, ``python['ty' + 'pe']``, would reach them)."""
+    out = dict(symbols)
+    python = xacro.NameSpace()
+    python.update({k: v for k, v in symbols["python"].items() if k not in _CLOSED})
+    out["python"] = python
+    for name in _CLOSED:
+        out.pop(name, None)
+    return out
 
 
 @contextlib.contextmanager
@@ -165,6 +189,7 @@ def _expander(folder: Path, root: Path | None) -> Iterator[None]:
     saved_find = substitution_args._eval_find
     saved = (substitution_args._eval_env, substitution_args._eval_optenv,
              substitution_args._eval, xacro.safe_eval)
+    saved_symbols = xacro._global_symbols
     had_open = "open" in vars(xacro)
 
     def find(pkg: str) -> str:
@@ -199,6 +224,7 @@ def _expander(folder: Path, root: Path | None) -> Iterator[None]:
                                                 optenv=substitution_args._eval_optenv)
             xacro.open = guarded_open
             xacro.safe_eval = safe_eval
+            xacro._global_symbols = _closed_symbols(saved_symbols)
         yield
     finally:
         substitution_args._eval_find = saved_find
@@ -206,6 +232,7 @@ def _expander(folder: Path, root: Path | None) -> Iterator[None]:
         (substitution_args._eval_env, substitution_args._eval_optenv,
          substitution_args._eval, xacro.safe_eval) = saved
         substitution_args._eval_dict.update(env=saved[0], optenv=saved[1])
+        xacro._global_symbols = saved_symbols
         if not had_open and "open" in vars(xacro):
             del xacro.open
 

@@ -109,6 +109,9 @@ CLOSED = [
     ('<link name="${python.vars(python)}"/>', "uses 'vars'"),
     ('<link name="${python[\'type\'](1)}"/>', "uses 'type'"),
     ('<link name="${\'x\'.format(python)}"/>', "uses 'format'"),
+    ('<link name="${python[\'ty\' + \'pe\'](1)}"/>', "cannot expand it: 'type' when"),
+    ('<link name="${python[\'va\' + \'rs\'](python)}"/>', "cannot expand it: 'vars' when"),
+    ('<link name="${10**10**9}"/>', "raises to a power that is not a number up to 100"),
     ('<link name="${[x for x in range(3)]}"/>', "uses ListComp"),
     ('<link name="${(lambda: 1)()}"/>', "uses Lambda"),
     ('<link name="${(x for x in [1]).gi_frame}"/>', "uses GeneratorExp"),
@@ -133,6 +136,7 @@ def test_the_expander_is_restored_after_an_upload(tmp_path, monkeypatch):
     text, _ = expand_xacro(path)  # a local file (the CLI) may read the environment
     assert 'name="b_x"' in text
     assert "open" not in vars(xacro) and xacro.safe_eval.__module__ == "xacro"
+    assert "type" in xacro._global_symbols["python"]
 
 
 def test_args_are_checked(tmp_path):
