@@ -91,8 +91,10 @@ def _inside(path: Path, root: Path, what: str) -> None:
 
 
 def _includes_inside(path: Path, root: Path, seen: set[Path]) -> None:
-    """Every ``<include file>`` reached from ``path`` lies inside ``root`` (checked
-    before MuJoCo opens them)."""
+    """Every file reached from ``path`` lies inside ``root``, checked before MuJoCo
+    opens any: ``<include file>`` and ``<model file>`` (followed), and any other
+    ``file`` attribute that is absolute (a relative one is checked once MuJoCo has
+    read its folders: :func:`_assets_inside`)."""
     if path in seen:
         return
     seen.add(path)
@@ -100,12 +102,16 @@ def _includes_inside(path: Path, root: Path, seen: set[Path]) -> None:
         tree = ET.parse(path)
     except (ET.ParseError, OSError):
         return  # MuJoCo's own sentence says what is wrong with it
-    for el in tree.iter("include"):
+    for el in tree.iter():
         name = el.get("file")
-        if name:
-            target = path.parent / name
-            _inside(target, root, "the included file")
+        if not name:
+            continue
+        target = path.parent / name
+        if el.tag in ("include", "model"):
+            _inside(target, root, f"the {'included' if el.tag == 'include' else 'model'} file")
             _includes_inside(target, root, seen)
+        elif Path(name).is_absolute():
+            _inside(Path(name), root, f"the {el.tag} file")
 
 
 def _assets_inside(spec: mujoco.MjSpec, folder: Path, root: Path) -> None:

@@ -326,6 +326,18 @@ def test_an_upload_may_not_name_files_outside_it(tmp_path):
     with pytest.raises(ModelError, match=r"the mesh file .* is outside the files imported"):
         compile_mjcf(up / "m.xml", root=up)
     compile_mjcf(up / "m.xml")  # a local file (the CLI) may
+    other = tmp_path / "other.xml"
+    other.write_text("<mujoco><worldbody><body name='b'><geom size='0.1'/></body></worldbody>"
+                     "</mujoco>")
+    (up / "a.xml").write_text(f"<mujoco><asset><model name='o' file='{other}'/></asset>"
+                              "<worldbody><attach model='o' body='b' prefix='x'/></worldbody>"
+                              "</mujoco>")
+    with pytest.raises(ModelError, match=r"the model file .* is outside the files imported"):
+        compile_mjcf(up / "a.xml", root=up)
+    (up / "t.xml").write_text(f"<mujoco><asset><texture name='t' type='2d' file='{other}'/>"
+                              "</asset></mujoco>")
+    with pytest.raises(ModelError, match=r"the texture file .* is outside the files imported"):
+        compile_mjcf(up / "t.xml", root=up)
 
 
 def test_names_that_clash_and_a_body_with_only_an_inertial(tmp_path):
