@@ -20,7 +20,6 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
-import pybullet_data
 import pytest
 import trimesh
 from scipy.spatial.transform import Rotation
@@ -36,58 +35,12 @@ from app.formats.mjcf_import import (
     compile_mjcf,
     inertial_of,
     joint_efforts,
-    joint_values,
     mjcf_to_assembly,
     read_mjcf,
 )
 from app.views.bodies import mesh_item_body
+from tests.formats.mujoco_models import DATA, MODELS, ROBOT, body_limb, posed, random_qpos
 from tests.helpers import assert_close
-
-DATA = Path(__file__).parents[1] / "data" / "mjcf"
-ROBOT = DATA / "robot.xml"
-MUJOCO_TEST = Path(mujoco.__file__).parent / "testdata" / "model.xml"
-PYBULLET = Path(pybullet_data.getDataPath()) / "mjcf"
-MODELS = [ROBOT, MUJOCO_TEST] + [PYBULLET / f"{n}.xml" for n in (
-    "ant", "humanoid", "humanoid_symmetric_no_ground", "inverted_double_pendulum",
-    "inverted_pendulum", "pusher", "reacher", "striker", "thrower", "capsule_fromtoX")]
-_J = mujoco.mjtJoint
-
-
-def random_qpos(model: mujoco.MjModel, rng: np.random.Generator) -> np.ndarray:
-    """Hinges and slides within their ranges (a turn / half a metre each way without),
-    balls any unit quaternion, free joints at qpos0; joint couplings applied."""
-    q = model.qpos0.copy()
-    for j in range(model.njnt):
-        adr, kind = model.jnt_qposadr[j], model.jnt_type[j]
-        if kind in (_J.mjJNT_HINGE, _J.mjJNT_SLIDE):
-            wide = np.pi if kind == _J.mjJNT_HINGE else 0.5
-            lo, hi = model.jnt_range[j] if model.jnt_limited[j] else (-wide, wide)
-            q[adr] = rng.uniform(lo, hi)
-        elif kind == _J.mjJNT_BALL:
-            v = rng.normal(size=4)
-            q[adr : adr + 4] = v / np.linalg.norm(v)
-    for e in range(model.neq):
-        if model.eq_type[e] == mujoco.mjtEq.mjEQ_JOINT and model.eq_obj2id[e] >= 0:
-            a1, a2 = model.jnt_qposadr[model.eq_obj1id[e]], model.jnt_qposadr[model.eq_obj2id[e]]
-            c = model.eq_data[e]
-            x = q[a2] - model.qpos0[a2]
-            q[a1] = model.qpos0[a1] + c[0] + c[1] * x + c[2] * x**2 + c[3] * x**3 + c[4] * x**4
-    return q
-
-
-def posed(imported, qpos):
-    """(MjData after mj_kinematics at qpos, our (L, 4, 4) at the same joint values)."""
-    m, a = imported.model, imported.assembly
-    d = mujoco.MjData(m)
-    d.qpos[:] = qpos
-    mujoco.mj_kinematics(m, d)
-    values = joint_values(imported, qpos)
-    q = np.array([values.get(n, a.limb(n).value) for n in a.joint_names])
-    return d, limb_transforms(a, q)
-
-
-def body_limb(model, b: int) -> str:
-    return mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or f"body{b}"
 
 
 @pytest.fixture(scope="module")
@@ -100,13 +53,18 @@ def test_every_body_frame_is_mujocos_at_random_qpos(path, tmp_path):
     imported = read_mjcf(path, out=tmp_path / "x.json")
     m, a = imported.model, imported.assembly
     rng = np.random.default_rng(7)
+    moved = 0.0
     for _ in range(25):
-        d, T = posed(imported, random_qpos(m, rng))
+        qpos = random_qpos(m, rng)
+        moved = max(moved, float(np.abs(qpos - m.qpos0).max(initial=0.0)))
+        d, T = posed(imported, qpos)
         for b in range(1, m.nbody):
             i = a.index[body_limb(m, b)]
             assert_close(T[i, :3, 3], d.xpos[b], what=f"{path.stem} {body_limb(m, b)} xpos")
             assert_close(T[i, :3, :3], d.xmat[b].reshape(3, 3),
                          what=f"{path.stem} {body_limb(m, b)} xmat")
+    if any(int(t) != int(mujoco.mjtJoint.mjJNT_FREE) for t in m.jnt_type):
+        assert moved > 0.1  # the joints did move
 
 
 def test_the_test_robot_maps_as_the_spec_says(robot):
