@@ -20,12 +20,13 @@ from app.cli import (
     loads,
     motion,
     serve,
+    simulate,
     workspace,
 )
 from app.engine.errors import ModelError
 
 COMMAND_MODULES = [engine, formats, serve, motion, kinematics, workspace, dynamics, loads,
-                   collision]
+                   collision, simulate]
 
 
 def build_parser() -> argparse.ArgumentParser:
