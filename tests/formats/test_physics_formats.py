@@ -120,3 +120,23 @@ def test_a_massless_moving_body_gets_only_mujocos_floor():
     assert m.body_mass[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "a")] == MASS_FLOOR
     body_a = text.split('<body name="a"')[1].split("<body")[0]
     assert "<inertial" not in body_a  # the file states no mass for the part
+
+
+@pytest.mark.parametrize("path", ["panda_description/urdf/panda.urdf",
+                                  "baxter_description/urdf/baxter.urdf"])
+def test_real_urdfs_keep_their_mass_and_limits_through_our_export(path):
+    from app.formats.urdf import read_urdf
+    from tests.formats.references import robots_dir
+
+    a = read_urdf(robots_dir() / path).assembly
+    back = urdf_to_assembly(parse_urdf(assembly_to_urdf(bare(a))), ".").assembly
+    ours, theirs = limb_masses(a), limb_masses(back)
+    for limb in a.limbs:
+        i, j = a.index[limb.name], back.index[limb.name]
+        assert theirs.mass[j] == pytest.approx(ours.mass[i], rel=1e-12, abs=1e-300)
+        assert_close(theirs.com[j], ours.com[i], atol=1e-12)
+        assert_close(theirs.inertia[j], ours.inertia[i], atol=1e-12)
+        if limb.moves and limb.limits is not None:
+            assert back.limb(limb.name).effort == limb.effort
+            assert back.limb(limb.name).velocity == limb.velocity
+    assert sum(lb.effort is not None for lb in a.limbs) >= 7
