@@ -225,16 +225,18 @@ def _rnea_serial(Q, Qd, Qdd, g, ints, reals, out):  # pragma: no cover - compile
 
 
 @njit(cache=True)
-def _rnea_single(q, qd, qdd, g, ints, reals, out):  # pragma: no cover - compiled
-    """One sample (J,) arrays; False (nothing computed) when a number is not finite."""
+def _rnea_single(q, qd, qdd, ints, reals, out):  # pragma: no cover - compiled
+    """One sample (J,) arrays, gravity the last 3 reals; False (nothing computed) when
+    a number is not finite."""
     for x in (q, qd, qdd):
         for v in x:
             if not np.isfinite(v):
                 return False
     L, K = _sizes(ints)
-    _rnea_one(q, qd, qdd, g, ints, reals, np.empty((L, 4, 4)), np.empty((max(K, 1), 6)),
-              np.empty((L, 6)), np.empty((L, 6)), np.empty((L, 6)), np.empty(3),
-              np.empty((3, 3)), out)
+    n = reals.shape[0]
+    _rnea_one(q, qd, qdd, reals[n - 3:], ints, reals[: n - 3], np.empty((L, 4, 4)),
+              np.empty((max(K, 1), 6)), np.empty((L, 6)), np.empty((L, 6)), np.empty((L, 6)),
+              np.empty(3), np.empty((3, 3)), out)
     return True
 
 
@@ -353,18 +355,25 @@ class InverseDynamics:
     def __init__(self, tree: Tree, gravity: ArrayLike = (0.0, 0.0, -9.81)) -> None:
         self.tree = tree
         self.gravity = check_gravity_vector(gravity)
-        self._ints, self._reals = tree.packed
+        ints, reals = tree.packed
+        self._ints, self._reals = ints, np.concatenate([reals, self.gravity])
         self._zero = np.zeros(tree.free)
+        self._shape = (tree.free,)
 
     def __call__(self, q: Array, qd: Array | None = None, qdd: Array | None = None) -> Array:
-        J = self.tree.free
         qd = self._zero if qd is None else qd
         qdd = self._zero if qdd is None else qdd
-        for x in (q, qd, qdd):
-            if not (type(x) is np.ndarray and x.shape == (J,) and x.dtype == np.float64):
-                return rnea(self.tree, q, qd, qdd, self.gravity)[0]
-        out = np.empty(J)
-        if not _rnea_single(q, qd, qdd, self.gravity, self._ints, self._reals, out):
+        try:
+            fits = q.shape == qd.shape == qdd.shape == self._shape
+        except AttributeError:  # not arrays
+            fits = False
+        if not fits:
+            return rnea(self.tree, q, qd, qdd, self.gravity)[0]
+        out = np.empty(self._shape)
+        try:
+            done = _rnea_single(q, qd, qdd, self._ints, self._reals, out)
+        except TypeError:  # an array numba cannot take (complex, object): the checked way
+            return rnea(self.tree, q, qd, qdd, self.gravity)[0]
+        if not done:
             check_states(self.tree, q, qd, qdd)  # names the non-finite input
         return out
-
