@@ -41,7 +41,6 @@ model has those fields. Conventions: docs/conventions.md ("MJCF in").
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
@@ -53,7 +52,6 @@ import trimesh
 
 from app.engine.errors import ModelError
 from app.engine.files import MAX_FILE_BYTES, assembly_from_dict
-from app.engine.model import Assembly, Limb, Shape
 from app.engine.pose import attach_transform
 from app.engine.transforms import Array, transform_from
 from app.formats.meshes import mesh_folder
@@ -508,28 +506,23 @@ def mjcf_to_assembly(model: mujoco.MjModel, *, name: str, folder: str = "meshes"
         raise ModelError("has no body and no geom in its worldbody to import")
     _mimic_equalities(model, parts, {j: n[0] for j, n in limbs_of.items()}, warnings)
     data: dict = {"name": name, "shapes": {}, "limbs": []}
-    shape_fields = {f.name for f in dataclasses.fields(Shape)}
-    limb_fields = {f.name for f in dataclasses.fields(Limb)}
     for limb in order:
         part = parts[limb]
         shape = {"points": np.array(part.points).tolist(), "lines": part.lines,
                  **shapes.get(limb, {})}
         extra = physics.get(limb, {})
-        if "inertial" in shape_fields and extra.get("inertial") is not None:
+        if extra.get("inertial") is not None:
             shape["inertial"] = extra["inertial"]
-        if "collision" in shape_fields and "collision" in extra:
+        if "collision" in extra:
             shape["collision"] = extra["collision"]
-        if "effort" in limb_fields and "effort" in extra:
+        if "effort" in extra:
             part.limb["effort"] = extra["effort"]
         data["shapes"][limb] = shape
         data["limbs"].append(part.limb)
-    assembly_fields = {f.name for f in dataclasses.fields(Assembly)}
-    if "gravity" in assembly_fields:
-        data["gravity"] = model.opt.gravity.tolist()
-    if "allowed_collisions" in assembly_fields:
-        pairs = excluded_pairs(model, bodies)
-        if pairs:
-            data["allowed_collisions"] = pairs
+    data["gravity"] = model.opt.gravity.tolist()
+    pairs = excluded_pairs(model, bodies)
+    if pairs:
+        data["allowed_collisions"] = pairs
     assembly = assembly_from_dict(data, library=None, base=base)
     return MjcfImported(assembly, warnings, geoms.files, physics, model,
                         {j: tuple(n) for j, n in limbs_of.items()})

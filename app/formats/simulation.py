@@ -53,8 +53,6 @@ LOG_DT = 0.01
 SERVO_HZ = 8.0
 #: Longest simulation (simulated seconds) one request may ask for.
 MAX_SECONDS = 600.0
-#: Gravity where the assembly has none (m/s²).
-GRAVITY = (0.0, 0.0, -9.81)
 #: A force within this fraction of its limit counts as saturated.
 SATURATION = 1e-6
 MOTION_FORMAT = "robot-builder.motion"
@@ -128,14 +126,8 @@ def plan_targets(assembly: Assembly, data: object) -> Targets:
 
 def joint_effort(limb: Limb) -> float | None:
     """The largest force or torque the limb's actuator may exert (N·m or N): its
-    ``effort`` where the model has it, else its drive's at the joint, else None."""
-    effort = getattr(limb, "effort", None)
-    if effort is not None:
-        return float(effort)
-    if limb.drive is not None:
-        d = limb.drive
-        return float(d.motor.stall_torque / d.pulley * d.efficiency)  # pulley: load/motor
-    return None
+    ``effort``, else its drive's at the joint (``Limb.effort_limit``), else None."""
+    return limb.effort_limit
 
 
 @dataclass(frozen=True, eq=False)
@@ -178,7 +170,9 @@ def sim_model(assembly: Assembly, *, payload: float = 0.0, dt: float = SIM_DT,
     actuator-force sensor for each; returns it and the driven limbs' indices."""
     text, files = mjcf_string(assembly)
     root = ET.fromstring(text)
-    gravity = getattr(assembly, "gravity", None) or GRAVITY
+    for own in root.findall("option") + root.findall("actuator"):
+        root.remove(own)  # the export's gravity and motors: the preview writes its own
+    gravity = assembly.gravity
     option = ET.Element("option", timestep=repr(dt), integrator="implicitfast",
                         gravity=" ".join(repr(float(g)) for g in gravity))
     root.insert(1, option)
@@ -190,11 +184,8 @@ def sim_model(assembly: Assembly, *, payload: float = 0.0, dt: float = SIM_DT,
         carried = ET.SubElement(body, "body", name="payload")
         ET.SubElement(carried, "inertial", pos="0 0 0", mass=repr(float(payload)),
                       diaginertia="1e-09 1e-09 1e-09")
-    pairs = getattr(assembly, "allowed_collisions", None) or ()
-    if pairs:
-        contact = ET.SubElement(root, "contact")
-        for a, b in pairs:
-            ET.SubElement(contact, "exclude", body1=a, body2=b)
+    # the export's <contact> excludes every allowed pair already (limb/parent and
+    # allowed_collisions: app.formats.mjcf)
     idx = movable_joints(assembly)
     if not idx:
         raise ModelError(f"robot '{assembly.name}' has no joint to simulate")
