@@ -54,8 +54,10 @@ class Warmup:
         return "numpy" if numpy else "compiled"
 
     def status(self) -> dict:
-        """What ``GET /api/engine`` answers: the state, the engine in use, the seconds the
-        warm-up took (when ready) and one sentence for people."""
+        """What ``GET /api/engine`` answers: the state (a deferred warm-up not begun yet
+        is already ``warming``: it begins once the server listens), the engine in use, the
+        seconds the warm-up took (when ready) and one sentence for people."""
+        state: State = "warming" if self.deferred and self.state == "cold" else self.state
         words = {
             "cold": "kinematics not compiled yet",
             "warming": "kinematics warming up: numba compiles the IK kernels (a minute or "
@@ -63,8 +65,8 @@ class Warmup:
             "ready": f"kinematics ready (compiled engine, warmed in {self.seconds or 0:.1f} s)",
             "failed": f"kinematics stay on the numpy engine: compiling failed ({self.error})",
         }
-        return {"state": self.state, "engine": self.engine, "seconds": self.seconds,
-                "message": words[self.state]}
+        return {"state": state, "engine": self.engine, "seconds": self.seconds,
+                "message": words[state]}
 
     def defer(self) -> None:
         """Use the numpy engine until :meth:`start`'s warm-up is ready."""

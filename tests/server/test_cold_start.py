@@ -88,9 +88,9 @@ def api(tmp_path):
 
 def test_a_deferred_warm_up_solves_on_numpy_until_ready(api):
     client, warmup, _ = api
-    assert client.get("/api/engine").json() == {
-        "state": "cold", "engine": "numpy", "seconds": None,
-        "message": "kinematics not compiled yet"}
+    status = client.get("/api/engine").json()  # deferred: warming from the start
+    assert (status["state"], status["engine"], status["seconds"]) == ("warming", "numpy", None)
+    assert status["message"].startswith("kinematics warming up")
     before = client.post("/api/kinematics/ik", json={"position": TARGET}).json()
     assert before["success"] and before["iterations"] > 0
     reached = before["q"]
