@@ -11,10 +11,10 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from app.cli import engine, formats, kinematics, motion, serve, workspace
+from app.cli import engine, formats, kinematics, motion, reach, serve, workspace
 from app.engine.errors import ModelError
 
-COMMAND_MODULES = [engine, formats, serve, motion, kinematics, workspace]
+COMMAND_MODULES = [engine, formats, serve, motion, kinematics, workspace, reach]
 
 
 def build_parser() -> argparse.ArgumentParser:

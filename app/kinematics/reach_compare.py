@@ -1,0 +1,219 @@
+"""Design comparisons with reach maps (app.kinematics.reach_run): two designs on
+one grid, and a sweep of one design parameter.
+
+Both put every map on one grid, the box around the union of the designs'
+reach spheres (voxel centres sit on multiples of the voxel edge, so two maps
+of one voxel size line up voxel for voxel). A design parameter
+(:class:`Variation`) is one of:
+
+- ``LIMB.hinge.x`` (``.y``, ``.z``): the limb's hinge on its parent, moved so
+  that its primary point P0 has that coordinate (metres, in the parent's
+  shape coordinates); the secondary point P1 moves by as much, so the hinge
+  keeps its direction;
+- ``LIMB.lower`` / ``LIMB.upper``: a joint limit (radians or metres);
+- ``LIMB.scale``: the limb's shape scaled about its own origin (its points,
+  hence the hinges of the limbs on it: a longer or shorter link).
+
+A shape that other limbs use too is copied for the one limb changed.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+import re
+import tempfile
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from app.engine.edits import put_shape, update_limb
+from app.engine.errors import ModelError
+from app.engine.model import Assembly
+from app.kinematics.chain import Chain, chain_to_assembly
+from app.kinematics.jacobian import Kinematics
+from app.kinematics.reach import reach_sphere
+from app.kinematics.reach_run import MapJob, Progress, ReachMap, run_map
+from app.views.plot import line_plot_png
+
+FIELDS = ("hinge.x", "hinge.y", "hinge.z", "lower", "upper", "scale")
+#: At most this many designs in one sweep.
+MAX_DESIGNS = 200
+_VARY = re.compile(r"^(?P<limb>[^=]+?)\.(?P<field>hinge\.[xyz]|lower|upper|scale)"
+                   r"=(?P<start>[^:]+):(?P<stop>[^:]+):(?P<count>[^:]+)$")
+
+
+@dataclass(frozen=True)
+class Variation:
+    """``limb``'s ``field`` (one of FIELDS) from start to stop in ``count`` even steps."""
+
+    limb: str
+    field: str
+    start: float
+    stop: float
+    count: int
+
+    @classmethod
+    def parse(cls, text: str) -> Variation:
+        """``LIMB.FIELD=START:STOP:COUNT``."""
+        m = _VARY.match(text.strip())
+        if not m:
+            raise ModelError(
+                f"--vary {text!r} must be LIMB.FIELD=START:STOP:COUNT with FIELD one of "
+                f"{', '.join(FIELDS)}"
+            )
+        try:
+            start, stop = float(m["start"]), float(m["stop"])
+            count = int(m["count"])
+        except ValueError:
+            raise ModelError(
+                f"--vary {text!r}: START and STOP must be numbers, COUNT a whole number"
+            ) from None
+        if not (np.isfinite(start) and np.isfinite(stop)) or not 1 <= count <= MAX_DESIGNS:
+            raise ModelError(
+                f"--vary {text!r}: COUNT must be 1 to {MAX_DESIGNS} and START, STOP finite"
+            )
+        return cls(m["limb"], m["field"], start, stop, count)
+
+    @property
+    def values(self) -> np.ndarray:
+        return np.linspace(self.start, self.stop, self.count)
+
+    @property
+    def label(self) -> str:
+        return f"{self.limb}.{self.field}"
+
+    def apply(self, model: Chain | Assembly, value: float) -> Assembly:
+        """The design with the parameter set to ``value`` (a chain is opened as its assembly)."""
+        a = chain_to_assembly(model) if isinstance(model, Chain) else model
+        if self.limb not in a.index:
+            raise ModelError(f"--vary: there is no limb '{self.limb}'")
+        limb = a.limb(self.limb)
+        if self.field in ("lower", "upper"):
+            if not limb.movable:
+                raise ModelError(f"--vary: limb '{self.limb}' has no joint to limit")
+            lo, hi = limb.limits if limb.limits is not None else (-np.inf, np.inf)
+            lo, hi = (value, hi) if self.field == "lower" else (lo, value)
+            if lo > hi:
+                raise ModelError(
+                    f"--vary: {self.label} = {value:g} puts the lower limit above the upper"
+                )
+            v = float(np.clip(limb.value, lo, hi))
+            return update_limb(a, self.limb, {"limits": (float(lo), float(hi)), "value": v})
+        if self.field == "scale":
+            if value <= 0:
+                raise ModelError(f"--vary: {self.label} must stay above 0, not {value:g}")
+            a, name = _own_shape(a, self.limb)
+            shape = a.shapes[name]
+            return put_shape(a, name, replace(shape, points=shape.points * value))
+        if limb.parent is None or limb.parent_points is None:
+            raise ModelError(f"--vary: limb '{self.limb}' is a root; it has no hinge to move")
+        a, name = _own_shape(a, limb.parent)
+        shape = a.shapes[name]
+        axis = "xyz".index(self.field[-1])
+        p0, p1 = limb.parent_points
+        points = shape.points.copy()
+        shift = value - points[p0, axis]
+        points[p0, axis] += shift
+        if p1 != p0:
+            points[p1, axis] += shift
+        return put_shape(a, name, replace(shape, points=points))
+
+
+def _own_shape(a: Assembly, limb: str) -> tuple[Assembly, str]:
+    """The assembly with ``limb``'s shape its own (copied when another limb uses it)."""
+    name = a.limb(limb).shape
+    if sum(lb.shape == name for lb in a.limbs) == 1:
+        return a, name
+    copy = f"{name}~{limb}"
+    a = put_shape(a, copy, a.shapes[name])
+    return update_limb(a, limb, {"shape": copy}), copy
+
+
+def design_bounds(kins: list[Kinematics]) -> tuple[float, ...]:
+    """The box (x0, y0, z0, x1, y1, z1) around every design's reach sphere."""
+    spheres = [reach_sphere(k) for k in kins]
+    lo = np.min([s.centre - s.radius for s in spheres], axis=0)
+    hi = np.max([s.centre + s.radius for s in spheres], axis=0)
+    return (*map(float, lo), *map(float, hi))
+
+
+def summary(m: ReachMap) -> dict:
+    """Voxels reached, reachable volume (m³), mean index over the reached voxels,
+    and the best manipulability."""
+    r = m.reached
+    return {
+        "voxels": len(m.index),
+        "reached": int(r.sum()),
+        "volume": m.volume,
+        "mean_index": float(m.index[r].mean()) if r.any() else 0.0,
+        "best_manipulability": float(m.manipulability.max()) if len(m.index) else 0.0,
+    }
+
+
+def compare_maps(a: ReachMap, b: ReachMap) -> dict:
+    """Two maps of one voxel size: each one's :func:`summary`, and the voxels
+    only A reaches and only B reaches (count, volume, and centres)."""
+    if a.settings["voxel"] != b.settings["voxel"]:
+        raise ModelError("the two maps must have one voxel size to be compared")
+    voxel = float(a.settings["voxel"])
+    keys = [np.round(m.centers[m.reached] / voxel).astype(np.int64) for m in (a, b)]
+    sets = [set(map(tuple, k.tolist())) for k in keys]
+    only = [sorted(sets[0] - sets[1]), sorted(sets[1] - sets[0])]
+    out = {"a": summary(a), "b": summary(b), "voxel": voxel, "both": len(sets[0] & sets[1])}
+    for name, keys_only in zip(("only_a", "only_b"), only, strict=True):
+        centres = np.array(keys_only, dtype=np.float64).reshape(-1, 3) * voxel
+        out[name] = {"voxels": len(keys_only), "volume": len(keys_only) * voxel**3,
+                     "centers": np.round(centres, 9).tolist()}
+    return out
+
+
+def sweep(
+    model: Chain | Assembly,
+    variation: Variation,
+    make_job: Callable[[Assembly, tuple[float, ...] | None], MapJob],
+    maps: Path,
+    table: Path,
+    plot: Path,
+    *,
+    bounds: tuple[float, ...] | None = None,
+    scheduler: str | None = None,
+    progress: Callable[[str], Progress] | None = None,
+) -> list[dict]:
+    """The map of each design of the sweep (on one grid, one scheduler), a CSV
+    table (parameter, voxels reached, volume m³, mean index, best
+    manipulability) and a PNG plot of volume and mean index against the parameter.
+    ``make_job(design, bounds)`` makes a design's job; ``bounds`` None: the box
+    around every design's reach (:func:`design_bounds`)."""
+    designs = [variation.apply(model, float(v)) for v in variation.values]
+    if bounds is None:
+        bounds = design_bounds([make_job(d, None).kin for d in designs])
+    rows = []
+    for k, (value, design) in enumerate(zip(variation.values, designs, strict=True)):
+        job = make_job(design, bounds)
+        bar = None if progress is None else progress(f"{variation.label}={value:g}")
+        m = run_map(job, maps / f"design-{k:03d}.npz", scheduler=scheduler, progress=bar)
+        rows.append({variation.label: float(value), **summary(m)})
+    _write_csv(table, rows)
+    line_plot_png(
+        variation.values,
+        [("reachable volume (m³)", [r["volume"] for r in rows]),
+         ("mean index", [r["mean_index"] for r in rows])],
+        plot, xlabel=variation.label,
+    )
+    return rows
+
+
+def _write_csv(path: Path, rows: list[dict]) -> None:
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(rows)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    with os.fdopen(fd, "w", encoding="utf-8") as f:
+        f.write(buf.getvalue())
+    os.replace(tmp, path)
