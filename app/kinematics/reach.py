@@ -49,6 +49,9 @@ from app.kinematics.jacobian import Kinematics, dexterity_of, parse_tool
 #: Random restarts for a problem with no solved neighbour, and for one seeded
 #: from a neighbour's answer (bench/reach.py measures what they cost and find).
 RESTARTS, SEEDED_RESTARTS = 8, 2
+#: A problem left unreached beside reached neighbours is tried again from up to
+#: this many of their answers.
+EDGE_SEEDS = 3
 #: A neighbour seeds a problem when its centre is at most this many voxels away.
 SEED_REACH = 4.5
 #: Neighbours looked at per voxel for a seed.
@@ -231,6 +234,57 @@ def _wave_seed(seed: int, wave: int, part: int) -> int:
     return int(np.random.SeedSequence([seed, wave, part]).generate_state(1, np.uint64)[0] >> 1)
 
 
+def _retry_edges(
+    kin: Kinematics,
+    coords: NDArray[np.int64],
+    centres: Array,
+    orientations: Array | None,
+    reached: NDArray[np.bool_],
+    manip: Array,
+    answers: Array,
+) -> None:
+    """The edge of what was reached, once more: every problem not reached that
+    has reached neighbours (the 26 around its voxel) starts from up to
+    ``EDGE_SEEDS`` of their answers (no random restarts). Updates the arrays in place."""
+    n, R = reached.shape
+    miss = ~reached
+    rows = np.flatnonzero(miss.any(axis=1))
+    if not rows.size or not reached.any():
+        return
+    k = min(27, n)
+    dist, near = cKDTree(coords).query(coords[rows], k=k, distance_upper_bound=1.8)
+    dist, near = dist.reshape(len(rows), k), near.reshape(len(rows), k)
+    valid = np.isfinite(dist)
+    nb = np.where(valid, near, 0)
+    good = reached[nb] & valid[..., None] & miss[rows][:, None, :]  # (W, k, R)
+    rank = np.cumsum(good, axis=1) - 1
+    problems, seeds = [], []
+    for t in range(EDGE_SEEDS):
+        sel = good & (rank == t)
+        has = np.argwhere(sel.any(axis=1))  # (m, 2): (row position, orientation)
+        pick = nb[has[:, 0], np.argmax(sel, axis=1)[has[:, 0], has[:, 1]]]
+        problems.append(np.column_stack([rows[has[:, 0]], has[:, 1]]))
+        seeds.append(answers[pick, has[:, 1]])
+    todo = np.vstack(problems)
+    if not len(todo):
+        return
+    start = np.vstack(seeds)
+    if orientations is None:
+        targets = centres[todo[:, 0]]
+    else:
+        targets = np.zeros((len(todo), 4, 4))
+        targets[:, :3, :3] = orientations[todo[:, 1]]
+        targets[:, :3, 3] = centres[todo[:, 0]]
+        targets[:, 3, 3] = 1.0
+    result = solve_ik_batch(kin, targets, seeds=start, restarts=0)
+    ok, m = checked(kin, targets, result.q)
+    ok &= result.success
+    hit = np.flatnonzero(ok)
+    _, first = np.unique(todo[hit, 0] * R + todo[hit, 1], return_index=True)  # first seed
+    v, r = todo[hit[first], 0], todo[hit[first], 1]
+    reached[v, r], manip[v, r], answers[v, r] = True, m[hit[first]], result.q[hit[first]]
+
+
 def map_voxels(
     kin: Kinematics,
     grid: Grid,
@@ -292,6 +346,7 @@ def map_voxels(
         manip[rows] = np.where(ok, m, 0.0).reshape(-1, R)
         answers[rows] = np.where(ok[:, None], q, np.nan).reshape(-1, R, J)
         done = np.concatenate([done, rows])
+    _retry_edges(kin, coords, centres, orientations, reached, manip, answers)
     best = np.argmax(np.where(reached, manip, -1.0), axis=1)
     q_best = answers[np.arange(n), best]
     return VoxelMap(reached.mean(axis=1), manip[np.arange(n), best], q_best)
