@@ -30,7 +30,7 @@ from app.engine.errors import ModelError
 from app.engine.model import Assembly
 from app.kinematics.chain import Chain
 from app.kinematics.jacobian import parse_tool
-from app.kinematics.reach import RESTARTS, SEEDED_RESTARTS
+from app.kinematics.reach import RESTARTS, SEEDED_RESTARTS, sphere_orientations
 from app.kinematics.reach_compare import Variation, compare_maps, design_bounds, sweep
 from app.kinematics.reach_run import CHUNK, MapJob, run_map
 
@@ -98,6 +98,8 @@ def _job(
     """The map job the options ask for; the tool, grid and reach are checked
     here, before any solving."""
     tool = parse_tool(args.tool) if args.tool else None
+    if args.orientations is not None:
+        sphere_orientations(args.orientations)  # 1 or more: a sentence otherwise
     job = MapJob(
         model, tool, parse_voxel(args.voxel), args.orientations or 0, bounds, args.chunk,
         args.restarts, args.seeded_restarts, args.seed,
