@@ -50,8 +50,8 @@ from app.kinematics.jacobian import Kinematics, dexterity_of, parse_tool
 #: from a neighbour's answer (bench/reach.py measures what they cost and find).
 RESTARTS, SEEDED_RESTARTS = 8, 2
 #: A problem left unreached beside reached neighbours is tried again from up to
-#: this many of their answers.
-EDGE_SEEDS = 3
+#: this many of their answers, in up to EDGE_PASSES passes (each from what the last found).
+EDGE_SEEDS, EDGE_PASSES = 3, 4
 #: A neighbour seeds a problem when its centre is at most this many voxels away.
 SEED_REACH = 4.5
 #: Neighbours looked at per voxel for a seed.
@@ -243,20 +243,41 @@ def _retry_edges(
     manip: Array,
     answers: Array,
 ) -> None:
-    """The edge of what was reached, once more: every problem not reached that
+    """The edge of what was reached, again: every problem not reached that
     has reached neighbours (the 26 around its voxel) starts from up to
-    ``EDGE_SEEDS`` of their answers (no random restarts). Updates the arrays in place."""
+    ``EDGE_SEEDS`` of their answers (no random restarts), and again from the
+    answers this finds, up to ``EDGE_PASSES`` times. Updates the arrays in place."""
+    fresh = reached.copy()
+    for _ in range(EDGE_PASSES):
+        fresh = _edge_pass(kin, coords, centres, orientations, reached, fresh, manip, answers)
+        if not fresh.any():
+            return
+
+
+def _edge_pass(
+    kin: Kinematics,
+    coords: NDArray[np.int64],
+    centres: Array,
+    orientations: Array | None,
+    reached: NDArray[np.bool_],
+    fresh: NDArray[np.bool_],
+    manip: Array,
+    answers: Array,
+) -> NDArray[np.bool_]:
+    """One pass of :func:`_retry_edges`, seeded from the ``fresh`` answers:
+    what it newly reached (n, R)."""
     n, R = reached.shape
     miss = ~reached
+    new = np.zeros_like(reached)
     rows = np.flatnonzero(miss.any(axis=1))
-    if not rows.size or not reached.any():
-        return
+    if not rows.size or not fresh.any():
+        return new
     k = min(27, n)
     dist, near = cKDTree(coords).query(coords[rows], k=k, distance_upper_bound=1.8)
     dist, near = dist.reshape(len(rows), k), near.reshape(len(rows), k)
     valid = np.isfinite(dist)
     nb = np.where(valid, near, 0)
-    good = reached[nb] & valid[..., None] & miss[rows][:, None, :]  # (W, k, R)
+    good = fresh[nb] & valid[..., None] & miss[rows][:, None, :]  # (W, k, R)
     rank = np.cumsum(good, axis=1) - 1
     problems, seeds = [], []
     for t in range(EDGE_SEEDS):
@@ -267,7 +288,7 @@ def _retry_edges(
         seeds.append(answers[pick, has[:, 1]])
     todo = np.vstack(problems)
     if not len(todo):
-        return
+        return new
     start = np.vstack(seeds)
     if orientations is None:
         targets = centres[todo[:, 0]]
@@ -283,6 +304,8 @@ def _retry_edges(
     _, first = np.unique(todo[hit, 0] * R + todo[hit, 1], return_index=True)  # first seed
     v, r = todo[hit[first], 0], todo[hit[first], 1]
     reached[v, r], manip[v, r], answers[v, r] = True, m[hit[first]], result.q[hit[first]]
+    new[v, r] = True
+    return new
 
 
 def map_voxels(
@@ -315,6 +338,7 @@ def map_voxels(
             continue
         targets = _targets(centres[rows], orientations)
         seeds = np.full((len(rows), R, J), np.nan)
+        alone = np.ones((len(rows), R), dtype=bool)  # no solved neighbour at all
         if done.size:
             tree = cKDTree(coords[done])
             k = min(NEIGHBOURS, done.size)
@@ -327,11 +351,16 @@ def map_voxels(
             has = good.any(axis=1)
             pick = np.take_along_axis(nb, first, axis=1)  # (W, R)
             seeds[has] = answers[pick[has], np.nonzero(has)[1]]
+            alone[valid.any(axis=1)] = False
         flat = seeds.reshape(len(rows) * R, J)
         q = np.empty_like(flat)
         success = np.zeros(len(flat), dtype=bool)
         has_seed = ~np.isnan(flat[:, 0])
-        for part, (sel, tries) in enumerate(((has_seed, seeded_restarts), (~has_seed, restarts))):
+        alone = alone.reshape(-1)
+        parts = (  # seeded; beside neighbours none of which reached; with no solved neighbour
+            (has_seed, seeded_restarts), (~has_seed & ~alone, seeded_restarts), (alone, restarts)
+        )
+        for part, (sel, tries) in enumerate(parts):
             idx = np.flatnonzero(sel)
             if not idx.size:
                 continue
