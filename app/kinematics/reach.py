@@ -356,9 +356,9 @@ def map_voxels(
         q = np.empty_like(flat)
         success = np.zeros(len(flat), dtype=bool)
         has_seed = ~np.isnan(flat[:, 0])
-        alone = alone.reshape(-1)
+        lonely = alone.reshape(-1)
         parts = (  # seeded; beside neighbours none of which reached; with no solved neighbour
-            (has_seed, seeded_restarts), (~has_seed & ~alone, seeded_restarts), (alone, restarts)
+            (has_seed, seeded_restarts), (~has_seed & ~lonely, seeded_restarts), (lonely, restarts)
         )
         for part, (sel, tries) in enumerate(parts):
             idx = np.flatnonzero(sel)

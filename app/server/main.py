@@ -39,6 +39,7 @@ from app.server.routers import (
     live,
     meshes,
     motion,
+    reach,
     render,
     view,
     viser_proxy,
@@ -53,7 +54,7 @@ MAX_BODY = 4 * 2**20
 LARGER_BODIES = {"/api/import/files": 64 * 2**20}
 ROUTERS = [assembly.router, edit.router, library.router, render.router, live.router,
            motion.router, kinematics.router, viser_proxy.router, export.router, meshes.router,
-           view.router]
+           view.router, reach.router]
 
 
 class BodyLimit:

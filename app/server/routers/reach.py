@@ -1,0 +1,77 @@
+"""Reach maps in the builder (app/server/reach_service.py): start one for the
+robot and tool as they are, follow its progress, cancel it, fetch the map,
+list and load the maps saved in the workspace."""
+
+from __future__ import annotations
+
+import threading
+from typing import Annotated
+
+from fastapi import APIRouter, Depends
+from pydantic import Field
+from starlette.requests import HTTPConnection
+
+from app.server.reach_service import ReachService
+from app.server.schemas import Strict, Text
+
+router = APIRouter(prefix="/api/reach", tags=["reach"])
+_MAKE = threading.Lock()
+
+
+def get_reach(conn: HTTPConnection) -> ReachService:
+    """The app's reach service, made on first use."""
+    state = conn.app.state
+    with _MAKE:
+        if getattr(state, "reach", None) is None:
+            state.reach = ReachService(state.session, state.kinematics,
+                                       state.library.workspace / "reach")
+        return state.reach
+
+
+ReachDep = Annotated[ReachService, Depends(get_reach)]
+
+
+class MapRequest(Strict):
+    """voxel edge (m); orientations per voxel (0: position only); bounds
+    [x0, y0, z0, x1, y1, z1] (m, world; null: around the reach)."""
+
+    voxel: float = Field(gt=0, le=10, allow_inf_nan=False)
+    orientations: int = Field(default=0, ge=0, le=500)
+    bounds: list[Annotated[float, Field(allow_inf_nan=False)]] | None = Field(
+        default=None, min_length=6, max_length=6
+    )
+
+
+class LoadRequest(Strict):
+    name: Text
+
+
+@router.post("", summary="Start a reach map of the robot and tool as they are")
+def start(reach: ReachDep, body: MapRequest) -> dict:
+    return reach.start(body.voxel, body.orientations,
+                       None if body.bounds is None else tuple(body.bounds))
+
+
+@router.get("", summary="The job's state and progress (voxels done of all)")
+def status(reach: ReachDep) -> dict:
+    return reach.status()
+
+
+@router.delete("", summary="Cancel the running map (the chunks done are kept)")
+def cancel(reach: ReachDep) -> dict:
+    return reach.cancel()
+
+
+@router.get("/map", summary="The finished or loaded map: centers, index, manipulability")
+def result(reach: ReachDep) -> dict:
+    return reach.result()
+
+
+@router.get("/maps", summary="The maps saved in the workspace")
+def saved(reach: ReachDep) -> dict:
+    return {"maps": reach.saved()}
+
+
+@router.post("/load", summary="Load a saved map")
+def load(reach: ReachDep, body: LoadRequest) -> dict:
+    return reach.load(body.name)
