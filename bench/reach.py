@@ -1,7 +1,7 @@
 """Reach maps (app.kinematics.reach, reach_run): voxels a second, beside the
 Robotics Toolbox's ik_LM per target and a plain FK-sampling map, in one run.
 
-    .venv/bin/python -m bench.reach            # the tables below (about 2 minutes here)
+    .venv/bin/python -m bench.reach            # the tables below (5 minutes, shared machine)
     .venv/bin/python -m bench.reach --quick    # smaller boxes, no Dask table
 
 Arms: the Puma 560 (robots/puma560.chain.json, 6 axes) and the Franka Panda
