@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from spatialmath import SE3
 
 from app.engine.errors import ModelError
@@ -253,3 +255,38 @@ def test_a_broken_map_file_is_refused(tmp_path):
         load_map(bad)
     with pytest.raises(ModelError, match="no such map file"):
         load_map(tmp_path / "none.npz")
+
+
+_STEP = st.sampled_from(["rx", "ry", "rz", "tx", "ty", "tz"])
+
+
+@st.composite
+def random_chain(draw):
+    """Random chains of 1-6 joints (turns and slides with limits) between random offsets."""
+    steps, limits = [], {}
+    for j in range(draw(st.integers(1, 6))):
+        for _ in range(draw(st.integers(0, 2))):
+            axis = draw(st.sampled_from(["tx", "ty", "tz"]))
+            steps.append({axis: draw(st.floats(-0.5, 0.5))})
+            steps.append({draw(st.sampled_from(["rx", "ry", "rz"])): draw(st.floats(-3, 3))})
+        kind = draw(_STEP)
+        name = f"q{j + 1}"
+        steps.append({kind: name})
+        if kind[0] == "t":
+            lo = draw(st.floats(-0.4, 0.3))
+            limits[name] = [lo, lo + draw(st.floats(0.01, 0.4))]
+    steps.append({"tx": draw(st.floats(-0.3, 0.3))})
+    return chain(steps, limits)
+
+
+@settings(max_examples=60, deadline=None)
+@given(random_chain(), st.integers(0, 2**32 - 1))
+def test_no_configuration_leaves_the_reach_sphere(c, seed):
+    kin = kinematics(c)
+    s = reach_sphere(kin)
+    q = random_q(kin, 2000, np.random.default_rng(seed))
+    q[:, kin.prismatic] = np.where(  # the slides' ends, where the bound is tightest
+        np.random.default_rng(seed).random((2000, int(kin.prismatic.sum()))) < 0.5,
+        kin.limits[kin.prismatic, 0], kin.limits[kin.prismatic, 1])
+    p = kin.forward(q)[:, 0, :3, 3]
+    assert np.linalg.norm(p - s.centre, axis=1).max() <= s.radius + 1e-9
