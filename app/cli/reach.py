@@ -25,13 +25,20 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+from app.cli.engine import add_view_options, parse_size, view_from_args
 from app.cli.kinematics import load_model
 from app.engine.errors import ModelError
 from app.engine.model import Assembly
 from app.kinematics.chain import Chain
 from app.kinematics.jacobian import parse_tool
 from app.kinematics.reach import RESTARTS, SEEDED_RESTARTS, sphere_orientations
-from app.kinematics.reach_compare import Variation, compare_maps, design_bounds, sweep
+from app.kinematics.reach_compare import (
+    Variation,
+    compare_maps,
+    compare_png,
+    design_bounds,
+    sweep,
+)
 from app.kinematics.reach_run import CHUNK, MapJob, run_map
 
 INTERRUPTED = 130
@@ -140,6 +147,10 @@ def _compare(args: argparse.Namespace) -> int:
     out = compare_maps(*maps)
     out["files"] = [args.a, args.b]
     out["maps"] = [str(folder / "a.npz"), str(folder / "b.npz")]
+    if args.png:
+        compare_png(maps[0], maps[1], args.png, view=view_from_args(args),
+                    size=parse_size(args.size))
+        out["picture"] = args.png
     print(json.dumps(out, indent=2))
     return 0
 
@@ -220,6 +231,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     _map_options(p)
     p.add_argument("--maps", metavar="DIR",
                    help="where to keep the two maps (default: a temporary folder)")
+    p.add_argument("--png", metavar="P.png",
+                   help="a picture: voxels both reach grey, only A blue, only B orange")
+    add_view_options(p, default="front")
     p.set_defaults(run=_run(_compare))
 
     p = sub.add_parser(

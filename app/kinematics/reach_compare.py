@@ -37,7 +37,9 @@ from app.kinematics.chain import Chain, chain_to_assembly
 from app.kinematics.jacobian import Kinematics
 from app.kinematics.reach import reach_sphere
 from app.kinematics.reach_run import MapJob, Progress, ReachMap, run_map
+from app.kinematics.workspace import points_png
 from app.views.plot import line_plot_png
+from app.views.projection import View
 
 FIELDS = ("hinge.x", "hinge.y", "hinge.z", "lower", "upper", "scale")
 #: At most this many designs in one sweep.
@@ -154,21 +156,56 @@ def summary(m: ReachMap) -> dict:
     }
 
 
+def voxel_keys(centers: np.ndarray, voxel: float) -> np.ndarray:
+    """One int64 per voxel centre (N, 3) of a grid of edge ``voxel``: equal for
+    the same voxel of any map of that voxel size (grid coordinates within +-2**20)."""
+    k = np.round(np.asarray(centers) / voxel).astype(np.int64) + 2**20
+    return (k[:, 0] << 42) | (k[:, 1] << 21) | k[:, 2]
+
+
 def compare_maps(a: ReachMap, b: ReachMap) -> dict:
     """Two maps of one voxel size: each one's :func:`summary`, and the voxels
     only A reaches and only B reaches (count, volume, and centres)."""
     if a.settings["voxel"] != b.settings["voxel"]:
         raise ModelError("the two maps must have one voxel size to be compared")
     voxel = float(a.settings["voxel"])
-    keys = [np.round(m.centers[m.reached] / voxel).astype(np.int64) for m in (a, b)]
-    sets = [set(map(tuple, k.tolist())) for k in keys]
-    only = [sorted(sets[0] - sets[1]), sorted(sets[1] - sets[0])]
-    out = {"a": summary(a), "b": summary(b), "voxel": voxel, "both": len(sets[0] & sets[1])}
-    for name, keys_only in zip(("only_a", "only_b"), only, strict=True):
-        centres = np.array(keys_only, dtype=np.float64).reshape(-1, 3) * voxel
-        out[name] = {"voxels": len(keys_only), "volume": len(keys_only) * voxel**3,
-                     "centers": np.round(centres, 9).tolist()}
+    ca, cb = a.centers[a.reached], b.centers[b.reached]
+    ka, kb = voxel_keys(ca, voxel), voxel_keys(cb, voxel)
+    in_b, in_a = np.isin(ka, kb), np.isin(kb, ka)
+    out = {"a": summary(a), "b": summary(b), "voxel": voxel, "both": int(in_b.sum())}
+    for name, only in (("only_a", ca[~in_b]), ("only_b", cb[~in_a])):
+        out[name] = {"voxels": len(only), "volume": len(only) * voxel**3,
+                     "centers": np.round(only, 9).tolist()}
     return out
+
+
+#: compare_png's colours: voxels both designs reach, only A, only B.
+BOTH, ONLY_A, ONLY_B = (200, 200, 200), (33, 102, 172), (230, 97, 1)
+
+
+def compare_png(
+    a: ReachMap,
+    b: ReachMap,
+    path: Path | str,
+    *,
+    view: View | None = None,
+    size: tuple[int, int] = (800, 600),
+) -> None:
+    """A picture of two maps of one voxel size: the voxel centres both reach in
+    light grey, those only A reaches in blue and only B in orange (drawn on top)."""
+    if not str(path).lower().endswith(".png"):
+        raise ModelError(f"--png {str(path)!r} must end in .png")
+    voxel = float(a.settings["voxel"])
+    ca, cb = a.centers[a.reached], b.centers[b.reached]
+    in_b = np.isin(voxel_keys(ca, voxel), voxel_keys(cb, voxel))
+    in_a = np.isin(voxel_keys(cb, voxel), voxel_keys(ca, voxel))
+    groups = ((ca[in_b], BOTH, 0.0), (ca[~in_b], ONLY_A, 1.0), (cb[~in_a], ONLY_B, 1.0))
+    points = np.vstack([g for g, _, _ in groups])
+    if not len(points):
+        raise ModelError("neither design reaches any voxel: there is nothing to draw")
+    rgb = np.vstack([np.tile(np.array(c, dtype=np.uint8), (len(g), 1)) for g, c, _ in groups])
+    rank = np.concatenate([np.full(len(g), r) for g, _, r in groups])
+    points_png(points, rgb, rank, path, view=view, size=size)
 
 
 def sweep(

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import ArrayLike
 from PIL import Image
 
 from app.engine.errors import ModelError
@@ -86,11 +87,26 @@ def workspace_png(
 ) -> None:
     """Draw the cloud (front view by default) to a PNG: 2x2-pixel dots on
     white, the most manipulable drawn last (on top)."""
+    points_png(ws.points, colours(ws.manipulability), ws.manipulability, path, view=view,
+               size=size)
+
+
+def points_png(
+    points: Array,
+    rgb: ArrayLike,
+    rank: ArrayLike,
+    path: Path | str,
+    *,
+    view: View | None = None,
+    size: Sequence[int] = (800, 600),
+) -> None:
+    """Draw points (N, 3) in colours rgb (N, 3) uint8 (front view by default) to a
+    PNG: 2x2-pixel dots on white, fitted to the picture, the highest ``rank`` (N,) on top."""
     width, height = int(size[0]), int(size[1])
     if not (16 <= width <= 8192 and 16 <= height <= 8192):
         raise ModelError(f"size {width}x{height} must be between 16x16 and 8192x8192 pixels")
-    xy, visible = project(ws.points, view or View("front"))
-    xy, manip = xy[visible], ws.manipulability[visible]
+    xy, visible = project(points, view or View("front"))
+    xy, rank, rgb = xy[visible], np.asarray(rank)[visible], np.asarray(rgb)[visible]
     image = np.full((height, width, 3), 255, dtype=np.uint8)
     if len(xy):
         lo, hi = xy.min(axis=0), xy.max(axis=0)
@@ -99,8 +115,8 @@ def workspace_png(
         centre = (lo + hi) / 2
         col = np.round(width / 2 + (xy[:, 0] - centre[0]) * scale).astype(int)
         row = np.round(height / 2 - (xy[:, 1] - centre[1]) * scale).astype(int)  # y up
-        order = np.argsort(manip, kind="stable")
-        col, row, rgb = col[order], row[order], colours(manip)[order]
+        order = np.argsort(rank, kind="stable")
+        col, row, rgb = col[order], row[order], rgb[order]
         for dr in (0, 1):
             for dc in (0, 1):
                 image[np.clip(row + dr, 0, height - 1), np.clip(col + dc, 0, width - 1)] = rgb

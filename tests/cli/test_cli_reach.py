@@ -184,3 +184,18 @@ def test_sweep_errors(tmp_path, capsys, vary, message):
                        "--out", tmp_path / "s.csv")
     assert code == 1 and message in err and "Traceback" not in err
     assert not (tmp_path / "s.csv").exists()
+
+
+def test_compare_draws_the_voxels_only_one_reaches(tmp_path, capsys):
+    a = chain_file(tmp_path, "a.json")
+    b = chain_file(tmp_path, "b.json", SHORT)
+    png = tmp_path / "c.png"
+    code, out, err = run(capsys, "compare", a, b, "--voxel", "0.2", "--png", png, "--view", "top")
+    assert code == 0, err
+    assert json.loads(out)["picture"] == str(png)
+    with Image.open(png) as im:
+        pixels = np.asarray(im.convert("RGB")).reshape(-1, 3)
+    colours = {tuple(p) for p in np.unique(pixels, axis=0).tolist()}
+    assert {(200, 200, 200), (33, 102, 172)} <= colours  # both, and only A (B reaches less)
+    code, _, err = run(capsys, "compare", a, b, "--voxel", "0.2", "--png", tmp_path / "c.jpg")
+    assert code == 1 and "must end in .png" in err
