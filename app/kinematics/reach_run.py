@@ -303,11 +303,17 @@ def run_map(
             progress(done, total)
 
     pending = [i for i in range(job.chunks) if i not in parts]
-    if scheduler is None:
-        for i in pending:
-            keep(i, solve_chunk(job, i))
-    elif pending:
-        _run_on_dask(job, pending, scheduler, keep)
+    try:
+        if scheduler is None:
+            for i in pending:
+                keep(i, solve_chunk(job, i))
+        elif pending:
+            _run_on_dask(job, pending, scheduler, keep)
+    except BaseException:
+        with contextlib.suppress(OSError):  # nothing kept: no empty folders left behind
+            folder.rmdir()
+            folder.parent.rmdir()
+        raise
     result = _assemble(job, parts)
     _write_npz(out, {
         "centers": result.centers, "index": result.index,

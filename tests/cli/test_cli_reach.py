@@ -100,6 +100,7 @@ def test_reach_out_must_be_npz_and_the_scheduler_reachable(tmp_path, capsys, mon
     code, _, err = run(capsys, "reach", chain_file(tmp_path), "--voxel", "0.2", "--out",
                        tmp_path / "m.npz", "--scheduler", "tcp://127.0.0.1:8169")
     assert code == 1 and "could not reach the Dask scheduler at tcp://127.0.0.1:8169" in err
+    assert not (tmp_path / ".m.npz.chunks").exists()
 
 
 def test_reach_interrupted_then_resumed(tmp_path, capsys, monkeypatch):
