@@ -32,10 +32,10 @@ wherever it is computed.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.spatial import cKDTree
 
 from app.engine.errors import ModelError
 from app.engine.model import Assembly
@@ -230,6 +230,13 @@ def checked(kin: Kinematics, targets: Array, q: Array) -> tuple[NDArray[np.bool_
     return ok, dexterity_of(jac).manipulability
 
 
+def _tree(points: NDArray[np.int64]) -> Any:
+    """A scipy k-d tree of grid coordinates (imported here: the server starts without it)."""
+    from scipy.spatial import cKDTree
+
+    return cKDTree(points)
+
+
 def _wave_seed(seed: int, wave: int, part: int) -> int:
     return int(np.random.SeedSequence([seed, wave, part]).generate_state(1, np.uint64)[0] >> 1)
 
@@ -273,7 +280,7 @@ def _edge_pass(
     if not rows.size or not fresh.any():
         return new
     k = min(27, n)
-    dist, near = cKDTree(coords).query(coords[rows], k=k, distance_upper_bound=1.8)
+    dist, near = _tree(coords).query(coords[rows], k=k, distance_upper_bound=1.8)
     dist, near = dist.reshape(len(rows), k), near.reshape(len(rows), k)
     valid = np.isfinite(dist)
     nb = np.where(valid, near, 0)
@@ -340,7 +347,7 @@ def map_voxels(
         seeds = np.full((len(rows), R, J), np.nan)
         alone = np.ones((len(rows), R), dtype=bool)  # no solved neighbour at all
         if done.size:
-            tree = cKDTree(coords[done])
+            tree = _tree(coords[done])
             k = min(NEIGHBOURS, done.size)
             dist, near = tree.query(coords[rows], k=k, distance_upper_bound=SEED_REACH)
             dist, near = dist.reshape(len(rows), k), near.reshape(len(rows), k)
