@@ -23,6 +23,7 @@ writing into arrays the caller keeps.
 from __future__ import annotations
 
 import math
+from functools import cache
 
 import numpy as np
 from numba import guvectorize, njit
@@ -166,23 +167,34 @@ def two_axes(
     )
 
 
-@guvectorize(
-    ["void(float64[:], float64[:], float64[:], float64, float64[:])"],
-    "(k),(k),(k),()->()",
-    cache=True,
-)
-def angle_each(w, u, v, fallback, out):
-    """:func:`angle_about` over arrays: w (3,), u, v (..., 3), fallback (...),
-    broadcast; the angles (...)."""
+def _angle_each(w, u, v, fallback, out):  # the gufunc's body (see angle_each)
     out[0] = angle_about(w, u, v, fallback)
 
 
-@guvectorize(
-    ["void(float64[:], float64[:], float64[:], float64, float64[:], float64[:])"],
-    "(k),(k),(k),()->(),()",
-    cache=True,
-)
-def turns_to_distance_each(w, u, v, delta, plus, minus):
+def _turns_to_distance_each(w, u, v, delta, plus, minus):  # see turns_to_distance_each
+    plus[0], minus[0] = turns_to_distance(w, u, v, delta)
+
+
+@cache
+def _gufuncs() -> tuple:
+    """The two gufuncs, compiled (or loaded from numba's cache) on first use: a
+    gufunc with a signature compiles when it is made, and importing this module
+    must not compile (the server answers before numba is warm: docs/architecture.md)."""
+    angle = guvectorize(["void(float64[:], float64[:], float64[:], float64, float64[:])"],
+                        "(k),(k),(k),()->()", cache=True)(_angle_each)
+    turns = guvectorize(
+        ["void(float64[:], float64[:], float64[:], float64, float64[:], float64[:])"],
+        "(k),(k),(k),()->(),()", cache=True)(_turns_to_distance_each)
+    return angle, turns
+
+
+def angle_each(w: Array, u: Array, v: Array, fallback: Array) -> Array:
+    """:func:`angle_about` over arrays: w (3,), u, v (..., 3), fallback (...),
+    broadcast; the angles (...)."""
+    return _gufuncs()[0](w, u, v, fallback)
+
+
+def turns_to_distance_each(w: Array, u: Array, v: Array, delta: Array) -> tuple[Array, Array]:
     """:func:`turns_to_distance` over arrays: w (3,), u, v (..., 3), delta (...),
     broadcast; both turns (...), (...)."""
-    plus[0], minus[0] = turns_to_distance(w, u, v, delta)
+    return _gufuncs()[1](w, u, v, delta)
