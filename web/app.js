@@ -135,9 +135,14 @@ export function parseNumber(text, what) {
 
 let socket = null;
 let sent = null; // {time, revision} of the last slider move, for the latency figures
+// The socket's life: a page whose server went away (a restart, a crash) says so, connects
+// again, then shows the server's state: its status, panels and 3D view (viser's page,
+// reloaded: the new server's viser is another), and any unsaved changes it kept.
+const link = { open: false, lost: false };
 function connect() {
   const url = `${location.protocol === "https:" ? "wss" : "ws"}://${location.host}/api/live`;
   socket = new WebSocket(url);
+  socket.onopen = () => { link.open = true; };
   socket.onmessage = (event) => {
     const msg = JSON.parse(event.data);
     builder.messages++;
@@ -148,7 +153,69 @@ function connect() {
       window.dispatchEvent(new CustomEvent("builder:workspace", { detail: msg }));
     }
   };
-  socket.onclose = () => setTimeout(connect, 1000);
+  socket.onclose = () => {
+    if (link.open) { // it was connected: say so once, where the user looks
+      link.lost = true;
+      status("the server is not answering (stopped or restarting?): connecting again…", "working");
+    }
+    link.open = false;
+    setTimeout(connect, 1000);
+  };
+}
+
+/** The first state after (re)connecting: after a lost connection, say what the server
+ *  holds now and reload the 3D view; every time, offer back unsaved changes it kept. */
+function connected(msg) {
+  if (link.lost) {
+    link.lost = false;
+    toldRevision = -1;
+    status(`connected again: the server holds ${msg.file ? `${msg.file}.json` : `${msg.assembly.name} (not saved)`}` +
+      `${msg.dirty ? " with unsaved changes" : ""}`);
+    const viewer = $("viewer");
+    if (viewer) viewer.src = viewer.getAttribute("src"); // viser's page anew, on the new server
+  }
+  offerRestore().catch((e) => status(e.message, true));
+}
+
+/** Unsaved changes a former server kept (app/server/journal.py): ask to restore them. */
+async function offerRestore() {
+  const { offer } = await call("GET", "/api/journal");
+  const dialog = $("restore");
+  if (!offer || dialog.open) return;
+  const what = offer.file ? offer.file.slice(offer.file.indexOf("/") + 1) : offer.name;
+  const when = offer.time ? ` (kept ${new Date(offer.time).toLocaleString()})` : "";
+  const choice = await ask("restore", `Restore unsaved changes to ${what}?${when}`);
+  if (choice === "restore") {
+    await act("", () => call("POST", "/api/journal/restore"), "restoring the unsaved changes");
+  } else if (choice === "discard") {
+    await act("the unsaved changes of the last run were discarded", () => call("POST", "/api/journal/discard"));
+  } else {
+    status("not restored yet: reload the page to be asked again");
+  }
+}
+
+/** Show the page's dialog ``id`` with ``text``; resolves to the value of the button
+ *  pressed ("" for Cancel or Escape). The dialog opens at once (before any await). */
+function ask(id, text) {
+  const dialog = $(id);
+  $(`${id}-text`).textContent = text;
+  dialog.returnValue = "";
+  dialog.showModal();
+  return new Promise((resolve) => {
+    dialog.addEventListener("close", () => resolve(dialog.returnValue), { once: true });
+  });
+}
+
+/** Before ``doing`` drops the robot being edited: when it has unsaved changes, ask
+ *  (Save, Discard, Cancel). True to go on (saved, or discarded), false when cancelled
+ *  (the status says so). Throws when the save failed (nothing is dropped). */
+async function keepUnsaved(doing) {
+  if (!st.dirty) return true;
+  const choice = await ask("unsaved", `${st.assembly.name} has unsaved changes. Save them before ${doing}?`);
+  if (choice === "discard") return true;
+  if (choice === "save") { status(await saveCurrent()); return true; }
+  status(`${doing} cancelled: the unsaved changes are kept`);
+  return false;
 }
 
 function sendValues(values, gesture) {
@@ -189,6 +256,7 @@ const SAID = {
   undo: () => "undone", redo: () => "redone",
   delete: () => "its file was deleted: the robot is not saved anywhere now",
   rename: (m) => `its file is now ${m.file}.json`,
+  restore: (m) => `restored the unsaved changes${m.file ? ` to ${m.file}.json` : ""} (Undo shows the saved file)`,
 };
 
 /** The server's playhead of the planned motion, pushed to every page (for web/motion.js);
@@ -216,6 +284,8 @@ function receive(msg) {
   }
   if (msg.origin === "current") toldRevision = -1; // (re)connected: maybe a new server
   if (SAID[msg.origin] && msg.revision > toldRevision) status(SAID[msg.origin](msg));
+  if (msg.origin === "current") connected(msg);
+  if (msg.origin === "restore" && $("restore").open) $("restore").close(); // another tab did
   if (st.file !== shownFile) { // the Open list shows the file being edited
     shownFile = st.file;
     const sel = $("robot-select");
@@ -316,6 +386,13 @@ async function saveRobot(name) {
   return `saved as ${where}/${name}.json`;
 }
 
+/** Save: into its own file, or as the name typed (else the robot's name) when new. */
+async function saveCurrent() {
+  if (st.file) return saveRobot(splitFile(st.file)[1]);
+  const typed = $("save-as-name").value.trim();
+  return saveRobot(checkedName("save-as-name", typed || st.assembly.name, "robot"));
+}
+
 function fillSelect(select, options, keep) {
   const value = keep ?? select.value;
   select.replaceChildren(...options.map(([v, label]) => new Option(label, v)));
@@ -378,14 +455,16 @@ function wireToolbar() {
   $("open").onclick = () => act("", async () => {
     const value = $("robot-select").value;
     if (!value) throw new Error("there are no robots to open yet");
-    if (st.dirty && !confirm("Discard the unsaved changes?")) return;
     const [where, name] = splitFile(value);
+    if (!await keepUnsaved(`opening ${name}`)) return;
     await call("POST", `/api/robots/${encodeURIComponent(name)}/open?where=${where}`);
   }, "opening");
-  $("new").onclick = () => act("", () => call("POST", "/api/new", { name: "untitled" }), "starting a new robot");
+  $("new").onclick = () => act("", async () => {
+    if (await keepUnsaved("starting a new robot")) await call("POST", "/api/new", { name: "untitled" });
+  }, "starting a new robot");
   $("save").onclick = () => {
     if (!st.file) { $("save-as").click(); return; }
-    act("", async () => status(await saveRobot(splitFile(st.file)[1])), "saving");
+    act("", async () => status(await saveCurrent()), "saving");
   };
   $("save-as").onclick = () => act("", async () => {
     const typed = $("save-as-name").value.trim();
@@ -413,7 +492,7 @@ function wireToolbar() {
   $("file-rename").onclick = () => act("", async () => {
     const [where, name] = chosen();
     const to = prompt(`Rename ${where}/${name}.json to`, name);
-    if (!to || to === name) return;
+    if (!to || to === name) { status(`not renamed: ${where}/${name}.json is as it was`); return; }
     const target = checkedName("save-as-name", to.trim(), "robot");
     const url = `/api/robots/${encodeURIComponent(name)}/rename?where=${where}`;
     try {
@@ -434,6 +513,7 @@ function wireToolbar() {
     const files = [...$("import-file").files];
     $("import-file").value = "";
     if (!files.length) return;
+    if (!await keepUnsaved(`importing ${files.length === 1 ? files[0].name : `${files.length} files`}`)) return;
     showImportWarnings([]);
     if (files.length === 1 && /\.json$/i.test(files[0].name)) { // an assembly or chain file alone
       let data;

@@ -34,6 +34,7 @@ from app.server.routers import (
     assembly,
     edit,
     export,
+    journal,
     kinematics,
     library,
     live,
@@ -53,7 +54,7 @@ MAX_BODY = 4 * 2**20
 LARGER_BODIES = {"/api/import/files": 64 * 2**20}
 ROUTERS = [assembly.router, edit.router, library.router, render.router, live.router,
            motion.router, kinematics.router, viser_proxy.router, export.router, meshes.router,
-           view.router]
+           view.router, journal.router]
 
 
 class BodyLimit:
@@ -172,6 +173,7 @@ def create_app(
         async with httpx.AsyncClient(timeout=30) as client:
             app.state.http = client
             yield
+        app.state.journal.close()  # what is unsaved is in the workspace for the next run
 
     app = FastAPI(
         title="Robot Builder",
@@ -190,6 +192,7 @@ def create_app(
                    library_.workspace / "parts"):
         if folder.is_dir():
             remove_stale_temporaries(folder)  # left by saves killed part way
+    app.state.journal = journal.make_journal(session, library_)  # unsaved work survives
     app.state.hub = live.Hub(session)
     app.state.hub.follow(motion.player_of(app))  # every page hears of plans and playing
     app.state.kinematics = KinematicsService(session)
