@@ -4,7 +4,7 @@
 // Everything changes through the server's API; state messages come from app.js as the
 // "builder:state" event. See docs/builder.md ("Motors", "Keyframes and motions").
 
-import { call, withBusy } from "./app.js";
+import { call, parseNumber, status, withBusy } from "./app.js";
 
 const $ = (id) => document.getElementById(id);
 const RPM = 60 / (2 * Math.PI);
@@ -139,6 +139,7 @@ async function refreshDrives() {
   const d = await call("GET", "/api/drives");
   ms.drives = d.drives;
   ms.kinds = d.kinds;
+  renderLimits();
   const sel = $("motor-source");
   const keep = sel.value;
   sel.replaceChildren(new Option("datasheet (no joint)", ""),
@@ -318,14 +319,108 @@ function jointColor(name) {
   return COLORS[Math.max(0, (ms.plan ? ms.plan.joints : ms.joints).indexOf(name)) % COLORS.length];
 }
 
+// ---- joint limits for planning ------------------------------------------------------------
+// A joint without a drive is planned within the limits of this table (shown in degrees or
+// metres, sent in radians or metres): the joint's `velocity` where the robot gives one,
+// else a modest default; full speed in ACCEL_TIME s. Typed values are kept per joint.
+const DEG = Math.PI / 180;
+const ACCEL_TIME = 0.25; // s to full speed, for the default acceleration
+const DEFAULT_SPEED = { revolute: 90 * DEG, prismatic: 0.25 }; // rad/s, m/s
+const typedLimits = {}; // joint -> {speed, acceleration} as typed (shown units)
+let limitsKey = "";
+
+const degrees = (joint) => ms.kinds[joint] !== "prismatic";
+function defaultLimits(joint) {
+  const limb = window.builder?.state().assembly?.limbs.find((l) => l.name === joint);
+  const v = limb && limb.velocity > 0 ? limb.velocity : DEFAULT_SPEED[ms.kinds[joint]] ?? DEFAULT_SPEED.revolute;
+  const k = degrees(joint) ? 1 / DEG : 1;
+  return { speed: +(v * k).toPrecision(4), acceleration: +((v / ACCEL_TIME) * k).toPrecision(4) };
+}
+
+function renderLimits() {
+  const names = Object.keys(ms.drives);
+  const key = JSON.stringify(names.map((n) => [n, ms.kinds[n], !!ms.drives[n]]));
+  if (key === limitsKey) return;
+  limitsKey = key;
+  $("motion-limits-table").tBodies[0].replaceChildren(...names.map((n) => {
+    const tr = document.createElement("tr");
+    const name = document.createElement("td");
+    name.textContent = n;
+    tr.append(name);
+    if (ms.drives[n]) {
+      const td = document.createElement("td");
+      td.colSpan = 2;
+      td.className = "muted";
+      td.textContent = "its drive's limits";
+      tr.append(td);
+      return tr;
+    }
+    const unit = degrees(n) ? "°" : "m";
+    const shown = typedLimits[n] || defaultLimits(n);
+    for (const [field, suffix] of [["speed", "/s"], ["acceleration", "/s²"]]) {
+      const td = document.createElement("td");
+      const input = document.createElement("input");
+      Object.assign(input, { inputMode: "decimal", value: shown[field], title: `${n}: ${field} limit, ${unit}${suffix}` });
+      input.dataset.testid = `limit-${n}-${field}`;
+      input.oninput = () => {
+        typedLimits[n] = { ...(typedLimits[n] || defaultLimits(n)), [field]: input.value };
+        input.classList.remove("invalid");
+      };
+      const u = document.createElement("span");
+      u.className = "unit";
+      u.textContent = `${unit}${suffix}`;
+      td.append(input, u);
+      tr.append(td);
+    }
+    return tr;
+  }));
+}
+
+/** The table's limits of the joints without a drive, in SI units; throws the sentence
+ *  (and marks the field) for one that is not a number above zero. */
+function readLimits() {
+  const out = {};
+  for (const n of Object.keys(ms.drives)) {
+    if (ms.drives[n]) continue;
+    const k = degrees(n) ? DEG : 1;
+    const limit = {};
+    for (const field of ["speed", "acceleration"]) {
+      const input = document.querySelector(`[data-testid="limit-${n}-${field}"]`);
+      if (!input) continue;
+      const parsed = parseNumber(input.value, `${n}'s ${field} limit`);
+      const problem = parsed.error || (parsed.blank ? `give ${n}'s ${field} limit`
+        : parsed.value <= 0 ? `${n}'s ${field} limit must be above zero, not ${parsed.value}` : null);
+      input.classList.toggle("invalid", !!problem);
+      if (problem) { $("motion-limits").open = true; input.focus(); throw new Error(problem); }
+      limit[field] = parsed.value * k;
+    }
+    if ("speed" in limit) out[n] = limit;
+  }
+  return out;
+}
+
+/** A plan's outcome where the user looks: beside the Plan button and in the status line. */
+function planSaid(text, error) {
+  const e = $("motion-plan-error");
+  e.textContent = error ? text : "";
+  e.hidden = !error;
+  status(text, error);
+  say(text, error);
+}
+
 async function planMotion() {
   const via = $("motion-via").value.split(",").map((s) => s.trim()).filter(Boolean);
   const keyframes = [$("motion-from").value, ...via, $("motion-to").value];
+  if (!$("motion-from").value || !$("motion-to").value) {
+    throw new Error("save at least two poses as keyframes first (Keyframes, above), then choose From and To");
+  }
   const plan = await call("POST", "/api/motion/plan", {
     keyframes, linear: $("motion-linear").checked, profile: $("motion-profile").value,
+    limits: readLimits(),
   });
   showPlan(plan);
   showStatus(plan.playback);
+  return plan;
 }
 
 function showPlan(plan) {
@@ -408,7 +503,15 @@ async function seek(t) {
 const tabId = Math.random().toString(36).slice(2, 8);
 
 function wireMotion() {
-  $("motion-plan").onclick = () => act("motion planned", planMotion);
+  $("motion-plan").onclick = async () => {
+    status("planning the motion…", "working");
+    try {
+      const plan = await withBusy(planMotion);
+      planSaid(`motion planned: ${fmt(plan.duration)} s`, false);
+    } catch (e) {
+      planSaid(e.message, true);
+    }
+  };
   $("play").onclick = () => act("", async () => {
     showStatus(await call("POST", ms.status.playing ? "/api/playback/pause" : "/api/playback/play"));
   });

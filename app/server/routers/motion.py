@@ -32,9 +32,10 @@ from app.motion.coordinated import plan_motion
 from app.motion.plan import Plan
 from app.motion.sizing import drive_analysis
 from app.server.deps import SessionDep
+from app.server.plan_limits import AxisLimit, plan_limits
 from app.server.playback import Player
 from app.server.schemas import Rename, State, Strict, Text
-from app.server.state import EditSession
+from app.server.state import MAX_LIMBS, EditSession
 
 router = APIRouter(prefix="/api", tags=["motion"])
 NamePath = Path(min_length=1, max_length=100)
@@ -176,6 +177,8 @@ class MotionRequest(Strict):
     linear: bool = False
     profile: Literal["trapezoid", "scurve"] = "trapezoid"
     dt: float = Field(default=0.01, ge=0.001, le=1.0)
+    #: limits of joints without a drive (app.server.plan_limits), SI units
+    limits: dict[Text, AxisLimit] | None = Field(default=None, max_length=MAX_LIMBS)
 
 
 def plan_json(plan: Plan) -> dict:
@@ -189,7 +192,9 @@ def plan_json(plan: Plan) -> dict:
 def plan(session: SessionDep, player: PlayerDep, body: MotionRequest) -> dict:
     kind = "linear" if body.linear else "joint"
     steps = [(name, kind) for name in body.keyframes]
-    new = plan_motion(session.assembly, steps, profile=body.profile, dt=body.dt)
+    assembly = session.assembly
+    new = plan_motion(assembly, steps, profile=body.profile, dt=body.dt,
+                      limits=plan_limits(assembly, body.limits))
     if len(new.times) > MAX_PLAN_SAMPLES:
         raise ModelError(
             f"the motion has {len(new.times)} samples, over {MAX_PLAN_SAMPLES}; "
