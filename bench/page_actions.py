@@ -41,6 +41,10 @@ CHROMIUM_ARGS = [
     "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
 ]
 
+# The page asks before dropping unsaved changes (Open, New, Import): answered Discard at
+# once, within the click (no dialog on a saved robot, or on a page that never asks).
+DISCARD = ";document.querySelector('[data-testid=\"unsaved-discard\"]')?.click()"
+
 # Click, then wait frame by frame until `done()` is true; the time in milliseconds.
 TIMED = """async ([click, done]) => {
   const t0 = performance.now();
@@ -80,7 +84,7 @@ def import_zip(page, name: str, data: bytes, robot_name: str) -> float:
     return page.evaluate(TIMED, [
         "const dt = new DataTransfer(); dt.items.add(window.__file);"
         "const i = document.getElementById('import-file'); i.files = dt.files;"
-        "i.dispatchEvent(new Event('change'))",
+        "i.dispatchEvent(new Event('change'))" + DISCARD,
         f"document.getElementById('robot-name').value === {json.dumps(robot_name)}"
         " && window.builder.drawn.revision === window.builder.state().revision"])
 
@@ -107,7 +111,7 @@ def rounds(page, n: int, scara: dict, zips: list[tuple[str, str, bytes, str]]
         times["import"].append(page.evaluate(TIMED, [
             "const dt = new DataTransfer(); dt.items.add(window.__file);"
             "const i = document.getElementById('import-file'); i.files = dt.files;"
-            "i.dispatchEvent(new Event('change'))",
+            "i.dispatchEvent(new Event('change'))" + DISCARD,
             f"document.getElementById('robot-name').value === 'imported {k}'"]))
         for what, name, data, robot_name in zips:
             times[what].append(import_zip(page, name, data, robot_name))
@@ -115,7 +119,7 @@ def rounds(page, n: int, scara: dict, zips: list[tuple[str, str, bytes, str]]
             page.evaluate("""() => { document.getElementById('robot-select').value =
                 'workspace/ur5'; window.confirm = () => true; }""")
             times["open UR5"].append(page.evaluate(TIMED, [
-                "document.getElementById('open').click()",
+                "document.getElementById('open').click()" + DISCARD,
                 "window.builder.state().file === 'workspace/ur5'"
                 " && window.builder.drawn.revision === window.builder.state().revision"]))
         page.evaluate("""() => { const s = document.getElementById('robot-select');
@@ -123,7 +127,7 @@ def rounds(page, n: int, scara: dict, zips: list[tuple[str, str, bytes, str]]
                                           || o.value.endsWith('puma')).value; }""")
         page.evaluate("window.confirm = () => true")
         times["open"].append(page.evaluate(TIMED, [
-            "document.getElementById('open').click()",
+            "document.getElementById('open').click()" + DISCARD,
             "window.builder.state().assembly.name.startsWith('Puma')"
             " && window.builder.drawn.revision === window.builder.state().revision"]))
     return times

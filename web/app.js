@@ -210,7 +210,8 @@ function ask(id, text) {
  *  (Save, Discard, Cancel). True to go on (saved, or discarded), false when cancelled
  *  (the status says so). Throws when the save failed (nothing is dropped). */
 async function keepUnsaved(doing) {
-  if (!st.dirty) return true;
+  if (!st.dirty || st.revision === pristine) return true; // a New robot not yet touched
+
   const choice = await ask("unsaved", `${st.assembly.name} has unsaved changes. Save them before ${doing}?`);
   if (choice === "discard") return true;
   if (choice === "save") { status(await saveCurrent()); return true; }
@@ -249,6 +250,7 @@ async function download(url) {
 // A page that made the change itself may say more (the import's folder and warnings):
 // the session's words for that revision, arriving after, do not replace its own.
 let toldRevision = -1;
+let pristine = -1; // the revision of a New robot, nothing to keep until it changes
 const SAID = {
   open: (m) => (m.file ? `opened ${m.file}.json` : "opened a chain file (Save as keeps it as an assembly)"),
   new: () => "new robot (not saved yet)",
@@ -285,6 +287,7 @@ function receive(msg) {
   if (msg.origin === "current") toldRevision = -1; // (re)connected: maybe a new server
   if (SAID[msg.origin] && msg.revision > toldRevision) status(SAID[msg.origin](msg));
   if (msg.origin === "current") connected(msg);
+  if (msg.origin === "new") pristine = msg.revision;
   if (msg.origin === "restore" && $("restore").open) $("restore").close(); // another tab did
   if (st.file !== shownFile) { // the Open list shows the file being edited
     shownFile = st.file;

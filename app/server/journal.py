@@ -118,7 +118,7 @@ class Journal:
 
     def _write(self, change: Change) -> None:
         path = self.folder / UNSAVED
-        if not change.dirty:
+        if not change.dirty or change.origin == "new":  # a New robot untouched: nothing
             path.unlink(missing_ok=True)
             self._written = None
             return

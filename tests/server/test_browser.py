@@ -116,6 +116,13 @@ def wait_until(condition, what: str, timeout: float = TIMEOUT / 1000) -> None:
         time.sleep(0.02)
 
 
+def answer_unsaved(tab, choice: str = "discard") -> None:
+    """When the page asks about unsaved changes (before Open, New, Import), answer
+    ``choice`` (save, discard, cancel); the dialog opens within the click, or not at all."""
+    if tab.get_by_test_id("unsaved").is_visible():
+        tab.get_by_test_id(f"unsaved-{choice}").click()
+
+
 def click_canvas_point(tab, canvas_id: str, screens_key: str, index: int) -> None:
     """Click drawn point ``index`` of a canvas (canvas pixels scaled to CSS pixels)."""
     xy = tab.evaluate(f"window.builder.screens().{screens_key}")
@@ -273,8 +280,10 @@ def test_design_attach_drag_undo_export_import(page, builder, tmp_path, update):
     assert data == assembly_to_dict(session.assembly)
     assert "link" in data["shapes"]
     page.click("#new")
+    answer_unsaved(page)
     wait_until(lambda: [lb.name for lb in session.assembly.limbs] == ["base"], "the new robot")
     page.set_input_files("#import-file", str(exported))
+    answer_unsaved(page)
     wait_until(lambda: "wrist" in session.assembly.index, "the imported robot")
     assert assembly_to_dict(session.assembly) == data
     expect(page.get_by_test_id("limb-wrist")).to_be_visible()
@@ -356,6 +365,7 @@ def test_opening_a_robot_frames_the_3d_camera_on_it(page, builder):
     wait_until(lambda: len(builder.viewer.server.get_clients()) >= 1, "the viser client")
     big = load_assembly(builder.robots / "arm.json")
     page.click("#new")
+    answer_unsaved(page)
     wait_until(lambda: builder.session.file is None, "the new robot")
     builder.session.commit(lambda _: big, file="library/arm", history=False, origin="open")
     points = solve(big).points

@@ -25,6 +25,7 @@ from tests.formats.references import yourdfpy_frames
 from tests.helpers import assert_close
 from tests.server.test_browser import (  # noqa: F401
     TIMEOUT,
+    answer_unsaved,
     browser,
     open_tab,
     running_builder,
@@ -67,6 +68,7 @@ def drawn(page, builder) -> None:
 
 def test_a_zipped_package_opens_with_its_meshes_and_undo_brings_back_the_arm(page, builder):
     page.set_input_files("#import-file", [upload("pkg.zip", package_zip())])
+    answer_unsaved(page)
     wait_until(lambda: builder.session.assembly.name == "packaged", "the imported robot")
     expect(page.locator("#robot-name")).to_have_value("packaged")
     expect(page.get_by_test_id("limb-sensor")).to_be_visible()
@@ -93,6 +95,7 @@ def test_several_files_chosen_at_once_and_a_missing_mesh_is_shown(page, builder)
     meshes = mesh_files()
     page.set_input_files("#import-file", [upload("packaged.urdf", URDF.encode()),
                                           upload("base.stl", meshes["base.stl"])])
+    answer_unsaved(page)
     wait_until(lambda: builder.session.assembly.name == "packaged", "the imported robot")
     box = page.get_by_test_id("import-warnings")
     expect(box).to_be_visible()
@@ -105,6 +108,7 @@ def test_several_files_chosen_at_once_and_a_missing_mesh_is_shown(page, builder)
     page.set_input_files("#import-file", [upload("packaged.urdf", URDF.encode()),
                                           upload("base.stl", meshes["base.stl"]),
                                           upload("arm.obj", meshes["arm.obj"])])
+    answer_unsaved(page)
     expect(page.get_by_test_id("status")).to_contain_text("imports/packaged-2")
     expect(box).to_be_hidden()
     assert len(builder.session.assembly.shapes["arm"].mesh) == 1
@@ -113,11 +117,14 @@ def test_several_files_chosen_at_once_and_a_missing_mesh_is_shown(page, builder)
 def test_a_bad_file_is_one_sentence_and_changes_nothing(page, builder):
     before = builder.session.current().revision
     page.set_input_files("#import-file", [upload("broken.urdf", b"<robot name='x'><link")])
+    answer_unsaved(page)
     expect(page.get_by_test_id("status")).to_contain_text("broken.urdf: is not XML")
     page.set_input_files("#import-file", [upload("x.zip", b"not a zip")])
+    answer_unsaved(page)
     expect(page.get_by_test_id("status")).to_contain_text("'x.zip' is not a zip file")
     slip = zipped({"robot.urdf": URDF.encode(), "../evil.stl": b"x"})
     page.set_input_files("#import-file", [upload("slip.zip", slip)])
+    answer_unsaved(page)
     expect(page.get_by_test_id("status")).to_contain_text("leads out of its folder")
     assert builder.session.current().revision == before
     assert builder.session.assembly.name == "two-link arm"
@@ -129,6 +136,7 @@ def test_two_urdfs_ask_which_in_a_dialog(page, builder):
     before = builder.session.current().revision
     dialog = page.get_by_test_id("choose-robot")
     page.set_input_files("#import-file", [upload("two.zip", zipped(files))])
+    answer_unsaved(page)
     expect(dialog).to_be_visible()
     expect(page.get_by_test_id("choose-robot-text")).to_contain_text("holds 2 URDF files")
     expect(page.get_by_test_id("choose-robot-option")).to_have_text(
@@ -138,7 +146,9 @@ def test_two_urdfs_ask_which_in_a_dialog(page, builder):
     expect(page.get_by_test_id("status")).to_contain_text("nothing imported")
     assert builder.session.current().revision == before
     page.set_input_files("#import-file", [])
+    answer_unsaved(page)
     page.set_input_files("#import-file", [upload("two.zip", zipped(files))])
+    answer_unsaved(page)
     page.get_by_test_id("choose-robot-option").filter(has_text="other.urdf").click()
     expect(dialog).to_be_hidden()
     expect(page.locator("#robot-name")).to_have_value("other")
@@ -148,6 +158,7 @@ def test_two_urdfs_ask_which_in_a_dialog(page, builder):
 def test_round_trips_urdf_zip_for_yourdfpy_and_json_zip_back(page, builder, tmp_path,
                                                            monkeypatch):
     page.set_input_files("#import-file", [upload("pkg.zip", package_zip())])
+    answer_unsaved(page)
     wait_until(lambda: builder.session.assembly.name == "packaged", "the imported robot")
     builder.session.commit(lambda a: a.with_values(VALUES), origin="test")
     drawn(page, builder)
@@ -174,9 +185,11 @@ def test_round_trips_urdf_zip_for_yourdfpy_and_json_zip_back(page, builder, tmp_
         page.click("#export")
     assert download.value.suggested_filename == "packaged-json.zip"
     page.click("#new")
+    answer_unsaved(page)
     wait_until(lambda: builder.session.assembly.name != "packaged", "the new robot")
     page.set_input_files("#import-file", [upload("packaged-json.zip",
                                                  Path(download.value.path()).read_bytes())])
+    answer_unsaved(page)
     wait_until(lambda: builder.session.assembly.name == "packaged", "the JSON zip imported")
     expect(page.get_by_test_id("import-warnings")).to_be_hidden()
     b = builder.session.assembly

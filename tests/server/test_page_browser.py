@@ -24,6 +24,7 @@ from app.server.routers.motion import player_of
 from tests.server.test_browser import (  # noqa: F401
     REPO,
     TIMEOUT,
+    answer_unsaved,
     browser,
     look_at,
     running_builder,
@@ -83,10 +84,9 @@ def drawn(tab, builder) -> None:
 
 def open_in(tab, builder, value: str) -> None:
     before = builder.session.current().revision
-    if builder.session.current().dirty:  # the page asks before dropping unsaved changes
-        tab.once("dialog", lambda d: d.accept())
     tab.select_option("#robot-select", value)
     tab.click("#open")
+    answer_unsaved(tab)  # the page asks before dropping unsaved changes
     wait_until(lambda: builder.session.current().revision > before, f"{value} opened")
 
 
@@ -330,6 +330,7 @@ def test_leftovers_of_one_robot_never_stay_under_the_next(tabs, builder):
         expect(t.get_by_test_id("status")).to_have_text("opened library/scara.json")
     # New has no movable joint: the IK panel says so, and opening a robot clears it.
     tab.click("#new")
+    answer_unsaved(tab)
     for t in (tab, other):
         expect(t.get_by_test_id("ik-message")).to_have_text("the robot has no movable joint")
         expect(t.get_by_test_id("status")).to_have_text("new robot (not saved yet)")
@@ -342,6 +343,7 @@ def test_leftovers_of_one_robot_never_stay_under_the_next(tabs, builder):
         dt.items.add(new File([text], 'scara.json'));
         const i = document.getElementById('import-file'); i.files = dt.files;
         i.dispatchEvent(new Event('change')); }""", json.dumps(data))
+    answer_unsaved(tab)
     for t in (tab, other):
         expect(t.get_by_test_id("status")).to_have_text("imported (not saved yet)")
     other.click("#undo")
@@ -371,6 +373,7 @@ def test_the_robot_comes_first_and_the_status_never_moves_the_page(tabs, builder
         i.dispatchEvent(new Event('change')); }""",
                  json.dumps({"format": "robot-builder.assembly", "version": 1, "limbs": [
                      {"name": "x" * 60, "shape": "y" * 60}]}))
+    answer_unsaved(tab)
     status = tab.get_by_test_id("status")
     expect(status).to_have_class("error")
     assert tab.locator("main").bounding_box() == main_before

@@ -28,6 +28,7 @@ from app.server.routers.motion import player_of
 from tests.server.test_browser import (  # noqa: F401
     REPO,
     TIMEOUT,
+    answer_unsaved,
     browser,
     look_at,
     running_builder,
@@ -94,10 +95,9 @@ def two_tabs(builder, context):
 
 def open_from(tab, builder, value: str) -> None:
     before = builder.session.current().revision
-    if builder.session.current().dirty:
-        tab.once("dialog", lambda d: d.accept())
     tab.select_option("#robot-select", value)
     tab.click("#open")
+    answer_unsaved(tab)  # the page asks before dropping unsaved changes
     wait_until(lambda: builder.session.current().revision > before, f"{value} opened")
 
 
@@ -284,6 +284,7 @@ def test_new_import_and_undo_in_one_tab_reset_the_other(builder, two_tabs):
 
     # New: tab B has nothing of the Puma left.
     a.click("#new")
+    answer_unsaved(a)
     for tab in (a, b):
         expect(tab.get_by_test_id("status")).to_have_text("new robot (not saved yet)")
         expect(tab.get_by_test_id("file")).to_have_text("(not saved)")
@@ -304,6 +305,7 @@ def test_new_import_and_undo_in_one_tab_reset_the_other(builder, two_tabs):
         dt.items.add(new File([text], 'scara.json'));
         const i = document.getElementById('import-file'); i.files = dt.files;
         i.dispatchEvent(new Event('change')); }""", json.dumps(data))
+    answer_unsaved(a)
     for tab in (a, b):
         expect(tab.get_by_test_id("status")).to_have_text("imported (not saved yet)")
         expect(tab.get_by_test_id("ik-message")).to_have_text("")
