@@ -396,10 +396,16 @@ async function saveCurrent() {
   return saveRobot(checkedName("save-as-name", typed || st.assembly.name, "robot"));
 }
 
+/** Set a select's options (kept as they are when unchanged: rebuilding every select on
+ *  every edit cost most of an Undo's time) and its value (``keep``, else its own). */
 function fillSelect(select, options, keep) {
   const value = keep ?? select.value;
-  select.replaceChildren(...options.map(([v, label]) => new Option(label, v)));
-  if (options.some(([v]) => v === value)) select.value = value;
+  const key = JSON.stringify(options);
+  if (select.dataset.options !== key) {
+    select.replaceChildren(...options.map(([v, label]) => new Option(label, v)));
+    select.dataset.options = key;
+  }
+  if (options.some(([v]) => v === value)) { if (select.value !== value) select.value = value; }
 }
 
 /** Ask which of ``choices`` (robot files of one upload) to import, in the page's dialog:
@@ -744,8 +750,15 @@ function shapeScene(shape, marks) {
   };
 }
 
+let pickersKey = "";
+/** The two previews for picking hinge points: drawn again only when what they show
+ *  changed (the parent's shape, the part, the picks), not on every edit of the robot. */
 function drawPickers() {
   const ps = parentShape();
+  const key = JSON.stringify([ps && [ps.points, ps.lines, ps.color], addShape.source,
+    addShape.shape && [addShape.shape.points, addShape.shape.lines, addShape.shape.color], picks.parent, picks.part]);
+  if (key === pickersKey) return;
+  pickersKey = key;
   const pSel = [$("add-p0"), $("add-p1")], qSel = [$("add-q0"), $("add-q1")];
   if (ps) {
     const opts = ps.points.map((p, i) => [String(i), String(i)]);
