@@ -27,6 +27,7 @@ from app.formats.meshes import (
     sphere_template,
     tube_template,
 )
+from app.server.display_mesh import display_mesh
 
 SOLIDS = "/solids"
 #: three.js material of the solids: toon shading compiles and draws far faster than the
@@ -73,8 +74,8 @@ class SolidLayer:
             n = len(owners)
             inst = Instances(np.tile(np.eye(3), (n, 1, 1)), np.ones((n, 3)), np.zeros((n, 3)),
                              np.asarray(owners, dtype=np.int64))
-            batches.append((f"mesh{k}", np.asarray(body.vertices), np.asarray(body.faces), inst,
-                            False))
+            V, F = display_mesh(body)  # decimated for display, the original kept for export
+            batches.append((f"mesh{k}", V, F, inst, False))
         self._batches: list[tuple[viser.BatchedMeshHandle, Instances, bool]] = []
         for name, V, F, inst, round_ in batches:
             if not len(inst):

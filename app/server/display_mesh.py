@@ -1,0 +1,47 @@
+"""Meshes as the browser draws them: decimated for display, the originals kept for export.
+
+A part's mesh of more than :data:`DISPLAY_FACES` triangles is simplified (quadric
+decimation, ``fast_simplification``) to about that many before it goes to viser's
+scene: WebGL in a page without a GPU (SwiftShader) draws, and three.js uploads, every
+triangle on the CPU, and a meshed arm of a few hundred thousand triangles made each
+move of the 3D view take over a second. Only what the 3D view draws is decimated: the
+exports (app/formats), the solids' collisions and inertia read the shape's own mesh.
+Results are cached per mesh object (a move, an undo or a new limb decimates nothing
+again).
+"""
+
+from __future__ import annotations
+
+import threading
+import weakref
+
+import fast_simplification  # type: ignore[import-untyped]
+import numpy as np
+import trimesh
+
+#: Most triangles of one part mesh drawn in the 3D view.
+DISPLAY_FACES = 20_000
+
+_cache: weakref.WeakKeyDictionary[trimesh.Trimesh, tuple[np.ndarray, np.ndarray]] = (
+    weakref.WeakKeyDictionary())
+_lock = threading.Lock()
+
+
+def display_mesh(mesh: trimesh.Trimesh, faces: int = DISPLAY_FACES
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """(vertices (V, 3) float32, faces (F, 3) uint32) of ``mesh`` for the 3D view: the
+    mesh itself when it has at most ``faces`` triangles, else decimated to about that."""
+    if faces == DISPLAY_FACES:
+        with _lock:
+            hit = _cache.get(mesh)
+        if hit is not None:
+            return hit
+    V = np.asarray(mesh.vertices, dtype=np.float64)
+    F = np.asarray(mesh.faces, dtype=np.int64)
+    if len(F) > faces:
+        V, F = fast_simplification.simplify(V, F, target_reduction=1.0 - faces / len(F))
+    out = (np.ascontiguousarray(V, dtype=np.float32), np.ascontiguousarray(F, dtype=np.uint32))
+    if faces == DISPLAY_FACES:
+        with _lock:
+            _cache[mesh] = out
+    return out
