@@ -4,7 +4,8 @@ After every change the session has (a :class:`~app.server.state.Change`), the jo
 notes it; a worker thread writes the newest unsaved state once the changes pause for
 :data:`DEBOUNCE` seconds (or at least every :data:`MAX_WAIT` seconds while they go on),
 atomically, to ``workspace/journal/unsaved.json``; a session with nothing unsaved
-removes that file. So a crash or a restart loses at most the last second's edits.
+removes that file, and so does a New robot not yet touched. So a crash or a restart
+loses at most the last second's edits.
 
 A new server that finds ``unsaved.json`` moves it to ``offered.json`` (its own session
 starts clean, so it cannot overwrite it) and offers it to the page:
