@@ -133,6 +133,28 @@ export function parseNumber(text, what) {
   return { value: v };
 }
 
+/** A joint's typed value in its shown unit (degrees; metres), with an optional unit:
+ *  `30`, `30deg`, `30°`, `0.5rad` for a revolute joint, `0.1`, `0.1m`, `100mm` for a
+ *  prismatic one. {value} in the shown unit, {blank: true}, or {error: sentence}. */
+export function parseJointValue(text, what, degrees) {
+  const t = String(text).trim().toLowerCase().replace(/\s+/g, "");
+  const units = degrees ? { "°": 1, deg: 1, degrees: 1, rad: 180 / Math.PI } : { m: 1, mm: 1e-3, cm: 1e-2 };
+  const m = /^(.*?)(°|degrees|deg|rad|mm|cm|m)?$/.exec(t);
+  if (m[2] && !(m[2] in units)) {
+    return { error: `${what}: '${text.trim()}' has a unit this joint does not take (use ${Object.keys(units).join(", ")})` };
+  }
+  const n = parseNumber(m[1], what);
+  if (n.error && m[2]) return { error: `${what}: '${text.trim()}' is not a number` };
+  if (n.error || n.blank) return n;
+  return { value: n.value * (m[2] ? units[m[2]] : 1) };
+}
+
+/** x with ``digits`` decimals, never "-0.0" (a value a hair below zero shows as 0). */
+export function fixed(x, digits) {
+  const text = (+x).toFixed(digits);
+  return /^-0\.?0*$/.test(text) ? text.slice(1) : text;
+}
+
 let socket = null;
 let sent = null; // {time, revision} of the last slider move, for the latency figures
 // The socket's life: a page whose server went away (a restart, a crash) says so, connects
@@ -610,6 +632,8 @@ function unitOf(limb) {
   return (limb.joint ?? "revolute") === "prismatic" ? "m" : "°";
 }
 const toShown = (limb, x) => (unitOf(limb) === "°" ? x / DEG : x);
+/** A shown number: at most 4 decimals, never "-0". */
+export const fmtShown = (x) => { const v = +x.toFixed(4); return String(Object.is(v, -0) ? 0 : v); };
 const fromShown = (limb, x) => (unitOf(limb) === "°" ? x * DEG : x);
 
 function pointOptions(shapeName) {
@@ -646,6 +670,9 @@ function formNumbers(limb) {
   const hi = parseNumber($("limb-max").value, "upper limit");
   let problem = lo.error || hi.error || null;
   if (!problem && lo.blank !== hi.blank) problem = "give both limits, or leave both blank for a joint without limits";
+  if (!problem && !lo.blank && lo.value > hi.value) {
+    problem = `the lower limit ${lo.value}${unitOf(limb)} is above the upper ${hi.value}${unitOf(limb)}`;
+  }
   if (fieldError("limb-limits", problem, ["limb-min", "limb-max"])) throw new Error(problem);
   return {
     datum: datum.blank ? 0 : fromShown(limb, datum.value),
@@ -672,7 +699,7 @@ function wireEditor() {
   for (const id of ["limb-datum", "limb-min", "limb-max"]) {
     $(id).oninput = () => { try { formNumbers({ ...limbOf(selected), joint: $("limb-joint").value }); } catch { /* shown */ } };
   }
-  $("limb-apply").onclick = () => act("limb changed", async () => {
+  $("limb-apply").onclick = () => act("", async () => {
     const limb = limbOf(selected);
     const joint = $("limb-joint").value;
     const shown = { ...limb, joint };
@@ -688,13 +715,23 @@ function wireEditor() {
       });
     }
     patch.limits = limits;
+    // New limits that leave the joint's value out bring the value in (and say so).
+    const now = st.values[limb.name] ?? limb.value;
+    let clamped = "";
+    if (limits && parent && joint !== "fixed" && now !== undefined && (now < limits[0] || now > limits[1])) {
+      patch.value = Math.min(limits[1], Math.max(limits[0], now));
+      const inUnits = (x) => `${fmtShown(toShown(shown, x))}${unitOf(shown)}`;
+      clamped = `; its value ${inUnits(now)} was outside the new limits [${inUnits(limits[0])}, ` +
+        `${inUnits(limits[1])}]: now ${inUnits(patch.value)}`;
+    }
     try {
       await call("PATCH", `/api/limbs/${encodeURIComponent(limb.name)}`, patch);
     } catch (e) {
-      fillEditor(); // refused: the form shows the limb as it still is
+      fieldError("limb-limits", e.message, ["limb-min", "limb-max"]); // the typed limits stay
       throw e;
     }
     selected = patch.name;
+    status(`limb changed${clamped}`);
   }, "changing the limb");
   $("limb-delete").onclick = () => act("limb removed", () =>
     call("DELETE", `/api/limbs/${encodeURIComponent(selected)}`));
@@ -859,12 +896,12 @@ function rebuildSliders() {
     input.addEventListener("blur", () => { dragging = null; });
     input.addEventListener("input", () => {
       dragging = input;
-      box.value = (+input.value).toFixed(range.digits);
+      box.value = fixed(+input.value, range.digits);
       fieldError(box.dataset.testid, null);
       sendValues({ [j.name]: clamp(+input.value / scale) }, `${tab}-${gesture}`);
     });
     box.addEventListener("change", () => {
-      const n = parseNumber(box.value, j.name);
+      const n = parseJointValue(box.value, j.name, deg);
       let problem = n.error || (n.blank ? `${j.name}: type a value` : null);
       const v = n.value / scale;
       if (!problem && (v < j.min - 1e-12 || v > j.max + 1e-12)) {
@@ -893,7 +930,7 @@ function updateSliders(force = false) {
     if (input !== dragging) input.value = shown;
     const box = input.nextSibling;
     if (force || (document.activeElement !== box && !box.classList.contains("invalid"))) {
-      box.value = shown.toFixed(+box.dataset.digits);
+      box.value = fixed(shown, +box.dataset.digits);
     }
   }
 }
