@@ -305,6 +305,7 @@ function receive(msg) {
     indexGeometry();
     fit = null;
     rebuild();
+    if (msg.origin !== "current" && msg.origin !== "page") refreshDrawMode();
   }
   if (msg.origin === "current") toldRevision = -1; // (re)connected: maybe a new server
   if (SAID[msg.origin] && msg.revision > toldRevision) status(SAID[msg.origin](msg));
@@ -731,6 +732,7 @@ function wireEditor() {
       throw e;
     }
     selected = patch.name;
+    if (limbOf(patch.name)) rebuild();
     status(`limb changed${clamped}`);
   }, "changing the limb");
   $("limb-delete").onclick = () => act("limb removed", () =>
@@ -841,6 +843,7 @@ function wireAddLimb() {
     if (addShape.library) body.new_shape = addShape.shape;
     await call("POST", "/api/limbs", body);
     selected = name;
+    if (limbOf(name)) rebuild(); // the state may have come before the answer: show the new limb
     $("add-name").value = "";
   }, "adding the limb");
 }
@@ -1002,6 +1005,15 @@ function setView(v) {
   scheduleDraw();
 }
 
+/** The draw-mode select from the server's viewer (which shows a meshed robot's solids
+ *  when it opens): read at the start and after every change of robot. */
+let drawModeAsked = 0;
+function refreshDrawMode() {
+  const asked = ++drawModeAsked;
+  call("GET", "/api/view").then((v) => { if (asked === drawModeAsked) $("draw-mode").value = v.draw; })
+    .catch(() => { $("draw-mode").parentElement.hidden = true; });
+}
+
 function wireView() {
   const read = () => setView({
     kind: $("view-kind").value, distance: +$("view-distance").value,
@@ -1010,8 +1022,7 @@ function wireView() {
   for (const id of ["view-kind", "view-distance", "view-azimuth", "view-elevation"]) $(id).oninput = read;
   $("view-reset").onclick = () => setView(defaultView());
   // What viser draws (lines, solids, both): the server's viewer keeps it.
-  call("GET", "/api/view").then((v) => { $("draw-mode").value = v.draw; })
-    .catch(() => { $("draw-mode").parentElement.hidden = true; });
+  refreshDrawMode();
   $("draw-mode").onchange = () => act("", () => call("PUT", "/api/view", { draw: $("draw-mode").value }));
   $("picture-format").onchange = updatePicture;
   $("fit").onclick = () => act("", async () => {

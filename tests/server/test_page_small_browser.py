@@ -1,7 +1,8 @@
 """Small things a newcomer trips over, in a real browser (Playwright + Debian's Chromium):
 limits that leave the joint's value out bring it in and say so in degrees; a joint box
 takes `30deg`, `0.5rad`, `100mm`; a value a hair below zero shows as 0.0, not -0.0;
-cancelling Rename says so instead of "renaming..." for good."""
+cancelling Rename says so instead of "renaming..." for good; the draw-mode select
+follows the 3D view when a meshed robot opens; after Add limb the editor shows it."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ import pytest
 from playwright.sync_api import expect
 
 from app.formats import load_assembly
+from tests.formats.robots import meshed
 from tests.server.test_browser import (  # noqa: F401
     REPO,
     TIMEOUT,
@@ -107,3 +109,17 @@ def test_cancelling_rename_says_so(tab, builder):
     expect(tab.get_by_test_id("status")).to_have_text(
         "not renamed: workspace/mine.json is as it was")
     assert (builder.workspace / "robots" / "mine.json").exists()
+
+
+def test_the_draw_mode_and_the_editor_follow_the_robot(tab, builder, tmp_path):
+    expect(tab.get_by_test_id("draw-mode")).to_have_value("lines")  # the Puma: lines
+    meshed_robot = meshed(tmp_path)  # a robot with meshes opens with its solids shown
+    builder.session.commit(lambda _: meshed_robot, file=None, history=False, origin="open")
+    wait_until(lambda: builder.viewer.draw == "both", "the viewer showing both")
+    expect(tab.get_by_test_id("draw-mode")).to_have_value("both")
+    tab.open_robot("puma")
+    tab.fill("#add-name", "probe")
+    tab.click("#add-submit")
+    expect(tab.get_by_test_id("limb-probe")).to_be_visible()
+    expect(tab.get_by_test_id("limb-selected")).to_have_text("probe")
+    expect(tab.get_by_test_id("limb-name")).to_have_value("probe")
