@@ -6,14 +6,15 @@ scene: WebGL in a page without a GPU (SwiftShader) draws, and three.js uploads, 
 triangle on the CPU, and a meshed arm of a few hundred thousand triangles made each
 move of the 3D view take over a second. Only what the 3D view draws is decimated: the
 exports (app/formats), the solids' collisions and inertia read the shape's own mesh.
-Results are cached per mesh object (a move, an undo or a new limb decimates nothing
-again).
+Results are cached by the mesh's content (a move, an undo, a new limb or opening the
+robot again decimates nothing again), the :data:`CACHED` most recent.
 """
 
 from __future__ import annotations
 
+import hashlib
 import threading
-import weakref
+from collections import OrderedDict
 
 import fast_simplification  # type: ignore[import-untyped]
 import numpy as np
@@ -21,9 +22,10 @@ import trimesh
 
 #: Most triangles of one part mesh drawn in the 3D view.
 DISPLAY_FACES = 20_000
+#: Decimated meshes kept (by content), the most recently used.
+CACHED = 64
 
-_cache: weakref.WeakKeyDictionary[trimesh.Trimesh, tuple[np.ndarray, np.ndarray]] = (
-    weakref.WeakKeyDictionary())
+_cache: OrderedDict[tuple[bytes, int], tuple[np.ndarray, np.ndarray]] = OrderedDict()
 _lock = threading.Lock()
 
 
@@ -31,17 +33,20 @@ def display_mesh(mesh: trimesh.Trimesh, faces: int = DISPLAY_FACES
                  ) -> tuple[np.ndarray, np.ndarray]:
     """(vertices (V, 3) float32, faces (F, 3) uint32) of ``mesh`` for the 3D view: the
     mesh itself when it has at most ``faces`` triangles, else decimated to about that."""
-    if faces == DISPLAY_FACES:
-        with _lock:
-            hit = _cache.get(mesh)
+    V = np.ascontiguousarray(mesh.vertices, dtype=np.float64)
+    F = np.ascontiguousarray(mesh.faces, dtype=np.int64)
+    if len(F) <= faces:
+        return V.astype(np.float32), F.astype(np.uint32)
+    key = (hashlib.blake2b(V.tobytes() + F.tobytes(), digest_size=16).digest(), faces)
+    with _lock:
+        hit = _cache.get(key)
         if hit is not None:
+            _cache.move_to_end(key)
             return hit
-    V = np.asarray(mesh.vertices, dtype=np.float64)
-    F = np.asarray(mesh.faces, dtype=np.int64)
-    if len(F) > faces:
-        V, F = fast_simplification.simplify(V, F, target_reduction=1.0 - faces / len(F))
+    V, F = fast_simplification.simplify(V, F, target_reduction=1.0 - faces / len(F))
     out = (np.ascontiguousarray(V, dtype=np.float32), np.ascontiguousarray(F, dtype=np.uint32))
-    if faces == DISPLAY_FACES:
-        with _lock:
-            _cache[mesh] = out
+    with _lock:
+        _cache[key] = out
+        while len(_cache) > CACHED:
+            _cache.popitem(last=False)
     return out

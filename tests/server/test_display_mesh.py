@@ -26,6 +26,7 @@ def test_a_big_mesh_is_decimated_near_its_surface_and_a_small_one_kept():
     assert F.max() < len(V) and V.dtype == np.float32 and F.dtype == np.uint32
     assert np.abs(np.linalg.norm(V, axis=1) - 1.0).max() < 0.01  # still on the sphere
     assert display_mesh(ball)[0] is V  # cached: decimated once
+    assert display_mesh(ball.copy())[0] is V  # by content: the same mesh loaded again
     small = trimesh.creation.box()
     v, f = display_mesh(small)
     assert np.array_equal(v, small.vertices.astype(np.float32)) and len(f) == len(small.faces)
