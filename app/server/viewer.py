@@ -117,6 +117,20 @@ def _rgb(color: str) -> tuple[int, int, int]:
     return r, g, b
 
 
+#: Robots at least this big (metres, the largest side of the box around their points)
+#: get the full-size world axes (0.5 m) and points (2 cm); smaller ones, in proportion.
+MARKER_EXTENT = 0.5
+
+
+def marker_scale(points: np.ndarray) -> float:
+    """How much the world axes and the points are drawn smaller for a small robot: its
+    extent over MARKER_EXTENT (points (P, 3) world metres), at most 1, at least 0.02."""
+    if not len(points):
+        return 1.0
+    extent = float((points.max(axis=0) - points.min(axis=0)).max())
+    return float(np.clip(extent / MARKER_EXTENT, 0.02, 1.0))
+
+
 class Viewer:
     """viser bound to ``session``: call :meth:`close` to stop it."""
 
@@ -145,6 +159,7 @@ class Viewer:
         scene.world_axes.visible = True  # x red, y green, z blue
         scene.add_grid("/grid", 4.0, 4.0, cell_size=0.1, section_size=0.5)
         self.fit_camera(session.assembly)
+        self._marker = 1.0  # marker_scale of the robot drawn
         self._frames: list = []
         self._names: list[str] = []
         self._local = np.zeros((0, 4, 4))
@@ -277,6 +292,9 @@ class Viewer:
 
     def _rebuild(self, change: Change) -> None:
         a = change.assembly
+        self._marker = marker_scale(world_points(a, change.transforms))
+        axes = self.server.scene.world_axes
+        axes.axes_length, axes.axes_radius = 0.5 * self._marker, 0.0125 * self._marker
         local = local_transforms(a, change.transforms)
         colors = limb_colors(a)
         # A fresh root on every rebuild: viser's client keeps the pose last pushed to a
@@ -320,7 +338,7 @@ class Viewer:
                         f"{names[i]}/points",
                         shape.points.astype(np.float32),
                         rgb,
-                        point_size=0.02,
+                        point_size=0.02 * self._marker,
                         point_shape="circle",
                         precision="float32",
                     ))
@@ -382,7 +400,8 @@ class Viewer:
                 thickness_units="screen",
             ),
             self.server.scene.add_point_cloud(
-                f"{WIRE}/points", world, rgb[owner], point_size=0.015, point_shape="circle",
+                f"{WIRE}/points", world, rgb[owner], point_size=0.015 * self._marker,
+                point_shape="circle",
                 precision="float32",
             ),
         ]
