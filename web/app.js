@@ -728,7 +728,10 @@ function wireEditor() {
     try {
       await call("PATCH", `/api/limbs/${encodeURIComponent(limb.name)}`, patch);
     } catch (e) {
-      fieldError("limb-limits", e.message, ["limb-min", "limb-max"]); // the typed limits stay
+      // refused: the form shows the limb as it still is, but for the limits just typed
+      const typed = [$("limb-min").value, $("limb-max").value];
+      fillEditor();
+      [$("limb-min").value, $("limb-max").value] = typed;
       throw e;
     }
     selected = patch.name;
@@ -1042,6 +1045,7 @@ let partMesh = null;
 let partView = { kind: "perspective", distance: 3, azimuth: 30 * DEG, elevation: 20 * DEG };
 let lineStart = null;
 let partDrawn = null;
+let loadedPart = null; // the workspace part the designer holds (loaded or saved), or null
 
 function renderPartTables() {
   const rows = part.points.map((p, i) => {
@@ -1232,6 +1236,7 @@ function wirePart() {
     act("", async () => join(a, i)).then(drawPart);
   });
   $("part-clear").onclick = () => {
+    loadedPart = null;
     Object.assign(part, { points: [[0, 0, 0]], lines: [] });
     partMesh = null;
     showPartMesh();
@@ -1240,7 +1245,9 @@ function wirePart() {
   $("part-open").onclick = () => act("part loaded", async () => {
     const source = $("part-load").value;
     if (!source) throw new Error("there is no part to load");
-    const { name, shape } = await loadShape(source);
+    const { name, shape, library } = await loadShape(source);
+    // a part of your workspace saved back under its name is replaced without asking
+    loadedPart = library && partsListing.workspace.includes(name) ? name : null;
     part.points = shape.points.map((p) => [...p]);
     part.lines = shape.lines.map((l) => [...l]);
     $("part-color").value = shape.color || "#4a90d9";
@@ -1251,7 +1258,10 @@ function wirePart() {
   $("part-save").onclick = () => act("", async () => {
     const name = checkedName("part-name", $("part-name").value.trim(), "part");
     checkPart();
-    await putAsking(`/api/parts/${encodeURIComponent(name)}?where=workspace`, partBody(), "part");
+    const url = `/api/parts/${encodeURIComponent(name)}?where=workspace`;
+    if (name === loadedPart) await call("PUT", `${url}&overwrite=true`, partBody());
+    else await putAsking(url, partBody(), "part");
+    loadedPart = name;
     await refreshLibrary();
     status(`part saved as workspace/parts/${name}.json`);
   }, "saving the part");

@@ -2,7 +2,8 @@
 limits that leave the joint's value out bring it in and say so in degrees; a joint box
 takes `30deg`, `0.5rad`, `100mm`; a value a hair below zero shows as 0.0, not -0.0;
 cancelling Rename says so instead of "renaming..." for good; the draw-mode select
-follows the 3D view when a meshed robot opens; after Add limb the editor shows it."""
+follows the 3D view when a meshed robot opens; after Add limb the editor shows it;
+a part loaded from the workspace is saved back without asking."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ import math
 import pytest
 from playwright.sync_api import expect
 
+from app.engine.files import load_shape
 from app.formats import load_assembly
 from tests.formats.robots import meshed
 from tests.server.test_browser import (  # noqa: F401
@@ -123,3 +125,31 @@ def test_the_draw_mode_and_the_editor_follow_the_robot(tab, builder, tmp_path):
     expect(tab.get_by_test_id("limb-probe")).to_be_visible()
     expect(tab.get_by_test_id("limb-selected")).to_have_text("probe")
     expect(tab.get_by_test_id("limb-name")).to_have_value("probe")
+
+
+def test_saving_a_part_just_loaded_from_the_workspace_does_not_ask(tab, builder):
+    asked = []
+    tab.on("dialog", lambda d: (asked.append(d.message), d.dismiss()))
+    tab.click("#tab-part")
+    tab.fill("#part-name", "bracket")
+    tab.click("#part-save")
+    saved = builder.workspace / "parts" / "bracket.json"
+    expect(tab.get_by_test_id("status")).to_have_text(
+        "part saved as workspace/parts/bracket.json")
+    tab.wait_for_function("[...document.querySelectorAll('#part-load option')]"
+                          ".some((o) => o.value === 'parts:bracket')")
+    tab.select_option("#part-load", "parts:bracket")
+    tab.click("#part-open")
+    expect(tab.get_by_test_id("status")).to_have_text("part loaded")
+    tab.get_by_test_id("pt-1-z").fill("0.45")
+    tab.click("#part-save")
+    expect(tab.get_by_test_id("status")).to_have_text(
+        "part saved as workspace/parts/bracket.json")
+    assert asked == []
+    assert load_shape(saved).points[1][2] == 0.45
+    # another name that exists still asks
+    tab.click("#part-clear")
+    tab.fill("#part-name", "bracket")
+    tab.click("#part-save")
+    expect(tab.get_by_test_id("status")).to_contain_text("not saved: there is already a part")
+    assert len(asked) == 1 and load_shape(saved).points[1][2] == 0.45
