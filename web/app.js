@@ -735,7 +735,7 @@ function wireEditor() {
       throw e;
     }
     selected = patch.name;
-    if (limbOf(patch.name)) rebuild();
+    if (limbOf(patch.name) && $("limb-selected").textContent !== patch.name) rebuild();
     status(`limb changed${clamped}`);
   }, "changing the limb");
   $("limb-delete").onclick = () => act("limb removed", () =>
@@ -846,7 +846,8 @@ function wireAddLimb() {
     if (addShape.library) body.new_shape = addShape.shape;
     await call("POST", "/api/limbs", body);
     selected = name;
-    if (limbOf(name)) rebuild(); // the state may have come before the answer: show the new limb
+    // the state may have come before the answer: then show the new limb (once)
+    if (limbOf(name) && $("limb-selected").textContent !== name) rebuild();
     $("add-name").value = "";
   }, "adding the limb");
 }
