@@ -46,9 +46,6 @@ DEBOUNCE = 0.5
 MAX_WAIT = 2.0
 JOURNAL_VERSION = 1
 UNSAVED, OFFERED = "unsaved.json", "offered.json"
-#: Seconds the writer thread waits for a change before it ends (the next change starts
-#: another), so idle sessions (many, in the tests) hold no thread.
-IDLE = 10.0
 
 
 @dataclass(frozen=True)
@@ -90,8 +87,9 @@ class Journal:
             remove_stale_temporaries(self.folder)  # left by a write killed part way
         if unsaved.is_file():  # a former server's: offer it, and never overwrite it
             unsaved.replace(self.folder / OFFERED)
-        self._thread: threading.Thread | None = None
         self._unsubscribe = session.subscribe(self._on_change)
+        self._thread = threading.Thread(target=self._run, name="journal", daemon=True)
+        self._thread.start()
 
     # -- writing ----------------------------------------------------------------------
     def _on_change(self, change: Change) -> None:  # under the session's lock: only note it
@@ -100,18 +98,14 @@ class Journal:
             if self._pending is None:
                 self._first = now
             self._pending, self._last = change, now
-            if self._thread is None and not self._closed:
-                self._thread = threading.Thread(target=self._run, name="journal", daemon=True)
-                self._thread.start()
             self._cond.notify()
 
     def _run(self) -> None:
         while True:
             with self._cond:
-                if self._pending is None and not self._closed:
-                    self._cond.wait(IDLE)
-                if self._pending is None:  # idle (or closed): end; a change starts another
-                    self._thread = None
+                while self._pending is None and not self._closed:
+                    self._cond.wait()
+                if self._pending is None:
                     return
                 due = min(self._last + DEBOUNCE, self._first + MAX_WAIT)
                 if not self._closed and time.monotonic() < due:
@@ -147,10 +141,8 @@ class Journal:
         self._unsubscribe()
         with self._cond:
             self._closed = True
-            thread = self._thread
             self._cond.notify()
-        if thread is not None:
-            thread.join(timeout=5)
+        self._thread.join(timeout=5)
         self.flush()
 
     # -- the offer ----------------------------------------------------------------------
