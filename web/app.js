@@ -133,11 +133,38 @@ export function parseNumber(text, what) {
   return { value: v };
 }
 
+/** A joint's typed value in its shown unit (degrees; metres), with an optional unit:
+ *  `30`, `30deg`, `30°`, `0.5rad` for a revolute joint, `0.1`, `0.1m`, `100mm` for a
+ *  prismatic one. {value} in the shown unit, {blank: true}, or {error: sentence}. */
+export function parseJointValue(text, what, degrees) {
+  const t = String(text).trim().toLowerCase().replace(/\s+/g, "");
+  const units = degrees ? { "°": 1, deg: 1, degrees: 1, rad: 180 / Math.PI } : { m: 1, mm: 1e-3, cm: 1e-2 };
+  const m = /^(.*?)(°|degrees|deg|rad|mm|cm|m)?$/.exec(t);
+  if (m[2] && !(m[2] in units)) {
+    return { error: `${what}: '${text.trim()}' has a unit this joint does not take (use ${Object.keys(units).join(", ")})` };
+  }
+  const n = parseNumber(m[1], what);
+  if (n.error && m[2]) return { error: `${what}: '${text.trim()}' is not a number` };
+  if (n.error || n.blank) return n;
+  return { value: n.value * (m[2] ? units[m[2]] : 1) };
+}
+
+/** x with ``digits`` decimals, never "-0.0" (a value a hair below zero shows as 0). */
+export function fixed(x, digits) {
+  const text = (+x).toFixed(digits);
+  return /^-0\.?0*$/.test(text) ? text.slice(1) : text;
+}
+
 let socket = null;
 let sent = null; // {time, revision} of the last slider move, for the latency figures
+// The socket's life: a page whose server went away (a restart, a crash) says so, connects
+// again, then shows the server's state: its status, panels and 3D view (viser's page,
+// reloaded: the new server's viser is another), and any unsaved changes it kept.
+const link = { open: false, lost: false };
 function connect() {
   const url = `${location.protocol === "https:" ? "wss" : "ws"}://${location.host}/api/live`;
   socket = new WebSocket(url);
+  socket.onopen = () => { link.open = true; };
   socket.onmessage = (event) => {
     const msg = JSON.parse(event.data);
     builder.messages++;
@@ -148,7 +175,70 @@ function connect() {
       window.dispatchEvent(new CustomEvent("builder:workspace", { detail: msg }));
     }
   };
-  socket.onclose = () => setTimeout(connect, 1000);
+  socket.onclose = () => {
+    if (link.open) { // it was connected: say so once, where the user looks
+      link.lost = true;
+      status("the server is not answering (stopped or restarting?): connecting again…", "working");
+    }
+    link.open = false;
+    setTimeout(connect, 1000);
+  };
+}
+
+/** The first state after (re)connecting: after a lost connection, say what the server
+ *  holds now and reload the 3D view; every time, offer back unsaved changes it kept. */
+function connected(msg) {
+  if (link.lost) {
+    link.lost = false;
+    toldRevision = -1;
+    status(`connected again: the server holds ${msg.file ? `${msg.file}.json` : `${msg.assembly.name} (not saved)`}` +
+      `${msg.dirty ? " with unsaved changes" : ""}`);
+    const viewer = $("viewer");
+    if (viewer) viewer.src = viewer.getAttribute("src"); // viser's page anew, on the new server
+  }
+  offerRestore().catch((e) => status(e.message, true));
+}
+
+/** Unsaved changes a former server kept (app/server/journal.py): ask to restore them. */
+async function offerRestore() {
+  const { offer } = await call("GET", "/api/journal");
+  const dialog = $("restore");
+  if (!offer || dialog.open) return;
+  const what = offer.file ? offer.file.slice(offer.file.indexOf("/") + 1) : offer.name;
+  const when = offer.time ? ` (kept ${new Date(offer.time).toLocaleString()})` : "";
+  const choice = await ask("restore", `Restore unsaved changes to ${what}?${when}`);
+  if (choice === "restore") {
+    await act("", () => call("POST", "/api/journal/restore"), "restoring the unsaved changes");
+  } else if (choice === "discard") {
+    await act("the unsaved changes of the last run were discarded", () => call("POST", "/api/journal/discard"));
+  } else {
+    status("not restored yet: reload the page to be asked again");
+  }
+}
+
+/** Show the page's dialog ``id`` with ``text``; resolves to the value of the button
+ *  pressed ("" for Cancel or Escape). The dialog opens at once (before any await). */
+function ask(id, text) {
+  const dialog = $(id);
+  $(`${id}-text`).textContent = text;
+  dialog.returnValue = "";
+  dialog.showModal();
+  return new Promise((resolve) => {
+    dialog.addEventListener("close", () => resolve(dialog.returnValue), { once: true });
+  });
+}
+
+/** Before ``doing`` drops the robot being edited: when it has unsaved changes, ask
+ *  (Save, Discard, Cancel). True to go on (saved, or discarded), false when cancelled
+ *  (the status says so). Throws when the save failed (nothing is dropped). */
+async function keepUnsaved(doing) {
+  if (!st.dirty || st.revision === pristine) return true; // a New robot not yet touched
+
+  const choice = await ask("unsaved", `${st.assembly.name} has unsaved changes. Save them before ${doing}?`);
+  if (choice === "discard") return true;
+  if (choice === "save") { status(await saveCurrent()); return true; }
+  status(`${doing} cancelled: the unsaved changes are kept`);
+  return false;
 }
 
 function sendValues(values, gesture) {
@@ -182,6 +272,7 @@ async function download(url) {
 // A page that made the change itself may say more (the import's folder and warnings):
 // the session's words for that revision, arriving after, do not replace its own.
 let toldRevision = -1;
+let pristine = -1; // the revision of a New robot, nothing to keep until it changes
 const SAID = {
   open: (m) => (m.file ? `opened ${m.file}.json` : "opened a chain file (Save as keeps it as an assembly)"),
   new: () => "new robot (not saved yet)",
@@ -189,6 +280,7 @@ const SAID = {
   undo: () => "undone", redo: () => "redone",
   delete: () => "its file was deleted: the robot is not saved anywhere now",
   rename: (m) => `its file is now ${m.file}.json`,
+  restore: (m) => `restored the unsaved changes${m.file ? ` to ${m.file}.json` : ""} (Undo shows the saved file)`,
 };
 
 /** The server's playhead of the planned motion, pushed to every page (for web/motion.js);
@@ -213,9 +305,13 @@ function receive(msg) {
     indexGeometry();
     fit = null;
     rebuild();
+    if (msg.origin !== "current" && msg.origin !== "page") refreshDrawMode();
   }
   if (msg.origin === "current") toldRevision = -1; // (re)connected: maybe a new server
   if (SAID[msg.origin] && msg.revision > toldRevision) status(SAID[msg.origin](msg));
+  if (msg.origin === "current") connected(msg);
+  if (msg.origin === "new") pristine = msg.revision;
+  if (msg.origin === "restore" && $("restore").open) $("restore").close(); // another tab did
   if (st.file !== shownFile) { // the Open list shows the file being edited
     shownFile = st.file;
     const sel = $("robot-select");
@@ -316,10 +412,23 @@ async function saveRobot(name) {
   return `saved as ${where}/${name}.json`;
 }
 
+/** Save: into its own file, or as the name typed (else the robot's name) when new. */
+async function saveCurrent() {
+  if (st.file) return saveRobot(splitFile(st.file)[1]);
+  const typed = $("save-as-name").value.trim();
+  return saveRobot(checkedName("save-as-name", typed || st.assembly.name, "robot"));
+}
+
+/** Set a select's options (kept as they are when unchanged: rebuilding every select on
+ *  every edit cost most of an Undo's time) and its value (``keep``, else its own). */
 function fillSelect(select, options, keep) {
   const value = keep ?? select.value;
-  select.replaceChildren(...options.map(([v, label]) => new Option(label, v)));
-  if (options.some(([v]) => v === value)) select.value = value;
+  const key = JSON.stringify(options);
+  if (select.dataset.options !== key) {
+    select.replaceChildren(...options.map(([v, label]) => new Option(label, v)));
+    select.dataset.options = key;
+  }
+  if (options.some(([v]) => v === value)) { if (select.value !== value) select.value = value; }
 }
 
 /** Ask which of ``choices`` (robot files of one upload) to import, in the page's dialog:
@@ -378,14 +487,16 @@ function wireToolbar() {
   $("open").onclick = () => act("", async () => {
     const value = $("robot-select").value;
     if (!value) throw new Error("there are no robots to open yet");
-    if (st.dirty && !confirm("Discard the unsaved changes?")) return;
     const [where, name] = splitFile(value);
+    if (!await keepUnsaved(`opening ${name}`)) return;
     await call("POST", `/api/robots/${encodeURIComponent(name)}/open?where=${where}`);
   }, "opening");
-  $("new").onclick = () => act("", () => call("POST", "/api/new", { name: "untitled" }), "starting a new robot");
+  $("new").onclick = () => act("", async () => {
+    if (await keepUnsaved("starting a new robot")) await call("POST", "/api/new", { name: "untitled" });
+  }, "starting a new robot");
   $("save").onclick = () => {
     if (!st.file) { $("save-as").click(); return; }
-    act("", async () => status(await saveRobot(splitFile(st.file)[1])), "saving");
+    act("", async () => status(await saveCurrent()), "saving");
   };
   $("save-as").onclick = () => act("", async () => {
     const typed = $("save-as-name").value.trim();
@@ -413,7 +524,7 @@ function wireToolbar() {
   $("file-rename").onclick = () => act("", async () => {
     const [where, name] = chosen();
     const to = prompt(`Rename ${where}/${name}.json to`, name);
-    if (!to || to === name) return;
+    if (!to || to === name) { status(`not renamed: ${where}/${name}.json is as it was`); return; }
     const target = checkedName("save-as-name", to.trim(), "robot");
     const url = `/api/robots/${encodeURIComponent(name)}/rename?where=${where}`;
     try {
@@ -434,6 +545,7 @@ function wireToolbar() {
     const files = [...$("import-file").files];
     $("import-file").value = "";
     if (!files.length) return;
+    if (!await keepUnsaved(`importing ${files.length === 1 ? files[0].name : `${files.length} files`}`)) return;
     showImportWarnings([]);
     if (files.length === 1 && /\.json$/i.test(files[0].name)) { // an assembly or chain file alone
       let data;
@@ -521,6 +633,8 @@ function unitOf(limb) {
   return (limb.joint ?? "revolute") === "prismatic" ? "m" : "°";
 }
 const toShown = (limb, x) => (unitOf(limb) === "°" ? x / DEG : x);
+/** A shown number: at most 4 decimals, never "-0". */
+export const fmtShown = (x) => { const v = +x.toFixed(4); return String(Object.is(v, -0) ? 0 : v); };
 const fromShown = (limb, x) => (unitOf(limb) === "°" ? x * DEG : x);
 
 function pointOptions(shapeName) {
@@ -557,6 +671,9 @@ function formNumbers(limb) {
   const hi = parseNumber($("limb-max").value, "upper limit");
   let problem = lo.error || hi.error || null;
   if (!problem && lo.blank !== hi.blank) problem = "give both limits, or leave both blank for a joint without limits";
+  if (!problem && !lo.blank && lo.value > hi.value) {
+    problem = `the lower limit ${lo.value}${unitOf(limb)} is above the upper ${hi.value}${unitOf(limb)}`;
+  }
   if (fieldError("limb-limits", problem, ["limb-min", "limb-max"])) throw new Error(problem);
   return {
     datum: datum.blank ? 0 : fromShown(limb, datum.value),
@@ -583,7 +700,7 @@ function wireEditor() {
   for (const id of ["limb-datum", "limb-min", "limb-max"]) {
     $(id).oninput = () => { try { formNumbers({ ...limbOf(selected), joint: $("limb-joint").value }); } catch { /* shown */ } };
   }
-  $("limb-apply").onclick = () => act("limb changed", async () => {
+  $("limb-apply").onclick = () => act("", async () => {
     const limb = limbOf(selected);
     const joint = $("limb-joint").value;
     const shown = { ...limb, joint };
@@ -599,13 +716,27 @@ function wireEditor() {
       });
     }
     patch.limits = limits;
+    // New limits that leave the joint's value out bring the value in (and say so).
+    const now = st.values[limb.name] ?? limb.value;
+    let clamped = "";
+    if (limits && parent && joint !== "fixed" && now !== undefined && (now < limits[0] || now > limits[1])) {
+      patch.value = Math.min(limits[1], Math.max(limits[0], now));
+      const inUnits = (x) => `${fmtShown(toShown(shown, x))}${unitOf(shown)}`;
+      clamped = `; its value ${inUnits(now)} was outside the new limits [${inUnits(limits[0])}, ` +
+        `${inUnits(limits[1])}]: now ${inUnits(patch.value)}`;
+    }
     try {
       await call("PATCH", `/api/limbs/${encodeURIComponent(limb.name)}`, patch);
     } catch (e) {
-      fillEditor(); // refused: the form shows the limb as it still is
+      // refused: the form shows the limb as it still is, but for the limits just typed
+      const typed = [$("limb-min").value, $("limb-max").value];
+      fillEditor();
+      [$("limb-min").value, $("limb-max").value] = typed;
       throw e;
     }
     selected = patch.name;
+    if (limbOf(patch.name) && $("limb-selected").textContent !== patch.name) rebuild();
+    status(`limb changed${clamped}`);
   }, "changing the limb");
   $("limb-delete").onclick = () => act("limb removed", () =>
     call("DELETE", `/api/limbs/${encodeURIComponent(selected)}`));
@@ -661,8 +792,15 @@ function shapeScene(shape, marks) {
   };
 }
 
+let pickersKey = "";
+/** The two previews for picking hinge points: drawn again only when what they show
+ *  changed (the parent's shape, the part, the picks), not on every edit of the robot. */
 function drawPickers() {
   const ps = parentShape();
+  const key = JSON.stringify([ps && [ps.points, ps.lines, ps.color], addShape.source,
+    addShape.shape && [addShape.shape.points, addShape.shape.lines, addShape.shape.color], picks.parent, picks.part]);
+  if (key === pickersKey) return;
+  pickersKey = key;
   const pSel = [$("add-p0"), $("add-p1")], qSel = [$("add-q0"), $("add-q1")];
   if (ps) {
     const opts = ps.points.map((p, i) => [String(i), String(i)]);
@@ -708,6 +846,8 @@ function wireAddLimb() {
     if (addShape.library) body.new_shape = addShape.shape;
     await call("POST", "/api/limbs", body);
     selected = name;
+    // the state may have come before the answer: then show the new limb (once)
+    if (limbOf(name) && $("limb-selected").textContent !== name) rebuild();
     $("add-name").value = "";
   }, "adding the limb");
 }
@@ -763,12 +903,12 @@ function rebuildSliders() {
     input.addEventListener("blur", () => { dragging = null; });
     input.addEventListener("input", () => {
       dragging = input;
-      box.value = (+input.value).toFixed(range.digits);
+      box.value = fixed(+input.value, range.digits);
       fieldError(box.dataset.testid, null);
       sendValues({ [j.name]: clamp(+input.value / scale) }, `${tab}-${gesture}`);
     });
     box.addEventListener("change", () => {
-      const n = parseNumber(box.value, j.name);
+      const n = parseJointValue(box.value, j.name, deg);
       let problem = n.error || (n.blank ? `${j.name}: type a value` : null);
       const v = n.value / scale;
       if (!problem && (v < j.min - 1e-12 || v > j.max + 1e-12)) {
@@ -797,7 +937,7 @@ function updateSliders(force = false) {
     if (input !== dragging) input.value = shown;
     const box = input.nextSibling;
     if (force || (document.activeElement !== box && !box.classList.contains("invalid"))) {
-      box.value = shown.toFixed(+box.dataset.digits);
+      box.value = fixed(shown, +box.dataset.digits);
     }
   }
 }
@@ -869,6 +1009,15 @@ function setView(v) {
   scheduleDraw();
 }
 
+/** The draw-mode select from the server's viewer (which shows a meshed robot's solids
+ *  when it opens): read at the start and after every change of robot. */
+let drawModeAsked = 0;
+function refreshDrawMode() {
+  const asked = ++drawModeAsked;
+  call("GET", "/api/view").then((v) => { if (asked === drawModeAsked) $("draw-mode").value = v.draw; })
+    .catch(() => { $("draw-mode").parentElement.hidden = true; });
+}
+
 function wireView() {
   const read = () => setView({
     kind: $("view-kind").value, distance: +$("view-distance").value,
@@ -877,8 +1026,7 @@ function wireView() {
   for (const id of ["view-kind", "view-distance", "view-azimuth", "view-elevation"]) $(id).oninput = read;
   $("view-reset").onclick = () => setView(defaultView());
   // What viser draws (lines, solids, both): the server's viewer keeps it.
-  call("GET", "/api/view").then((v) => { $("draw-mode").value = v.draw; })
-    .catch(() => { $("draw-mode").parentElement.hidden = true; });
+  refreshDrawMode();
   $("draw-mode").onchange = () => act("", () => call("PUT", "/api/view", { draw: $("draw-mode").value }));
   $("picture-format").onchange = updatePicture;
   $("fit").onclick = () => act("", async () => {
@@ -898,6 +1046,7 @@ let partMesh = null;
 let partView = { kind: "perspective", distance: 3, azimuth: 30 * DEG, elevation: 20 * DEG };
 let lineStart = null;
 let partDrawn = null;
+let loadedPart = null; // the workspace part the designer holds (loaded or saved), or null
 
 function renderPartTables() {
   const rows = part.points.map((p, i) => {
@@ -1089,6 +1238,7 @@ function wirePart() {
     act("", async () => join(a, i)).then(drawPart);
   });
   $("part-clear").onclick = () => {
+    loadedPart = null;
     Object.assign(part, { points: [[0, 0, 0]], lines: [] });
     delete part.collision;
     partMesh = null;
@@ -1098,7 +1248,9 @@ function wirePart() {
   $("part-open").onclick = () => act("part loaded", async () => {
     const source = $("part-load").value;
     if (!source) throw new Error("there is no part to load");
-    const { name, shape } = await loadShape(source);
+    const { name, shape, library } = await loadShape(source);
+    // a part of your workspace saved back under its name is replaced without asking
+    loadedPart = library && partsListing.workspace.includes(name) ? name : null;
     part.points = shape.points.map((p) => [...p]);
     part.lines = shape.lines.map((l) => [...l]);
     part.collision = shape.collision;
@@ -1110,7 +1262,10 @@ function wirePart() {
   $("part-save").onclick = () => act("", async () => {
     const name = checkedName("part-name", $("part-name").value.trim(), "part");
     checkPart();
-    await putAsking(`/api/parts/${encodeURIComponent(name)}?where=workspace`, partBody(), "part");
+    const url = `/api/parts/${encodeURIComponent(name)}?where=workspace`;
+    if (name === loadedPart) await call("PUT", `${url}&overwrite=true`, partBody());
+    else await putAsking(url, partBody(), "part");
+    loadedPart = name;
     await refreshLibrary();
     status(`part saved as workspace/parts/${name}.json`);
   }, "saving the part");

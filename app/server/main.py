@@ -39,6 +39,7 @@ from app.server.routers import (
     edit,
     engine,
     export,
+    journal,
     kinematics,
     library,
     live,
@@ -63,7 +64,7 @@ LARGER_BODIES = {"/api/import/files": 64 * 2**20,
 ROUTERS = [assembly.router, edit.router, library.router, render.router, live.router,
            motion.router, kinematics.router, viser_proxy.router, export.router, meshes.router,
            view.router, engine.router, collisions_router.router, simulate.router,
-           reach.router]
+           reach.router, journal.router]
 
 
 class BodyLimit:
@@ -215,6 +216,7 @@ def create_app(
             app.state.http = client
             yield
         app.state.collisions.close()  # its worker thread
+        app.state.journal.close()  # what is unsaved is in the workspace for the next run
 
     app = FastAPI(
         title="Robot Builder",
@@ -231,6 +233,7 @@ def create_app(
     )
     for folder, deep in library_.written_folders():
         remove_leftovers(folder, recursive=deep)  # left by saves and imports killed part way
+    app.state.journal = journal.make_journal(session, library_)  # unsaved work survives
     app.state.hub = live.Hub(session)
     app.state.hub.follow(motion.player_of(app))  # every page hears of plans and playing
     app.state.kinematics = KinematicsService(session, warmup)
