@@ -19,6 +19,7 @@ from app.cli import (
     kinematics,
     loads,
     motion,
+    reach,
     serve,
     simulate,
     workspace,
@@ -26,7 +27,7 @@ from app.cli import (
 from app.engine.errors import ModelError
 
 COMMAND_MODULES = [engine, formats, serve, motion, kinematics, workspace, dynamics, loads,
-                   collision, simulate]
+                   collision, simulate, reach]
 
 
 def build_parser() -> argparse.ArgumentParser:

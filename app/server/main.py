@@ -44,6 +44,7 @@ from app.server.routers import (
     live,
     meshes,
     motion,
+    reach,
     render,
     simulate,
     view,
@@ -61,7 +62,7 @@ LARGER_BODIES = {"/api/import/files": 64 * 2**20,
                  "/api/meshes": MAX_MESH_BYTES + 2**16}  # one mesh: the limit a zip's has
 ROUTERS = [assembly.router, edit.router, library.router, render.router, live.router,
            motion.router, kinematics.router, viser_proxy.router, export.router, meshes.router,
-           view.router, engine.router, collisions_router.router, simulate.router]
+           view.router, engine.router, collisions_router.router, simulate.router, reach.router]
 
 
 class BodyLimit:
