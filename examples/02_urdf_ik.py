@@ -75,8 +75,9 @@ def main() -> int:
     answer = solve_ik(kin, target)
     reached = kin.forward(answer.q)[0, 0]
     position_error = float(np.linalg.norm(reached[:3, 3] - target[:3, 3]))
-    turn = (np.trace(reached[:3, :3].T @ target[:3, :3]) - 1) / 2
-    angle_error = float(np.arccos(np.clip(turn, -1.0, 1.0)))
+    # the angle between the two orientations: ||R1 - R2|| (Frobenius) = 2 sqrt(2) sin(angle / 2)
+    gap = np.linalg.norm(reached[:3, :3] - target[:3, :3]) / (2 * np.sqrt(2))
+    angle_error = float(2 * np.arcsin(min(gap, 1.0)))
     print(f"target position {np.round(target[:3, 3], 4).tolist()} m")
     print(f"IK success {answer.success}: q = {np.round(answer.q, 4).tolist()} rad")
     print(f"checked by FK: position error {position_error:.3g} m, orientation error "

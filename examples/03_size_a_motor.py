@@ -34,7 +34,7 @@ from app.engine.edits import put_shape, update_limb
 from app.engine.inertia import Inertial, Payload
 from app.engine.resources import ROBOTS_DIR
 from app.motion import plan_motion
-from app.motion.loads import motion_loads
+from app.motion.loads import LoadReport, motion_loads
 
 
 def out_dir() -> Path:
@@ -43,6 +43,16 @@ def out_dir() -> Path:
     path = Path(given) if given else Path(tempfile.mkdtemp(prefix="robot-builder-example-"))
     path.mkdir(parents=True, exist_ok=True)
     return path
+
+
+def motor_figures(report: LoadReport) -> dict[str, tuple[float, float, float, float]]:
+    """Each driven joint's peak torque (joint side, N m), peak motor torque (N m), peak
+    motor speed (rad/s) and torque margin (a share of the motor's torque-speed line)."""
+    return {j.name: (j.peak_torque, j.motor_peak_torque, j.motor_peak_speed,
+                     j.torque_margin_share)
+            for j in report.joints
+            if j.motor_peak_torque is not None and j.motor_peak_speed is not None
+            and j.torque_margin_share is not None}
 
 
 def main() -> int:
@@ -57,27 +67,26 @@ def main() -> int:
     report = motion_loads(robot, plan)
     print(f"{robot.name}: home -> work takes {plan.duration:.3f} s ({len(plan.times)} samples)")
     print(f"  {'joint':12} {'peak N m':>9} {'motor pk':>9} {'motor rpm':>9} {'margin':>7}")
-    for j in report.joints:
-        if j.motor_peak_torque is None:  # a joint without a drive
-            continue
-        print(f"  {j.name:12} {j.peak_torque:9.3f} {j.motor_peak_torque:9.4f} "
-              f"{j.motor_peak_speed * 60 / (2 * np.pi):9.0f} {100 * j.torque_margin_share:6.1f}%")
+    figures = motor_figures(report)
+    for name, (peak, motor, speed, share) in figures.items():
+        print(f"  {name:12} {peak:9.3f} {motor:9.4f} {speed * 60 / (2 * np.pi):9.0f} "
+              f"{100 * share:6.1f}%")
     print("overloaded" if report.overloaded else "no joint is overloaded")
 
     # the joint with the least torque margin: how its gear ratio trades torque for time
-    worst = min((j for j in report.joints if j.torque_margin_share is not None),
-                key=lambda j: j.torque_margin_share)
-    drive = robot.limb(worst.name).drive
-    print(f"least margin: {worst.name} (ratio {drive.ratio:g}); other gear ratios:")
+    worst = min(figures, key=lambda name: figures[name][3])
+    drive = robot.limb(worst).drive
+    assert drive is not None  # only joints with a drive have motor figures
+    print(f"least margin: {worst} (ratio {drive.ratio:g}); other gear ratios:")
     for factor in (0.5, 0.75, 1.5):
         ratio = drive.ratio * factor
-        changed = update_limb(robot, worst.name,
-                              {"drive": dataclasses.replace(drive, ratio=ratio)})
+        changed = update_limb(robot, worst, {"drive": dataclasses.replace(drive, ratio=ratio)})
         trial = plan_motion(changed, ["home", "work"])
-        load = next(j for j in motion_loads(changed, trial).joints if j.name == worst.name)
-        print(f"  ratio {ratio:6.1f}: move {trial.duration:.3f} s, motor peak "
-              f"{load.motor_peak_torque:.4f} N m, margin {100 * load.torque_margin_share:.1f}%"
-              f"{'  OVERLOADED' if load.first_overload is not None else ''}")
+        trial_report = motion_loads(changed, trial)
+        _, motor, _, share = motor_figures(trial_report)[worst]
+        over = any(j.first_overload is not None for j in trial_report.joints if j.name == worst)
+        print(f"  ratio {ratio:6.1f}: move {trial.duration:.3f} s, motor peak {motor:.4f} N m, "
+              f"margin {100 * share:.1f}%{'  OVERLOADED' if over else ''}")
 
     rows = np.column_stack([plan.times, plan.positions])
     header = "time," + ",".join(plan.joint_names)

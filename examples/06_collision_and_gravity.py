@@ -69,7 +69,9 @@ def main() -> int:
     down[robot.joint_names.index("forearm")] = 1.5
     found = check(robot, np.stack([home, down]))
     for n, label in enumerate(("home", "down")):
-        pair, distance = found.closest_pair(n)
+        closest = found.closest_pair(n)
+        assert closest is not None  # the robot has pairs to check
+        pair, distance = closest
         print(f"{label:7}: colliding pairs {found.colliding_pairs(n) or 'none'}; "
               f"closest {pair[0]}-{pair[1]} at {distance * 1000:+.1f} mm")
 

@@ -41,8 +41,9 @@ def build_and_render(out: Path, text: str) -> None:
 
 def urdf_ik(out: Path, text: str) -> None:
     assert "IK success True" in text
-    (error,) = numbers(rf"checked by FK: position error ({NUMBER}) m", text)
-    assert 0 <= error < 1e-6
+    error, angle = numbers(rf"checked by FK: position error ({NUMBER}) m, orientation error "
+                           rf"({NUMBER}) rad", text)
+    assert 0 <= error < 1e-6 and 0 <= angle < 1e-6
     assert (out / "imported.json").stat().st_size > 0
 
 
@@ -98,11 +99,18 @@ CASES: list[tuple[str, tuple[str, ...], Callable[[Path, str], None]]] = [
 ]
 
 
-def run(script: str, args: tuple[str, ...], cwd: Path, out: Path) -> str:
-    """Run one example from ``cwd`` with ``out`` as its output folder; its stdout."""
+def run(script: str, args: tuple[str, ...], cwd: Path, out: Path | None,
+        env_out: Path | None = None) -> str:
+    """Run one example from ``cwd`` with ``out`` as its output folder (the first
+    argument; ``env_out``: $ROBOT_BUILDER_EXAMPLES_OUT); its stdout. The numba cache
+    ($NUMBA_CACHE_DIR, else beside app/) is the caller's, shared with the suite."""
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(
         [str(REPO), *filter(None, [os.environ.get("PYTHONPATH")])])}
-    done = subprocess.run([sys.executable, str(EXAMPLES / script), str(out), *args], cwd=cwd,
+    env.pop("ROBOT_BUILDER_EXAMPLES_OUT", None)
+    if env_out is not None:
+        env["ROBOT_BUILDER_EXAMPLES_OUT"] = str(env_out)
+    first = [] if out is None else [str(out)]
+    done = subprocess.run([sys.executable, str(EXAMPLES / script), *first, *args], cwd=cwd,
                           env=env, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, f"{script} exited {done.returncode}:\n{done.stderr}"
     return done.stdout
@@ -116,6 +124,13 @@ def test_example_runs(tmp_path, script, args, expect):
     text = run(script, args, cwd, out)
     expect(out, text)
     assert not any(cwd.iterdir()), "an example wrote into its working folder"
+
+
+def test_the_output_folder_can_come_from_the_environment(tmp_path):
+    cwd, out = tmp_path / "cwd", tmp_path / "from-env"
+    cwd.mkdir()
+    build_and_render(out, run("01_build_and_render.py", (), cwd, None, env_out=out))
+    assert not any(cwd.iterdir())
 
 
 def test_every_example_is_run_here():
