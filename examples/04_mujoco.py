@@ -4,9 +4,10 @@ Shows: :func:`app.formats.export_assembly` (the format follows the extension:
 ``.xml`` is MJCF, beside ``.urdf``, ``.glb``, ``.stl`` ...) and the file in
 MuJoCo's own Python bindings: the joints falling free under gravity, then the
 exported motors (torque actuators limited to each joint's effort) driven by a
-PD loop holding the robot's pose. The project's own physics preview, servos
-holding a pose or tracking a planned move, is ``robot-builder simulate``
-(``app.formats.simulation``, docs/simulation.md).
+5 Hz PD loop holding the robot's pose (it sags by g / omega², as a PD loop must).
+The shipped SCARA has no masses, so its parts get a density first. The
+project's own physics preview, servos holding a pose or tracking a planned move,
+is ``robot-builder simulate`` (``app.formats.simulation``, docs/simulation.md).
 
 Run::
 
