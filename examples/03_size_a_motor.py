@@ -5,10 +5,10 @@ keyframes, timed by the drives' limits), :func:`app.motion.loads.motion_loads`
 (the torque each joint needs along the move, from the robot's dynamics with its
 masses and payload, turned to the motor's side of its gear and checked against
 the motor's torque-speed line), and :func:`app.engine.edits.update_limb` to try
-other gear ratios for the joint with the least margin. The shipped Puma has no
-masses, so the example gives its parts a fifth of the density of aluminium
-(thin-walled; each part's mass from its solid, :class:`app.engine.inertia.Inertial`)
-and the gripper a 1 kg payload. The same check runs on a robot file as
+other gear ratios for the joint with the least margin. The shipped parts
+weigh a fifth of solid aluminium's density (thin-walled; each part's mass from
+its solid, :class:`app.engine.inertia.Inertial`); the example gives the gripper
+a 1 kg payload. The same check runs on a robot file as
 ``robot-builder loads FILE --from home --to work``.
 
 Run::
@@ -30,8 +30,8 @@ from pathlib import Path
 import numpy as np
 
 from app import load_assembly
-from app.engine.edits import put_shape, update_limb
-from app.engine.inertia import Inertial, Payload
+from app.engine.edits import update_limb
+from app.engine.inertia import Payload
 from app.engine.resources import ROBOTS_DIR
 from app.motion import plan_motion
 from app.motion.loads import LoadReport, motion_loads
@@ -58,9 +58,6 @@ def motor_figures(report: LoadReport) -> dict[str, tuple[float, float, float, fl
 def main() -> int:
     out = out_dir()
     robot = load_assembly(ROBOTS_DIR / "puma.json")
-    shell = Inertial.from_dict({"density": 540.0}, "shell")  # kg/m³: a fifth of solid
-    for name, shape in robot.shapes.items():
-        robot = put_shape(robot, name, dataclasses.replace(shape, inertial=shell))
     held = Payload.from_dict({"mass": 1.0, "com": [0.0, 0.0, 0.05]}, "gripper")
     robot = update_limb(robot, "gripper", {"payload": held})
     plan = plan_motion(robot, ["home", "work"])

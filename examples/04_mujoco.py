@@ -5,7 +5,7 @@ Shows: :func:`app.formats.export_assembly` (the format follows the extension:
 MuJoCo's own Python bindings: the joints falling free under gravity, then the
 exported motors (torque actuators limited to each joint's effort) driven by a
 5 Hz PD loop holding the robot's pose (it sags by g / omega², as a PD loop must).
-The shipped SCARA has no masses, so its parts get a density first. The
+The shipped SCARA's parts have masses (a density: their solids). The
 project's own physics preview, servos holding a pose or tracking a planned move,
 is ``robot-builder simulate`` (``app.formats.simulation``, docs/simulation.md).
 
@@ -19,7 +19,6 @@ Writes ``scara.xml`` (and its mesh files, if any) into OUT_DIR
 
 from __future__ import annotations
 
-import dataclasses
 import os
 import sys
 import tempfile
@@ -29,8 +28,6 @@ import mujoco
 import numpy as np
 
 from app import load_assembly
-from app.engine.edits import put_shape
-from app.engine.inertia import Inertial
 from app.engine.resources import ROBOTS_DIR
 from app.formats import export_assembly
 
@@ -46,9 +43,6 @@ def out_dir() -> Path:
 def main() -> int:
     out = out_dir()
     robot = load_assembly(ROBOTS_DIR / "scara.json")
-    shell = Inertial.from_dict({"density": 540.0}, "shell")  # kg/m³: thin-walled aluminium
-    for name, shape in robot.shapes.items():  # the shipped robot has no masses
-        robot = put_shape(robot, name, dataclasses.replace(shape, inertial=shell))
     xml = out / "scara.xml"
     print(export_assembly(robot, xml) or f"wrote {xml}")
 

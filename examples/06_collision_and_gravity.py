@@ -8,7 +8,7 @@ a batch: which collide, and the closest pair's signed distance) and
 against an independent figure: the derivative of the robot's potential energy
 ``V(q) = -m g · c(q)`` by central differences, from
 :func:`app.dynamics.mass.combined_properties` (total mass and centre of mass).
-The shipped Puma has no masses, so its parts get a density first.
+The shipped Puma's parts have masses (a density: their solids).
 
 Run::
 
@@ -20,7 +20,6 @@ Writes ``gravity.csv`` (the torques at a few poses) into OUT_DIR
 
 from __future__ import annotations
 
-import dataclasses
 import os
 import sys
 import tempfile
@@ -32,8 +31,6 @@ from app import Assembly, load_assembly
 from app.collision import check, find_pairs
 from app.dynamics.mass import combined_properties
 from app.dynamics.torques import gravity_torques
-from app.engine.edits import put_shape
-from app.engine.inertia import Inertial
 from app.engine.resources import ROBOTS_DIR
 
 
@@ -54,14 +51,11 @@ def potential(robot: Assembly, q: np.ndarray) -> float:
 def main() -> int:
     out = out_dir()
     robot = load_assembly(ROBOTS_DIR / "puma.json")
-    shell = Inertial.from_dict({"density": 540.0}, "shell")  # kg/m³: thin-walled aluminium
-    for name, shape in robot.shapes.items():
-        robot = put_shape(robot, name, dataclasses.replace(shape, inertial=shell))
 
-    allowed = [p.pair for p in find_pairs(robot, 300)]
-    print(f"pairs to allow: {allowed}")
-    robot = Assembly.create(robot.name, robot.shapes, robot.limbs, robot.meta, robot.keyframes,
-                            gravity=robot.gravity, allowed_collisions=allowed)
+    print(f"pairs the file allows: {[list(p) for p in robot.allowed_collisions]}")
+    proposed = [p.pair for p in find_pairs(robot, 300)]  # none left to propose: all allowed
+    print(f"pairs to allow: {proposed}")
+    robot = robot.with_allowed_collisions([*robot.allowed_collisions, *proposed])
 
     home = robot.joint_values()
     down = home.copy()  # the arm reaching down past its pedestal

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from app.cli.robots import robot_path
 from app.collision import check, find_pairs
 from app.engine.errors import ModelError
 from app.engine.files import read_json, save_assembly
@@ -43,7 +44,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _collide(args: argparse.Namespace) -> int:
-    assembly = load_assembly(args.file)
+    assembly = load_assembly(robot_path(args.file))
     if args.find_pairs:
         if args.samples:
             raise ModelError("--find-pairs samples its own poses; leave out --samples")

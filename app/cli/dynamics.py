@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from app.cli.engine import parse_quantity
+from app.cli.robots import robot_path
 from app.dynamics.mass import massless_note
 from app.dynamics.samples import Samples, from_json, from_npz
 from app.dynamics.torques import joint_torques, massless_limbs
@@ -75,7 +76,7 @@ def read_samples(assembly: Assembly, text: str) -> Samples:
 
 
 def _dynamics(args: argparse.Namespace) -> int:
-    assembly = load_assembly(args.file)
+    assembly = load_assembly(robot_path(args.file))
     gravity = None if args.gravity is None else parse_gravity(args.gravity)
     if gravity is not None:
         assembly = assembly.with_gravity(gravity)

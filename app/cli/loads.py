@@ -7,6 +7,7 @@ import argparse
 import json
 import sys
 
+from app.cli.robots import robot_path
 from app.dynamics.mass import massless_note
 from app.formats import load_assembly
 from app.motion.coordinated import axis_limits, parse_steps, plan_motion
@@ -76,7 +77,7 @@ def report_text(report: LoadReport, duration: float) -> str:
 
 
 def _loads(args: argparse.Namespace) -> int:
-    assembly = load_assembly(args.file)
+    assembly = load_assembly(robot_path(args.file))
     kind = "linear" if args.linear else "joint"
     steps = [(args.start, kind), *parse_steps(args.via or "", kind), (args.goal, kind)]
     limits = axis_limits(assembly, speed=args.speed, acceleration=args.accel, jerk=args.jerk)

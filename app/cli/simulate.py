@@ -7,6 +7,7 @@ import argparse
 import time
 
 from app.cli.engine import add_set_option, apply_settings
+from app.cli.robots import robot_path
 from app.engine.files import read_json, write_json_atomic
 from app.formats import load_assembly, writer_for
 from app.formats.simulation import hold_targets, plan_targets, simulate
@@ -24,7 +25,7 @@ def _positive(text: str) -> float:
 
 def _simulate(args: argparse.Namespace) -> int:
     writer_for(args.out)  # a .json (checked before anything runs)
-    assembly = apply_settings(load_assembly(args.file), args.set)
+    assembly = apply_settings(load_assembly(robot_path(args.file)), args.set)
     targets = (hold_targets(assembly) if args.hold
                else plan_targets(assembly, read_json(args.plan)))
     start = time.perf_counter()

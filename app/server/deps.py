@@ -55,7 +55,8 @@ class Library:
         """Every folder the server writes, each with whether the folders under it are
         written too (``imports/``): where leftovers of a killed write are looked for."""
         shallow = [self.robots, self.parts, self.parts / "meshes", self.workspace / "robots",
-                   self.workspace / "parts", self.workspace / "parts" / "meshes"]
+                   self.workspace / "parts", self.workspace / "parts" / "meshes",
+                   self.workspace / "journal"]
         return [(f, False) for f in shallow] + [(self.imports, True)]
 
     def writable(self, where: str) -> bool:

@@ -28,13 +28,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from app.engine.errors import ModelError
-from app.engine.files import (
-    assembly_to_dict,
-    read_json,
-    remove_stale_temporaries,
-    write_json_atomic,
-)
+from app.engine.files import assembly_to_dict, read_json, write_json_atomic
 from app.engine.model import Assembly
+from app.engine.untrusted import remove_leftovers
 from app.formats import assembly_from_dict
 from app.server.state import Change, EditSession
 
@@ -83,8 +79,7 @@ class Journal:
         self._written: Assembly | None = None
         self._closed = False
         unsaved = self.folder / UNSAVED
-        if self.folder.is_dir():
-            remove_stale_temporaries(self.folder)  # left by a write killed part way
+        remove_leftovers(self.folder)  # left by a write killed part way
         if unsaved.is_file():  # a former server's: offer it, and never overwrite it
             unsaved.replace(self.folder / OFFERED)
         self._unsubscribe = session.subscribe(self._on_change)
