@@ -149,16 +149,19 @@ def make_grid(voxel: float, lower: ArrayLike, upper: ArrayLike) -> Grid:
         raise ModelError("bounds must be six finite numbers X0,Y0,Z0,X1,Y1,Z1 (metres)")
     if np.any(lo >= hi):
         raise ModelError("bounds must have each lower corner coordinate below the upper one")
-    first = np.ceil(lo / voxel - 1e-9)
-    last = np.floor(hi / voxel + 1e-9)
-    counts = np.maximum(last - first + 1, 0)
-    if np.any(counts < 1):
-        raise ModelError(f"the bounds hold no voxel centre at {voxel} m spacing")
-    if float(np.prod(counts)) > MAX_VOXELS:
+    with np.errstate(over="ignore", invalid="ignore"):  # a voxel of 5e-324 m: inf counts
+        first = np.ceil(lo / voxel - 1e-9)
+        last = np.floor(hi / voxel + 1e-9)
+        counts = np.maximum(last - first + 1, 0)
+        total = float(np.prod(counts))
+    if not (np.all(np.isfinite(first)) and np.all(np.isfinite(last))) or not total <= MAX_VOXELS:
+        many = f"{int(total):,}" if np.isfinite(total) else "too many"
         raise ModelError(
-            f"{int(np.prod(counts)):,} voxels of {voxel} m is over the {MAX_VOXELS:,} limit; "
+            f"{many} voxels of {voxel} m is over the {MAX_VOXELS:,} limit; "
             "use a larger voxel or smaller bounds"
         )
+    if np.any(counts < 1):
+        raise ModelError(f"the bounds hold no voxel centre at {voxel} m spacing")
     shape = (int(counts[0]), int(counts[1]), int(counts[2]))
     return Grid(first * voxel, float(voxel), shape)
 

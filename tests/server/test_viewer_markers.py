@@ -9,7 +9,7 @@ import pytest
 
 from app.engine.files import ROBOTS_DIR
 from app.engine.model import Assembly, Limb, Shape
-from app.engine.pose import solve
+from app.engine.pose import pose
 from app.formats import load_assembly
 from app.server.state import EditSession
 from app.server.viewer import MARKER_EXTENT, Viewer, marker_scale
@@ -34,9 +34,9 @@ def test_a_small_robot_gets_small_axes_and_points(height):
     viewer = Viewer(EditSession(a), port=0)
     try:
         axes = viewer.server.scene.world_axes
-        extent = np.ptp(solve(a).points, axis=0).max()
+        extent = np.ptp(pose(a).points, axis=0).max()
         assert 0.99 * height < extent < 2.5 * height
-        k = marker_scale(solve(a).points)
+        k = marker_scale(pose(a).points)
         assert k == pytest.approx(extent / MARKER_EXTENT)
         assert axes.axes_length == pytest.approx(0.5 * k)
         assert axes.axes_length <= extent + 1e-9  # the axes no longer dwarf the robot
