@@ -571,3 +571,22 @@ def test_every_router_is_in_the_routers_table() -> None:
     assert not missing, ("docs/builder.md does not name these routers (add a row for each as "
                          "`app/server/routers/NAME.py` in the routers table): "
                          + ", ".join(missing))
+
+
+def test_every_route_is_in_the_docs() -> None:
+    """Each route a router declares is named, with its method, in some doc (the routes
+    tables of docs/builder.md, or the page of its feature)."""
+    named: set[tuple[str, str]] = set()
+    for n in doc_names():
+        if n.kind != "route":
+            continue
+        m = ROUTE.match(n.text)
+        assert m is not None
+        for one in _expand(m.group(2).rstrip(".,;:)")):
+            key = normalise(one)
+            named.update((method, path) for method, path in routes()
+                         if fnmatch.fnmatchcase(path, key) and m.group(1) in (None, method))
+    missing = sorted(f"{method} {path}" for method, path in routes() - named)
+    assert not missing, ("routes no doc names (add a row `METHOD /api/...` to a routes table, "
+                         "docs/builder.md or the feature's page; {} is any parameter): "
+                         + ", ".join(missing))
