@@ -13,11 +13,9 @@ import base64
 import json
 import math
 import os
-import shutil
 import struct
 import time
 from pathlib import Path
-from types import SimpleNamespace
 from urllib.parse import quote
 
 import numpy as np
@@ -44,21 +42,6 @@ def points_of(message: dict) -> np.ndarray:
 
 def tip(t: float) -> list[float]:
     return [0.6 * math.cos(t), 0.0, 0.5 - 0.6 * math.sin(t)]
-
-
-@pytest.fixture
-def folders(tmp_path):
-    robots, parts = tmp_path / "robots", tmp_path / "parts"
-    robots.mkdir()
-    parts.mkdir()
-    shutil.copy(ARM, robots / "arm.json")
-    (parts / "tri.json").write_text(
-        json.dumps({"points": [[0, 0, 0], [0, 0.1, 0], [0.3, 0, 0]], "lines": [[0, 1], [0, 2]]})
-    )
-    shutil.copy(REPO / "robots" / "puma560.chain.json", robots / "puma560.chain.json")
-    workspace = tmp_path / "workspace"
-    return SimpleNamespace(robots=robots, parts=parts, workspace=workspace,
-                           ws_robots=workspace / "robots", ws_parts=workspace / "parts")
 
 
 def library_files(folders) -> list[str]:

@@ -20,14 +20,14 @@ from app.engine.files import MAX_FILE_BYTES, load_shape, write_text_atomic
 from app.formats import load_assembly
 from app.server.main import create_app
 from app.server.state import EditSession
-from tests.server.test_api import ARM, LIVE, REPO, folders, refused, snapshot  # noqa: F401
+from tests.server.test_api import ARM, LIVE, REPO, refused, snapshot
 
 DRIVE = {"motor": {"voltage": 24, "stall_torque": 0.5, "no_load_rpm": 6000, "resistance": 2,
                    "rotor_inertia": 1e-5}, "ratio": 100, "load": 1.0}
 
 
 @pytest.fixture
-def api(folders):  # noqa: F811
+def api(folders):
     session = EditSession(load_assembly(folders.robots / "arm.json"), file="arm")
     app = create_app(session, robots=folders.robots, parts=folders.parts,
                      workspace=folders.workspace)
@@ -52,7 +52,7 @@ def arm_file(**limb_changes) -> dict:
 
 # -- names: valid Unicode, no control characters -----------------------------------
 @pytest.mark.parametrize("raw", [r'"\ud800"', r'"a\u0007b"', r'"x\u202ey"', r'"\udfff z"'])
-def test_a_name_with_a_lone_surrogate_or_a_control_character_is_refused(api, folders,  # noqa: F811
+def test_a_name_with_a_lone_surrogate_or_a_control_character_is_refused(api, folders,
                                                                         raw):
     before = snapshot(api)
     response = send(api, "PATCH", "/api/assembly", f'{{"name": {raw}}}')
@@ -195,7 +195,7 @@ def test_a_file_too_big_to_read_back_is_not_written(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
-def test_temporary_files_of_killed_saves_are_removed_at_start(folders):  # noqa: F811
+def test_temporary_files_of_killed_saves_are_removed_at_start(folders):
     stale = [folders.robots / ".arm.json.k2j3.tmp", folders.parts / ".tri.json.x9.tmp"]
     for path in stale:
         path.write_text("half a file")
@@ -206,7 +206,7 @@ def test_temporary_files_of_killed_saves_are_removed_at_start(folders):  # noqa:
     assert (folders.robots / "arm.json").is_file()
 
 
-def test_errors_name_files_relative_to_the_library(api, folders):  # noqa: F811
+def test_errors_name_files_relative_to_the_library(api, folders):
     (folders.robots / "bad.json").write_text("{nope")
     response = api.post("/api/robots/bad/open")
     refused(response, 400, "robots/bad.json: is not valid JSON (Expecting property name "
@@ -214,7 +214,7 @@ def test_errors_name_files_relative_to_the_library(api, folders):  # noqa: F811
     assert str(folders.robots.parent) not in response.text
 
 
-def test_no_link_is_followed_out_of_a_library_folder(api, folders, tmp_path):  # noqa: F811
+def test_no_link_is_followed_out_of_a_library_folder(api, folders, tmp_path):
     outside = tmp_path / "outside"
     outside.mkdir()
     (outside / "secret.json").write_text(json.dumps({"points": [[0, 0, 0], [1, 0, 0]]}))

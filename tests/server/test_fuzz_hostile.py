@@ -42,7 +42,7 @@ from app.formats import load_assembly
 from app.server.main import create_app
 from app.server.state import EditSession
 from tests.formats.packages import package_files, zipped
-from tests.server.test_api import ARM, folders, snapshot  # noqa: F401
+from tests.server.test_api import snapshot
 
 FUZZ_SECONDS = float(os.environ.get("FUZZ_SECONDS", "40"))
 SEED = int(os.environ.get("FUZZ_SEED", "23"))
@@ -247,7 +247,7 @@ def listing(root: Path, skip: tuple[Path, ...]) -> dict[str, int]:
             if p.is_file() and not any(p.is_relative_to(s) for s in skip)}
 
 
-def test_hostile_files_never_get_a_5xx_nor_reach_outside(folders, tmp_path, capsys):  # noqa: F811
+def test_hostile_files_never_get_a_5xx_nor_reach_outside(folders, tmp_path, capsys):
     secret_dir = tmp_path / "outside"
     secret_dir.mkdir()
     secret = secret_dir / "private.stl"

@@ -26,7 +26,7 @@ from app.server.main import create_app
 from app.server.state import EditSession
 from app.views import bodies
 from tests.formats.packages import package_files, zipped
-from tests.server.test_api import ARM, REPO, folders, snapshot  # noqa: F401
+from tests.server.test_api import ARM, REPO, snapshot
 
 DEEP = "[" * 5000 + "]" * 5000
 BIG_INT = ('{"format": "robot-builder.assembly", "version": 1, "name": "x", "limbs": [], '
@@ -34,7 +34,7 @@ BIG_INT = ('{"format": "robot-builder.assembly", "version": 1, "name": "x", "lim
 
 
 @pytest.fixture
-def api(folders):  # noqa: F811
+def api(folders):
     session = EditSession(load_assembly(folders.robots / "arm.json"), file="arm")
     app = create_app(session, robots=folders.robots, parts=folders.parts,
                      workspace=folders.workspace)
@@ -58,7 +58,7 @@ def files_in(folder: Path) -> list[str]:
 # -- 1, 2: JSON nested 5,000 deep; an integer of 5,000 digits ----------------------------
 @pytest.mark.parametrize(("text", "said"), [(DEEP, "nested 5000 deep, over the limit of 64"),
                                             (BIG_INT, "whole number of 5000 digits")])
-def test_hostile_json_is_refused_by_every_import_route(api, folders, text, said):  # noqa: F811
+def test_hostile_json_is_refused_by_every_import_route(api, folders, text, said):
     before = snapshot(api)
     detail = sentence(api.post("/api/import/files", files=[("files", ("r.json", text))]), 400)
     assert detail.startswith("r.json: ") and said in detail
@@ -95,7 +95,7 @@ def test_the_cli_prints_no_traceback_for_deep_json(tmp_path):
 
 # -- 3: huge and non-finite mesh coordinates ---------------------------------------------
 @pytest.mark.parametrize("vertex", ["1e308 1e308 1e308", "nan 0 0", "inf 0 0", "2e6 0 0"])
-def test_a_mesh_of_absurd_coordinates_is_refused_before_it_is_saved(api, folders,  # noqa: F811
+def test_a_mesh_of_absurd_coordinates_is_refused_before_it_is_saved(api, folders,
                                                                    vertex):
     obj = f"v {vertex}\nv 0 1 0\nv 1 0 0\nf 1 2 3\n".encode()
     detail = sentence(api.post("/api/meshes", files={"file": ("huge.obj", obj)}), 400)
@@ -185,7 +185,7 @@ def _with_mesh(file: str) -> dict:
     return data
 
 
-def test_a_lone_json_naming_a_mesh_outside_is_refused(api, folders, tmp_path):  # noqa: F811
+def test_a_lone_json_naming_a_mesh_outside_is_refused(api, folders, tmp_path):
     private = tmp_path / "private.stl"
     private.write_bytes(trimesh.creation.box().export(file_type="stl"))
     before = snapshot(api)
@@ -199,7 +199,7 @@ def test_a_lone_json_naming_a_mesh_outside_is_refused(api, folders, tmp_path):  
     assert exported.status_code == 200 and private.read_bytes()[:80] not in exported.content
 
 
-def test_a_lone_json_naming_a_mesh_of_the_workspace_is_taken(api, folders):  # noqa: F811
+def test_a_lone_json_naming_a_mesh_of_the_workspace_is_taken(api, folders):
     meshes = folders.ws_parts / "meshes"
     meshes.mkdir(parents=True)
     (meshes / "cube.stl").write_bytes(trimesh.creation.box().export(file_type="stl"))
@@ -209,7 +209,7 @@ def test_a_lone_json_naming_a_mesh_of_the_workspace_is_taken(api, folders):  # n
 
 
 # -- 6: a non-ASCII access token -----------------------------------------------------------
-def test_a_non_ascii_token_is_refused_not_a_500(folders):  # noqa: F811
+def test_a_non_ascii_token_is_refused_not_a_500(folders):
     app = create_app(EditSession(load_assembly(ARM)), robots=folders.robots,
                      parts=folders.parts, workspace=folders.workspace,
                      hosts=allowed_hosts("0.0.0.0"), token="s3cret")
@@ -230,7 +230,7 @@ import_bundle([("big.zip", Path(sys.argv[1]).read_bytes())], Path(sys.argv[2]))
 """
 
 
-def test_an_import_killed_part_way_leaves_nothing_after_a_restart(folders, tmp_path):  # noqa: F811
+def test_an_import_killed_part_way_leaves_nothing_after_a_restart(folders, tmp_path):
     files = {"robot.urdf": b'<robot name="r"><link name="a"/></robot>'}
     files.update({f"meshes/m{k:03}.bin": os.urandom(200_000) for k in range(999)})
     (tmp_path / "big.zip").write_bytes(zipped(files))
@@ -253,7 +253,7 @@ def test_an_import_killed_part_way_leaves_nothing_after_a_restart(folders, tmp_p
     assert list(imports.iterdir()) == []
 
 
-def test_stale_temporaries_of_every_folder_written_are_removed_at_start(folders):  # noqa: F811
+def test_stale_temporaries_of_every_folder_written_are_removed_at_start(folders):
     ws = folders.workspace
     stale = [ws / "parts" / "meshes" / ".cube.stl.a1.tmp", ws / "imports" / "pkg" / ".x.y.tmp",
              ws / "imports" / "pkg" / "meshes" / ".arm.obj.z.tmp", ws / "robots" / ".r.json.q.tmp",
@@ -281,7 +281,7 @@ def _refuse(code: int):
     (errno.EROFS, 409, "its folder is read-only (Read-only file system); make the workspace "
      "writable"),
 ])
-def test_a_save_the_disk_refuses_names_the_users_file(api, folders, monkeypatch,  # noqa: F811
+def test_a_save_the_disk_refuses_names_the_users_file(api, folders, monkeypatch,
                                                       code, status, said):
     assert api.put("/api/robots/mine").status_code == 200
     old = (folders.ws_robots / "mine.json").read_bytes()
@@ -304,7 +304,7 @@ def test_a_save_the_disk_refuses_names_the_users_file(api, folders, monkeypatch,
 
 
 # -- 9: the smaller ones ----------------------------------------------------------------------
-def test_deleting_or_renaming_a_link_touches_only_the_link(api, folders):  # noqa: F811
+def test_deleting_or_renaming_a_link_touches_only_the_link(api, folders):
     folders.ws_robots.mkdir(parents=True)
     target = folders.ws_robots / "real.json"
     target.write_text(ARM.read_text())
@@ -321,7 +321,7 @@ def test_deleting_or_renaming_a_link_touches_only_the_link(api, folders):  # noq
     (b"v 0 0 0\nv 0 1 0\nv 1 0 0\nf 0 1 2\n", "vertex index 0 (OBJ counts vertices from 1)"),
     (b"v 0 0 0\nv 1 1 1\nv 2 2 2\nf 1 2 3\n", "no triangle of non-zero area"),
 ])
-def test_obj_index_0_and_degenerate_meshes_are_refused(api, folders, obj, said):  # noqa: F811
+def test_obj_index_0_and_degenerate_meshes_are_refused(api, folders, obj, said):
     assert said in sentence(api.post("/api/meshes", files={"file": ("bad.obj", obj)}), 400)
     assert files_in(folders.ws_parts) == []
 
@@ -343,7 +343,7 @@ def test_one_limit_of_links_for_the_cli_and_the_server(api, tmp_path, capsys):
     assert said in sentence(api.post("/api/import", json=data), 400)
 
 
-def test_one_mesh_size_limit_for_the_upload_and_the_zip(api, folders):  # noqa: F811
+def test_one_mesh_size_limit_for_the_upload_and_the_zip(api, folders):
     mesh = trimesh.creation.icosphere(subdivisions=6)
     mesh = trimesh.util.concatenate([mesh.copy().apply_translation([2.0 * k, 0, 0])
                                      for k in range(2)])

@@ -23,9 +23,8 @@ from app.formats.meshes import robot_solid
 from tests.formats.packages import URDF, VALUES, mesh_files, package_files, package_zip, zipped
 from tests.formats.references import yourdfpy_frames
 from tests.helpers import assert_close
-from tests.server.test_browser import (  # noqa: F401
+from tests.server.browser import (
     TIMEOUT,
-    browser,
     open_tab,
     running_builder,
     wait_until,
@@ -41,7 +40,7 @@ def builder(tmp_path_factory):
 
 
 @pytest.fixture
-def page(builder, browser):  # noqa: F811
+def page(builder, browser):
     builder.session.commit(lambda _: load_assembly(builder.robots / "arm.json"),
                            file="library/arm", history=False)
     context = browser.new_context(viewport={"width": 1500, "height": 900}, accept_downloads=True)

@@ -12,9 +12,8 @@ import pytest
 from playwright.sync_api import expect
 
 from app.formats import load_assembly
-from tests.server.test_browser import (  # noqa: F401
+from tests.server.browser import (
     TIMEOUT,
-    browser,
     open_tab,
     running_builder,
     wait_until,
@@ -32,7 +31,7 @@ def builder(tmp_path_factory):
 
 
 @pytest.fixture
-def page(builder, browser):  # noqa: F811
+def page(builder, browser):
     builder.session.commit(lambda _: load_assembly(builder.robots / "arm.json"),
                            file="library/arm", history=False)
     context = browser.new_context(viewport={"width": 1500, "height": 900})

@@ -31,8 +31,8 @@ from app.server.state import EditSession
 from app.server.viewer import Viewer
 from app.server.viser_gate import HEADER
 from tests.helpers import assert_close
+from tests.server.browser import wait_until
 from tests.server.test_api import refused
-from tests.server.test_browser import wait_until
 
 PUMA = ROBOTS_DIR / "puma.json"
 #: A general Puma pose (no joint at a limit, wrist well bent) and a wrist-aligned one.

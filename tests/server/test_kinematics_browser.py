@@ -18,10 +18,9 @@ from playwright.sync_api import expect
 
 from app.engine.files import ROBOTS_DIR
 from app.formats import load_assembly
-from tests.server.test_browser import (  # noqa: F401
+from tests.server.browser import (
     REPO,
     TIMEOUT,
-    browser,
     open_tab,
     running_builder,
     wait_until,
@@ -37,7 +36,7 @@ def builder(tmp_path_factory):
 
 
 @pytest.fixture
-def page(builder, browser):  # noqa: F811
+def page(builder, browser):
     builder.session.commit(lambda _: load_assembly(builder.robots / "puma.json"),
                            file="library/puma", history=False)
     set_q(builder, Q_GENERAL)

@@ -21,7 +21,7 @@ from playwright.sync_api import expect, sync_playwright
 from app.server.playback import values_at
 from app.server.routers.motion import player_of
 from tests.helpers import assert_close
-from tests.server.test_browser import CHROMIUM_ARGS, REPO, TIMEOUT, running_builder, wait_until
+from tests.server.browser import CHROMIUM_ARGS, REPO, TIMEOUT, running_builder, wait_until
 
 pytestmark = pytest.mark.browser
 

@@ -21,10 +21,9 @@ from app.engine.files import assembly_to_dict
 from app.engine.pose import pose as pose_of
 from app.formats import load_assembly
 from app.server.routers.motion import player_of
-from tests.server.test_browser import (  # noqa: F401
+from tests.server.browser import (
     REPO,
     TIMEOUT,
-    browser,
     look_at,
     running_builder,
     wait_until,
@@ -46,7 +45,7 @@ def library_hashes(builder) -> dict[str, str]:
             for folder in (builder.robots, builder.parts) for p in sorted(folder.iterdir())}
 
 
-def new_tab(browser, builder, viewport=VIEWPORT):  # noqa: F811
+def new_tab(browser, builder, viewport=VIEWPORT):
     context = browser.new_context(viewport=viewport, accept_downloads=True)
     tab = context.new_page()
     tab.set_default_timeout(TIMEOUT)
@@ -59,7 +58,7 @@ def new_tab(browser, builder, viewport=VIEWPORT):  # noqa: F811
 
 
 @pytest.fixture
-def tabs(builder, browser):  # noqa: F811
+def tabs(builder, browser):
     """Two tabs on the Puma, opened anew from the library (no plan, no workspace files)."""
     player_of(builder.app).pause()
     builder.session.commit(lambda _: load_assembly(builder.robots / "puma.json"),
@@ -270,7 +269,7 @@ def overlap(a: np.ndarray, b: np.ndarray) -> float:
     return (a & b).sum() / max((a | b).sum(), 1)
 
 
-def test_after_a_motion_reopening_puts_every_view_back(tabs, builder, browser):  # noqa: F811
+def test_after_a_motion_reopening_puts_every_view_back(tabs, builder, browser):
     tab, other = tabs
     server = builder.viewer.server
     wait_until(lambda: len(server.get_clients()) >= 2, "both tabs' viser clients")

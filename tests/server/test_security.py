@@ -26,14 +26,14 @@ from app.server.main import create_app
 from app.server.state import EditSession
 from app.server.viewer import Viewer
 from app.server.viser_gate import HEADER
-from tests.server.test_api import ARM, LIVE, REPO, folders, refused, snapshot  # noqa: F401
+from tests.server.test_api import ARM, REPO, refused, snapshot
 
 EVIL = "evil.example:8321"
 FOREIGN = {"origin": f"http://{EVIL}"}
 
 
 @pytest.fixture
-def api(folders):  # noqa: F811
+def api(folders):
     session = EditSession(load_assembly(folders.robots / "arm.json"), file="arm")
     app = create_app(session, robots=folders.robots, parts=folders.parts,
                      hosts=allowed_hosts("127.0.0.1", ["robot.lan"]))
@@ -42,12 +42,12 @@ def api(folders):  # noqa: F811
         yield client
 
 
-def files_of(folders) -> dict:  # noqa: F811
+def files_of(folders) -> dict:
     return {p.name: p.read_bytes() for p in sorted(folders.robots.parent.rglob("*.json"))}
 
 
 # -- DNS rebinding: the Host allow-list ----------------------------------------------------
-def test_dns_rebinding_a_foreign_host_is_refused_and_writes_nothing(api, folders):  # noqa: F811
+def test_dns_rebinding_a_foreign_host_is_refused_and_writes_nothing(api, folders):
     before = files_of(folders)
     refused(api.put("/api/robots/rebind", headers={"host": EVIL, **FOREIGN}), 421,
             "this server does not answer to the host 'evil.example:8321'; open it at "
@@ -193,7 +193,7 @@ def test_viser_port_admits_the_proxys_secret(viewer):
 
 # -- a non-loopback bind: the access token -----------------------------------------------------
 @pytest.fixture
-def locked(folders):  # noqa: F811
+def locked(folders):
     session = EditSession(load_assembly(folders.robots / "arm.json"), file="arm")
     app = create_app(session, robots=folders.robots, parts=folders.parts,
                      hosts=allowed_hosts("10.0.0.7"), token="T0KEN")

@@ -14,14 +14,12 @@ import trimesh
 
 from app.engine.pose import limb_transforms
 from app.formats.meshes import robot_solid
-from tests.server.test_browser import (  # noqa: F401 (fixtures)
+from tests.server.browser import (
     TESTS,
-    browser,
     canvas_pixels,
     running_builder,
     wait_until,
 )
-from tests.server.test_browser import page as page
 
 pytestmark = pytest.mark.browser
 

@@ -25,10 +25,9 @@ from app.engine.files import assembly_to_dict
 from app.engine.pose import pose
 from app.formats import load_assembly
 from app.server.routers.motion import player_of
-from tests.server.test_browser import (  # noqa: F401
+from tests.server.browser import (
     REPO,
     TIMEOUT,
-    browser,
     look_at,
     running_builder,
     wait_until,
@@ -65,7 +64,7 @@ def reset_to_puma(builder) -> None:
 
 
 @pytest.fixture
-def context(builder, browser):  # noqa: F811
+def context(builder, browser):
     reset_to_puma(builder)
     ctx = browser.new_context(viewport={"width": 1280, "height": 800}, accept_downloads=True)
     yield ctx
@@ -157,7 +156,7 @@ def area(box) -> float:
 
 
 @pytest.mark.parametrize("size", [(1280, 800), (1920, 1080)])
-def test_viser_panel_is_folded_and_the_3d_view_is_the_largest_area(builder, browser, size):  # noqa: F811
+def test_viser_panel_is_folded_and_the_3d_view_is_the_largest_area(builder, browser, size):
     reset_to_puma(builder)
     context = browser.new_context(viewport={"width": size[0], "height": size[1]})
     try:

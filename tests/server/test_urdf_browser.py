@@ -13,9 +13,8 @@ from playwright.sync_api import expect
 from app.engine.pose import limb_transforms
 from app.formats import export_assembly, load_assembly
 from app.formats.urdf import read_urdf
-from tests.server.test_browser import (  # noqa: F401
+from tests.server.browser import (
     TIMEOUT,
-    browser,
     open_tab,
     running_builder,
     wait_until,
@@ -32,7 +31,7 @@ def builder(tmp_path_factory):
     yield from running_builder(tmp_path_factory, [source])
 
 
-def test_sliders_show_urdf_joint_names_and_the_mimic_follows(builder, browser):  # noqa: F811
+def test_sliders_show_urdf_joint_names_and_the_mimic_follows(builder, browser):
     context = browser.new_context(viewport={"width": 1500, "height": 900})
     tab = context.new_page()
     tab.set_default_timeout(TIMEOUT)

@@ -1,0 +1,97 @@
+"""Helpers of the browser tests (the fixtures ``browser`` and ``page`` are in
+tests/server/conftest.py): a real Builder over a temporary library and workspace,
+Chromium's arguments, a tab opened on the builder, waits, canvas points, viser's camera.
+"""
+
+from __future__ import annotations
+
+import shutil
+import time
+from pathlib import Path
+
+import numpy as np
+import viser.transforms as vtf
+from playwright.sync_api import expect
+
+from app.formats import load_assembly
+from app.server.run import Builder
+
+TESTS = Path(__file__).parents[1]
+REPO = TESTS.parent
+CHROMIUM_ARGS = [
+    "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+    "--disable-background-networking", "--disable-component-update", "--disable-sync",
+    # WebGL without a GPU: ANGLE on SwiftShader, so viser's three.js view renders.
+    "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+]
+TIMEOUT = 15_000  # ms
+# expect() polls the page's state until it holds: give it as long as the page actions get
+# (its 5 s default is too short on a loaded machine, which made tests flaky).
+expect.set_options(timeout=TIMEOUT)
+
+
+def running_builder(tmp_path_factory, sources, *, parts=None):
+    """A real Builder on free ports over a temporary library (robots/ holding copies of
+    ``sources``; it opens the first) and a temporary workspace (``b.workspace``), so no
+    test writes into the shipped robots/ and parts/; ``parts`` defaults to a fresh empty
+    folder (the shipped parts/ may be passed: the page only reads the library)."""
+    root = tmp_path_factory.mktemp("builder")
+    robots = root / "robots"
+    robots.mkdir()
+    if parts is None:
+        parts = root / "parts"
+        parts.mkdir()
+    for source in sources:
+        shutil.copy(source, robots / source.name)
+    first = robots / sources[0].name
+    workspace = root / "workspace"
+    b = Builder(load_assembly(first), file=f"library/{first.stem}", port=0, robots=robots,
+                parts=parts, workspace=workspace).start()
+    b.robots, b.parts, b.workspace = robots, parts, workspace
+    try:
+        yield b
+    finally:
+        b.stop()
+
+
+def open_tab(tab, builder) -> None:
+    tab.goto(builder.url, wait_until="domcontentloaded")  # then wait for state, not the iframe
+    tab.wait_for_function(
+        "r => window.builder && window.builder.drawn.revision >= r", arg=builder_revision(builder)
+    )
+
+
+def builder_revision(builder) -> int:
+    return builder.session.current().revision
+
+
+def wait_until(condition, what: str, timeout: float = TIMEOUT / 1000) -> None:
+    deadline = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out waiting for {what}")
+        time.sleep(0.02)
+
+
+def click_canvas_point(tab, canvas_id: str, screens_key: str, index: int) -> None:
+    """Click drawn point ``index`` of a canvas (canvas pixels scaled to CSS pixels)."""
+    xy = tab.evaluate(f"window.builder.screens().{screens_key}")
+    box = tab.locator(f"#{canvas_id}").bounding_box()
+    size = tab.evaluate(f"[document.getElementById('{canvas_id}').width, "
+                        f"document.getElementById('{canvas_id}').height]")
+    x = box["x"] + xy[2 * index] * box["width"] / size[0]
+    y = box["y"] + xy[2 * index + 1] * box["height"] / size[1]
+    tab.mouse.click(x, y)
+
+
+def canvas_pixels(tab, canvas_id: str) -> str:
+    return tab.evaluate(f"document.getElementById('{canvas_id}').toDataURL()")
+
+
+def look_at(eye, target) -> tuple[np.ndarray, np.ndarray]:
+    """viser camera pose (OpenCV axes: x right, y down, z forward) looking from eye at target."""
+    eye, target = np.asarray(eye, float), np.asarray(target, float)
+    f = (target - eye) / np.linalg.norm(target - eye)
+    r = np.cross(f, [0, 0, 1.0])
+    r /= np.linalg.norm(r)
+    return vtf.SO3.from_matrix(np.column_stack([r, np.cross(f, r), f])).wxyz, eye

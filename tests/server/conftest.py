@@ -1,0 +1,64 @@
+"""Fixtures of the server tests: the API tests' temporary library (``folders``) and the
+browser tests' Chromium (``browser``, one per module) and fresh tab on the module's
+``builder`` (``page``; each browser test module defines its own ``builder``, most with
+tests.server.browser.running_builder)."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+from types import SimpleNamespace
+
+import pytest
+
+DATA = Path(__file__).parents[1] / "data"
+REPO = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture
+def folders(tmp_path):
+    """A library (robots/ with tests/data/arm.json and the Puma's chain file, parts/ with
+    one part) and a workspace not yet made, under ``tmp_path``."""
+    robots, parts = tmp_path / "robots", tmp_path / "parts"
+    robots.mkdir()
+    parts.mkdir()
+    shutil.copy(DATA / "arm.json", robots / "arm.json")
+    (parts / "tri.json").write_text(
+        json.dumps({"points": [[0, 0, 0], [0, 0.1, 0], [0.3, 0, 0]], "lines": [[0, 1], [0, 2]]})
+    )
+    shutil.copy(REPO / "robots" / "puma560.chain.json", robots / "puma560.chain.json")
+    workspace = tmp_path / "workspace"
+    return SimpleNamespace(robots=robots, parts=parts, workspace=workspace,
+                           ws_robots=workspace / "robots", ws_parts=workspace / "parts")
+
+
+@pytest.fixture(scope="module")
+def browser():
+    from playwright.sync_api import sync_playwright  # only the browser tests load it
+
+    from tests.server.browser import CHROMIUM_ARGS
+
+    with sync_playwright() as p:
+        chromium = p.chromium.launch(executable_path="/usr/bin/chromium", args=CHROMIUM_ARGS)
+        yield chromium
+        chromium.close()
+
+
+@pytest.fixture
+def page(builder, browser):
+    """A fresh tab on the arm robot (opened anew, so every test starts from the file)."""
+    from app.formats import load_assembly
+    from tests.server.browser import TIMEOUT, open_tab
+
+    builder.session.commit(lambda _: load_assembly(builder.robots / "arm.json"),
+                           file="library/arm", history=False)
+    context = browser.new_context(viewport={"width": 1500, "height": 900}, accept_downloads=True)
+    tab = context.new_page()
+    tab.set_default_timeout(TIMEOUT)
+    errors: list[str] = []
+    tab.on("pageerror", lambda e: errors.append(str(e)))
+    open_tab(tab, builder)
+    yield tab
+    context.close()
+    assert not errors, errors
