@@ -49,6 +49,8 @@ OBJECTS = {"session": "EditSession", "change": "Change", "viewer": "Viewer",
 #: Paths the docs name that are not in the checkout: inside the built wheel (setup.py
 #: maps the shipped folders into the package) and the workspace's own folders.
 ELSEWHERE = {"app/web", "app/robots", "app/parts", "parts/meshes"}
+#: Names of the docs' notation and examples, not of the code.
+NOTATION = {"T_parent_limb", "base_link_1"}
 #: Words that stand for any command in ``robot-builder COMMAND``.
 ANY_COMMAND = {"command", "COMMAND", "CMD", "...", "…"}
 #: ``name()`` calls the docs make of other libraries' functions.
@@ -83,6 +85,9 @@ CLI = re.compile(r"(?:^|[\s`/])robot-builder\s+([a-z][a-z0-9-]*)((?:\s+[^\s`|;&>
 PYTHON_M = re.compile(r"python\S* -m ((?:app|bench|tests|scripts|examples)\.[\w.]+)")
 DOTTED = re.compile(r"^([A-Za-z_]\w*(?:\.[A-Za-z_]\w*)+)(?::(\w+))?(?:\(.*\))?$")
 CALL = re.compile(r"^([a-z_][a-z0-9_]*)\([^·]*\)$")
+#: A code name: snake_case with an underscore (``engine_options``) or CamelCase
+#: (``EditSession``).
+WORD = re.compile(r"^(?:[a-z_][a-z0-9]*_[a-z0-9_]+|_?[A-Z][a-z0-9]+(?:[A-Z][a-z0-9]+)+)$")
 PATH = re.compile(r"^[\w.\-]+(?:/[\w.\-{}…*]+)*/?$")
 # In diagrams: paths ending .py/.js, dotted calls and bare calls.
 DIAGRAM_PATH = re.compile(r"(?<![\w/.])((?:[\w\-]+/)*[\w\-]+\.(?:py|js))\b")
@@ -113,6 +118,8 @@ def classify(span: str) -> str | None:
         return "dotted" if first not in {"e", "i", "x"} else None
     if CALL.match(span):
         return "call"
+    if WORD.match(span) and not PATTERN.search(span) and span not in NOTATION:
+        return "word"
     if "/" in span and PATH.match(span) and span.split("/")[0] in TOP:
         return "path"
     if re.fullmatch(r"[\w/\-]+\.py", span):
@@ -362,7 +369,7 @@ def cli() -> tuple[frozenset[str], frozenset[str]]:
 
 def problem(name: Name) -> str | None:
     """Why ``name`` does not exist in the tree (one sentence), or None when it does."""
-    check = {"path": _path, "dotted": _dotted, "call": _call, "call-in": _call_in,
+    check = {"word": _word, "path": _path, "dotted": _dotted, "call": _call, "call-in": _call_in,
              "route": _route, "cli": _cli}
     return check[name.kind](name.text)
 
@@ -421,6 +428,27 @@ def _dotted(text: str) -> str | None:
     if not answers:
         return None  # another library's name (np.linalg, pin.rnea, server.atomic)
     return None if None in answers else answers[-1]
+
+
+@cache
+def words() -> frozenset[str]:
+    """Every word of the sources, the page, the shipped files and the packaging: a name
+    the docs give in backticks that none of them holds is stale."""
+    out: set[str] = set()
+    for folder in (*SOURCES, "robots", "parts"):
+        for path in (ROOT / folder).rglob("*"):
+            if (path.suffix in {".py", ".js", ".html", ".css", ".json"}
+                    and path.stat().st_size < 2**20 and path != Path(__file__).resolve()):
+                out.update(re.findall(r"\w+", path.read_text(encoding="utf-8", errors="ignore")))
+    for name in ("pyproject.toml", "setup.py"):
+        out.update(re.findall(r"\w+", (ROOT / name).read_text(encoding="utf-8")))
+    return frozenset(out)
+
+
+def _word(text: str) -> str | None:
+    if text in words():
+        return None
+    return f"no source file, page or shipped file has the word {text}"
 
 
 def _call_in(text: str) -> str | None:
@@ -503,7 +531,8 @@ def test_every_name_in_the_docs_exists() -> None:
 SYNTHETIC = """\
 The hub is in `app/server/routers/nowhere.py` and `app.server.nowhere`; it calls
 `app.server.state.EditSession.no_such_method` and `vanished_function()`, and
-`Viewer.no_member()`; `python -m bench.no_such_bench`, `TOL.no_such_tolerance`.
+`Viewer.no_member()`; `python -m bench.no_such_bench`, `TOL.no_such_tolerance`,
+`engine_options_gone`, `NoSuchSession`.
 
 | `GET /api/no/such/route` | `DELETE /api/assembly` |
 
@@ -524,7 +553,7 @@ from app.engine.model import NoSuchThing
 Fine: `app/server/state.py`, `app.server.state.EditSession.commit`, `commit()`,
 `PUT /api/robots/{name}`, `GET /api/robots/NAME`, `/api/render.png|svg`, `WS /api/live`,
 `robot-builder serve --workspace DIR`, `state.EditSession`, `viewer.node_name(limb)`,
-`bench.ik_drag`.
+`bench.ik_drag`, `engine_options`, `EditSession`.
 """
 
 
@@ -545,15 +574,21 @@ def test_the_check_finds_stale_names() -> None:
         "app.engine.model.NoSuchThing": "has no NoSuchThing",
         "bench.no_such_bench": "no module bench.no_such_bench",
         "TOL.no_such_tolerance": "class Tolerances has no no_such_tolerance",
+        "engine_options_gone": "has the word engine_options_gone",
+        "NoSuchSession": "has the word NoSuchSession",
     }
     for text, expected in stale.items():
         assert text in bad, f"the collector missed {text}"
         assert bad[text][1] is not None and expected in bad[text][1], (text, bad[text])
-    assert bad["routers/live.py: _gone()"][0] == 8 and bad["vanished_function()"][0] == 2
+    lines = SYNTHETIC.splitlines()
+    assert bad["routers/live.py: _gone()"][0] == 1 + next(
+        k for k, line in enumerate(lines) if "_gone()" in line)
+    assert bad["vanished_function()"][0] == 2
     fine = ["app/server/state.py", "app.server.state.EditSession.commit", "commit()",
             "PUT /api/robots/{name}", "GET /api/robots/NAME", "/api/render.png|svg",
             "WS /api/live", "robot-builder serve --workspace DIR", "state.EditSession",
-            "viewer.node_name(limb)", "routers/live.py: parse_move()", "bench.ik_drag"]
+            "viewer.node_name(limb)", "routers/live.py: parse_move()", "bench.ik_drag",
+            "engine_options", "EditSession"]
     for text in fine:
         assert text in bad, f"the collector missed {text}"
         assert bad[text][1] is None, (text, bad[text])
