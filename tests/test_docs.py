@@ -625,3 +625,22 @@ def test_every_route_is_in_the_docs() -> None:
     assert not missing, ("routes no doc names (add a row `METHOD /api/...` to a routes table, "
                          "docs/builder.md or the feature's page; {} is any parameter): "
                          + ", ".join(missing))
+
+
+def test_the_layers_table_is_the_layers_test() -> None:
+    """docs/architecture.md's table says what each layer may import: the same sets as
+    tests/test_layers.py's ALLOWED ("every layer below" is not checked)."""
+    from tests.test_layers import ALLOWED
+
+    text = (ROOT / "docs" / "architecture.md").read_text(encoding="utf-8")
+    rows = re.findall(r"^\| `app/(\w+)/` \|[^|]*\|([^|]*)\|$", text, re.M)
+    assert len(rows) >= 7, "docs/architecture.md's layers table was not found"
+    wrong = []
+    for layer, may in rows:
+        if "every layer below" in may:
+            continue
+        said = set() if "nothing" in may else {w.strip() for w in may.split(",")}
+        if said != ALLOWED[layer]:
+            wrong.append(f"app/{layer}/: the doc says {sorted(said)}, tests/test_layers.py "
+                         f"{sorted(ALLOWED[layer])}")
+    assert not wrong, "docs/architecture.md's layers table is wrong:\n" + "\n".join(wrong)
