@@ -2,19 +2,22 @@
 
 Reads README.md and docs/*.md and collects what they name: in backticks (inline
 code), in untagged fenced blocks (the diagrams) and in ``python`` blocks (their
-``from app... import`` lines), and the ``robot-builder`` command lines of any block.
-Each name is checked against the tree, without importing the application (``ast``
-only, so the test takes well under a second):
+``from app... import`` lines), and the ``robot-builder`` and ``python -m`` command
+lines of any block. Each name is checked against the tree without importing the
+application (``ast`` and the files only, so the test takes a few seconds):
 
 - a path of the repository (``app/server/state.py``, ``web/app.js``, ``tests/...``)
   exists; a bare ``name.py`` or ``routers/live.py`` is the tail of a file under app/,
-  tests/, bench/ or scripts/;
-- a dotted name (``app.server.state.EditSession.commit``, ``app.cli:main``) is a
-  module of app/ and, past the module, a top-level name and then a member of it;
-  ``state.EditSession``, ``Viewer.follow`` or ``viewer.node_name`` (a module of app/
-  by its last name, a class of app/, or one of ``OBJECTS``) likewise;
-- ``name()`` is a function or class defined somewhere in app/, bench/, scripts/ or
-  tests/ (or one of ``EXTERNAL``, named from other libraries);
+  tests/, bench/, scripts/ or web/; a pattern (``robots/NAME.json``) is not checked;
+- a dotted name (``app.server.state.EditSession.commit``, ``app.cli:main``,
+  ``bench.ik_drag``) is a module and, past the module, a top-level name and then a
+  member of it; ``state.EditSession``, ``Viewer.follow`` or ``viewer.node_name`` (a
+  module of app/ by its last name, a class of app/, or one of ``OBJECTS``) likewise;
+  in a diagram, ``routers/live.py: parse_move()`` is defined in that file;
+- ``name()`` is a function or class defined in app/, bench/, scripts/ or tests/ (or
+  one of ``EXTERNAL``);
+- a code name alone (``engine_options``, ``EditSession``) is a word of the sources,
+  the page or the shipped files (or one of ``NOTATION``);
 - an HTTP route (``GET /api/robots/{name}``, ``/api/render.png|svg``, ``WS /api/live``)
   is declared by a router in app/server/routers/ (``@router.get(...)`` under its
   ``APIRouter(prefix=...)``), with that method when one is given; ``{x}`` and an
@@ -22,7 +25,10 @@ only, so the test takes well under a second):
 - ``robot-builder CMD --option`` names a subcommand of app/cli/ and an option some
   command declares.
 
-A failure names the doc file, the line and what is missing.
+And the other way: every route of the routers is named in some doc, docs/builder.md
+lists every router module, and docs/architecture.md's layers table is
+tests/test_layers.py's ALLOWED. A failure names the doc file, the line and what is
+missing.
 """
 
 from __future__ import annotations
@@ -54,10 +60,7 @@ NOTATION = {"T_parent_limb", "base_link_1"}
 #: Words that stand for any command in ``robot-builder COMMAND``.
 ANY_COMMAND = {"command", "COMMAND", "CMD", "...", "…"}
 #: ``name()`` calls the docs make of other libraries' functions.
-EXTERNAL = {"flush", "atomic", "main", "get_render", "files", "rnea", "crba",
-            "computeGeneralizedGravity", "mj_step", "mj_forward", "load", "fkine", "ikine_LM",
-            "add_transform_controls", "hypothesis", "einsum", "open", "print", "super",
-            "__getattr__", "__init__", "np"}
+EXTERNAL = {"flush"}  # viser's server.flush()
 
 METHODS = ("get", "put", "post", "patch", "delete", "websocket", "head", "options")
 PLACEHOLDER = re.compile(r"^(\{[^}]*\}|[A-Z][A-Z0-9_]*|…|\.\.\.|\*)$")
@@ -448,7 +451,8 @@ def words() -> frozenset[str]:
 def _word(text: str) -> str | None:
     if text in words():
         return None
-    return f"no source file, page or shipped file has the word {text}"
+    return (f"no source file, page or shipped file has the word {text} (another library's "
+            "name or the docs' notation: add it to NOTATION)")
 
 
 def _call_in(text: str) -> str | None:
@@ -471,7 +475,8 @@ def _call(text: str) -> str | None:
     name = m.group(1)
     if name in definitions() or name in EXTERNAL:
         return None
-    return f"no function or class {name} in {', '.join(CODE)}"
+    return (f"no function or class {name} in {', '.join(CODE)} (another library's function: "
+            "add it to EXTERNAL)")
 
 
 def _expand(path: str) -> list[str]:
