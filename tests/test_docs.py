@@ -83,7 +83,9 @@ class Name:
 
 # --- collecting -------------------------------------------------------------------------
 
-ROUTE = re.compile(r"^(?:(GET|PUT|POST|PATCH|DELETE|WS)\s+)?(/(?:api|viser)\b\S*)$")
+#: A route, with its method or not, and perhaps its body after it (``{"name"}``).
+ROUTE = re.compile(r"^(?:(GET|PUT|POST|PATCH|DELETE|WS)\s+)?(/(?:api|viser)\b[^\s{]*(?:\{[^}\s]*\}"
+                   r"[^\s{]*)*)(?:\s+[{\[(].*)?$")
 CLI = re.compile(r"(?:^|[\s`/])robot-builder\s+([a-z][a-z0-9-]*)((?:\s+[^\s`|;&>]+)*)")
 PYTHON_M = re.compile(r"python\S* -m ((?:app|bench|tests|scripts|examples)\.[\w.]+)")
 DOTTED = re.compile(r"^([A-Za-z_]\w*(?:\.[A-Za-z_]\w*)+)(?::(\w+))?(?:\(.*\))?$")
@@ -444,7 +446,8 @@ def words() -> frozenset[str]:
                     and path.stat().st_size < 2**20 and path != Path(__file__).resolve()):
                 out.update(re.findall(r"\w+", path.read_text(encoding="utf-8", errors="ignore")))
     for name in ("pyproject.toml", "setup.py"):
-        out.update(re.findall(r"\w+", (ROOT / name).read_text(encoding="utf-8")))
+        if (ROOT / name).exists():
+            out.update(re.findall(r"\w+", (ROOT / name).read_text(encoding="utf-8")))
     return frozenset(out)
 
 
@@ -479,6 +482,16 @@ def _call(text: str) -> str | None:
             "add it to EXTERNAL)")
 
 
+def matches(route: str, doc: str) -> bool:
+    """Whether a route's normalised path serves the doc's: segment by segment, a route's
+    parameter takes any segment (``/api/parts/gripper``), a doc's ``{}`` any parameter,
+    and ``*`` is a wildcard (``/api/render.*``)."""
+    a, b = route.split("/"), doc.split("/")
+    return len(a) == len(b) and all(
+        x == "{}" or fnmatch.fnmatchcase(x, y)
+        for x, y in zip(a, b, strict=True))
+
+
 def _expand(path: str) -> list[str]:
     """``/api/render.png|svg`` -> the two paths (an alternative replaces the last part)."""
     first, *alternatives = path.split("|")
@@ -496,7 +509,7 @@ def _route(text: str) -> str | None:
     known = routes()
     for one in _expand(path):
         key = normalise(one)
-        methods = {meth for meth, p in known if fnmatch.fnmatchcase(p, key)}
+        methods = {meth for meth, p in known if matches(p, key)}
         if not methods:
             return f"no route {one} in app/server/routers/"
         if method is not None and method not in methods:
@@ -539,7 +552,7 @@ The hub is in `app/server/routers/nowhere.py` and `app.server.nowhere`; it calls
 `Viewer.no_member()`; `python -m bench.no_such_bench`, `TOL.no_such_tolerance`,
 `engine_options_gone`, `NoSuchSession`.
 
-| `GET /api/no/such/route` | `DELETE /api/assembly` |
+| `GET /api/no/such/route` | `DELETE /api/assembly` | `POST /api/nowhere {"name"}` |
 
 ```
  routers/live.py: _gone() validates
@@ -556,7 +569,8 @@ from app.engine.model import NoSuchThing
 ```
 
 Fine: `app/server/state.py`, `app.server.state.EditSession.commit`, `commit()`,
-`PUT /api/robots/{name}`, `GET /api/robots/NAME`, `/api/render.png|svg`, `WS /api/live`,
+`PUT /api/robots/{name}`, `GET /api/robots/NAME`, `POST /api/robots/{name}/rename {"name"}`,
+`PUT /api/parts/gripper {"points": []}`, `/api/render.png|svg`, `WS /api/live`,
 `robot-builder serve --workspace DIR`, `state.EditSession`, `viewer.node_name(limb)`,
 `bench.ik_drag`, `engine_options`, `EditSession`.
 """
@@ -573,6 +587,7 @@ def test_the_check_finds_stale_names() -> None:
         "Viewer.no_member()": "has no no_member",
         "GET /api/no/such/route": "no route",
         "DELETE /api/assembly": "has no DELETE",
+        'POST /api/nowhere {"name"}': "no route /api/nowhere",
         "routers/live.py: _gone()": "defines no _gone",
         "robot-builder no-such-command robots/puma.json": "has no command no-such-command",
         "robot-builder pose --no-such-option": "the option --no-such-option",
@@ -590,7 +605,9 @@ def test_the_check_finds_stale_names() -> None:
         k for k, line in enumerate(lines) if "_gone()" in line)
     assert bad["vanished_function()"][0] == 2
     fine = ["app/server/state.py", "app.server.state.EditSession.commit", "commit()",
-            "PUT /api/robots/{name}", "GET /api/robots/NAME", "/api/render.png|svg",
+            "PUT /api/robots/{name}", "GET /api/robots/NAME",
+            'POST /api/robots/{name}/rename {"name"}', 'PUT /api/parts/gripper {"points": []}',
+            "/api/render.png|svg",
             "WS /api/live", "robot-builder serve --workspace DIR", "state.EditSession",
             "viewer.node_name(limb)", "routers/live.py: parse_move()", "bench.ik_drag",
             "engine_options", "EditSession"]
@@ -625,7 +642,7 @@ def test_every_route_is_in_the_docs() -> None:
         for one in _expand(m.group(2).rstrip(".,;:)")):
             key = normalise(one)
             named.update((method, path) for method, path in routes()
-                         if fnmatch.fnmatchcase(path, key) and m.group(1) in (None, method))
+                         if matches(path, key) and m.group(1) in (None, method))
     missing = sorted(f"{method} {path}" for method, path in routes() - named)
     assert not missing, ("routes no doc names (add a row `METHOD /api/...` to a routes table, "
                          "docs/builder.md or the feature's page; {} is any parameter): "
