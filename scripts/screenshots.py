@@ -27,7 +27,7 @@ from playwright.sync_api import sync_playwright  # noqa: E402
 from app.engine.resources import ROBOTS_DIR  # noqa: E402
 from app.formats import load_assembly  # noqa: E402
 from app.server.run import Builder  # noqa: E402
-from tests.server.test_browser import CHROMIUM_ARGS  # noqa: E402
+from tests.server.browser import CHROMIUM_ARGS  # noqa: E402
 
 SIZES = ((1280, 800), (1920, 1080))
 #: The UR5's pose in the picture (joint names of its URDF), radians.
