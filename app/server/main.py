@@ -39,11 +39,13 @@ from app.server.routers import (
     edit,
     engine,
     export,
+    journal,
     kinematics,
     library,
     live,
     meshes,
     motion,
+    reach,
     render,
     simulate,
     view,
@@ -61,7 +63,8 @@ LARGER_BODIES = {"/api/import/files": 64 * 2**20,
                  "/api/meshes": MAX_MESH_BYTES + 2**16}  # one mesh: the limit a zip's has
 ROUTERS = [assembly.router, edit.router, library.router, render.router, live.router,
            motion.router, kinematics.router, viser_proxy.router, export.router, meshes.router,
-           view.router, engine.router, collisions_router.router, simulate.router]
+           view.router, engine.router, collisions_router.router, simulate.router,
+           reach.router, journal.router]
 
 
 class BodyLimit:
@@ -213,6 +216,7 @@ def create_app(
             app.state.http = client
             yield
         app.state.collisions.close()  # its worker thread
+        app.state.journal.close()  # what is unsaved is in the workspace for the next run
 
     app = FastAPI(
         title="Robot Builder",
@@ -229,6 +233,7 @@ def create_app(
     )
     for folder, deep in library_.written_folders():
         remove_leftovers(folder, recursive=deep)  # left by saves and imports killed part way
+    app.state.journal = journal.make_journal(session, library_)  # unsaved work survives
     app.state.hub = live.Hub(session)
     app.state.hub.follow(motion.player_of(app))  # every page hears of plans and playing
     app.state.kinematics = KinematicsService(session, warmup)

@@ -73,6 +73,13 @@ def wait_until(condition, what: str, timeout: float = TIMEOUT / 1000) -> None:
         time.sleep(0.02)
 
 
+def answer_unsaved(tab, choice: str = "discard") -> None:
+    """When the page asks about unsaved changes (before Open, New, Import), answer
+    ``choice`` (save, discard, cancel); the dialog opens within the click, or not at all."""
+    if tab.get_by_test_id("unsaved").is_visible():
+        tab.get_by_test_id(f"unsaved-{choice}").click()
+
+
 def click_canvas_point(tab, canvas_id: str, screens_key: str, index: int) -> None:
     """Click drawn point ``index`` of a canvas (canvas pixels scaled to CSS pixels)."""
     xy = tab.evaluate(f"window.builder.screens().{screens_key}")

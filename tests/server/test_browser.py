@@ -27,6 +27,7 @@ from tests.server.browser import (
     REPO,
     TESTS,
     TIMEOUT,
+    answer_unsaved,
     builder_revision,
     canvas_pixels,
     click_canvas_point,
@@ -187,8 +188,10 @@ def test_design_attach_drag_undo_export_import(page, builder, tmp_path, update):
     assert data == assembly_to_dict(session.assembly)
     assert "link" in data["shapes"]
     page.click("#new")
+    answer_unsaved(page)
     wait_until(lambda: [lb.name for lb in session.assembly.limbs] == ["base"], "the new robot")
     page.set_input_files("#import-file", str(exported))
+    answer_unsaved(page)
     wait_until(lambda: "wrist" in session.assembly.index, "the imported robot")
     assert assembly_to_dict(session.assembly) == data
     expect(page.get_by_test_id("limb-wrist")).to_be_visible()
@@ -261,6 +264,7 @@ def test_opening_a_robot_frames_the_3d_camera_on_it(page, builder):
     wait_until(lambda: len(builder.viewer.server.get_clients()) >= 1, "the viser client")
     big = load_assembly(builder.robots / "arm.json")
     page.click("#new")
+    answer_unsaved(page)
     wait_until(lambda: builder.session.file is None, "the new robot")
     builder.session.commit(lambda _: big, file="library/arm", history=False, origin="open")
     points = pose_of(big).points
