@@ -48,7 +48,8 @@ TOP = ("app", "tests", "bench", "scripts", "docs", "web", "robots", "parts", "ex
 CODE = ("app", "tests", "bench", "scripts", "examples")
 #: Folders a bare ``name.py`` or ``name.js`` of the docs may be in.
 SOURCES = (*CODE, "web")
-#: Lower-case names the docs give objects of the project's classes (``session.commit``).
+#: Names the docs give objects of the project's classes (``session.commit``); each class
+#: must exist (test_the_objects_are_classes).
 OBJECTS = {"session": "EditSession", "change": "Change", "viewer": "Viewer",
            "kin": "Kinematics", "player": "Player", "hub": "Hub", "assembly": "Assembly",
            "TOL": "Tolerances"}
@@ -104,7 +105,7 @@ DIAGRAM_DOTTED = re.compile(r"(?<![\w./])((?:app|schemas|state|latest|engine)\.[
 
 def classify(span: str) -> str | None:
     """The kind of one inline code span: ``route``, ``cli``, ``dotted``, ``call``,
-    ``path``, or None for what is not checked (values, JSON, options, maths)."""
+    ``word``, ``path``, or None for what is not checked (values, JSON, options, maths)."""
     span = span.strip()
     if not span or "\n" in span:
         return None
@@ -666,3 +667,8 @@ def test_the_layers_table_is_the_layers_test() -> None:
             wrong.append(f"app/{layer}/: the doc says {sorted(said)}, tests/test_layers.py "
                          f"{sorted(ALLOWED[layer])}")
     assert not wrong, "docs/architecture.md's layers table is wrong:\n" + "\n".join(wrong)
+
+
+def test_the_objects_are_classes() -> None:
+    gone = {name: cls for name, cls in OBJECTS.items() if cls not in classes()}
+    assert not gone, f"OBJECTS in tests/test_docs.py names classes app/ no longer has: {gone}"
