@@ -15,7 +15,7 @@ from app.formats import load_assembly
 from app.server.main import create_app
 from app.server.state import EditSession
 from app.server.warmup import Warmup
-from tests.server.test_browser import CHROMIUM_ARGS, TIMEOUT
+from tests.server.browser import CHROMIUM_ARGS, TIMEOUT
 
 pytestmark = pytest.mark.browser
 

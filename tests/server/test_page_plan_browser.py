@@ -13,13 +13,10 @@ from playwright.sync_api import expect
 from app.formats import load_assembly
 from app.motion.keyframes import save_keyframe
 from app.server.routers.motion import player_of
-from tests.server.test_browser import (  # noqa: F401
-    REPO,
+from tests.server.browser import (
     TESTS,
     TIMEOUT,
-    browser,
     running_builder,
-    wait_until,
 )
 
 pytestmark = pytest.mark.browser
@@ -31,7 +28,7 @@ def builder(tmp_path_factory):
     yield from running_builder(tmp_path_factory, [TESTS / "data" / "arm.json"])
 
 
-def test_a_robot_without_motors_plans_with_the_limits_typed_in_the_page(builder, browser):  # noqa: F811
+def test_a_robot_without_motors_plans_with_the_limits_typed_in_the_page(builder, browser):
     straight = load_assembly(builder.robots / "arm.json").with_values(
         {"shoulder": 0.0, "elbow": 0.0})
     arm = save_keyframe(save_keyframe(straight, "a").with_values({"shoulder": 0.5}), "b")

@@ -15,10 +15,9 @@ from playwright.sync_api import expect
 from app.engine.files import load_shape
 from app.formats import load_assembly
 from tests.formats.robots import meshed
-from tests.server.test_browser import (  # noqa: F401
+from tests.server.browser import (
     REPO,
     TIMEOUT,
-    browser,
     running_builder,
     wait_until,
 )
@@ -34,7 +33,7 @@ def builder(tmp_path_factory):
 
 
 @pytest.fixture
-def tab(builder, browser):  # noqa: F811
+def tab(builder, browser):
     def open_(name):
         builder.session.commit(lambda _: load_assembly(builder.robots / f"{name}.json"),
                                file=f"library/{name}", history=False, origin="open")

@@ -15,10 +15,9 @@ from playwright.sync_api import expect
 
 from app.formats import load_assembly
 from app.server.run import Builder
-from tests.server.test_browser import (  # noqa: F401
+from tests.server.browser import (
     REPO,
     TIMEOUT,
-    browser,
     running_builder,
     wait_until,
 )
@@ -34,7 +33,7 @@ def builder(tmp_path_factory):
     yield from running_builder(tmp_path_factory, sources, parts=REPO / "parts")
 
 
-def new_tab(browser, url, revision):  # noqa: F811
+def new_tab(browser, url, revision):
     context = browser.new_context(viewport=VIEWPORT)
     tab = context.new_page()
     tab.set_default_timeout(TIMEOUT)
@@ -46,7 +45,7 @@ def new_tab(browser, url, revision):  # noqa: F811
     return tab
 
 
-def test_open_new_and_import_ask_before_dropping_unsaved_changes(builder, browser):  # noqa: F811
+def test_open_new_and_import_ask_before_dropping_unsaved_changes(builder, browser):
     session = builder.session
     session.commit(lambda _: load_assembly(builder.robots / "puma.json"), file="library/puma",
                    history=False, origin="open")
@@ -116,7 +115,7 @@ def free_port() -> int:
 
 
 def test_a_restarted_server_is_shown_and_its_unsaved_changes_offered_back(
-        tmp_path, browser):  # noqa: F811
+        tmp_path, browser):
     robots, workspace = tmp_path / "robots", tmp_path / "workspace"
     robots.mkdir()
     (workspace / "robots").mkdir(parents=True)

@@ -14,13 +14,12 @@ from app.formats import load_assembly
 from app.kinematics.reach_run import MapJob, run_map
 from app.server.main import create_app
 from app.server.state import EditSession
-from tests.server.test_api import folders  # noqa: F401 -- the fixture
 
 pytestmark = pytest.mark.usefixtures("folders")
 
 
 @pytest.fixture
-def api(folders):  # noqa: F811 -- uses the imported fixture
+def api(folders):
     session = EditSession(load_assembly(folders.robots / "arm.json"), file="library/arm")
     app = create_app(session, robots=folders.robots, parts=folders.parts,
                      workspace=folders.workspace)
