@@ -14,6 +14,7 @@ from playwright.sync_api import expect
 from app.formats import load_assembly
 from tests.server.browser import (
     TIMEOUT,
+    answer_unsaved,
     open_tab,
     running_builder,
     wait_until,
@@ -53,12 +54,14 @@ def test_an_mjcf_zip_and_a_xacro_package_open_from_the_page(page, builder):
     accept = page.get_attribute("#import-file", "accept")
     assert ".xml" in accept and ".xacro" in accept
     page.set_input_files("#import-file", [upload("mjcf.zip", zipped(DATA / "mjcf"))])
+    answer_unsaved(page)  # an imported robot is not saved yet
     wait_until(lambda: builder.session.assembly.name == "test robot", "the MJCF robot")
     expect(page.locator("#robot-name")).to_have_value("test robot")
     expect(page.get_by_test_id("slider-shin")).to_be_visible()
     expect(page.get_by_test_id("import-warnings")).to_contain_text("'floor' is a plane")
     page.set_input_files("#import-file", [upload("demo.zip",
                                                  zipped(DATA / "xacro" / "demo_description"))])
+    answer_unsaved(page)  # an imported robot is not saved yet
     wait_until(lambda: builder.session.assembly.name == "demo", "the xacro robot")
     expect(page.get_by_test_id("slider-upper")).to_be_visible()
 
@@ -67,5 +70,6 @@ def test_a_file_mujoco_refuses_is_its_sentence(page, builder):
     before = builder.session.current().revision
     page.set_input_files("#import-file", [upload("bad.xml", b"<mujoco><worldbody><body>"
                                                             b"<joint/></body></worldbody></mujoco>")])
+    answer_unsaved(page)  # an imported robot is not saved yet
     expect(page.get_by_test_id("status")).to_contain_text("MuJoCo refuses it")
     assert builder.session.current().revision == before
