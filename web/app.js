@@ -14,7 +14,7 @@ const PICK_COLORS = ["#1b9e3e", "#e07b39"]; // primary, secondary
 const st = {
   assembly: null, geometry: null, values: {}, points: new Float64Array(0), revision: -1,
   structure: -1, file: null, dirty: false, can_undo: false, can_redo: false,
-  owner: [], lineColors: [], pointColors: [],
+  owner: [], lineColors: [], pointColors: [], colliding: new Set(),
 };
 const defaultView = () => ({ kind: "perspective", distance: 5, azimuth: 30 * DEG, elevation: 20 * DEG });
 let view = defaultView();
@@ -171,6 +171,7 @@ function connect() {
     if (msg.type === "error") { status(msg.message, true); updateSliders(true); }
     else if (msg.type === "state") receive(msg);
     else if (msg.type === "playback") playback(msg.playback, false);
+    else if (msg.type === "collisions") collided(msg);
     else if (msg.type === "workspace") { // a cloud sampled in any tab: for web/kinematics.js
       window.dispatchEvent(new CustomEvent("builder:workspace", { detail: msg }));
     }
@@ -341,10 +342,44 @@ function indexGeometry() {
   const owner = new Int32Array(g.offsets[g.offsets.length - 1]);
   for (let i = 0; i < g.limbs.length; i++) owner.fill(i, g.offsets[i], g.offsets[i + 1]);
   st.owner = owner;
-  st.pointColors = Array.from(owner, (i) => g.colors[i]);
-  st.lineColors = g.lines.map(([a]) => g.colors[owner[a]]);
   st.flatLines = g.lines.flat();
-  st.outlineColors = (g.outline_owner || []).map((i) => g.colors[i]);
+  colourLimbs();
+}
+
+/** Each limb's colour in the projection: its own, or COLLIDING_COLOR while it collides. */
+function colourLimbs() {
+  const g = st.geometry;
+  if (!g) return;
+  const colors = g.limbs.map((name, i) => (st.colliding.has(name) ? COLLIDING_COLOR : g.colors[i]));
+  st.limbColors = colors;
+  st.pointColors = Array.from(st.owner, (i) => colors[i]);
+  st.lineColors = g.lines.map(([a]) => colors[st.owner[a]]);
+  st.outlineColors = (g.outline_owner || []).map((i) => colors[i]);
+}
+
+// ---- self-collision (app/server/collisions.py, pushed over the live socket) ---------------
+const COLLIDING_COLOR = "#d0021b"; // not the x axis's red: a test counts its pixels
+let collisionSaid = ""; // the status line's sentence of the collision shown, "" for none
+
+/** The sentence naming the colliding pairs, the first three: "forearm hits pedestal" (a
+ *  pair is [earlier, later] in the file's limb order; the later one, nearer the tip, hits). */
+function collisionSentence(pairs) {
+  const named = pairs.slice(0, 3).map(([a, b]) => `${b} hits ${a}`).join("; ");
+  return pairs.length > 3 ? `${named} (and ${pairs.length - 3} more pairs)` : named;
+}
+
+/** A self-collision report of the server: the colliding limbs red, the pair named in the
+ *  status line, which is cleared (if it still says so) once nothing collides. */
+function collided(report) {
+  builder.collisions = report;
+  const limbs = new Set(report.limbs);
+  const same = limbs.size === st.colliding.size && [...limbs].every((l) => st.colliding.has(l));
+  st.colliding = limbs;
+  const said = report.colliding ? collisionSentence(report.pairs) : "";
+  if (said && said !== collisionSaid) status(said, true);
+  else if (!said && collisionSaid && $("status").textContent === collisionSaid) status("");
+  collisionSaid = said;
+  if (!same) { colourLimbs(); scheduleDraw(); } // only when the colliding limbs changed
 }
 
 function limbOf(name) {
@@ -962,7 +997,7 @@ function drawScene() {
   fit = drawn.fit;
   builder.drawn = {
     revision: st.revision, time: performance.now(), view, xy: drawn.xy, visible: drawn.visible,
-    fit,
+    fit, limbColors: Object.fromEntries(st.geometry.limbs.map((name, i) => [name, st.limbColors[i]])),
   };
   $("projection").dispatchEvent(new CustomEvent("drawn", { detail: builder.drawn })); // overlays
 }

@@ -240,6 +240,9 @@ def create_app(
     app.state.hub.follow_kinematics(app.state.kinematics)  # every page sees each cloud
     app.state.ik_handle = IKHandle(app.state.kinematics, viewer) if viewer is not None else None
     app.state.collisions = CollisionWatch(session)  # GET /api/collisions
+    app.state.hub.follow_collisions(app.state.collisions)  # every page sees each report
+    if viewer is not None:
+        app.state.collisions.subscribe(viewer.on_collisions)  # colliding limbs red in 3D
 
     @app.exception_handler(ModelError)
     async def model_error(_: Request, e: ModelError) -> JSONResponse:

@@ -14,6 +14,9 @@ Solids (app/server/solids.py: each part's mesh, or a tube on every line and
 a sphere on every point) are batched meshes in world coordinates, posed with
 one array product per move whatever the size; the GUI's "Draw" dropdown (and
 :meth:`Viewer.set_draw`) switches between lines, solids and both.
+Limbs that collide (:meth:`Viewer.show_colliding`, fed by the session's
+app.server.collisions.CollisionWatch) have their lines and points drawn in
+COLLIDING_RGB; only the limbs whose state changed are recoloured.
 viser's GUI has a slider per movable joint (degrees for revolute, metres
 for prismatic, limits respected) and undo/redo buttons; they go through the
 session like every other edit. Poses cross to viser as ``wxyz`` + position.
@@ -30,7 +33,8 @@ import contextlib
 import io
 import logging
 import re
-from collections.abc import Callable, Sequence
+import threading
+from collections.abc import Callable, Iterable, Sequence
 
 import numpy as np
 import viser
@@ -41,6 +45,7 @@ from app.engine.errors import ModelError
 from app.engine.model import Assembly
 from app.engine.pose import compiled, limb_transforms, world_points
 from app.engine.transforms import invert
+from app.server.collisions import Report
 from app.server.latest import Deferred
 from app.server.scene import global_lines, joint_ranges, limb_colors, posed_points
 from app.server.solids import DRAW_MODES, DrawMode, SolidLayer
@@ -61,6 +66,8 @@ TREE_LIMIT = 100
 MAX_SLIDERS = 64
 #: viser's default vertical field of view (degrees), for fitting the robot in it.
 FOV_DEGREES = 50.0
+#: The colour of a colliding limb's lines and points (the page's COLLIDING_COLOR).
+COLLIDING_RGB = (0xD0, 0x02, 0x1B)
 _UNSAFE = re.compile(r"[^A-Za-z0-9_\-]")
 
 
@@ -170,6 +177,10 @@ class Viewer:
         self.gui_folder: viser.GuiFolderHandle | None = None
         self._root: viser.FrameHandle | None = None
         self._line_handles: list = []
+        self._limb_handles: dict[str, tuple[tuple[int, int, int], list]] = {}
+        self._colliding: frozenset[str] = frozenset()  # the limbs the last report named
+        self._red: set[str] = set()  # the limbs drawn red now
+        self._paint = threading.Lock()
         self._solids: SolidLayer | None = None
         self._assembly: Assembly | None = None
         self._transforms = np.zeros((0, 4, 4))
@@ -318,6 +329,7 @@ class Viewer:
             line_handles = list(self._wire)
             self._root = scene.add_frame(root, show_axes=False)
             frames = []
+            limb_handles: dict[str, tuple[tuple[int, int, int], list]] = {}
             for i in () if self._flat else a.order:
                 limb = a.limbs[i]
                 frame = scene.add_frame(
@@ -333,6 +345,7 @@ class Viewer:
                         thickness=3.0,
                         thickness_units="screen",
                     ))
+                    limb_handles.setdefault(limb.name, (rgb, []))[1].append(line_handles[-1])
                 if not self._flat and len(shape.points):
                     line_handles.append(scene.add_point_cloud(
                         f"{names[i]}/points",
@@ -342,6 +355,7 @@ class Viewer:
                         point_shape="circle",
                         precision="float32",
                     ))
+                    limb_handles.setdefault(limb.name, (rgb, []))[1].append(line_handles[-1])
                 frames.append((i, frame))
             self._frames = [f for _, f in sorted(frames, key=lambda x: x[0])]
             self._names = names
@@ -349,6 +363,8 @@ class Viewer:
             self._values = a.joint_values()
             self._transforms = change.transforms
             self._line_handles = line_handles
+            with self._paint:  # new handles, in the limbs' own colours
+                self._limb_handles, self._red = limb_handles, set()
             mode = self._draw or ("both" if any(has_mesh(s) for s in a.shapes.values())
                                   else "lines")
             self._assembly = a
@@ -356,7 +372,35 @@ class Viewer:
                 self._draw_menu.value = mode  # type: ignore[misc]  # viser declares the setter apart
             self._apply_draw()
             self._rebuild_sliders(a)
+        self.show_colliding(self._colliding)
         self.server.flush()
+
+    def show_colliding(self, limbs: Iterable[str]) -> None:
+        """Draw ``limbs`` (names; unknown ones ignored) in COLLIDING_RGB and every other
+        limb in its own colour, recolouring only the limbs whose state changed (a robot
+        past TREE_LIMIT limbs, drawn as one wire, is not recoloured)."""
+        with self.server.atomic(), self._paint:  # the order _rebuild takes them in
+            self._colliding = frozenset(limbs)
+            want = {name for name in self._colliding if name in self._limb_handles}
+            for name in want ^ self._red:
+                rgb, handles = self._limb_handles[name]
+                colour = np.array(COLLIDING_RGB if name in want else rgb, dtype=np.uint8)
+                for handle in handles:
+                    handle.colors = np.broadcast_to(colour, handle.colors.shape).copy()
+            changed, self._red = want != self._red, want
+        if changed:
+            self.server.flush()
+
+    def drawn_colors(self, limb: str) -> list[np.ndarray]:
+        """The colour arrays viser holds for ``limb``'s lines and points (uint8 r g b per
+        vertex; none for a limb without lines and points, or past TREE_LIMIT limbs)."""
+        with self._paint:
+            entry = self._limb_handles.get(limb)
+            return [] if entry is None else [h.colors for h in entry[1]]
+
+    def on_collisions(self, report: Report) -> None:
+        """A watcher for app.server.collisions.CollisionWatch: show the report's limbs."""
+        self.show_colliding(report.limbs)
 
     def _move(self, change: Change) -> None:
         a = change.assembly

@@ -11,7 +11,11 @@ dropped plan sends ``{"type": "playback", "playback": status}`` to every page,
 so a plan made or played in one tab shows in the others at once (``version``
 orders them). A workspace cloud sampled from any tab (or viser's box) is pushed
 to every page as ``{"type": "workspace", "structure", "samples", "points",
-"colors"}`` (:func:`cloud_message`); a page drops one of another structure. A
+"colors"}`` (:func:`cloud_message`); a page drops one of another structure.
+Every new self-collision report (app.server.collisions.CollisionWatch) is pushed
+to every page as ``{"type": "collisions", "revision", "colliding", "limbs",
+"pairs", "closest", "error", "seconds"}`` (the fields of GET /api/collisions),
+so the pages draw the colliding limbs red and name the pair. A
 page that falls behind is sent only what supersedes its backlog (see
 :func:`supersede`). Page to server:
 ``{"type": "values", "values": {limb: value}, "gesture": id, "id": n}``
@@ -40,6 +44,7 @@ from fastapi.concurrency import run_in_threadpool
 from pydantic import ValidationError
 
 from app.engine.errors import ModelError
+from app.server.collisions import CollisionWatch, Report
 from app.server.deps import SessionDep
 from app.server.ik_service import Cloud, KinematicsService
 from app.server.playback import Player
@@ -49,6 +54,7 @@ from app.server.state import Change, EditSession
 
 router = APIRouter(prefix="/api", tags=["live"])
 FULL, POSE, ERROR, PLAYBACK, CLOUD = "full", "pose", "error", "playback", "workspace"
+COLLISIONS = "collisions"
 _FORM = 'a values message must be {"type": "values", "values": {"limb": number}}'
 
 
@@ -93,6 +99,7 @@ class Hub:
         self._unsubscribe = session.subscribe(self._on_change)
         self._session = session
         self._player: Player | None = None
+        self._collisions: CollisionWatch | None = None
         self.mover = Mover(session)
 
     def follow(self, player: Player) -> None:
@@ -103,6 +110,15 @@ class Hub:
     def follow_kinematics(self, service: KinematicsService) -> None:
         """Push every workspace cloud ``service`` samples to every page (see the notes)."""
         service.watch(self._on_kinematics)
+
+    def follow_collisions(self, watch: CollisionWatch) -> None:
+        """Push every self-collision report of ``watch`` to every page (see the notes)."""
+        self._collisions = watch
+        watch.subscribe(self._on_collisions)
+
+    def _on_collisions(self, report: Report) -> None:
+        if self._pages:
+            self._fan_out((COLLISIONS, collisions_message(report)))
 
     def _on_kinematics(self, kind: str, data: object) -> None:
         if kind == "workspace" and self._pages:
@@ -129,6 +145,8 @@ class Hub:
         with self._session.lock:
             extra = {"playback": self._player.status()} if self._player is not None else None
             queue.put_nowait((FULL, message(self._session.current(), full=True, extra=extra)))
+            if self._collisions is not None and self._collisions.report.revision >= 0:
+                queue.put_nowait((COLLISIONS, collisions_message(self._collisions.report)))
             loop = asyncio.get_running_loop()
             self._pages[loop] = (*self._pages.get(loop, ()), queue)
         return queue
@@ -152,19 +170,26 @@ def cloud_message(cloud: Cloud) -> str:
     }, separators=(",", ":"))
 
 
+def collisions_message(report: Report) -> str:
+    """The JSON text of a self-collision report for the pages (GET /api/collisions' fields)."""
+    return json.dumps({"type": "collisions", **report.to_dict()}, separators=(",", ":"))
+
+
 def supersede(backlog: list[Item]) -> list[str | Outgoing]:
     """What a page that fell behind still needs of its backlog of (kind, message), in order.
 
     Every state message carries all the values and points, and a full one the
     structure too, so of the states only the last full one and the last one after
-    it are needed; of the playheads and the workspace clouds only the last; every
-    error is kept.
+    it are needed; of the playheads, the workspace clouds and the collision reports
+    only the last; every error is kept.
     """
     states = [i for i, (kind, _) in enumerate(backlog) if kind in (FULL, POSE)]
     fulls = [i for i in states if backlog[i][0] == FULL]
     heads = [i for i, (kind, _) in enumerate(backlog) if kind == PLAYBACK]
     clouds = [i for i, (kind, _) in enumerate(backlog) if kind == CLOUD]
-    keep = set(states[-1:]) | set(fulls[-1:]) | set(heads[-1:]) | set(clouds[-1:])
+    reports = [i for i, (kind, _) in enumerate(backlog) if kind == COLLISIONS]
+    keep = (set(states[-1:]) | set(fulls[-1:]) | set(heads[-1:]) | set(clouds[-1:])
+            | set(reports[-1:]))
     return [text for i, (kind, text) in enumerate(backlog) if kind == ERROR or i in keep]
 
 
