@@ -318,6 +318,8 @@ class Viewer:
         names = [] if self._flat else node_names(a, root)
         scene = self.server.scene
         with self.server.atomic():
+            with self._paint:  # no recolouring of the handles about to go
+                self._limb_handles, self._red = {}, set()
             if self._root is not None:
                 self._root.remove()
             for handle in self._wire:

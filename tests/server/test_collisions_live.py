@@ -83,6 +83,9 @@ def test_the_3d_view_recolours_only_the_limbs_whose_state_changed():
         viewer.show_colliding(["forearm"])  # only the pedestal's state changed
         assert colours("pedestal") == own["pedestal"] and colours("forearm") == {COLLIDING_RGB}
         assert all(a is b for a, b in zip(viewer.drawn_colors("forearm"), forearm, strict=True))
+        session.commit(lambda _: load_assembly(PUMA), origin="open")  # a rebuild, new handles
+        assert colours("forearm") == {COLLIDING_RGB}  # the last report holds till the next
+        assert colours("pedestal") == own["pedestal"]
         viewer.show_colliding([])
         assert all(colours(n) == own[n] for n in names)
     finally:
