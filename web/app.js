@@ -28,6 +28,9 @@ let shownFile; // the file the Open list was last set to
 const builder = {
   state: () => st, view: () => view, project, drawn: { revision: -1, time: 0 },
   latencies: [], messages: 0, setView: (v) => setView(v), busy: () => busyCount,
+  // the last self-collision report: the server pushes only a change of verdict, and a
+  // page starts with nothing colliding (routers/live.py)
+  collisions: { colliding: false, limbs: [], pairs: [], closest: null, error: null },
   // canvas positions of the drawn points, for clicking them (tests, scripts)
   screens: () => ({
     part: partDrawn ? Array.from(partDrawn.screen) : [],

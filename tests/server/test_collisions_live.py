@@ -43,17 +43,31 @@ def _report(ws, colliding: bool) -> dict:
 
 def test_the_live_socket_carries_each_collision_and_its_end(api):
     with api.websocket_connect("ws://127.0.0.1/api/live") as ws:
-        start = _report(ws, False)
-        assert start["pairs"] == [] and start["limbs"] == [] and start["error"] is None
+        start = json.loads(ws.receive_text())
+        assert start["type"] == "state"  # nothing collides: no report before a change
         ws.send_text(json.dumps({"type": "values", "values": FOLDED, "id": 1}))
         hit = _report(ws, True)
         assert ["pedestal", "forearm"] in hit["pairs"], hit["pairs"]
         assert {"forearm", "pedestal"} <= set(hit["limbs"])
-        assert hit["closest"]["distance"] < 0 and hit["revision"] > start["revision"]
+        assert hit["closest"]["distance"] < 0
         assert hit == {"type": "collisions", **api.get("/api/collisions").json()}
+        with api.websocket_connect("ws://127.0.0.1/api/live") as late:  # joins mid-collision
+            assert json.loads(late.receive_text())["type"] == "state"
+            assert json.loads(late.receive_text())["pairs"] == hit["pairs"]
         ws.send_text(json.dumps({"type": "values", "values": {"upper_arm": 0, "forearm": 0}}))
         back = _report(ws, False)
         assert back["pairs"] == [] and back["revision"] > hit["revision"]
+
+
+def test_only_a_change_of_verdict_is_pushed(api):
+    """Moves that change no verdict (distances only) send no collisions message."""
+    with api.websocket_connect("ws://127.0.0.1/api/live") as ws:
+        ws.receive_text()
+        for k in range(1, 4):  # small moves, nothing collides
+            ws.send_text(json.dumps({"type": "values", "values": {"waist": k / 100}, "id": k}))
+            assert json.loads(ws.receive_text())["type"] != "collisions"
+        api.session.set_values(FOLDED)
+        assert _report(ws, True)["colliding"]
 
 
 def test_a_page_behind_is_sent_only_the_newest_report():

@@ -12,10 +12,12 @@ so a plan made or played in one tab shows in the others at once (``version``
 orders them). A workspace cloud sampled from any tab (or viser's box) is pushed
 to every page as ``{"type": "workspace", "structure", "samples", "points",
 "colors"}`` (:func:`cloud_message`); a page drops one of another structure.
-Every new self-collision report (app.server.collisions.CollisionWatch) is pushed
-to every page as ``{"type": "collisions", "revision", "colliding", "limbs",
-"pairs", "closest", "error", "seconds"}`` (the fields of GET /api/collisions),
-so the pages draw the colliding limbs red and name the pair. A
+A self-collision report (app.server.collisions.CollisionWatch) whose verdict
+differs from the last one pushed (the colliding limbs and pairs, or the error) is
+pushed to every page as ``{"type": "collisions", "revision", "colliding", "limbs",
+"pairs", "closest", "error", "seconds"}`` (the fields of GET /api/collisions), so
+the pages draw the colliding limbs red and name the pair; a page that connects
+while the robot collides is sent the present report after the state. A
 page that falls behind is sent only what supersedes its backlog (see
 :func:`supersede`). Page to server:
 ``{"type": "values", "values": {limb: value}, "gesture": id, "id": n}``
@@ -100,6 +102,7 @@ class Hub:
         self._session = session
         self._player: Player | None = None
         self._collisions: CollisionWatch | None = None
+        self._verdict: tuple = _verdict(None)  # the last verdict pushed: none collide
         self.mover = Mover(session)
 
     def follow(self, player: Player) -> None:
@@ -117,6 +120,10 @@ class Hub:
         watch.subscribe(self._on_collisions)
 
     def _on_collisions(self, report: Report) -> None:
+        verdict = _verdict(report)
+        if verdict == self._verdict:  # a page needs only what changes what it draws
+            return
+        self._verdict = verdict
         if self._pages:
             self._fan_out((COLLISIONS, collisions_message(report)))
 
@@ -145,8 +152,10 @@ class Hub:
         with self._session.lock:
             extra = {"playback": self._player.status()} if self._player is not None else None
             queue.put_nowait((FULL, message(self._session.current(), full=True, extra=extra)))
-            if self._collisions is not None and self._collisions.report.revision >= 0:
-                queue.put_nowait((COLLISIONS, collisions_message(self._collisions.report)))
+            present = self._collisions.report if self._collisions is not None else None
+            if present is not None and present.revision >= 0 and _verdict(present) != \
+                    _verdict(None):  # a page starts with nothing colliding
+                queue.put_nowait((COLLISIONS, collisions_message(present)))
             loop = asyncio.get_running_loop()
             self._pages[loop] = (*self._pages.get(loop, ()), queue)
         return queue
@@ -168,6 +177,13 @@ def cloud_message(cloud: Cloud) -> str:
         "points": encode_points(cloud.workspace.points),
         "colors": base64.b64encode(rgb).decode("ascii"),
     }, separators=(",", ":"))
+
+
+def _verdict(report: Report | None) -> tuple:
+    """What a page draws of a report: the colliding limbs and pairs, and the error."""
+    if report is None:
+        return ((), (), None)
+    return (tuple(report.limbs), tuple(map(tuple, report.pairs)), report.error)
 
 
 def collisions_message(report: Report) -> str:
