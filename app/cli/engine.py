@@ -34,6 +34,17 @@ def parse_quantity(text: str, what: str) -> float:
     return value
 
 
+def positive_number(text: str) -> float:
+    """An argparse type: a finite number above zero (``--seconds``, ``--radius``, ...)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a positive number")
+    return value
+
+
 def apply_settings(assembly: Assembly, settings: list[str]) -> Assembly:
     """Apply ``--set LIMB=VALUE`` options (VALUE in radians or metres, or ``30deg``)."""
     values: dict[str, float] = {}

@@ -11,7 +11,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from app.cli.engine import add_set_option, apply_settings
+from app.cli.engine import add_set_option, apply_settings, positive_number
 from app.cli.robots import ROBOT_HELP, robot_path
 from app.formats import (
     READERS,
@@ -23,16 +23,6 @@ from app.formats import (
 )
 from app.formats.meshes import write_beside
 from app.formats.xacro_import import parse_args
-
-
-def _positive(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not value > 0 or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"{text!r} is not a positive number of metres")
-    return value
 
 
 def _import(args: argparse.Namespace) -> int:
@@ -95,7 +85,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("file", help=ROBOT_HELP)
     p.add_argument("--out", required=True, help="X.json, X.urdf, ...")
     add_set_option(p)
-    p.add_argument("--radius", type=_positive, default=None,
+    p.add_argument("--radius", type=positive_number, default=None,
                    help="tube and sphere radius (m) for parts without a mesh "
                         "(default 1.2%% of the robot's largest extent)")
     p.set_defaults(run=_export)

@@ -6,21 +6,11 @@ from __future__ import annotations
 import argparse
 import time
 
-from app.cli.engine import add_set_option, apply_settings
+from app.cli.engine import add_set_option, apply_settings, positive_number
 from app.cli.robots import robot_path
 from app.engine.files import read_json, write_json_atomic
 from app.formats import load_assembly, writer_for
 from app.formats.simulation import hold_targets, plan_targets, simulate
-
-
-def _positive(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not value > 0 or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"{text!r} is not a positive number")
-    return value
 
 
 def _simulate(args: argparse.Namespace) -> int:
@@ -61,9 +51,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     what = p.add_mutually_exclusive_group(required=True)
     what.add_argument("--hold", action="store_true", help="hold the limbs' values")
     what.add_argument("--plan", help="a motion plan (JSON) to track")
-    p.add_argument("--seconds", type=_positive, required=True, help="simulated time (s)")
+    p.add_argument("--seconds", type=positive_number, required=True, help="simulated time (s)")
     p.add_argument("--out", required=True, help="LOG.json")
-    p.add_argument("--payload", type=_positive, default=None, metavar="KG",
+    p.add_argument("--payload", type=positive_number, default=None, metavar="KG",
                    help="a point mass at the deepest limb's origin (kg)")
     add_set_option(p)
     p.set_defaults(run=_simulate)

@@ -45,6 +45,7 @@ from app.kinematics.jacobian import (
     kinematics,
     parse_tool,
 )
+from app.kinematics.joints import periodic_difference
 from app.kinematics.workspace import Workspace, colours, workspace_points
 from app.server.state import Change, EditSession
 from app.server.warmup import WARMUP, Warmup
@@ -328,8 +329,7 @@ class KinematicsService:
         pos = np.linalg.norm(T[:, :3, 3] - target[:3, 3], axis=1)
         ori = rotation_angle(target[:3, :3] @ np.swapaxes(T[:, :3, :3], 1, 2))
         labels = configuration_labels(before.layout, Q)
-        gap = Q - q_now
-        gap = np.where(kin.periodic, (gap + np.pi) % (2 * np.pi) - np.pi, gap)
+        gap = periodic_difference(Q - q_now, kin.periodic)
         with self.session.lock:
             self._same_structure(before.structure)
             self._solutions = (before.structure, Q)

@@ -3,13 +3,11 @@ machine) is the same file, byte for byte, as the one computed in this process.""
 
 from __future__ import annotations
 
+import distributed
 import numpy as np
-import pytest
 
 from app.kinematics.reach_run import MapJob, load_map, run_map
 from tests.kinematics.reach_chains import ARM6, ARM6_LIMITS, chain
-
-distributed = pytest.importorskip("distributed")
 
 
 def job(**kw):

@@ -102,3 +102,8 @@ def look_at(eye, target) -> tuple[np.ndarray, np.ndarray]:
     r = np.cross(f, [0, 0, 1.0])
     r /= np.linalg.norm(r)
     return vtf.SO3.from_matrix(np.column_stack([r, np.cross(f, r), f])).wxyz, eye
+
+
+def upload(name: str, data: bytes) -> dict:
+    """A file for ``set_input_files`` (name and bytes)."""
+    return {"name": name, "mimeType": "application/octet-stream", "buffer": data}

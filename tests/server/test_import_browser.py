@@ -18,16 +18,14 @@ import yourdfpy
 from playwright.sync_api import expect
 
 from app.engine.pose import limb_transforms
-from app.formats import load_assembly
 from app.formats.meshes import robot_solid
 from tests.formats.packages import URDF, VALUES, mesh_files, package_files, package_zip, zipped
 from tests.formats.references import yourdfpy_frames
 from tests.helpers import assert_close
 from tests.server.browser import (
-    TIMEOUT,
     answer_unsaved,
-    open_tab,
     running_builder,
+    upload,
     wait_until,
 )
 
@@ -40,23 +38,6 @@ def builder(tmp_path_factory):
     yield from running_builder(tmp_path_factory, [ARM])
 
 
-@pytest.fixture
-def page(builder, browser):
-    builder.session.commit(lambda _: load_assembly(builder.robots / "arm.json"),
-                           file="library/arm", history=False)
-    context = browser.new_context(viewport={"width": 1500, "height": 900}, accept_downloads=True)
-    tab = context.new_page()
-    tab.set_default_timeout(TIMEOUT)
-    errors: list[str] = []
-    tab.on("pageerror", lambda e: errors.append(str(e)))
-    open_tab(tab, builder)
-    yield tab
-    context.close()
-    assert not errors, errors
-
-
-def upload(name: str, data: bytes) -> dict:
-    return {"name": name, "mimeType": "application/octet-stream", "buffer": data}
 
 
 def drawn(page, builder) -> None:

@@ -11,12 +11,10 @@ from pathlib import Path
 import pytest
 from playwright.sync_api import expect
 
-from app.formats import load_assembly
 from tests.server.browser import (
-    TIMEOUT,
     answer_unsaved,
-    open_tab,
     running_builder,
+    upload,
     wait_until,
 )
 from tests.server.test_import_mjcf_xacro_api import zipped
@@ -31,23 +29,6 @@ def builder(tmp_path_factory):
     yield from running_builder(tmp_path_factory, [ARM])
 
 
-@pytest.fixture
-def page(builder, browser):
-    builder.session.commit(lambda _: load_assembly(builder.robots / "arm.json"),
-                           file="library/arm", history=False)
-    context = browser.new_context(viewport={"width": 1500, "height": 900})
-    tab = context.new_page()
-    tab.set_default_timeout(TIMEOUT)
-    errors: list[str] = []
-    tab.on("pageerror", lambda e: errors.append(str(e)))
-    open_tab(tab, builder)
-    yield tab
-    context.close()
-    assert not errors, errors
-
-
-def upload(name: str, data: bytes) -> dict:
-    return {"name": name, "mimeType": "application/octet-stream", "buffer": data}
 
 
 def test_an_mjcf_zip_and_a_xacro_package_open_from_the_page(page, builder):
