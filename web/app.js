@@ -202,8 +202,7 @@ function connected(msg) {
     toldRevision = -1;
     status(`connected again: the server holds ${msg.file ? `${msg.file}.json` : `${msg.assembly.name} (not saved)`}` +
       `${msg.dirty ? " with unsaved changes" : ""}`);
-    const viewer = $("viewer");
-    if (viewer) viewer.src = viewer.getAttribute("src"); // viser's page anew, on the new server
+    loadViewer(); // viser's page anew, on the new server
   }
   offerRestore().catch((e) => status(e.message, true));
 }
@@ -1121,6 +1120,17 @@ function setView(v) {
   scheduleDraw();
 }
 
+/** Load viser's page into the 3D view's frame from where the server says: the other
+ *  loopback name than this page's (127.0.0.1 <-> localhost), another site, so that the
+ *  browser gives its WebGL a process of its own and this page's clicks never wait on it
+ *  (docs/builder.md); this page's own origin when the server says so or cannot. */
+function loadViewer() {
+  const viewer = $("viewer");
+  if (!viewer) return;
+  call("GET", "/api/view/address").then(({ address }) => { viewer.src = address; })
+    .catch(() => { viewer.src = "/viser/"; });
+}
+
 /** The draw-mode select from the server's viewer (which shows a meshed robot's solids
  *  when it opens): read at the start and after every change of robot. */
 let drawModeAsked = 0;
@@ -1391,6 +1401,7 @@ function wirePart() {
 }
 
 // ---- start -------------------------------------------------------------------------------
+loadViewer();
 wireToolbar();
 wireEditor();
 wireAddLimb();

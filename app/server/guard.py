@@ -85,6 +85,19 @@ def host_name(host_header: str) -> str:
     return h.rsplit(":", 1)[0] if h.count(":") == 1 else h
 
 
+def other_loopback(host_header: str) -> str | None:
+    """The same server under its other loopback name, as a Host header: ``127.0.0.1:8000``
+    -> ``localhost:8000`` and back; None for any other name. The page frames the 3D view
+    from there: another site, so that Chromium gives it a process of its own
+    (docs/builder.md, "The 3D view in a process of its own")."""
+    name = host_name(host_header)
+    other = {"127.0.0.1": "localhost", "localhost": "127.0.0.1"}.get(name)
+    if other is None:
+        return None
+    port = host_header.strip().rsplit(":", 1)[1] if host_header.count(":") == 1 else ""
+    return f"{other}:{port}" if port else other
+
+
 def same_token(given: str, token: str) -> bool:
     """Whether ``given`` is ``token``, in constant time; any text compares (a non-ASCII
     one, from a query or a Latin-1 header, is simply not the token: 403, not 500)."""

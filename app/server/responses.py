@@ -222,6 +222,12 @@ class JournalOffer(BaseModel):
     offer: Offer | None
 
 
+class ViewerAddress(BaseModel):
+    """Where the page loads the 3D view's own page from (docs/builder.md)."""
+
+    address: str
+
+
 class Camera(BaseModel):
     """Where the 3D camera looks from and at (m, world)."""
 

@@ -64,7 +64,8 @@ class Builder:
             WARMUP.defer()  # the numpy engine until serve() has warmed the compiled one
         self.token = token if token is not None or is_loopback(host) else new_token()
         self.session = EditSession(assembly, file=file)
-        self.viewer = Viewer(self.session, host="127.0.0.1", port=viser_port, deferred=True)
+        self.viewer = Viewer(self.session, host="127.0.0.1", port=viser_port, deferred=True,
+                             own_site=self.token is None)
         self.app = create_app(self.session, viewer=self.viewer, robots=robots, parts=parts,
                               hosts=allowed_hosts(host, allow_hosts), token=self.token,
                               workspace=workspace, edit_library=edit_library, timeline=True)

@@ -152,11 +152,16 @@ class Viewer:
     """viser bound to ``session``: call :meth:`close` to stop it."""
 
     def __init__(self, session: EditSession, *, host: str = "127.0.0.1", port: int = 0,
-                 deferred: bool = False) -> None:
+                 deferred: bool = False, own_site: bool = False) -> None:
         """``deferred``: follow the session from a thread of its own, newest change first
         (app.server.latest.Deferred), so drawing never holds up a commit; the server
-        runs it so, tests that read viser's scene right after an edit do not."""
+        runs it so, tests that read viser's scene right after an edit do not.
+        ``own_site``: the page frames this view from the other loopback name
+        (app.server.guard.other_loopback), a process of its own in the browser; the
+        server asks it unless an access token guards it (whose cookie only the page's
+        own host carries)."""
         self.session = session
+        self.own_site = own_site
         self._followers: list[Callable[[Change], None]] = []
         self._deferred = Deferred(self._follow, name="viewer") if deferred else None
         # viser prints its own (internal) address; the user opens the app's, so keep it quiet.

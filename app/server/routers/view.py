@@ -1,19 +1,21 @@
 """The 3D view: its draw mode (the skeleton's lines, the solids, or both) and its camera.
 
 ``GET``/``PUT /api/view`` read and set what app/server/viewer.py draws;
-``POST /api/view/fit`` aims every open viser client at the robot.
+``POST /api/view/fit`` aims every open viser client at the robot;
+``GET /api/view/address`` says where the page frames viser's page from.
 """
 
 from __future__ import annotations
 
 from typing import Literal
 
-from fastapi import APIRouter
+from fastapi import APIRouter, Request
 from pydantic import BaseModel
 
 from app.engine.errors import ModelError
 from app.server.deps import RequireViewerDep, SessionDep, ViewerDep
-from app.server.responses import Camera
+from app.server.guard import other_loopback
+from app.server.responses import Camera, ViewerAddress
 from app.server.solids import DRAW_MODES
 
 router = APIRouter(prefix="/api", tags=["view"])
@@ -46,6 +48,15 @@ def read_view(viewer: RequireViewerDep) -> DrawState:
 def set_view(viewer: RequireViewerDep, body: Draw) -> DrawState:
     viewer.set_draw(body.draw)
     return DrawState(draw=viewer.draw)
+
+
+@router.get("/view/address", response_model=ViewerAddress,
+            summary="Where the page loads the 3D view from")
+def viewer_address(viewer: RequireViewerDep, request: Request) -> ViewerAddress:
+    # the other loopback name (127.0.0.1 <-> localhost): another site, so the browser
+    # runs viser's WebGL in a process of its own and the page's clicks do not wait on it
+    other = other_loopback(request.headers.get("host", "")) if viewer.own_site else None
+    return ViewerAddress(address=f"{request.url.scheme}://{other}/viser/" if other else "/viser/")
 
 
 @router.post("/view/fit", response_model=Camera,

@@ -4,7 +4,9 @@ The viser client connects to the websocket at its own address without the
 trailing slash (ws://HOST:PORT/viser), so one address serves the page, the
 API and the 3D view. HTTP goes through httpx, the websocket through the
 ``websockets`` client; viser's subprotocol (its version) is passed on, and the
-run's secret added (app.server.viser_gate: viser admits nobody else).
+run's secret added (app.server.viser_gate: viser admits nobody else). Its pages may
+be framed only by the builder's own page: this origin, or the same server under its
+other loopback name (app.server.guard.other_loopback), where the page frames it from.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from fastapi.responses import RedirectResponse
 from websockets.asyncio.client import connect
 
 from app.server.deps import HttpDep, RequireViewerDep
+from app.server.guard import other_loopback
 from app.server.viser_gate import HEADER
 
 router = APIRouter(tags=["viser"], include_in_schema=False)
@@ -38,10 +41,13 @@ async def viser_http(request: Request, path: str, client: HttpDep,
         params=request.query_params,
         headers={"Accept-Encoding": "identity"},
     )
+    other = other_loopback(request.headers.get("host", ""))
+    framers = " ".join(["'self'", *([f"{request.url.scheme}://{other}"] if other else [])])
     return Response(
         upstream.content,
         status_code=upstream.status_code,
         media_type=upstream.headers.get("content-type"),
+        headers={"Content-Security-Policy": f"frame-ancestors {framers}"},
     )
 
 
