@@ -44,6 +44,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import urllib.error
 import urllib.request
 import zipfile
 from pathlib import Path
@@ -113,10 +114,12 @@ class Server:
     def __init__(self, checkout: Path, workspace: Path, port: int) -> None:
         env = {**os.environ, "PYTHONPATH": str(checkout), "ROBOT_BUILDER_WORKSPACE": str(workspace)}
         self.url = f"http://127.0.0.1:{port}/"
+        # its messages to a file (a pipe nobody reads would stall a talkative server)
+        self.log = tempfile.TemporaryFile()  # noqa: SIM115 - open while the server runs
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "app.cli", "serve", "puma", "--port", str(port),
              "--workspace", str(workspace)],
-            cwd=checkout, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+            cwd=checkout, env=env, stdout=subprocess.DEVNULL, stderr=self.log)
         deadline = time.monotonic() + 120
         while True:
             try:
@@ -126,16 +129,24 @@ class Server:
             except OSError:
                 pass
             if self.proc.poll() is not None or time.monotonic() > deadline:
-                said = self.proc.stderr.read().decode()[-2000:] if self.proc.stderr else ""
-                raise RuntimeError(f"the server of {checkout} did not start: {said}")
+                raise RuntimeError(f"the server of {checkout} did not start: {self.said()}")
             time.sleep(0.3)
 
     def call(self, method: str, path: str, body: object = None) -> object:
         data = None if body is None else json.dumps(body).encode()
         req = urllib.request.Request(f"{self.url}api/{path}", data=data, method=method,
                                      headers={"Content-Type": "application/json"})
-        with urllib.request.urlopen(req, timeout=60) as r:
-            return json.load(r)
+        try:
+            with urllib.request.urlopen(req, timeout=60) as r:
+                return json.load(r)
+        except urllib.error.HTTPError as e:
+            raise RuntimeError(f"{method} /api/{path}: {e.code} {e.read()[:300]!r}; "
+                               f"the server said: {self.said()}") from None
+
+    def said(self) -> str:
+        """The last of what the server wrote to stderr."""
+        self.log.seek(0)
+        return self.log.read().decode(errors="replace")[-3000:]
 
     def stop(self) -> None:
         self.proc.terminate()
@@ -143,6 +154,7 @@ class Server:
             self.proc.wait(10)
         except subprocess.TimeoutExpired:
             self.proc.kill()
+        self.log.close()
 
 
 def timed(page, click: str, done: str) -> float:

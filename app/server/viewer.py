@@ -233,7 +233,9 @@ class Viewer:
         """Draw the skeleton's lines, the solids, or both (ModelError for another mode)."""
         if mode not in DRAW_MODES:
             raise ModelError(f"draw must be one of {', '.join(DRAW_MODES)}, not {mode!r}")
-        with self.session.lock:
+        # (the session's lock, then the drawing's: a rebuild on the viewer's own thread
+        # must not swap the handles this shows or hides; a PUT /api/view raced one: 500)
+        with self.session.lock, self._posing:
             self._draw = mode
             if self._draw_menu.value != mode:
                 self._draw_menu.value = mode  # type: ignore[misc]  # viser declares the setter apart

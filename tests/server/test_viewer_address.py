@@ -15,11 +15,11 @@ import pytest
 from fastapi.testclient import TestClient
 from playwright.sync_api import expect
 
-from app.server.state import EditSession
 from app.formats import load_assembly
 from app.server.guard import other_loopback
 from app.server.main import create_app
 from app.server.run import Builder
+from app.server.state import EditSession
 from app.server.viewer import Viewer
 from tests.server.browser import REPO, TIMEOUT, open_tab, running_builder
 
