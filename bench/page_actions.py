@@ -10,7 +10,8 @@ builder is started as its own process (``python -m app.cli serve`` with that fol
 seven-axis arm (robots/arm7.json, "iiwa-like", drawn as lines) and example-robot-data's
 Panda imported with its ten COLLADA meshes (drawn as solids), and driven by headless
 Chromium (Playwright, Debian's /usr/bin/chromium, 1280x800, the 3D view's WebGL on
-SwiftShader, in the page's process). Each time is taken inside the page with
+SwiftShader; in a process of its own where the checkout frames it from the other
+loopback name, docs/builder.md). Each time is taken inside the page with
 ``performance.now()``, from the click (``element.click()`` or the input's event,
 dispatched in the page) to the first animation frame at which the result is on screen:
 
