@@ -147,10 +147,8 @@ function plot(canvas, { series, points = [], bands = [], cursor = null, marks = 
     ctx.textAlign = px(m.x) > W / 2 ? "right" : "left";
     if (m.label) ctx.fillText(m.label, px(m.x) + (px(m.x) > W / 2 ? -4 : 4), T + 10);
   }
-  if (cursor !== null) {
-    ctx.strokeStyle = "#222";
-    ctx.beginPath(); ctx.moveTo(px(cursor), T); ctx.lineTo(px(cursor), H - 4); ctx.stroke();
-  }
+  const frame = { px, T, H };
+  drawCursor(ctx, frame, cursor);
   // legend
   let lx = 4;
   ctx.textAlign = "left";
@@ -161,6 +159,40 @@ function plot(canvas, { series, points = [], bands = [], cursor = null, marks = 
     ctx.fillText(s.label, lx + 13, 11);
     lx += ctx.measureText(s.label).width + 22;
   }
+  return frame;
+}
+
+/** The playhead: a vertical line at time ``cursor`` (none for null) in a plot's ``frame``. */
+function drawCursor(ctx, frame, cursor) {
+  if (cursor === null || !frame) return;
+  const { px, T, H } = frame;
+  ctx.strokeStyle = "#222";
+  ctx.lineWidth = 1;
+  ctx.beginPath(); ctx.moveTo(px(cursor), T); ctx.lineTo(px(cursor), H - 4); ctx.stroke();
+}
+
+/** :func:`plot` with a moving playhead: the plot without it is drawn once per ``key``
+ *  (the plan, the canvas's size, the units; anew when its CSS size changes) and kept in an offscreen copy, so that a new
+ *  playhead (every playback frame, 40 a second) only copies it back and draws one line. */
+function plotAt(canvas, key, options, cursor) {
+  const W = canvas.width, H = canvas.height;
+  let kept = canvas.kept;
+  if (!kept || kept.W !== W || kept.H !== H || kept.key.some((k, i) => k !== key[i])) {
+    // (its CSS size is watched, not read: reading it each frame forced a layout each frame)
+    if (!canvas.watched) {
+      canvas.watched = new ResizeObserver(() => { canvas.kept = null; drawPlan(); });
+      canvas.watched.observe(canvas);
+    }
+    const frame = plot(canvas, { ...options(), cursor: null });
+    const copy = document.createElement("canvas");
+    copy.width = W; copy.height = H;
+    copy.getContext("2d").drawImage(canvas, 0, 0);
+    kept = canvas.kept = { key, W, H, copy, frame };
+  }
+  const ctx = canvas.getContext("2d");
+  ctx.clearRect(0, 0, W, H);
+  ctx.drawImage(kept.copy, 0, 0);
+  drawCursor(ctx, kept.frame, cursor);
 }
 
 function fmt(v) {
@@ -529,11 +561,11 @@ function drawPlan() {
   const column = (rows, j) => rows.map((row) => row[j] * scale[j]);
   for (const [id, rows, ylabel] of [["plot-position", p.positions, "position (° or m)"],
     ["plot-speed", p.velocities, "speed (°/s or m/s)"]]) {
-    plot($(id), {
+    plotAt($(id), [p, scale.join()], () => ({
       series: p.joints.map((n, j) => ({ x: p.times, y: column(rows, j), color: jointColor(n), label: n })),
-      bands, cursor: t, xlabel: "time (s) · band: limiting axis", ylabel,
+      bands, xlabel: "time (s) · band: limiting axis", ylabel,
       marks: p.collision ? [{ x: p.collision.time, color: COLLIDING_COLOR, label: "collision" }] : [],
-    });
+    }), t);
   }
 }
 
@@ -547,6 +579,7 @@ function clearPlan() {
   for (const id of ["plot-position", "plot-speed"]) {
     const c = $(id);
     c.getContext("2d").clearRect(0, 0, c.width, c.height);
+    c.kept = null;
   }
 }
 

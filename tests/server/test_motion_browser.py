@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 from playwright.sync_api import expect, sync_playwright
 
+from app.formats import load_assembly
 from app.server.playback import values_at
 from app.server.routers.motion import player_of
 from tests.helpers import assert_close
@@ -195,3 +196,45 @@ def test_size_lift_then_move_the_puma(tab, builder, request):
     assert header == (["time"] + [f"{j}_position" for j in joints]
                       + [f"{j}_velocity" for j in joints] + ["limiting", "limit"])
     assert len(text.splitlines()) == len(plan.times) + 1
+
+
+def test_a_playback_frame_moves_the_playhead_and_draws_nothing_else(tab, builder):
+    """The position and speed plots are drawn once a plan; each new playhead (40 a
+    second while playing) copies them back and draws its line: no text, no curve drawn
+    anew (the page re-plotted both on every frame, the most of a playback's time), and
+    the plots outside the playhead stay as they were."""
+    # the Puma as in its file (the test before edited it), opened by the server
+    builder.session.commit(lambda _: load_assembly(builder.robots / "puma.json"),
+                           file="library/puma", history=False)
+    tab.wait_for_function("r => window.builder.drawn.revision >= r",
+                          arg=builder.session.current().revision)
+    answer = tab.evaluate("""async () => (await fetch('/api/motion/plan', {method: 'POST',
+        headers: {'Content-Type': 'application/json'},
+        body: JSON.stringify({keyframes: ['home', 'work']})})).json()""")
+    duration = answer["duration"]
+    tab.wait_for_function("d => window.motion.status.duration === d && "
+                          "document.querySelector('[data-testid=plot-position]').kept",
+                          arg=duration)
+    # every text and curve drawn on the two plots from now on is counted
+    tab.evaluate("""() => {
+        window.__drawn = 0;
+        const plots = new Set(['plot-position', 'plot-speed']
+          .map((id) => document.querySelector(`[data-testid=${id}]`)));
+        for (const name of ['fillText', 'strokeText', 'arc', 'fillRect']) {
+          const own = CanvasRenderingContext2D.prototype[name];
+          CanvasRenderingContext2D.prototype[name] = function (...a) {
+            if (plots.has(this.canvas)) window.__drawn++;
+            return own.apply(this, a); };
+        } }""")
+    before = tab.evaluate("""() => Array.from(document.querySelector('[data-testid=plot-position]')
+        .getContext('2d').getImageData(0, 0, 40, 40).data)""")
+    for k in range(1, 6):
+        t = duration * k / 6
+        tab.evaluate("t => fetch('/api/playback/seek', {method: 'POST', headers: "
+                     "{'Content-Type': 'application/json'}, body: JSON.stringify({t})})", t)
+        tab.wait_for_function("t => Math.abs(window.motion.status.t - t) < 1e-9", arg=t)
+    assert tab.evaluate("window.__drawn") == 0
+    after = tab.evaluate("""() => Array.from(document.querySelector('[data-testid=plot-position]')
+        .getContext('2d').getImageData(0, 0, 40, 40).data)""")
+    assert after == before  # the corner (the legend, away from the playhead): untouched
+    assert inked(tab, "plot-position") > 500 and inked(tab, "plot-speed") > 500
