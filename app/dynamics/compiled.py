@@ -13,7 +13,7 @@ import numpy as np
 from numba import njit, prange
 from numpy.typing import ArrayLike
 
-from app.dynamics.tree import Array, Tree, check_gravity_vector, check_states
+from app.dynamics.tree import Array, Tree, check_gravity_vector, check_states, merged
 
 #: Batches below this size run on the calling thread (no thread start-up).
 PARALLEL_FROM = 64
@@ -25,7 +25,9 @@ def _cross(a0: float, a1: float, a2: float, b0: float, b1: float, b2: float
     return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
-# The tree travels as two flat arrays (few arguments: a numba call costs per argument):
+# The tree travels as two flat arrays (few arguments: a numba call costs per argument);
+# the per-sample workspace is flat too (T, S, V, A, F: scratch_size), indexed by hand
+# (a reshaped view costs a runtime call in numba, more than the indexing):
 # ints  = [L, K, order (L), parent (L), joint_of (L), limb (K), kind (K), source (K)]
 # reals = [attach (16 L), swing (16 K), fold (16 K), point (3 K), axis (3 K), datum (K),
 #          gain (K), offset (K), mass (L), com (3 L), inertia (9 L)]
@@ -36,9 +38,10 @@ def _sizes(ints):  # pragma: no cover - compiled
     return ints[0], ints[1]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _pose_axes(q, ints, reals, T, S):  # pragma: no cover - compiled
-    """World transforms T (L, 4, 4) and motion axes S (K, 6) of one sample q (J,)."""
+    """World transforms T (12 L,: each limb's top three rows of its 4 x 4, row-major)
+    and motion axes S (6 K,) of one sample q (J,)."""
     L, K = _sizes(ints)
     o_par, o_jof, o_src = 2 + L, 2 + 2 * L, 2 + 3 * L + 2 * K
     o_kind = 2 + 3 * L + K
@@ -61,125 +64,144 @@ def _pose_axes(q, ints, reals, T, S):  # pragma: no cover - compiled
         a0 = 16 * i
         s0 = o_sw + 16 * k
         f0 = o_fo + 16 * k
+        t0 = 12 * i
         if p < 0:
             for r in range(3):
                 for c in range(4):
                     x = reals[a0 + 4 * r + c]
                     if k >= 0:
                         x += al * reals[s0 + 4 * r + c] + be * reals[f0 + 4 * r + c]
-                    T[i, r, c] = x
-        else:
+                    T[t0 + 4 * r + c] = x
+            continue
+        tp = 12 * p
+        for c in range(4):  # the local transform's column c, then T_p times it
+            x0 = reals[a0 + c]
+            x1 = reals[a0 + 4 + c]
+            x2 = reals[a0 + 8 + c]
+            if k >= 0:
+                x0 += al * reals[s0 + c] + be * reals[f0 + c]
+                x1 += al * reals[s0 + 4 + c] + be * reals[f0 + 4 + c]
+                x2 += al * reals[s0 + 8 + c] + be * reals[f0 + 8 + c]
             for r in range(3):
-                for c in range(4):
-                    acc = T[p, r, 3] if c == 3 else 0.0
-                    for t in range(3):
-                        x = reals[a0 + 4 * t + c]
-                        if k >= 0:
-                            x += al * reals[s0 + 4 * t + c] + be * reals[f0 + 4 * t + c]
-                        acc += T[p, r, t] * x
-                    T[i, r, c] = acc
-        T[i, 3, 0] = 0.0
-        T[i, 3, 1] = 0.0
-        T[i, 3, 2] = 0.0
-        T[i, 3, 3] = 1.0
-        if k >= 0 and p >= 0:
-            v0, v1, v2 = reals[o_ax + 3 * k], reals[o_ax + 3 * k + 1], reals[o_ax + 3 * k + 2]
-            ax0 = T[p, 0, 0] * v0 + T[p, 0, 1] * v1 + T[p, 0, 2] * v2
-            ax1 = T[p, 1, 0] * v0 + T[p, 1, 1] * v1 + T[p, 1, 2] * v2
-            ax2 = T[p, 2, 0] * v0 + T[p, 2, 1] * v1 + T[p, 2, 2] * v2
-            if ints[o_kind + k] == 0:
-                w0, w1, w2 = reals[o_pt + 3 * k], reals[o_pt + 3 * k + 1], reals[o_pt + 3 * k + 2]
-                pt0 = T[p, 0, 0] * w0 + T[p, 0, 1] * w1 + T[p, 0, 2] * w2 + T[p, 0, 3]
-                pt1 = T[p, 1, 0] * w0 + T[p, 1, 1] * w1 + T[p, 1, 2] * w2 + T[p, 1, 3]
-                pt2 = T[p, 2, 0] * w0 + T[p, 2, 1] * w1 + T[p, 2, 2] * w2 + T[p, 2, 3]
-                m0, m1, m2 = _cross(pt0, pt1, pt2, ax0, ax1, ax2)
-                S[k, 0], S[k, 1], S[k, 2] = ax0, ax1, ax2
-                S[k, 3], S[k, 4], S[k, 5] = m0, m1, m2
-            else:
-                S[k, 0], S[k, 1], S[k, 2] = 0.0, 0.0, 0.0
-                S[k, 3], S[k, 4], S[k, 5] = ax0, ax1, ax2
+                acc = T[tp + 4 * r] * x0 + T[tp + 4 * r + 1] * x1 + T[tp + 4 * r + 2] * x2
+                T[t0 + 4 * r + c] = acc + T[tp + 4 * r + 3] if c == 3 else acc
+        if k < 0:
+            continue
+        v0, v1, v2 = reals[o_ax + 3 * k], reals[o_ax + 3 * k + 1], reals[o_ax + 3 * k + 2]
+        ax0 = T[tp] * v0 + T[tp + 1] * v1 + T[tp + 2] * v2
+        ax1 = T[tp + 4] * v0 + T[tp + 5] * v1 + T[tp + 6] * v2
+        ax2 = T[tp + 8] * v0 + T[tp + 9] * v1 + T[tp + 10] * v2
+        s6 = 6 * k
+        if ints[o_kind + k] == 0:
+            w0, w1, w2 = reals[o_pt + 3 * k], reals[o_pt + 3 * k + 1], reals[o_pt + 3 * k + 2]
+            pt0 = T[tp] * w0 + T[tp + 1] * w1 + T[tp + 2] * w2 + T[tp + 3]
+            pt1 = T[tp + 4] * w0 + T[tp + 5] * w1 + T[tp + 6] * w2 + T[tp + 7]
+            pt2 = T[tp + 8] * w0 + T[tp + 9] * w1 + T[tp + 10] * w2 + T[tp + 11]
+            m0, m1, m2 = _cross(pt0, pt1, pt2, ax0, ax1, ax2)
+            S[s6], S[s6 + 1], S[s6 + 2] = ax0, ax1, ax2
+            S[s6 + 3], S[s6 + 4], S[s6 + 5] = m0, m1, m2
+        else:
+            S[s6], S[s6 + 1], S[s6 + 2] = 0.0, 0.0, 0.0
+            S[s6 + 3], S[s6 + 4], S[s6 + 5] = ax0, ax1, ax2
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _world_body(T, i, reals, L, K, c, Ic):  # pragma: no cover - compiled
-    """Limb i's centre c (3,) and inertia Ic (3, 3) in world coordinates."""
+    """Limb i's centre c (3,) and inertia Ic (9,: 3 x 3 row-major) = R I Rᵀ in world
+    coordinates."""
     o_com = 16 * L + 41 * K + L + 3 * i
     o_in = 16 * L + 41 * K + 4 * L + 9 * i
+    t0 = 12 * i
     for r in range(3):
-        c[r] = T[i, r, 0] * reals[o_com] + T[i, r, 1] * reals[o_com + 1] \
-            + T[i, r, 2] * reals[o_com + 2] + T[i, r, 3]
-    for r in range(3):
+        c[r] = T[t0 + 4 * r] * reals[o_com] + T[t0 + 4 * r + 1] * reals[o_com + 1] \
+            + T[t0 + 4 * r + 2] * reals[o_com + 2] + T[t0 + 4 * r + 3]
+    for r in range(3):  # (R I) then (R I) Rᵀ: 54 products, no branch
+        tr = t0 + 4 * r
+        m0 = T[tr] * reals[o_in] + T[tr + 1] * reals[o_in + 3] + T[tr + 2] * reals[o_in + 6]
+        m1 = T[tr] * reals[o_in + 1] + T[tr + 1] * reals[o_in + 4] + T[tr + 2] * reals[o_in + 7]
+        m2 = T[tr] * reals[o_in + 2] + T[tr + 1] * reals[o_in + 5] + T[tr + 2] * reals[o_in + 8]
         for s in range(3):
-            acc = 0.0
-            for a in range(3):
-                ra = T[i, r, a]
-                if ra == 0.0:
-                    continue
-                for b in range(3):
-                    acc += ra * reals[o_in + 3 * a + b] * T[i, s, b]
-            Ic[r, s] = acc
+            ts = t0 + 4 * s
+            Ic[3 * r + s] = m0 * T[ts] + m1 * T[ts + 1] + m2 * T[ts + 2]
 
 
-@njit(cache=True)
-def _rnea_one(q, qd, qdd, g, ints, reals, T, S, V, A, F, c, Ic, out):  # pragma: no cover
+@njit(cache=True, inline="always")
+def scratch_size(L: int, K: int) -> int:  # pragma: no cover - compiled
+    """Floats of one sample's workspace: T (12 L), S (6 max(K, 1)), V, A, F (6 L
+    each: spatial vectors per limb), c (3) and Ic (9)."""
+    return 30 * L + 6 * max(K, 1) + 12
+
+
+@njit(cache=True, inline="always")
+def _rnea_one(q, qd, qdd, g, ints, reals, W, out):  # pragma: no cover - compiled
+    """τ (J,) of one sample into out; W the workspace (scratch_size floats)."""
     L, K = _sizes(ints)
     o_par, o_jof, o_src = 2 + L, 2 + 2 * L, 2 + 3 * L + 2 * K
     o_gain, o_mass = 16 * L + 39 * K, 16 * L + 41 * K
+    o = 12 * L + 6 * max(K, 1)
+    T, S = W[: 12 * L], W[12 * L: o]
+    V, A, F = W[o: o + 6 * L], W[o + 6 * L: o + 12 * L], W[o + 12 * L: o + 18 * L]
+    c, Ic = W[o + 18 * L: o + 18 * L + 3], W[o + 18 * L + 3: o + 18 * L + 12]
     _pose_axes(q, ints, reals, T, S)
     for idx in range(L):
         i = ints[2 + idx]
         k = ints[o_jof + i]
         p = ints[o_par + i]
+        b = 6 * i
         if p < 0:
             for r in range(3):
-                V[i, r] = 0.0
-                V[i, 3 + r] = 0.0
-                A[i, r] = 0.0
-                A[i, 3 + r] = -g[r]
+                V[b + r] = 0.0
+                V[b + 3 + r] = 0.0
+                A[b + r] = 0.0
+                A[b + 3 + r] = -g[r]
         else:
+            bp = 6 * p
             for r in range(6):
-                V[i, r] = V[p, r]
-                A[i, r] = A[p, r]
+                V[b + r] = V[bp + r]
+                A[b + r] = A[bp + r]
             if k >= 0:
                 gk = reals[o_gain + k]
                 v = qd[ints[o_src + k]] * gk
                 a = qdd[ints[o_src + k]] * gk
-                w0, w1, w2 = _cross(V[p, 0], V[p, 1], V[p, 2], S[k, 0], S[k, 1], S[k, 2])
-                x0, x1, x2 = _cross(V[p, 0], V[p, 1], V[p, 2], S[k, 3], S[k, 4], S[k, 5])
-                y0, y1, y2 = _cross(V[p, 3], V[p, 4], V[p, 5], S[k, 0], S[k, 1], S[k, 2])
+                sk = 6 * k
+                w0, w1, w2 = _cross(V[bp], V[bp + 1], V[bp + 2], S[sk], S[sk + 1], S[sk + 2])
+                x0, x1, x2 = _cross(V[bp], V[bp + 1], V[bp + 2],
+                                    S[sk + 3], S[sk + 4], S[sk + 5])
+                y0, y1, y2 = _cross(V[bp + 3], V[bp + 4], V[bp + 5],
+                                    S[sk], S[sk + 1], S[sk + 2])
                 for r in range(6):
-                    V[i, r] += S[k, r] * v
-                    A[i, r] += S[k, r] * a
-                A[i, 0] += w0 * v
-                A[i, 1] += w1 * v
-                A[i, 2] += w2 * v
-                A[i, 3] += (x0 + y0) * v
-                A[i, 4] += (x1 + y1) * v
-                A[i, 5] += (x2 + y2) * v
+                    V[b + r] += S[sk + r] * v
+                    A[b + r] += S[sk + r] * a
+                A[b] += w0 * v
+                A[b + 1] += w1 * v
+                A[b + 2] += w2 * v
+                A[b + 3] += (x0 + y0) * v
+                A[b + 4] += (x1 + y1) * v
+                A[b + 5] += (x2 + y2) * v
         for r in range(6):
-            F[i, r] = 0.0
+            F[b + r] = 0.0
         m = reals[o_mass + i]
         if m == 0.0:
             continue
         _world_body(T, i, reals, L, K, c, Ic)
-        wx, wy, wz, vx, vy, vz = V[i, 0], V[i, 1], V[i, 2], V[i, 3], V[i, 4], V[i, 5]
-        ax_, ay_, az_, lx, ly, lz = A[i, 0], A[i, 1], A[i, 2], A[i, 3], A[i, 4], A[i, 5]
+        wx, wy, wz, vx, vy, vz = V[b], V[b + 1], V[b + 2], V[b + 3], V[b + 4], V[b + 5]
+        ax_, ay_, az_, lx, ly, lz = A[b], A[b + 1], A[b + 2], A[b + 3], A[b + 4], A[b + 5]
         t0, t1, t2 = _cross(wx, wy, wz, c[0], c[1], c[2])
         p0, p1, p2 = m * (vx + t0), m * (vy + t1), m * (vz + t2)
         u0, u1, u2 = _cross(ax_, ay_, az_, c[0], c[1], c[2])
         f0, f1, f2 = m * (lx + u0), m * (ly + u1), m * (lz + u2)
         h0, h1, h2 = _cross(c[0], c[1], c[2], p0, p1, p2)
-        h0 += Ic[0, 0] * wx + Ic[0, 1] * wy + Ic[0, 2] * wz
-        h1 += Ic[1, 0] * wx + Ic[1, 1] * wy + Ic[1, 2] * wz
-        h2 += Ic[2, 0] * wx + Ic[2, 1] * wy + Ic[2, 2] * wz
+        h0 += Ic[0] * wx + Ic[1] * wy + Ic[2] * wz
+        h1 += Ic[3] * wx + Ic[4] * wy + Ic[5] * wz
+        h2 += Ic[6] * wx + Ic[7] * wy + Ic[8] * wz
         e0, e1, e2 = _cross(wx, wy, wz, p0, p1, p2)
         n0, n1, n2 = _cross(c[0], c[1], c[2], f0, f1, f2)
         r0, r1, r2 = _cross(wx, wy, wz, h0, h1, h2)
         s0, s1, s2 = _cross(vx, vy, vz, p0, p1, p2)
-        F[i, 0] = Ic[0, 0] * ax_ + Ic[0, 1] * ay_ + Ic[0, 2] * az_ + n0 + r0 + s0
-        F[i, 1] = Ic[1, 0] * ax_ + Ic[1, 1] * ay_ + Ic[1, 2] * az_ + n1 + r1 + s1
-        F[i, 2] = Ic[2, 0] * ax_ + Ic[2, 1] * ay_ + Ic[2, 2] * az_ + n2 + r2 + s2
-        F[i, 3], F[i, 4], F[i, 5] = f0 + e0, f1 + e1, f2 + e2
+        F[b] = Ic[0] * ax_ + Ic[1] * ay_ + Ic[2] * az_ + n0 + r0 + s0
+        F[b + 1] = Ic[3] * ax_ + Ic[4] * ay_ + Ic[5] * az_ + n1 + r1 + s1
+        F[b + 2] = Ic[6] * ax_ + Ic[7] * ay_ + Ic[8] * az_ + n2 + r2 + s2
+        F[b + 3], F[b + 4], F[b + 5] = f0 + e0, f1 + e1, f2 + e2
     for r in range(out.shape[0]):
         out[r] = 0.0
     for idx in range(L - 1, -1, -1):
@@ -189,26 +211,20 @@ def _rnea_one(q, qd, qdd, g, ints, reals, T, S, V, A, F, c, Ic, out):  # pragma:
         if k >= 0:
             tau = 0.0
             for r in range(6):
-                tau += S[k, r] * F[i, r]
+                tau += S[6 * k + r] * F[6 * i + r]
             out[ints[o_src + k]] += reals[o_gain + k] * tau
         if p >= 0:
             for r in range(6):
-                F[p, r] += F[i, r]
+                F[6 * p + r] += F[6 * i + r]
 
 
 @njit(cache=True)
 def _rnea_rows(Q, Qd, Qdd, g, ints, reals, out, start, stop):  # pragma: no cover
     """Samples start..stop-1, with one workspace for them all (no allocation per sample)."""
     L, K = _sizes(ints)
-    T = np.empty((L, 4, 4))
-    S = np.empty((max(K, 1), 6))
-    V = np.empty((L, 6))
-    A = np.empty((L, 6))
-    F = np.empty((L, 6))
-    c = np.empty(3)
-    Ic = np.empty((3, 3))
+    W = np.empty(scratch_size(L, K))
     for s in range(start, stop):
-        _rnea_one(Q[s], Qd[s], Qdd[s], g, ints, reals, T, S, V, A, F, c, Ic, out[s])
+        _rnea_one(Q[s], Qd[s], Qdd[s], g, ints, reals, W, out[s])
 
 
 @njit(cache=True, parallel=True)
@@ -225,19 +241,22 @@ def _rnea_serial(Q, Qd, Qdd, g, ints, reals, out):  # pragma: no cover - compile
 
 
 @njit(cache=True)
-def _rnea_single(q, qd, qdd, ints, reals, out):  # pragma: no cover - compiled
-    """One sample (J,) arrays, gravity the last 3 reals; False (nothing computed) when
-    a number is not finite."""
-    for x in (q, qd, qdd):
-        for v in x:
-            if not np.isfinite(v):
-                return False
+def _rnea_call(q, qd, qdd, ints, work, out):  # pragma: no cover - compiled
+    """One sample: (J,) q, q̇, q̈ -> out (J,). ``work`` is the tree's reals, gravity,
+    then the workspace (scratch_size floats, overwritten), so that nothing is
+    allocated and the call takes few arguments (numba's dispatch costs per argument).
+    Returns 0 when done, 1 when a length is not J, 2 when a number is not finite
+    (out then undefined)."""
+    J = out.shape[0]
+    if q.shape[0] != J or qd.shape[0] != J or qdd.shape[0] != J:
+        return 1
+    for j in range(J):
+        if not (np.isfinite(q[j]) and np.isfinite(qd[j]) and np.isfinite(qdd[j])):
+            return 2
     L, K = _sizes(ints)
-    n = reals.shape[0]
-    _rnea_one(q, qd, qdd, reals[n - 3:], ints, reals[: n - 3], np.empty((L, 4, 4)),
-              np.empty((max(K, 1), 6)), np.empty((L, 6)), np.empty((L, 6)), np.empty((L, 6)),
-              np.empty(3), np.empty((3, 3)), out)
-    return True
+    o = work.shape[0] - scratch_size(L, K)
+    _rnea_one(q, qd, qdd, work[o - 3: o], ints, work[: o - 3], work[o:], out)
+    return 0
 
 
 @njit(cache=True)
@@ -245,11 +264,11 @@ def _crba_rows(Q, ints, reals, out, start, stop):  # pragma: no cover - compiled
     L, K = _sizes(ints)
     o_par, o_jof, o_limb, o_src = 2 + L, 2 + 2 * L, 2 + 3 * L, 2 + 3 * L + 2 * K
     o_gain, o_mass = 16 * L + 39 * K, 16 * L + 41 * K
-    T = np.empty((L, 4, 4))
-    S = np.empty((max(K, 1), 6))
+    T = np.empty(12 * L)
+    S = np.empty(6 * max(K, 1))
     IC = np.empty((L, 6, 6))
     c = np.empty(3)
-    Ic = np.empty((3, 3))
+    Ic = np.empty(9)
     C = np.empty((3, 3))
     MK = np.empty((max(K, 1), max(K, 1)))
     f = np.empty(6)
@@ -269,7 +288,7 @@ def _crba_rows(Q, ints, reals, out, start, stop):  # pragma: no cover - compiled
                     acc = 0.0
                     for t in range(3):
                         acc += C[r, t] * C[s, t]
-                    IC[i, r, s] = Ic[r, s] + m * acc
+                    IC[i, r, s] = Ic[3 * r + s] + m * acc
                     IC[i, r, 3 + s] = m * C[r, s]
                     IC[i, 3 + r, s] = m * C[s, r]
                 IC[i, 3 + r, 3 + r] = m
@@ -286,7 +305,7 @@ def _crba_rows(Q, ints, reals, out, start, stop):  # pragma: no cover - compiled
             for r in range(6):
                 acc = 0.0
                 for s in range(6):
-                    acc += IC[i, r, s] * S[k, s]
+                    acc += IC[i, r, s] * S[6 * k + s]
                 f[r] = acc
             j = i
             while j >= 0:
@@ -294,7 +313,7 @@ def _crba_rows(Q, ints, reals, out, start, stop):  # pragma: no cover - compiled
                 if a >= 0:
                     acc = 0.0
                     for r in range(6):
-                        acc += S[a, r] * f[r]
+                        acc += S[6 * a + r] * f[r]
                     MK[a, k] = acc
                     MK[k, a] = acc
                 j = ints[o_par + j]
@@ -349,14 +368,25 @@ def mass_matrix(tree: Tree, q: ArrayLike) -> Array:
 class InverseDynamics:
     """One sample at a time with the least overhead from Python (as pinocchio's
     ``rnea(model, data, q, v, a)``): the tree and gravity checked once, then each call
-    takes (J,) q, q̇, q̈ and returns τ (J,). Shapes are checked, finiteness inside the
-    kernel; anything else goes through :func:`rnea`'s conversions."""
+    takes (J,) q, q̇, q̈ and returns τ (J,). Shapes are checked here, lengths and
+    finiteness inside the kernel; anything else goes through :func:`rnea`'s
+    conversions and checks (the same sentences).
+
+    Speed (docs/dynamics.md, Speed): the kernel runs on app.dynamics.tree.merged(tree)
+    (fixed limbs merged into the body that moves them) and takes six arrays: q, q̇,
+    q̈, the tree's integers, its reals with gravity and a workspace held here, and τ
+    (nothing else is allocated). The workspace makes a solver not
+    safe to share between threads that call it at once (the kernel holds the GIL,
+    so Python threads are safe)."""
 
     def __init__(self, tree: Tree, gravity: ArrayLike = (0.0, 0.0, -9.81)) -> None:
         self.tree = tree
         self.gravity = check_gravity_vector(gravity)
-        ints, reals = tree.packed
-        self._ints, self._reals = ints, np.concatenate([reals, self.gravity])
+        lean = merged(tree)
+        ints, reals = lean.packed
+        self._ints = ints
+        self._work = np.concatenate([reals, self.gravity,
+                                     np.zeros(scratch_size(len(lean.parent), len(lean.limb)))])
         self._zero = np.zeros(tree.free)
         self._shape = (tree.free,)
 
@@ -371,9 +401,9 @@ class InverseDynamics:
             return rnea(self.tree, q, qd, qdd, self.gravity)[0]
         out = np.empty(self._shape)
         try:
-            done = _rnea_single(q, qd, qdd, self._ints, self._reals, out)
+            code = _rnea_call(q, qd, qdd, self._ints, self._work, out)
         except TypeError:  # an array numba cannot take (complex, object): the checked way
+            code = 1
+        if code:  # the checked way names what is wrong (or converts what numba cannot take)
             return rnea(self.tree, q, qd, qdd, self.gravity)[0]
-        if not done:
-            check_states(self.tree, q, qd, qdd)  # names the non-finite input
         return out

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 import weakref
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cached_property
 
 import numpy as np
@@ -89,6 +89,67 @@ class Tree:
         E = np.zeros((len(self.source), self.free))
         E[np.arange(len(self.source)), self.source] = self.gain
         return E
+
+
+def merged(tree: Tree) -> Tree:
+    """The same torques and mass matrix from fewer bodies: each limb fixed to its
+    parent (no moving joint, not a root) is merged into the nearest ancestor that
+    moves (or the root), its mass, centre and inertia combined into that body's
+    (parallel axes) and its children's attach, swing, fold and hinge carried into
+    that body's coordinates; what no joint carries (a root and all that is fixed to
+    it) gets mass 0, as its forces reach no joint. The joints, their order and the
+    joint vector are unchanged; the torques agree with ``tree``'s to rounding.
+    Bodies here are no longer limbs: for the kernels only (app.dynamics.compiled)."""
+    L = len(tree.parent)
+    keep = (tree.joint_of >= 0) | (tree.parent < 0)
+    body = np.empty(L, dtype=np.int64)      # the kept limb each limb merges into
+    rel = np.empty((L, 4, 4))               # limb i's frame in its body's frame
+    carried = np.zeros(L, dtype=bool)
+    for i in tree.order:
+        p = tree.parent[i]
+        carried[i] = tree.joint_of[i] >= 0 or (p >= 0 and carried[p])
+        if keep[i]:
+            body[i], rel[i] = i, np.eye(4)
+        else:
+            body[i], rel[i] = body[p], rel[p] @ tree.attach[i]
+    kept = [int(i) for i in tree.order if keep[i]]
+    new = np.full(L, -1, dtype=np.int64)
+    new[kept] = np.arange(len(kept))
+    n = len(kept)
+    parent = np.array([new[body[tree.parent[i]]] if tree.parent[i] >= 0 else -1 for i in kept],
+                      dtype=np.int64)
+    into = np.array([rel[tree.parent[i]] if tree.parent[i] >= 0 else np.eye(4) for i in kept])
+    attach = into @ tree.attach[kept]
+    k_of = tree.joint_of[kept]
+    moving = np.flatnonzero(k_of >= 0)
+    hinge = np.zeros((len(tree.limb), 4, 4))  # each joint's parent frame in its new parent's
+    hinge[k_of[moving]] = into[moving]
+    R, t = hinge[:, :3, :3], hinge[:, :3, 3]
+    mass, com, inertia = np.zeros(n), np.zeros((n, 3)), np.zeros((n, 3, 3))
+    for b in range(n):
+        members = [i for i in range(L) if body[i] == kept[b] and tree.mass[i] > 0.0]
+        m = float(sum(tree.mass[i] for i in members))
+        if m == 0.0 or not carried[kept[b]]:
+            continue
+        centres = [rel[i, :3, :3] @ tree.com[i] + rel[i, :3, 3] for i in members]
+        c = sum(tree.mass[i] * x for i, x in zip(members, centres, strict=True)) / m
+        total = np.zeros((3, 3))
+        for i, x in zip(members, centres, strict=True):
+            d = x - c
+            total += rel[i, :3, :3] @ tree.inertia[i] @ rel[i, :3, :3].T \
+                + tree.mass[i] * (d @ d * np.eye(3) - np.outer(d, d))
+        mass[b], com[b], inertia[b] = m, c, total
+
+    def arr(x: ArrayLike, dtype: type = np.float64) -> NDArray:
+        return np.ascontiguousarray(np.asarray(x, dtype=dtype))
+
+    return replace(
+        tree, order=np.arange(n, dtype=np.int64), parent=parent, attach=arr(attach),
+        joint_of=arr(k_of, np.int64), limb=arr(new[tree.limb], np.int64),
+        point=arr(np.einsum("kij,kj->ki", R, tree.point) + t),
+        axis=arr(np.einsum("kij,kj->ki", R, tree.axis)),
+        swing=arr(hinge @ tree.swing), fold=arr(hinge @ tree.fold),
+        mass=mass, com=com, inertia=inertia)
 
 
 _CACHE: weakref.WeakKeyDictionary[Structure, dict[bool, Tree]] = weakref.WeakKeyDictionary()

@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 
 from app.dynamics import compiled, reference
 from app.dynamics.torques import gravity_torques, joint_torques, mass_matrix, massless_limbs
-from app.dynamics.tree import tree_of
+from app.dynamics.tree import merged, tree_of
 from app.engine.errors import ModelError
 from app.engine.inertia import Inertial, inertia_six
 from app.engine.model import Shape
@@ -179,6 +179,42 @@ def test_the_one_sample_solver_equals_the_batch_and_checks_its_input():
 
 
 
+@pytest.mark.parametrize("robot", ["walker", "walker without payload", "massless link"])
+def test_the_one_sample_path_on_legs_prismatic_mimic_and_payload(robot):
+    """InverseDynamics runs its own kernel on the merged tree (the fixed tool merged into
+    the wrist, what no joint carries left out): each sample against the numpy reference on
+    the robot's own tree, with rates given and left out, in any order of calls (its
+    workspace is reused), each result a fresh array."""
+    a = {"walker": walker, "walker without payload": lambda: walker(payload=False),
+         "massless link": massless_link}[robot]()
+    tree = tree_of(a)
+    solve = compiled.InverseDynamics(tree, GRAVITY)
+    q, qd, qdd = states(a, n=8, seed=21)
+    want = reference.rnea(tree, q, qd, qdd, GRAVITY)
+    got = [solve(q[s], qd[s], qdd[s]) for s in range(8)]
+    for s in (7, 0, 3):  # again, out of order
+        assert_close(solve(q[s], qd[s], qdd[s]), want[s], atol=1e-11)
+    assert_close(np.array(got), want, atol=1e-11)
+    assert len({id(x) for x in got}) == 8
+    assert_close(solve(q[2]), reference.gravity_torques(tree, q[2:3], GRAVITY)[0], atol=1e-11)
+    assert_close(solve(q[2], None, qdd[2]), reference.rnea(tree, q[2], None, qdd[2], GRAVITY)[0],
+                 atol=1e-11)
+    assert np.abs(want).max() > 1.0 or robot == "massless link"
+
+
+def test_the_merged_tree_has_the_same_dynamics_from_fewer_bodies():
+    a = walker()
+    tree = tree_of(a)
+    lean = merged(tree)
+    assert len(lean.parent) == len(tree.parent) - 1  # the tool, fixed to the wrist
+    assert (lean.names, lean.free) == (tree.names, tree.free)
+    assert lean.mass.sum() == pytest.approx(tree.mass.sum() - tree.mass[a.index["body"]])
+    q, qd, qdd = states(a, n=10, seed=22)
+    assert_close(reference.rnea(lean, q, qd, qdd, GRAVITY),
+                 reference.rnea(tree, q, qd, qdd, GRAVITY), atol=1e-11)
+    assert_close(reference.mass_matrix(lean, q), reference.mass_matrix(tree, q), atol=1e-11)
+
+
 @settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(assemblies(max_limbs=7), st.integers(0, 2**16))
 def test_random_trees_against_pinocchio(assembly, seed):
@@ -202,6 +238,8 @@ def test_random_trees_against_pinocchio(assembly, seed):
     q, qd, qdd = states(a, n=3, seed=seed)
     got = compiled.rnea(tree, q, qd, qdd, GRAVITY)
     assert_close(got, reference.rnea(tree, q, qd, qdd, GRAVITY), atol=1e-10)
+    solve = compiled.InverseDynamics(tree, GRAVITY)  # the one-sample path, merged tree
+    assert_close(np.array([solve(q[s], qd[s], qdd[s]) for s in range(len(q))]), got, atol=1e-10)
     model = pin.buildModelFromXML(assembly_to_urdf(a))
     want = pinocchio_dynamics(model, a, tree, urdf_joint_names(a), q, qd, qdd, GRAVITY)
     assert_close(got, want[0], atol=1e-9)
