@@ -2,6 +2,7 @@
 
     .venv/bin/python -m bench.dynamics            # UR5 and Panda, 10,000 and 100,000 samples
     .venv/bin/python -m bench.dynamics --quick    # fewer repeats, 10,000 samples only
+    .venv/bin/python -m bench.dynamics --per-call # only the one-call rows, 3 rounds
 
 Robots: example-robot-data's UR5 (6 joints) and Franka Panda (7 joints and a
 finger pair, one a mimic: 8 free joints), read by our URDF import. Before timing,
@@ -143,7 +144,8 @@ def samples(assembly: Assembly, n: int, seed: int = 0):
     return rng.uniform(lo, hi, (n, J)), rng.uniform(-2, 2, (n, J)), rng.uniform(-5, 5, (n, J))
 
 
-def bench_robot(name: str, path, sizes: list[int], repeat: int) -> list[tuple[str, float]]:
+def bench_robot(name: str, path, sizes: list[int], repeat: int, *, per_call_only: bool = False
+                ) -> list[tuple[str, float, float]]:
     a = read_urdf(path).assembly
     tree = tree_of(a)
     pn, mj = Pinocchio(path, a), Mujoco(a)
@@ -173,12 +175,14 @@ def bench_robot(name: str, path, sizes: list[int], repeat: int) -> list[tuple[st
     solver = compiled.InverseDynamics(tree, g)
     q1, qd1, qdd1 = (x[0].copy() for x in one)
     per_call("ours compiled, per call (InverseDynamics)", lambda: solver(q1, qd1, qdd1))
+    per_call("pinocchio pin.rnea, per call",
+             lambda: pn.pin.rnea(pn.model, pn.data, Q1, V1, A1))
+    if per_call_only:
+        return rows
     per_call("ours compiled, per call (tree)", lambda: compiled.rnea(tree, *one, g))
     per_call("ours compiled, per call (assembly)",
              lambda: joint_torques(a, one[0], one[1], one[2]))
     per_call("ours numpy, per call", lambda: reference.rnea(tree, *one, g), 200)
-    per_call("pinocchio pin.rnea, per call",
-             lambda: pn.pin.rnea(pn.model, pn.data, Q1, V1, A1))
     per_call("MuJoCo mj_inverse, per call", lambda: mj.torques(*M1))
     pool = pn.pin.ModelPool(pn.model, os.cpu_count() or 1)
     for n in sizes:
@@ -208,11 +212,16 @@ def table(rows: list[tuple[str, float, float]]) -> None:
     for label, wall, cpu in rows:
         print(f"{label:40s} {wall * 1e6:9.2f} {wall / ref[1]:7.2f} {cpu * 1e6:9.2f} "
               f"{cpu / ref[2]:7.2f}")
+    ours = next(r for r in rows if r[0] == "ours compiled, per call (InverseDynamics)")
+    print(f"per call, InverseDynamics ÷ pin.rnea: {ours[1] / ref[1]:.2f} wall, "
+          f"{ours[2] / ref[2]:.2f} CPU (goal: within 2)")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true")
+    parser.add_argument("--per-call", action="store_true",
+                        help="only one call's rows (InverseDynamics beside pin.rnea), 3 rounds")
     parser.add_argument("--sizing", action="store_true",
                         help="only the load report and the motor suggestion of the Panda's move")
     args = parser.parse_args()
@@ -226,6 +235,12 @@ def main() -> None:
     compiled.rnea(tree_of(a), *samples(a, 100))  # compile, or load from numba's cache
     print(f"compile (or cache load) of the kernels: {time.perf_counter() - t:.1f} s")
     print(f"cores: {os.cpu_count()}; the machine is shared: figures are noisy")
+    if args.per_call:
+        for round_ in range(3):
+            for name, path in ROBOTS.items():
+                print(f"\nround {round_ + 1}:", end="")
+                table(bench_robot(name, robots_dir() / path, sizes, 3, per_call_only=True))
+        return
     for name, path in ROBOTS.items():
         table(bench_robot(name, robots_dir() / path, sizes, repeat))
     sizing_report(repeat)
