@@ -21,7 +21,9 @@ Rows: one call (one sample) and a batch of n samples (time per sample):
 - MuJoCo: ``mj_inverse`` in a Python loop (it has no batched inverse).
 
 Each row gives the wall time and the CPU time (all threads) per sample, and each
-over pinocchio's per-call ``pin.rnea``. The machine is shared and small (2 cores):
+over pinocchio's per-call ``pin.rnea``; InverseDynamics and ``pin.rnea`` are timed
+in alternating rounds of 1,000 calls (the shortest round of each), the line under
+each table gives their ratio. The machine is shared and small (2 cores):
 figures are noisy, ratios measured side by side in one run are what to read, and
 on a crowded machine the CPU column is the steadier one.
 """
@@ -55,6 +57,24 @@ def best(fn: Callable[[], object], repeat: int) -> tuple[float, float]:
         wall.append(time.perf_counter() - t)
         cpu.append(time.process_time() - c)
     return min(wall), min(cpu)
+
+
+def side_by_side(fns: dict[str, Callable[[], object]], k: int, rounds: int
+                 ) -> dict[str, tuple[float, float]]:
+    """Per-call wall and CPU time (seconds) of each of ``fns``: ``rounds`` rounds of
+    ``k`` calls of each in turn, the shortest round of each kept. Alternating short
+    runs puts every function under the same load (this machine is shared): their
+    ratio is steadier than that of runs one after the other."""
+    wall = {label: float("inf") for label in fns}
+    cpu = dict(wall)
+    for _ in range(rounds):
+        for label, fn in fns.items():
+            t, c = time.perf_counter(), time.process_time()
+            for _ in range(k):
+                fn()
+            wall[label] = min(wall[label], time.perf_counter() - t)
+            cpu[label] = min(cpu[label], time.process_time() - c)
+    return {label: (wall[label] / k, cpu[label] / k) for label in fns}
 
 
 def robots_dir():
@@ -174,9 +194,11 @@ def bench_robot(name: str, path, sizes: list[int], repeat: int, *, per_call_only
 
     solver = compiled.InverseDynamics(tree, g)
     q1, qd1, qdd1 = (x[0].copy() for x in one)
-    per_call("ours compiled, per call (InverseDynamics)", lambda: solver(q1, qd1, qdd1))
-    per_call("pinocchio pin.rnea, per call",
-             lambda: pn.pin.rnea(pn.model, pn.data, Q1, V1, A1))
+    paired = side_by_side({
+        "ours compiled, per call (InverseDynamics)": lambda: solver(q1, qd1, qdd1),
+        "pinocchio pin.rnea, per call": lambda: pn.pin.rnea(pn.model, pn.data, Q1, V1, A1)},
+        1000, 10 * repeat)
+    rows += [(label, wall, cpu) for label, (wall, cpu) in paired.items()]
     if per_call_only:
         return rows
     per_call("ours compiled, per call (tree)", lambda: compiled.rnea(tree, *one, g))

@@ -240,6 +240,15 @@ def _rnea_serial(Q, Qd, Qdd, g, ints, reals, out):  # pragma: no cover - compile
     _rnea_rows(Q, Qd, Qdd, g, ints, reals, out, 0, Q.shape[0])
 
 
+#: _rnea_call's one signature, compiled (or loaded from the cache) by the first
+#: InverseDynamics, after which numba refuses any other argument (a list, another dtype
+#: or layout, a 2-d array) with a TypeError instead of compiling for it: Python then
+#: checks nothing itself. (Not at import: a cold server start would pay for it.)
+_CONTIGUOUS = numba.types.float64[::1]
+_CALL_SIGNATURE = numba.types.int64(_CONTIGUOUS, _CONTIGUOUS, _CONTIGUOUS,
+                                    numba.types.int64[::1], _CONTIGUOUS, _CONTIGUOUS)
+
+
 @njit(cache=True)
 def _rnea_call(q, qd, qdd, ints, work, out):  # pragma: no cover - compiled
     """One sample: (J,) q, q̇, q̈ -> out (J,). ``work`` is the tree's reals, gravity,
@@ -368,16 +377,16 @@ def mass_matrix(tree: Tree, q: ArrayLike) -> Array:
 class InverseDynamics:
     """One sample at a time with the least overhead from Python (as pinocchio's
     ``rnea(model, data, q, v, a)``): the tree and gravity checked once, then each call
-    takes (J,) q, q̇, q̈ and returns τ (J,). Shapes are checked here, lengths and
-    finiteness inside the kernel; anything else goes through :func:`rnea`'s
-    conversions and checks (the same sentences).
+    takes (J,) q, q̇, q̈ and returns τ (J,). The kernel takes contiguous float64
+    arrays only and checks their lengths and finiteness; anything else goes through
+    :func:`rnea`'s conversions and checks (the same sentences).
 
     Speed (docs/dynamics.md, Speed): the kernel runs on app.dynamics.tree.merged(tree)
     (fixed limbs merged into the body that moves them) and takes six arrays: q, q̇,
     q̈, the tree's integers, its reals with gravity and a workspace held here, and τ
-    (nothing else is allocated). The workspace makes a solver not
-    safe to share between threads that call it at once (the kernel holds the GIL,
-    so Python threads are safe)."""
+    (nothing else is allocated). The workspace makes a solver unsafe to share
+    between native threads that call it at once (the kernel holds the GIL, so Python
+    threads are safe)."""
 
     def __init__(self, tree: Tree, gravity: ArrayLike = (0.0, 0.0, -9.81)) -> None:
         self.tree = tree
@@ -388,22 +397,18 @@ class InverseDynamics:
         self._work = np.concatenate([reals, self.gravity,
                                      np.zeros(scratch_size(len(lean.parent), len(lean.limb)))])
         self._zero = np.zeros(tree.free)
-        self._shape = (tree.free,)
+        self._free = tree.free
+        if not _rnea_call.signatures:
+            _rnea_call.compile(_CALL_SIGNATURE)
+            _rnea_call.disable_compile()
 
     def __call__(self, q: Array, qd: Array | None = None, qdd: Array | None = None) -> Array:
-        qd = self._zero if qd is None else qd
-        qdd = self._zero if qdd is None else qdd
-        try:
-            fits = q.shape == qd.shape == qdd.shape == self._shape
-        except AttributeError:  # not arrays
-            fits = False
-        if not fits:
-            return rnea(self.tree, q, qd, qdd, self.gravity)[0]
-        out = np.empty(self._shape)
-        try:
-            code = _rnea_call(q, qd, qdd, self._ints, self._work, out)
-        except TypeError:  # an array numba cannot take (complex, object): the checked way
+        out = np.empty(self._free)
+        try:  # (J,) contiguous float64 arrays only (the kernel's signature), lengths checked
+            code = _rnea_call(q, self._zero if qd is None else qd,
+                              self._zero if qdd is None else qdd, self._ints, self._work, out)
+        except TypeError:  # anything else: the checked way converts it
             code = 1
-        if code:  # the checked way names what is wrong (or converts what numba cannot take)
+        if code:  # the checked way names what is wrong (a length, a non-finite number)
             return rnea(self.tree, q, qd, qdd, self.gravity)[0]
         return out

@@ -170,6 +170,12 @@ def test_the_one_sample_solver_equals_the_batch_and_checks_its_input():
                      reference.rnea(tree, q[s], qd[s], qdd[s], GRAVITY)[0], atol=1e-11)
     assert_close(solve(list(q[0])), compiled.rnea(tree, q[0], None, None, GRAVITY)[0],
                  atol=0.0)  # a list goes the checked way
+    readonly = q[1].copy()
+    readonly.flags.writeable = False
+    for other in (np.repeat(q[1], 2)[::2], q[1].astype(np.float32), readonly,
+                  np.round(q[1]).astype(np.int64), q[1:2]):  # strided, dtypes, read-only, 2-d
+        assert_close(solve(other, qd[1], qdd[1]),
+                     reference.rnea(tree, other, qd[1], qdd[1], GRAVITY)[0], atol=1e-11)
     bad = qd[0].copy()
     bad[2] = np.inf
     with pytest.raises(ModelError, match="qd has a non-finite number"):
