@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from app import load_assembly
+from app.engine.csv_table import csv_column
 from app.engine.edits import update_limb
 from app.engine.inertia import Payload
 from app.engine.resources import ROBOTS_DIR
@@ -86,7 +87,8 @@ def main() -> int:
               f"margin {100 * share:.1f}%{'  OVERLOADED' if over else ''}")
 
     rows = np.column_stack([plan.times, plan.positions])
-    header = "time," + ",".join(plan.joint_names)
+    header = ",".join([csv_column("time", "s")] + [  # the units in the header, as to_csv
+        csv_column(n, u) for n, u in zip(plan.joint_names, plan.units, strict=True)])
     np.savetxt(out / "move.csv", rows, delimiter=",", header=header, comments="", fmt="%.6g")
     print(f"wrote {out / 'move.csv'}")
     return 0

@@ -31,6 +31,7 @@ from app import Assembly, load_assembly
 from app.collision import check, find_pairs
 from app.dynamics.mass import combined_properties
 from app.dynamics.torques import gravity_torques
+from app.engine.csv_table import csv_column, joint_units
 from app.engine.resources import ROBOTS_DIR
 
 
@@ -77,7 +78,9 @@ def main() -> int:
                        / (2 * step) for e in np.eye(len(q))])
         print(f"pose {n}: g(q) = {np.round(g[n], 3).tolist()} N m; "
               f"largest difference from dV/dq {np.abs(g[n] - dV).max():.2e}")
-    header = ",".join(robot.joint_names)
+    header = ",".join(  # N m for a revolute joint, N for a prismatic one
+        csv_column(n, "N" if u == "m" else "N m")
+        for n, u in zip(robot.joint_names, joint_units(robot), strict=True))
     np.savetxt(out / "gravity.csv", g, delimiter=",", header=header, comments="", fmt="%.6g")
     print(f"wrote {out / 'gravity.csv'}")
     return 0

@@ -50,7 +50,7 @@ def urdf_ik(out: Path, text: str) -> None:
 def size_a_motor(out: Path, text: str) -> None:
     rows = np.loadtxt(out / "move.csv", delimiter=",", skiprows=1)
     header = (out / "move.csv").read_text(encoding="utf-8").splitlines()[0]
-    assert header.startswith("time,waist,")
+    assert header.startswith("time [s],waist [rad],")
     assert len(rows) > 10 and np.all(np.diff(rows[:, 0]) > 0)
     (duration,) = numbers(rf"takes ({NUMBER}) s", text)
     assert rows[-1, 0] == pytest.approx(duration, abs=1e-3)
@@ -85,6 +85,8 @@ def collision_and_gravity(out: Path, text: str) -> None:
     assert len(gaps) == 3 and max(gaps) < 1e-6
     g = np.loadtxt(out / "gravity.csv", delimiter=",", skiprows=1)
     assert g.shape == (3, 6) and np.abs(g).max() > 1
+    header = (out / "gravity.csv").read_text(encoding="utf-8").splitlines()[0].split(",")
+    assert all(h.endswith(" [N m]") for h in header)  # every joint of the Puma turns
 
 
 #: (script, extra arguments, the check of its outputs and printed text)

@@ -30,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from app.engine.csv_table import csv_column
 from app.engine.edits import put_shape, update_limb
 from app.engine.errors import ModelError
 from app.engine.model import Assembly
@@ -88,6 +89,17 @@ class Variation:
     def label(self) -> str:
         return f"{self.limb}.{self.field}"
 
+    def unit(self, model: Chain | Assembly) -> str | None:
+        """The parameter's unit: "m" for a hinge coordinate and a prismatic joint's
+        limit, "rad" for a revolute one's, None for a scale (a ratio)."""
+        if self.field == "scale":
+            return None
+        if self.field in ("lower", "upper"):
+            a = chain_to_assembly(model) if isinstance(model, Chain) else model
+            if self.limb in a.index and a.limb(self.limb).joint == "revolute":
+                return "rad"
+        return "m"
+
     def apply(self, model: Chain | Assembly, value: float) -> Assembly:
         """The design with the parameter set to ``value`` (a chain is opened as its assembly)."""
         a = chain_to_assembly(model) if isinstance(model, Chain) else model
@@ -141,6 +153,14 @@ def design_bounds(kins: list[Kinematics]) -> tuple[float, ...]:
     lo = np.min([s.centre - s.radius for s in spheres], axis=0)
     hi = np.max([s.centre + s.radius for s in spheres], axis=0)
     return (*map(float, lo), *map(float, hi))
+
+
+#: The unit of each of :func:`summary`'s values (None: a count or a pure number;
+#: manipulability's unit depends on the joints' kinds, so it has none).
+SUMMARY_UNITS: dict[str, str | None] = {
+    "voxels": None, "reached": None, "volume": "m^3", "mean_index": None,
+    "best_manipulability": None,
+}
 
 
 def summary(m: ReachMap) -> dict:
@@ -222,7 +242,9 @@ def sweep(
 ) -> list[dict]:
     """The map of each design of the sweep (on one grid, one scheduler), a CSV
     table (parameter, voxels reached, volume m³, mean index, best
-    manipulability) and a PNG plot of volume and mean index against the parameter.
+    manipulability; its header gives the units, :data:`SUMMARY_UNITS`) and a
+    PNG plot of volume and mean index against the parameter. The rows returned
+    are keyed by the bare names (``variation.label``, then :func:`summary`'s).
     ``make_job(design, bounds)`` makes a design's job; ``bounds`` None: the box
     around every design's reach (:func:`design_bounds`)."""
     designs = [variation.apply(model, float(v)) for v in variation.values]
@@ -234,7 +256,7 @@ def sweep(
         bar = None if progress is None else progress(f"{variation.label}={value:g}")
         m = run_map(job, maps / f"design-{k:03d}.npz", scheduler=scheduler, progress=bar)
         rows.append({variation.label: float(value), **summary(m)})
-    _write_csv(table, rows)
+    _write_csv(table, rows, {variation.label: variation.unit(model), **SUMMARY_UNITS})
     line_plot_png(
         variation.values,
         [("reachable volume (m³)", [r["volume"] for r in rows]),
@@ -244,11 +266,12 @@ def sweep(
     return rows
 
 
-def _write_csv(path: Path, rows: list[dict]) -> None:
+def _write_csv(path: Path, rows: list[dict], units: dict[str, str | None]) -> None:
+    """The rows under a header of ``NAME [UNIT]`` columns (app.engine.csv_table)."""
     buf = io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
-    writer.writeheader()
-    writer.writerows(rows)
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow([csv_column(name, units[name]) for name in rows[0]])
+    writer.writerows([list(r.values()) for r in rows])
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     with os.fdopen(fd, "w", encoding="utf-8") as f:

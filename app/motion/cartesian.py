@@ -42,6 +42,7 @@ from typing import TypedDict
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from app.engine.csv_table import joint_units
 from app.engine.errors import ModelError
 from app.engine.model import Assembly
 from app.engine.rotations import rotation_vector
@@ -339,4 +340,5 @@ def plan_linear_move(
         limits=lim,
         profile=profile,
         tool=_evaluate(kin, q)[0][:, :3, 3],
+        units=joint_units(assembly),
     )

@@ -30,6 +30,7 @@ from typing import Unpack
 import numpy as np
 from numpy.typing import ArrayLike
 
+from app.engine.csv_table import joint_units
 from app.engine.drive import default_jerk
 from app.engine.errors import ModelError
 from app.engine.model import Assembly
@@ -161,7 +162,7 @@ def plan_move(
     else:
         plan = plan_joint_move(assembly.joint_names, q0, q1, lim, profile=profile, dt=dt)
     segment = Segment(a, b, "linear" if linear else "joint", 0.0, plan.duration)
-    return Plan(**{**vars(plan), "segments": (segment,)})
+    return Plan(**{**vars(plan), "segments": (segment,), "units": joint_units(assembly)})
 
 
 def plan_motion(
@@ -226,6 +227,7 @@ def join_plans(plans: Sequence[Plan]) -> Plan:
         profile=first.profile,
         segments=segments,
         tool=tool,
+        units=first.units,
     )
 
 

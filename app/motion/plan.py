@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from app.engine.csv_table import csv_column
 from app.engine.errors import ModelError
 from app.engine.transforms import Array
 from app.motion.trajectory import LIMIT_KINDS, PROFILES
@@ -43,7 +44,10 @@ class Plan:
     accelerations (N, J); limiting (N,) joint index (-1 where nothing moves);
     limit_kind (N,) str, one of LIMIT_KINDS or ""; limits (J, 3) the speed,
     acceleration and jerk limits used (jerk inf for a trapezoid); tool
-    (N, 3) the tool point for straight-line moves, else None."""
+    (N, 3) the tool point for straight-line moves, else None; units (J,)
+    each joint's position unit, "rad" or "m" (app.engine.csv_table.joint_units;
+    velocities are that per second, accelerations per second squared), () for
+    a plan made from bare joint names, which has no CSV form."""
 
     joint_names: tuple[str, ...]
     times: Array
@@ -56,6 +60,7 @@ class Plan:
     profile: str
     segments: tuple[Segment, ...] = ()
     tool: Array | None = field(default=None)
+    units: tuple[str, ...] = ()
 
     @classmethod
     def at_rest(
@@ -130,13 +135,21 @@ class Plan:
 
     def to_csv(self) -> str:
         """CSV: time, each joint's position then each joint's velocity, the
-        limiting joint and its limit kind; one row a sample."""
+        limiting joint and its limit kind; one row a sample. The header gives
+        each column's unit (app.engine.csv_table): ``time [s]``,
+        ``JOINT_position [rad]`` (``[m]`` for a prismatic joint),
+        ``JOINT_velocity [rad/s]`` (``[m/s]``), ``limiting``, ``limit``."""
+        if len(self.units) != len(self.joint_names):
+            raise ModelError("the motion does not know its joints' units (rad or m): "
+                             "plan it from the robot to write it as CSV")
         buf = io.StringIO()
         w = csv.writer(buf, lineterminator="\n")
+        names = self.joint_names
         w.writerow(
-            ["time"]
-            + [f"{n}_position" for n in self.joint_names]
-            + [f"{n}_velocity" for n in self.joint_names]
+            [csv_column("time", "s")]
+            + [csv_column(f"{n}_position", u) for n, u in zip(names, self.units, strict=True)]
+            + [csv_column(f"{n}_velocity", f"{u}/s")
+               for n, u in zip(names, self.units, strict=True)]
             + ["limiting", "limit"]
         )
         table = np.column_stack([self.times, self.positions, self.velocities])

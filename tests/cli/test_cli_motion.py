@@ -71,10 +71,10 @@ def test_move_writes_csv_with_every_joint(tmp_path, capsys):
     printed = capsys.readouterr().out
     assert "trapezoid motion of" in printed and "limited by:" in printed
     rows = list(csv.DictReader(out.open()))
-    assert float(rows[0]["time"]) == 0
-    assert float(rows[-1]["shoulder_position"]) == pytest.approx(1.2)
-    assert float(rows[-1]["elbow_position"]) == pytest.approx(0.4)
-    assert float(rows[-1]["elbow_velocity"]) == pytest.approx(0, abs=1e-12)
+    assert float(rows[0]["time [s]"]) == 0
+    assert float(rows[-1]["shoulder_position [rad]"]) == pytest.approx(1.2)
+    assert float(rows[-1]["elbow_position [rad]"]) == pytest.approx(0.4)
+    assert float(rows[-1]["elbow_velocity [rad/s]"]) == pytest.approx(0, abs=1e-12)
 
 
 def test_move_json_through_keyframes_and_straight_lines(tmp_path, capsys):
@@ -98,7 +98,8 @@ def test_move_runs_as_a_program(tmp_path):
         capture_output=True, text=True, timeout=120,
     )
     assert done.returncode == 0, done.stderr
-    assert out.read_text().startswith("time,arm1_position,arm2_position,lift_position")
+    assert out.read_text().startswith(
+        "time [s],arm1_position [rad],arm2_position [rad],lift_position [m],")
 
 
 @pytest.mark.parametrize(

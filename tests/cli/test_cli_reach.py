@@ -148,8 +148,10 @@ def test_sweep_a_joint_limit_writes_a_table_and_a_plot(tmp_path, capsys):
     assert code == 0, err
     assert "3 designs" in out
     rows = list(csv.DictReader(table.open()))
-    assert [float(r["q2.upper"]) for r in rows] == [0.0, 0.8, 1.6]
-    volumes = [float(r["volume"]) for r in rows]
+    assert list(rows[0]) == ["q2.upper [rad]", "voxels", "reached", "volume [m^3]",
+                             "mean_index", "best_manipulability"]
+    assert [float(r["q2.upper [rad]"]) for r in rows] == [0.0, 0.8, 1.6]
+    volumes = [float(r["volume [m^3]"]) for r in rows]
     assert volumes[0] < volumes[1] < volumes[2]  # a wider limit reaches more
     with Image.open(tmp_path / "s.png") as im:
         assert im.size == (640, 480)
@@ -163,10 +165,24 @@ def test_sweep_a_scale_and_a_hinge(tmp_path, capsys):
                        "--out", tmp_path / "s.csv")
     assert code == 0, err
     rows = list(csv.DictReader((tmp_path / "s.csv").open()))
-    assert float(rows[0]["volume"]) < float(rows[1]["volume"])
+    assert "q3.scale" in rows[0]  # a ratio: no unit
+    assert float(rows[0]["volume [m^3]"]) < float(rows[1]["volume [m^3]"])
     code, _, err = run(capsys, "sweep", path, "--vary", "q3.hinge.x=0.2:0.4:2", "--voxel", "0.25",
                        "--out", tmp_path / "h.csv")
     assert code == 0, err
+    assert next(csv.reader((tmp_path / "h.csv").open()))[0] == "q3.hinge.x [m]"
+
+
+def test_a_sweeps_table_gives_a_limit_in_its_joints_unit(tmp_path, capsys):
+    """A prismatic joint's limit in metres, a revolute one's in radians (the header)."""
+    path = chain_file(tmp_path, limits={"q1": [-2.5, 2.5], "d": [0.0, 0.5]},
+                      steps=[{"rz": "q1"}, {"tz": "d"}, {"tx": 0.4}])
+    for vary, column in (("d.upper=0.2:0.5:2", "d.upper [m]"),
+                         ("q1.lower=-2:-1:2", "q1.lower [rad]")):
+        code, _, err = run(capsys, "sweep", path, "--vary", vary, "--voxel", "0.25",
+                           "--out", tmp_path / "s.csv")
+        assert code == 0, err
+        assert next(csv.reader((tmp_path / "s.csv").open()))[0] == column
 
 
 @pytest.mark.parametrize(

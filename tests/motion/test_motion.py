@@ -14,8 +14,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from app.engine.csv_table import csv_column, csv_name_unit, joint_units
 from app.engine.errors import ModelError
 from app.engine.files import assembly_to_dict, save_assembly
+from app.engine.resources import ROBOTS_DIR
 from app.engine.tolerances import TOL as TOLERANCES
 from app.formats import assembly_from_dict, load_assembly
 from app.motion.coordinated import axis_limits, plan_joint_move, plan_motion, plan_move
@@ -169,8 +171,8 @@ def test_csv_and_json_export_hold_the_samples():
     arm = planar_arm()
     plan = plan_move(arm, "a", "b")
     rows = list(csv.reader(io.StringIO(plan.to_csv())))
-    assert rows[0] == ["time", "shoulder_position", "elbow_position", "shoulder_velocity",
-                       "elbow_velocity", "limiting", "limit"]
+    assert rows[0] == ["time [s]", "shoulder_position [rad]", "elbow_position [rad]",
+                       "shoulder_velocity [rad/s]", "elbow_velocity [rad/s]", "limiting", "limit"]
     assert len(rows) == len(plan.times) + 1
     table = np.array([[float(x) for x in r[:5]] for r in rows[1:]])
     assert_close(table[:, 0], plan.times, atol=0)
@@ -183,6 +185,42 @@ def test_csv_and_json_export_hold_the_samples():
     assert data["limits"]["elbow"]["jerk"] is None  # a trapezoid has no jerk limit
     assert_close(data["positions"], plan.positions, atol=0)
     assert data["segments"][0]["start"] == "a" and data["segments"][0]["t1"] == plan.duration
+
+
+@pytest.mark.parametrize("linear", [False, True])
+def test_csv_units_follow_each_joints_kind(linear):
+    """SCARA: a prismatic lift among revolute joints; its column says metres, the
+    others radians, in joint and straight-line moves and joined keyframe sequences."""
+    scara = load_assembly(ROBOTS_DIR / "scara.json")
+    kind = "linear" if linear else "joint"
+    plan = plan_motion(scara, [("pick", kind), ("place", kind), ("pick", kind)])
+    header = next(csv.reader(io.StringIO(plan.to_csv())))
+    units = dict(map(csv_name_unit, header))
+    joints = {lb.name: lb.joint for lb in scara.limbs if lb.movable}
+    assert set(joints.values()) == {"revolute", "prismatic"}
+    assert units.pop("time") == "s"
+    for name, joint in joints.items():
+        position = "m" if joint == "prismatic" else "rad"
+        assert units.pop(f"{name}_position") == position
+        assert units.pop(f"{name}_velocity") == f"{position}/s"
+    assert units == {"limiting": None, "limit": None}
+    assert joint_units(scara) == tuple(
+        "m" if joints[n] == "prismatic" else "rad" for n in scara.joint_names)
+
+
+def test_a_plan_of_bare_joint_names_has_no_csv():
+    plan = plan_joint_move(["a", "b"], [0.0, 0.0], [1.0, 1.0], np.ones((2, 3)))
+    with pytest.raises(ModelError, match="does not know its joints' units"):
+        plan.to_csv()
+
+
+@given(st.text(min_size=1, max_size=20), st.sampled_from(["s", "rad", "m/s", "m^3"]))
+def test_a_csv_header_reads_back_as_its_name_and_unit(name, unit):
+    """Any name, spaces and brackets included, comes back with its unit; a bare
+    name (no unit) comes back alone unless it ends like a unit itself."""
+    assert csv_name_unit(csv_column(name, unit)) == (name, unit)
+    if not name.endswith("]"):
+        assert csv_name_unit(csv_column(name, None)) == (name, None)
 
 
 @pytest.mark.parametrize(

@@ -300,8 +300,8 @@ def test_export_csv_and_json(puma):
     assert 'filename="puma-motion.csv"' in r.headers["content-disposition"]
     rows = list(csv.reader(io.StringIO(r.text)))
     joints = list(puma.session.assembly.joint_names)
-    assert rows[0] == (["time"] + [f"{j}_position" for j in joints]
-                       + [f"{j}_velocity" for j in joints] + ["limiting", "limit"])
+    assert rows[0] == (["time [s]"] + [f"{j}_position [rad]" for j in joints]  # all revolute
+                       + [f"{j}_velocity [rad/s]" for j in joints] + ["limiting", "limit"])
     assert len(rows) == len(plan["times"]) + 1
     assert_close([float(x) for x in rows[-1][1:7]], plan["positions"][-1])
     j = puma.get("/api/motion/export.json")

@@ -192,6 +192,6 @@ def test_size_lift_then_move_the_puma(tab, builder, request):
     text = Path(info.value.path()).read_text()
     header = next(csv.reader(io.StringIO(text)))
     joints = builder.session.assembly.joint_names
-    assert header == (["time"] + [f"{j}_position" for j in joints]
-                      + [f"{j}_velocity" for j in joints] + ["limiting", "limit"])
+    assert header == (["time [s]"] + [f"{j}_position [rad]" for j in joints]  # all revolute
+                      + [f"{j}_velocity [rad/s]" for j in joints] + ["limiting", "limit"])
     assert len(text.splitlines()) == len(plan.times) + 1
