@@ -69,8 +69,11 @@ REFRAME = ("open", "import", "new")
 TREE_LIMIT = 100
 #: Robots with more joints get no sliders in viser's panel (the page has them all).
 MAX_SLIDERS = 64
-#: viser's default vertical field of view (degrees), for fitting the robot in it.
-FOV_DEGREES = 50.0
+#: Fit leaves this much room around the robot's bounding sphere (1.15: 15 % more).
+FIT_MARGIN = 1.15
+#: Fit frames a robot as if its bounding sphere were at least this big (metres): a
+#: robot of one point still gets a camera outside viser's near plane (0.01 m).
+MIN_FIT_RADIUS = 0.01
 #: The colour of a colliding limb's lines and points (the page's COLLIDING_COLOR).
 COLLIDING_RGB = (0xD0, 0x02, 0x1B)
 #: A joint's limb by its motor's margin (app.motion.suggest.margin_colours; the page's).
@@ -146,6 +149,25 @@ def marker_scale(points: np.ndarray) -> float:
         return 1.0
     extent = float((points.max(axis=0) - points.min(axis=0)).max())
     return float(np.clip(extent / MARKER_EXTENT, 0.02, 1.0))
+
+
+def fit_distance(radius: float, fov: float, aspect: float) -> float:
+    """How far (metres) a camera of vertical field of view ``fov`` (radians) and
+    ``aspect`` (width over height) stands from a sphere of ``radius`` (metres, at
+    least MIN_FIT_RADIUS) for the sphere, FIT_MARGIN bigger, to just fit the
+    narrower of its vertical and horizontal fields of view."""
+    half = min(fov / 2, float(np.arctan(np.tan(fov / 2) * aspect)))
+    return FIT_MARGIN * max(radius, MIN_FIT_RADIUS) / float(np.sin(half))
+
+
+def camera_view(client: viser.ClientHandle) -> tuple[float, float] | None:
+    """(vertical field of view in radians, aspect) of a viser client's camera, or
+    None before the client has reported its camera (viser asserts until then)."""
+    try:
+        fov, aspect = client.camera.fov, client.camera.aspect
+    except (AssertionError, ZeroDivisionError):
+        return None
+    return (fov, aspect) if fov > 0 and aspect > 0 else None
 
 
 class Viewer:
@@ -279,24 +301,29 @@ class Viewer:
     def fit_camera(self, assembly: Assembly | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Aim the camera at the robot (default: the session's) from the page's default
         view direction (azimuth 30°, elevation 20°: in front, to the left, above), far
-        enough for its bounding sphere to fill viser's 50° field of view; for clients to
-        come and those connected. Returns (look_at, position)."""
+        enough for its bounding sphere to fit the camera's field of view (each client's
+        own vertical field of view and aspect, read from viser; for clients to come,
+        the initial camera's field of view, square), however small the robot
+        (:func:`fit_distance`). Returns (look_at, position) of the initial camera."""
         assembly = assembly if assembly is not None else self.session.assembly
         points = world_points(assembly, limb_transforms(assembly))
         lo, hi = points.min(axis=0), points.max(axis=0)
         centre = (lo + hi) / 2
-        radius = max(float(np.linalg.norm(hi - lo)) / 2, 0.1)
-        distance = 1.15 * radius / np.sin(np.radians(FOV_DEGREES) / 2)
+        radius = float(np.linalg.norm(hi - lo)) / 2
         az, el = np.radians(30.0), np.radians(20.0)
         # the page's eye, Rz(az)^T Rx(el)^T (0, -1, 0) (docs/conventions.md, "Projections")
         direction = np.array([-np.sin(az) * np.cos(el), -np.cos(az) * np.cos(el), np.sin(el)])
-        eye = centre + distance * direction
-        self.server.initial_camera.look_at = tuple(centre)
-        self.server.initial_camera.position = tuple(eye)
+        initial = self.server.initial_camera
+        eye = centre + fit_distance(radius, initial.fov, 1.0) * direction
+        initial.look_at = tuple(centre)
+        initial.position = tuple(eye)
         for client in self.server.get_clients().values():
+            view = camera_view(client)
+            if view is None:  # it has not sent its camera yet: it starts at the initial one
+                continue
             with client.atomic():
-                client.camera.position = eye  # moves look_at along; set it after
-                client.camera.look_at = centre
+                client.camera.position = centre + fit_distance(radius, *view) * direction
+                client.camera.look_at = centre  # setting the position moved look_at along
         return centre, eye
 
     # -- session -> viser -----------------------------------------------------
