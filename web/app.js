@@ -183,6 +183,7 @@ function connect() {
     }
     else if (msg.type === "cloud") window.dispatchEvent(new CustomEvent("builder:cloud", { detail: msg }));
     else if (msg.type === "pick") window.dispatchEvent(new CustomEvent("builder:pick", { detail: msg }));
+    else if (msg.type === "draw") drawModeFrom(msg.draw);
   };
   socket.onclose = () => {
     if (link.open) { // it was connected: say so once, where the user looks
@@ -1128,6 +1129,13 @@ function refreshDrawMode() {
   const asked = ++drawModeAsked;
   call("GET", "/api/view").then((v) => { if (asked === drawModeAsked) $("draw-mode").value = v.draw; })
     .catch(() => { $("draw-mode").parentElement.hidden = true; });
+}
+
+/** The draw mode the server pushed (chosen in viser's own dropdown or another tab, or a
+ *  meshed robot opened): the latest word, so an answer to an earlier ask is dropped. */
+function drawModeFrom(mode) {
+  drawModeAsked++;
+  $("draw-mode").value = mode;
 }
 
 function wireView() {

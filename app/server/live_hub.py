@@ -22,7 +22,11 @@ differs from the last one pushed (the colliding limbs and pairs, or the error) i
 pushed to every page as ``{"type": "collisions", "revision", "colliding", "limbs",
 "pairs", "closest", "error", "seconds"}`` (the fields of GET /api/collisions), so
 the pages draw the colliding limbs red and name the pair; a page that connects
-while the robot collides is sent the present report after the state. A
+while the robot collides is sent the present report after the state. What the
+3D view draws (app.server.viewer ``Viewer.draw``), changed from a page, viser's own
+"Draw" dropdown or by opening a meshed robot, is pushed as ``{"type": "draw",
+"draw": "lines"|"solids"|"both"}`` (and sent to a page as it connects), so every
+page's draw-mode select says what the view shows. A
 page that falls behind is sent only what supersedes its backlog (see
 :func:`supersede`). Page to server:
 ``{"type": "values", "values": {limb: value}, "gesture": id, "id": n}``
@@ -54,11 +58,13 @@ from app.server.playback import Player
 from app.server.point_pick import PointPicker
 from app.server.scene import encode_points, message
 from app.server.state import Change, EditSession
+from app.server.viewer import Viewer
 
 FULL, POSE, ERROR, PLAYBACK, CLOUD = "full", "pose", "error", "playback", "workspace"
 SHOWN = "cloud"  # the workspace cloud shown or hidden (one toggle for every view)
 PICK = "pick"  # a point clicked in the 3D view (app/server/point_pick.py): every one kept
 COLLISIONS = "collisions"
+DRAW = "draw"  # what the 3D view draws (lines, solids, both), whoever chose it
 
 
 class Outgoing:
@@ -106,6 +112,7 @@ class Hub:
         self._player: Player | None = None
         self._collisions: CollisionWatch | None = None
         self._verdict: tuple = _verdict(None)  # the last verdict pushed: none collide
+        self._draw: str | None = None  # the 3D view's draw mode, once a viewer is followed
         self.mover = Mover(session)
 
     def follow(self, player: Player) -> None:
@@ -124,6 +131,17 @@ class Hub:
     def _on_pick(self, limb: str, point: int) -> None:
         if self._pages:
             self._fan_out((PICK, json.dumps({"type": "pick", "limb": limb, "point": point})))
+
+    def follow_draw(self, viewer: Viewer) -> None:
+        """Push what ``viewer`` draws to every page whenever it changes, from the page,
+        viser's own dropdown or a meshed robot opened (see the module notes)."""
+        self._draw = viewer.draw
+        viewer.watch_draw(self._on_draw)
+
+    def _on_draw(self, mode: str) -> None:
+        self._draw = mode
+        if self._pages:
+            self._fan_out((DRAW, draw_message(mode)))
 
     def follow_collisions(self, watch: CollisionWatch) -> None:
         """Push every self-collision report of ``watch`` to every page (see the notes)."""
@@ -165,6 +183,8 @@ class Hub:
         with self._session.lock:
             extra = {"playback": self._player.status()} if self._player is not None else None
             queue.put_nowait((FULL, message(self._session.current(), full=True, extra=extra)))
+            if self._draw is not None:
+                queue.put_nowait((DRAW, draw_message(self._draw)))
             present = self._collisions.report if self._collisions is not None else None
             if present is not None and present.revision >= 0 and _verdict(present) != \
                     _verdict(None):  # a page starts with nothing colliding
@@ -192,6 +212,11 @@ def cloud_message(cloud: Cloud) -> str:
     }, separators=(",", ":"))
 
 
+def draw_message(mode: str) -> str:
+    """The JSON text telling the pages what the 3D view draws."""
+    return json.dumps({"type": "draw", "draw": mode}, separators=(",", ":"))
+
+
 def _verdict(report: Report | None) -> tuple:
     """What a page draws of a report: the colliding limbs and pairs, and the error."""
     if report is None:
@@ -209,8 +234,8 @@ def supersede(backlog: list[Item]) -> list[str | Outgoing]:
 
     Every state message carries all the values and points, and a full one the
     structure too, so of the states only the last full one and the last one after
-    it are needed; of the playheads, the workspace clouds and the collision reports
-    only the last; every error is kept.
+    it are needed; of the playheads, the workspace clouds, the collision reports, the
+    cloud toggles and the draw modes only the last; every error and pick is kept.
     """
     states = [i for i, (kind, _) in enumerate(backlog) if kind in (FULL, POSE)]
     fulls = [i for i in states if backlog[i][0] == FULL]
@@ -218,8 +243,9 @@ def supersede(backlog: list[Item]) -> list[str | Outgoing]:
     clouds = [i for i, (kind, _) in enumerate(backlog) if kind == CLOUD]
     reports = [i for i, (kind, _) in enumerate(backlog) if kind == COLLISIONS]
     shown = [i for i, (kind, _) in enumerate(backlog) if kind == SHOWN]
+    draws = [i for i, (kind, _) in enumerate(backlog) if kind == DRAW]
     keep = (set(states[-1:]) | set(fulls[-1:]) | set(heads[-1:]) | set(clouds[-1:])
-            | set(reports[-1:]) | set(shown[-1:]))
+            | set(reports[-1:]) | set(shown[-1:]) | set(draws[-1:]))
     return [text for i, (kind, text) in enumerate(backlog) if kind in (ERROR, PICK) or i in keep]
 
 

@@ -127,6 +127,7 @@ def make_services(
         collisions.subscribe(viewer.on_collisions)  # colliding limbs red in 3D
         picker = PointPicker(viewer)  # points clicked in 3D (app/server/point_pick.py)
         hub.follow_picks(picker)  # every page hears of each click
+        hub.follow_draw(viewer)  # every page's draw-mode select follows the 3D view's
         joint_range = JointRange(viewer)  # the selected joint's arc in 3D
     display = ReachDisplay(ReachView(viewer.server) if viewer is not None else None)
     reach = ReachService(session, kinematics, library.workspace / "reach", display)

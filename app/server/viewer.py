@@ -180,6 +180,7 @@ class Viewer:
         runs it so, tests that read viser's scene right after an edit do not."""
         self.session = session
         self._followers: list[Callable[[Change], None]] = []
+        self._draw_watchers: list[Callable[[str], None]] = []  # see watch_draw
         self._deferred = Deferred(self._follow, name="viewer") if deferred else None
         # viser prints its own (internal) address; the user opens the app's, so keep it quiet.
         with contextlib.redirect_stdout(io.StringIO()):
@@ -272,8 +273,29 @@ class Viewer:
                 self._solids.show(mode != "lines", self._transforms)
 
     def _draw_callback(self, event: viser.GuiEvent) -> None:
+        # every change of the dropdown's value: a viser client's choice, or the server's
+        # own (set_draw, or a rebuild choosing "both" for a meshed robot)
         if event.client is not None and event.target.value != self._draw:
             self.set_draw(event.target.value)
+        mode = self._draw_menu.value
+        for listener in list(self._draw_watchers):
+            try:
+                listener(mode)
+            except Exception:  # one broken listener must not keep the others from hearing
+                _log.exception("a listener of the draw mode failed")
+
+    def watch_draw(self, listener: Callable[[str], None]) -> Callable[[], None]:
+        """Call ``listener(mode)`` after every change of what the view draws ("lines",
+        "solids", "both"), whoever made it: the page (:meth:`set_draw`), viser's own
+        "Draw" dropdown, or a meshed robot opened; returns the unsubscribe. It may be
+        called under the session's lock: it must not block."""
+        self._draw_watchers.append(listener)
+
+        def unwatch() -> None:
+            if listener in self._draw_watchers:
+                self._draw_watchers.remove(listener)
+
+        return unwatch
 
     def follow(self, listener: Callable[[Change], None]) -> Callable[[], None]:
         """Call ``listener(change)`` after the viewer's own update of every change, on the
