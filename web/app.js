@@ -755,12 +755,14 @@ function fillEditor() {
 }
 
 /** The limb form's numbers, checked: {datum, limits} or throws (the sentence shown beside
- *  the field). Both limits blank: no limits. */
+ *  the field). Both limits blank: no limits. Each takes a unit as a joint box does
+ *  (`30deg`, `0.5rad`; `100mm`), else it is in the unit shown (° or m). */
 function formNumbers(limb) {
-  const datum = parseNumber($("limb-datum").value, "datum");
+  const degrees = unitOf(limb) === "°";
+  const datum = parseJointValue($("limb-datum").value, "datum", degrees);
   if (fieldError("limb-datum", datum.error)) throw new Error(datum.error);
-  const lo = parseNumber($("limb-min").value, "lower limit");
-  const hi = parseNumber($("limb-max").value, "upper limit");
+  const lo = parseJointValue($("limb-min").value, "lower limit", degrees);
+  const hi = parseJointValue($("limb-max").value, "upper limit", degrees);
   let problem = lo.error || hi.error || null;
   if (!problem && lo.blank !== hi.blank) problem = "give both limits, or leave both blank for a joint without limits";
   if (!problem && !lo.blank && lo.value > hi.value) {

@@ -6,7 +6,7 @@
 // (docs/collision.md). Everything goes through /api/kinematics; the robot moves by the live state the
 // server sends every page. See docs/builder.md, "Drag the gripper".
 
-import { call } from "./app.js";
+import { call, fixed } from "./app.js";
 import { rotation, project } from "./projection.js";
 import { fromNow, solutionList } from "./solutions.js";
 
@@ -109,7 +109,7 @@ async function setTool() {
 function show(r) {
   ik.reading = r;
   const p = r.position;
-  $("ik-target").textContent = `${r.tool}: x ${p[0].toFixed(3)}  y ${p[1].toFixed(3)}  z ${p[2].toFixed(3)} m`;
+  $("ik-target").textContent = `${r.tool}: x ${fixed(p[0], 3)}  y ${fixed(p[1], 3)}  z ${fixed(p[2], 3)} m`;
   $("ik-manip-bar").value = r.reference > 0 ? Math.min(1, r.manipulability / r.reference) : 0;
   const cond = r.condition === null ? "∞" : r.condition.toPrecision(3);
   $("ik-manip").textContent = r.near_singular ? "near 0" : r.manipulability.toPrecision(3);
@@ -189,7 +189,7 @@ function renderSolutions() {
     const hits = s.colliding || [];
     const said = hits.map(([a, c]) => `${c} hits ${a}`).join("; ");
     const b = el("button", { dataset: { testid: `ik-solution-${s.index}`, index: s.index },
-                             title: `solution ${s.index + 1}: ${s.q.map((v) => v.toFixed(3)).join(", ")}` +
+                             title: `solution ${s.index + 1}: ${s.q.map((v) => fixed(v, 3)).join(", ")}` +
                                     (said ? `: collides (${said})` : ""),
                              className: hits.length ? "colliding" : "" },
       `${s.index + 1}: ${name}` + (hits.length ? " ⚠ collides" : ""));

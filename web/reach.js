@@ -7,7 +7,7 @@
 // B reaches in two colours, with the volumes and mean index. Everything goes through
 // /api/reach (app/server/routers/reach.py). See docs/scale.md, "In the builder".
 
-import { call } from "./app.js";
+import { call, fixed } from "./app.js";
 import { canvasPoint, pick, screenOf } from "./draw.js";
 
 const $ = (id) => document.getElementById(id);
@@ -32,7 +32,7 @@ function say(text, error = false) {
   s.className = error ? "error" : "";
 }
 
-const fmt = (x, d = 3) => Number(x).toFixed(d);
+const fmt = (x, d = 3) => fixed(x, d); // never "-0.000"
 const count = (n) => Number(n).toLocaleString("en");
 
 // ---- panel -------------------------------------------------------------------------------

@@ -60,6 +60,9 @@ MAX_JOINT_STEP = 0.02  # radians or metres of any joint per path step, at most
 MIN_DS = 1e-7  # the finest path step
 #: Share of each limit the planner aims at, leaving room for the discretisation.
 MARGIN = 0.98
+#: A sample whose every axis uses at most this share of its speed and acceleration
+#: limits is one where nothing moves (the start and end of an S-curve): no axis limits it.
+STILL = 1e-9
 _NEWTON_ITERATIONS = 30
 
 
@@ -328,15 +331,18 @@ def plan_linear_move(
     velocities = dq_t * sd[:, None]
     accelerations = dq_t * sdd[:, None] + ddq_t * sd[:, None] ** 2
     usage = np.stack([np.abs(velocities) / lim[:, 0], np.abs(accelerations) / lim[:, 1]], -1)
-    busiest = usage.reshape(len(t), -1).argmax(axis=1)
+    usage = usage.reshape(len(t), -1)
+    busiest = usage.argmax(axis=1)
+    # where nothing moves nothing limits (else argmax names the first joint's speed there)
+    still = usage.max(axis=1) <= STILL
     return Plan(
         joint_names=assembly.joint_names,
         times=t,
         positions=q,
         velocities=velocities,
         accelerations=accelerations,
-        limiting=busiest // 2,
-        limit_kind=np.array(LIMIT_KINDS)[busiest % 2],
+        limiting=np.where(still, -1, busiest // 2),
+        limit_kind=np.where(still, "", np.array(LIMIT_KINDS)[busiest % 2]),
         limits=lim,
         profile=profile,
         tool=_evaluate(kin, q)[0][:, :3, 3],

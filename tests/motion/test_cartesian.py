@@ -183,6 +183,24 @@ def test_scara_line_ends_at_its_keyframe_with_the_wrist_turned():
     assert d.max() < 1e-9
 
 
+@pytest.mark.parametrize("robot, start, goal", [("puma", "home", "work"),
+                                                ("scara", "pick", "place")])
+def test_where_nothing_moves_no_axis_limits(robot, start, goal):
+    """An S-curve line starts and ends at rest (no speed, no acceleration): no joint is
+    named as limiting there (it named the first joint's speed: "waist speed 0-0 s")."""
+    a = load_assembly(ROBOTS_DIR / f"{robot}.json")
+    plan = plan_move(a, start, goal, linear=True, profile="scurve")
+    lim = axis_limits(a)
+    used = np.maximum(np.abs(plan.velocities) / lim[:, 0],
+                      np.abs(plan.accelerations) / lim[:, 1]).max(axis=1)
+    still = used <= 1e-9
+    assert still[0]  # at rest at the start
+    assert np.all(plan.limiting[still] == -1) and np.all(plan.limit_kind[still] == "")
+    assert np.all(plan.limiting[~still] >= 0)  # and wherever anything moves, one limits
+    runs = [r for r in plan.limiting_runs() if r[2] is not None]
+    assert runs[0][0] > 0 and all(t1 > t0 for t0, t1, _, _ in runs)
+
+
 def test_a_line_of_no_length_is_a_plan_at_rest():
     plan = plan_move(planar_arm(), "a", "a", linear=True)
     assert plan.duration == 0 and plan.limiting_names() == [None]

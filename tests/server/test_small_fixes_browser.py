@@ -1,0 +1,130 @@
+"""Small things a newcomer trips over, second pass, in a real browser (Playwright + Debian's
+Chromium): the limb editor's datum and limits take units as the joint boxes do (`30deg`,
+`0.5rad`, `100mm`); a straight S-curve move names no joint where nothing moves (it said
+"waist speed at 0 s"); no number anywhere in the page reads "-0" when values sit a hair
+below zero."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from playwright.sync_api import expect
+
+from app.formats import load_assembly
+from app.server.routers.motion import player_of
+from tests.server.browser import REPO, TIMEOUT, running_builder, wait_until
+
+pytestmark = pytest.mark.browser
+expect.set_options(timeout=TIMEOUT)
+
+#: Text that shows a negative zero: "-0", "-0.0", "-0.000" not followed by more digits.
+MINUS_ZERO = r"(^|[^0-9.eE])-0(\.0*)?(?![0-9.])"
+
+
+@pytest.fixture(scope="module")
+def builder(tmp_path_factory):
+    sources = [REPO / "robots" / f"{name}.json" for name in ("puma", "scara")]
+    yield from running_builder(tmp_path_factory, sources, parts=REPO / "parts")
+
+
+def open_robot(builder, name: str) -> None:
+    builder.session.commit(lambda _: load_assembly(builder.robots / f"{name}.json"),
+                           file=f"library/{name}", history=False, origin="open")
+
+
+@pytest.fixture
+def tab(builder, browser):
+    player_of(builder.app).pause()
+    open_robot(builder, "puma")
+    context = browser.new_context(viewport={"width": 1280, "height": 800})
+    page = context.new_page()
+    page.set_default_timeout(TIMEOUT)
+    errors: list[str] = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    page.goto(builder.url, wait_until="domcontentloaded")
+    page.wait_for_function("r => window.builder && window.builder.drawn.revision >= r",
+                           arg=builder.session.current().revision)
+    yield page
+    context.close()
+    assert not errors, errors
+
+
+def drawn(tab, builder) -> None:
+    tab.wait_for_function("r => window.builder.drawn.revision >= r",
+                          arg=builder.session.current().revision)
+
+
+def test_the_limb_editor_takes_units(tab, builder):
+    tab.get_by_test_id("limb-forearm").click()
+    expect(tab.get_by_test_id("limb-name")).to_have_value("forearm")
+    tab.fill("#limb-datum", "10deg")
+    tab.fill("#limb-min", "-130 °")
+    tab.fill("#limb-max", "2.3rad")
+    expect(tab.get_by_test_id("limb-datum-error")).to_be_hidden()
+    expect(tab.get_by_test_id("limb-limits-error")).to_be_hidden()
+    tab.click("#limb-apply")
+    expect(tab.get_by_test_id("status")).to_have_text("limb changed")
+    forearm = builder.session.assembly.limb("forearm")
+    assert forearm.datum == pytest.approx(math.radians(10))
+    assert forearm.limits == pytest.approx((math.radians(-130), 2.3))
+    expect(tab.locator("#limb-max")).to_have_value(str(round(math.degrees(2.3), 6)))
+
+    # a slider's joint: metres, or mm and cm; degrees are refused, naming the units it takes
+    open_robot(builder, "scara")
+    drawn(tab, builder)
+    tab.get_by_test_id("limb-lift").click()
+    expect(tab.get_by_test_id("limb-name")).to_have_value("lift")
+    tab.fill("#limb-min", "30deg")
+    expect(tab.get_by_test_id("limb-limits-error")).to_have_text(
+        "lower limit: '30deg' has a unit this joint does not take (use m, mm, cm)")
+    tab.fill("#limb-min", "-90mm")
+    tab.fill("#limb-max", "9cm")
+    expect(tab.get_by_test_id("limb-limits-error")).to_be_hidden()
+    tab.click("#limb-apply")
+    expect(tab.get_by_test_id("status")).to_have_text("limb changed")
+    assert builder.session.assembly.limb("lift").limits == pytest.approx((-0.09, 0.09))
+
+
+def test_a_straight_s_curve_names_no_joint_where_nothing_moves(tab, builder):
+    tab.select_option("[data-testid=motion-from]", "home")
+    tab.select_option("[data-testid=motion-to]", "work")
+    tab.check("[data-testid=motion-linear]")
+    tab.select_option("[data-testid=motion-profile]", "scurve")
+    tab.click("[data-testid=motion-plan]")
+    summary = tab.get_by_test_id("motion-summary")
+    expect(summary).to_contain_text("home → work (linear)")
+    plan = player_of(builder.app).plan
+    assert plan.profile == "scurve" and plan.tool is not None
+    assert plan.limiting[0] == -1  # at rest at the start: nothing limits
+    text = summary.text_content()
+    assert "Limiting: " in text and " at 0 s" not in text, text
+    first = text.split("Limiting: ", 1)[1].split(";")[0]  # e.g. "upper_arm acceleration 0.01–…"
+    assert not first.split()[-2].startswith("0–"), text
+
+
+def test_no_number_in_the_page_reads_minus_zero(tab, builder):
+    scan = """re => { const out = [], pattern = new RegExp(re);
+        const walk = document.createTreeWalker(document.body, NodeFilter.SHOW_TEXT);
+        while (walk.nextNode()) {
+          const node = walk.currentNode, box = node.parentElement;
+          if (box.closest('[hidden]') === null && pattern.test(node.textContent)) {
+            out.push(`${box.id || box.tagName}: ${node.textContent.trim().slice(0, 80)}`);
+          }
+        }
+        for (const el of document.querySelectorAll('input, select')) {
+          if (pattern.test(el.value ?? '')) out.push(`${el.id || el.tagName} = ${el.value}`);
+        }
+        return out; }"""
+    for robot, limb in (("puma", "waist"), ("scara", "lift")):
+        open_robot(builder, robot)
+        a = builder.session.assembly
+        builder.session.set_values({n: -1e-9 for n in a.joint_names})  # a hair below zero
+        drawn(tab, builder)
+        wait_until(lambda: tab.evaluate("window.builder.state().values") is not None, "values")
+        tab.get_by_test_id(f"limb-{limb}").click()
+        expect(tab.get_by_test_id("limb-name")).to_have_value(limb)
+        assert tab.evaluate(scan, MINUS_ZERO) == [], robot
+        tab.click("[data-testid=tab-part]")
+        assert tab.evaluate(scan, MINUS_ZERO) == [], f"{robot}: part designer"
+        tab.click("[data-testid=tab-assembly]")
