@@ -25,10 +25,12 @@ function say(text, error = false) {
   s.className = error ? "error" : "ok";
 }
 
+/** Run fn, then say ``what`` (or the sentence fn returned: what it did instead). */
 async function act(what, fn) {
   try {
-    await withBusy(fn);
-    if (what) say(what);
+    const said = await withBusy(fn);
+    if (typeof said === "string") say(said);
+    else if (what) say(what);
   } catch (e) {
     say(e.message, true);
   }
@@ -347,7 +349,9 @@ async function refreshKeyframes() {
       button("Update", "Set to the present pose", () => call("PUT", `/api/keyframes/${encodeURIComponent(name)}`)),
       button("Rename", "Rename this keyframe", async () => {
         const to = prompt(`Rename keyframe '${name}' to`, name);
-        if (to && to !== name) await call("PATCH", `/api/keyframes/${encodeURIComponent(name)}`, { name: to });
+        if (!to || to.trim() === name) return `not renamed: keyframe '${name}' is as it was`;
+        await call("PATCH", `/api/keyframes/${encodeURIComponent(name)}`, { name: to.trim() });
+        return `keyframe '${name}' renamed to '${to.trim()}'`;
       }),
       button("Delete", "Delete this keyframe", () => call("DELETE", `/api/keyframes/${encodeURIComponent(name)}`)));
     return li;

@@ -128,3 +128,16 @@ def test_no_number_in_the_page_reads_minus_zero(tab, builder):
         tab.click("[data-testid=tab-part]")
         assert tab.evaluate(scan, MINUS_ZERO) == [], f"{robot}: part designer"
         tab.click("[data-testid=tab-assembly]")
+
+
+def test_cancelling_a_keyframes_rename_says_so(tab, builder):
+    tab.once("dialog", lambda d: d.dismiss())
+    tab.click("[data-testid=keyframe-rename-home]")
+    expect(tab.get_by_test_id("motion-status")).to_have_text(
+        "not renamed: keyframe 'home' is as it was")  # it said "rename: home", as if done
+    assert set(builder.session.assembly.keyframes) == {"home", "work"}
+    tab.once("dialog", lambda d: d.accept("start"))
+    tab.click("[data-testid=keyframe-rename-home]")
+    expect(tab.get_by_test_id("motion-status")).to_have_text(
+        "keyframe 'home' renamed to 'start'")
+    assert set(builder.session.assembly.keyframes) == {"start", "work"}
