@@ -221,17 +221,20 @@ function formDrive() {
 const MOTOR_NEEDS = { voltage: "voltage (V)", stall_torque: "stall torque (N·m)",
   no_load_rpm: "no-load speed (rpm)", resistance: "resistance (Ω)" };
 
+/** Throws the sentence naming every datasheet figure the form's drive lacks ("… then
+ *  ``next``"), in the page's words rather than the server's ("motor has no voltage"). */
+function needFigures(drive, next) {
+  const missing = Object.keys(MOTOR_NEEDS).filter((f) => drive.motor[f] === undefined);
+  if (!missing.length) return;
+  const named = missing.map((f) => MOTOR_NEEDS[f]);
+  const list = named.length > 1 ? `${named.slice(0, -1).join(", ")} and ${named[named.length - 1]}` : named[0];
+  throw new Error(`fill in the motor's ${list} from its datasheet, then ${next}`);
+}
+
 async function analyse() {
   const joint = $("motor-source").value;
   const body = joint && !ms.formEdited && ms.drives[joint] ? { joint } : { drive: formDrive() };
-  if (body.drive) {
-    const missing = Object.keys(MOTOR_NEEDS).filter((f) => body.drive.motor[f] === undefined);
-    if (missing.length) {
-      const named = missing.map((f) => MOTOR_NEEDS[f]);
-      const list = named.length > 1 ? `${named.slice(0, -1).join(", ")} and ${named[named.length - 1]}` : named[0];
-      throw new Error(`fill in the motor's ${list} from its datasheet, then Analyse`);
-    }
-  }
+  if (body.drive) needFigures(body.drive, "Analyse");
   ms.analysis = await call("POST", "/api/motor", body);
   drawMotor();
 }
@@ -310,7 +313,9 @@ function wireMotor() {
   $("motor-apply").onclick = () => act("", async () => {
     const j = $("motor-source").value;
     if (!j) throw new Error("choose a joint to give this drive to");
-    await call("PUT", `/api/drives/${encodeURIComponent(j)}`, formDrive());
+    const drive = formDrive();
+    needFigures(drive, "Apply");
+    await call("PUT", `/api/drives/${encodeURIComponent(j)}`, drive);
     await refreshDrives();
     ms.formEdited = false;
     await analyse();

@@ -2,7 +2,8 @@
 Chromium): the limb editor's datum and limits take units as the joint boxes do (`30deg`,
 `0.5rad`, `100mm`); a straight S-curve move names no joint where nothing moves (it said
 "waist speed at 0 s"); no number anywhere in the page reads "-0" when values sit a hair
-below zero."""
+below zero; cancelling a keyframe's Rename says so; Apply on an empty motor form names
+the datasheet figures to fill in (not the server's "motor has no voltage")."""
 
 from __future__ import annotations
 
@@ -141,3 +142,24 @@ def test_cancelling_a_keyframes_rename_says_so(tab, builder):
     expect(tab.get_by_test_id("motion-status")).to_have_text(
         "keyframe 'home' renamed to 'start'")
     assert set(builder.session.assembly.keyframes) == {"start", "work"}
+
+
+def test_applying_an_empty_motor_form_names_what_to_fill_in(tab, builder):
+    tab.select_option("[data-testid=motor-source]", "waist")
+    expect(tab.get_by_test_id("motor-voltage")).to_have_value("24")
+    tab.click("[data-testid=motor-remove]")
+    wait_until(lambda: builder.session.assembly.limb("waist").drive is None, "drive removed")
+    tab.select_option("[data-testid=motor-source]", "waist")
+    expect(tab.get_by_test_id("motor-voltage")).to_have_value("")  # no drive: an empty form
+    revision = builder.session.current().revision
+    tab.click("[data-testid=motor-apply]")  # it said "limb 'waist': drive: motor has no voltage"
+    expect(tab.get_by_test_id("motion-status")).to_have_text(
+        "fill in the motor's voltage (V), stall torque (N·m), no-load speed (rpm) and "
+        "resistance (Ω) from its datasheet, then Apply")
+    tab.fill("[data-testid=motor-voltage]", "24")
+    tab.click("[data-testid=motor-apply]")
+    expect(tab.get_by_test_id("motion-status")).to_have_text(
+        "fill in the motor's stall torque (N·m), no-load speed (rpm) and resistance (Ω) "
+        "from its datasheet, then Apply")
+    assert builder.session.current().revision == revision  # refused: nothing changed
+    assert builder.session.assembly.limb("waist").drive is None
