@@ -398,6 +398,7 @@ class Viewer:
         self._marker = marker_scale(world_points(a, change.transforms))
         axes = self.server.scene.world_axes
         axes.axes_length, axes.axes_radius = 0.5 * self._marker, 0.0125 * self._marker
+        axes.origin_radius = 0.025 * self._marker  # viser sizes it once, at creation
         local = local_transforms(a, change.transforms)
         colors = limb_colors(a)
         # A fresh root on every rebuild: viser's client keeps the pose last pushed to a

@@ -47,3 +47,17 @@ def test_a_small_robot_gets_small_axes_and_points(height):
         assert max(point_sizes(viewer)) == pytest.approx(0.02)
     finally:
         viewer.close()
+
+
+def test_the_world_axes_origin_sphere_follows_the_robot_too():
+    """viser sizes a frame's origin sphere (yellow, twice the axes' radius) once, when the
+    frame is made: for a 0.2 m robot it stayed 5 cm across over 1 cm thin axes."""
+    viewer = Viewer(EditSession(small_robot(0.2)), port=0)
+    try:
+        axes = viewer.server.scene.world_axes
+        assert axes.origin_radius == pytest.approx(2 * axes.axes_radius)
+        assert axes.origin_radius < 0.025 / 2  # under half the full size
+        viewer.session.commit(lambda _: load_assembly(ROBOTS_DIR / "puma.json"), history=False)
+        assert axes.origin_radius == pytest.approx(0.025)  # the Puma: full size again
+    finally:
+        viewer.close()
