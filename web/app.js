@@ -183,6 +183,7 @@ function connect() {
     }
     else if (msg.type === "cloud") window.dispatchEvent(new CustomEvent("builder:cloud", { detail: msg }));
     else if (msg.type === "pick") window.dispatchEvent(new CustomEvent("builder:pick", { detail: msg }));
+    else if (msg.type === "draw") drawModeFrom(msg.draw);
   };
   socket.onclose = () => {
     if (link.open) { // it was connected: say so once, where the user looks
@@ -753,12 +754,14 @@ function fillEditor() {
 }
 
 /** The limb form's numbers, checked: {datum, limits} or throws (the sentence shown beside
- *  the field). Both limits blank: no limits. */
+ *  the field). Both limits blank: no limits. Each takes a unit as a joint box does
+ *  (`30deg`, `0.5rad`; `100mm`), else it is in the unit shown (° or m). */
 function formNumbers(limb) {
-  const datum = parseNumber($("limb-datum").value, "datum");
+  const degrees = unitOf(limb) === "°";
+  const datum = parseJointValue($("limb-datum").value, "datum", degrees);
   if (fieldError("limb-datum", datum.error)) throw new Error(datum.error);
-  const lo = parseNumber($("limb-min").value, "lower limit");
-  const hi = parseNumber($("limb-max").value, "upper limit");
+  const lo = parseJointValue($("limb-min").value, "lower limit", degrees);
+  const hi = parseJointValue($("limb-max").value, "upper limit", degrees);
   let problem = lo.error || hi.error || null;
   if (!problem && lo.blank !== hi.blank) problem = "give both limits, or leave both blank for a joint without limits";
   if (!problem && !lo.blank && lo.value > hi.value) {
@@ -1138,6 +1141,13 @@ function refreshDrawMode() {
   const asked = ++drawModeAsked;
   call("GET", "/api/view").then((v) => { if (asked === drawModeAsked) $("draw-mode").value = v.draw; })
     .catch(() => { $("draw-mode").parentElement.hidden = true; });
+}
+
+/** The draw mode the server pushed (chosen in viser's own dropdown or another tab, or a
+ *  meshed robot opened): the latest word, so an answer to an earlier ask is dropped. */
+function drawModeFrom(mode) {
+  drawModeAsked++;
+  $("draw-mode").value = mode;
 }
 
 function wireView() {

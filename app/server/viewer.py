@@ -69,8 +69,11 @@ REFRAME = ("open", "import", "new")
 TREE_LIMIT = 100
 #: Robots with more joints get no sliders in viser's panel (the page has them all).
 MAX_SLIDERS = 64
-#: viser's default vertical field of view (degrees), for fitting the robot in it.
-FOV_DEGREES = 50.0
+#: Fit leaves this much room around the robot's bounding sphere (1.15: 15 % more).
+FIT_MARGIN = 1.15
+#: Fit frames a robot as if its bounding sphere were at least this big (metres): a
+#: robot of one point still gets a camera outside viser's near plane (0.01 m).
+MIN_FIT_RADIUS = 0.01
 #: The colour of a colliding limb's lines and points (the page's COLLIDING_COLOR).
 COLLIDING_RGB = (0xD0, 0x02, 0x1B)
 #: A joint's limb by its motor's margin (app.motion.suggest.margin_colours; the page's).
@@ -148,6 +151,25 @@ def marker_scale(points: np.ndarray) -> float:
     return float(np.clip(extent / MARKER_EXTENT, 0.02, 1.0))
 
 
+def fit_distance(radius: float, fov: float, aspect: float) -> float:
+    """How far (metres) a camera of vertical field of view ``fov`` (radians) and
+    ``aspect`` (width over height) stands from a sphere of ``radius`` (metres, at
+    least MIN_FIT_RADIUS) for the sphere, FIT_MARGIN bigger, to just fit the
+    narrower of its vertical and horizontal fields of view."""
+    half = min(fov / 2, float(np.arctan(np.tan(fov / 2) * aspect)))
+    return FIT_MARGIN * max(radius, MIN_FIT_RADIUS) / float(np.sin(half))
+
+
+def camera_view(client: viser.ClientHandle) -> tuple[float, float] | None:
+    """(vertical field of view in radians, aspect) of a viser client's camera, or
+    None before the client has reported its camera (viser asserts until then)."""
+    try:
+        fov, aspect = client.camera.fov, client.camera.aspect
+    except (AssertionError, ZeroDivisionError):
+        return None
+    return (fov, aspect) if fov > 0 and aspect > 0 else None
+
+
 class Viewer:
     """viser bound to ``session``: call :meth:`close` to stop it."""
 
@@ -163,6 +185,7 @@ class Viewer:
         self.session = session
         self.own_site = own_site
         self._followers: list[Callable[[Change], None]] = []
+        self._draw_watchers: list[Callable[[str], None]] = []  # see watch_draw
         self._deferred = Deferred(self._follow, name="viewer") if deferred else None
         # viser prints its own (internal) address; the user opens the app's, so keep it quiet.
         with contextlib.redirect_stdout(io.StringIO()):
@@ -257,8 +280,29 @@ class Viewer:
                 self._solids.show(mode != "lines", self._transforms)
 
     def _draw_callback(self, event: viser.GuiEvent) -> None:
+        # every change of the dropdown's value: a viser client's choice, or the server's
+        # own (set_draw, or a rebuild choosing "both" for a meshed robot)
         if event.client is not None and event.target.value != self._draw:
             self.set_draw(event.target.value)
+        mode = self._draw_menu.value
+        for listener in list(self._draw_watchers):
+            try:
+                listener(mode)
+            except Exception:  # one broken listener must not keep the others from hearing
+                _log.exception("a listener of the draw mode failed")
+
+    def watch_draw(self, listener: Callable[[str], None]) -> Callable[[], None]:
+        """Call ``listener(mode)`` after every change of what the view draws ("lines",
+        "solids", "both"), whoever made it: the page (:meth:`set_draw`), viser's own
+        "Draw" dropdown, or a meshed robot opened; returns the unsubscribe. It may be
+        called under the session's lock: it must not block."""
+        self._draw_watchers.append(listener)
+
+        def unwatch() -> None:
+            if listener in self._draw_watchers:
+                self._draw_watchers.remove(listener)
+
+        return unwatch
 
     def follow(self, listener: Callable[[Change], None]) -> Callable[[], None]:
         """Call ``listener(change)`` after the viewer's own update of every change, on the
@@ -286,24 +330,29 @@ class Viewer:
     def fit_camera(self, assembly: Assembly | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Aim the camera at the robot (default: the session's) from the page's default
         view direction (azimuth 30°, elevation 20°: in front, to the left, above), far
-        enough for its bounding sphere to fill viser's 50° field of view; for clients to
-        come and those connected. Returns (look_at, position)."""
+        enough for its bounding sphere to fit the camera's field of view (each client's
+        own vertical field of view and aspect, read from viser; for clients to come,
+        the initial camera's field of view, square), however small the robot
+        (:func:`fit_distance`). Returns (look_at, position) of the initial camera."""
         assembly = assembly if assembly is not None else self.session.assembly
         points = world_points(assembly, limb_transforms(assembly))
         lo, hi = points.min(axis=0), points.max(axis=0)
         centre = (lo + hi) / 2
-        radius = max(float(np.linalg.norm(hi - lo)) / 2, 0.1)
-        distance = 1.15 * radius / np.sin(np.radians(FOV_DEGREES) / 2)
+        radius = float(np.linalg.norm(hi - lo)) / 2
         az, el = np.radians(30.0), np.radians(20.0)
         # the page's eye, Rz(az)^T Rx(el)^T (0, -1, 0) (docs/conventions.md, "Projections")
         direction = np.array([-np.sin(az) * np.cos(el), -np.cos(az) * np.cos(el), np.sin(el)])
-        eye = centre + distance * direction
-        self.server.initial_camera.look_at = tuple(centre)
-        self.server.initial_camera.position = tuple(eye)
+        initial = self.server.initial_camera
+        eye = centre + fit_distance(radius, initial.fov, 1.0) * direction
+        initial.look_at = tuple(centre)
+        initial.position = tuple(eye)
         for client in self.server.get_clients().values():
+            view = camera_view(client)
+            if view is None:  # it has not sent its camera yet: it starts at the initial one
+                continue
             with client.atomic():
-                client.camera.position = eye  # moves look_at along; set it after
-                client.camera.look_at = centre
+                client.camera.position = centre + fit_distance(radius, *view) * direction
+                client.camera.look_at = centre  # setting the position moved look_at along
         return centre, eye
 
     # -- session -> viser -----------------------------------------------------
@@ -356,6 +405,7 @@ class Viewer:
         self._marker = marker_scale(world_points(a, change.transforms))
         axes = self.server.scene.world_axes
         axes.axes_length, axes.axes_radius = 0.5 * self._marker, 0.0125 * self._marker
+        axes.origin_radius = 0.025 * self._marker  # viser sizes it once, at creation
         local = local_transforms(a, change.transforms)
         colors = limb_colors(a)
         # A fresh root on every rebuild: viser's client keeps the pose last pushed to a
