@@ -314,7 +314,6 @@ function receive(msg) {
     indexGeometry();
     fit = null;
     rebuild();
-    if (msg.origin !== "current" && msg.origin !== "page") refreshDrawMode();
   }
   st.outlines = msg.transforms && st.outlineLocal
     ? placeOutlines(st.outlineLocal, st.geometry.outline_owner, decodePoints(msg.transforms)) : null;
@@ -1134,8 +1133,9 @@ function loadViewer() {
     .catch(() => { viewer.src = "/viser/"; });
 }
 
-/** The draw-mode select from the server's viewer (which shows a meshed robot's solids
- *  when it opens): read at the start and after every change of robot. */
+/** The draw-mode select from the server's viewer: read at the start (hidden when the
+ *  server has no 3D view); after that every change comes pushed ({type: "draw"}: a
+ *  page's choice, viser's own dropdown, a meshed robot opened drawn as solids). */
 let drawModeAsked = 0;
 function refreshDrawMode() {
   const asked = ++drawModeAsked;
