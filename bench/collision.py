@@ -67,7 +67,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from app.collision import check, check_transforms, collision_model, find_pairs  # noqa: E402
-from app.collision.check import box_gaps  # noqa: E402
+from app.collision.broad import broad_phase  # noqa: E402
 from app.engine.model import Assembly  # noqa: E402
 from app.engine.pose import pose_batch  # noqa: E402
 from app.formats.mjcf import export_mjcf, joint_name  # noqa: E402
@@ -265,12 +265,10 @@ def verdicts_only(a: Assembly, q: np.ndarray, rounds: int = 3
         r = check(a, q, closest=False, boxes=boxes)
         assert np.array_equal(r.colliding, check(a, q).colliding)
     model = collision_model(a)
-    W = pose_batch(a, q)[:, model.owner] @ model.local
-    C = np.einsum("ngij,gj->ngi", W[..., :3, :3], model.center) + W[..., :3, 3]
-    ga, gb = model.geom_a, model.geom_b
-    sphere = np.linalg.norm(C[:, ga] - C[:, gb], axis=-1) - model.radius[ga] - model.radius[gb]
-    rows, cols = np.nonzero(sphere <= 0)  # the pairs coal gets (margin 0)
-    calls = [len(rows), int((box_gaps(model, W, rows, cols) <= 0).sum())]
+    T = pose_batch(a, q)
+    calls = [int((broad_phase(T, model.owner, model.local, model.center, model.radius,
+                              model.box, model.half, model.geom_a, model.geom_b, 0.0, boxes,
+                              tight=False)[0] <= 0).sum()) for boxes in (False, True)]
     best = [np.inf, np.inf, np.inf]
     runs = (lambda: check(a, q), lambda: check(a, q, closest=False, boxes=False),
             lambda: check(a, q, closest=False, boxes=True))

@@ -27,6 +27,7 @@ import coal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from app.collision.broad import broad_phase, relative, survivors
 from app.collision.geometry import CollisionModel, collision_model
 from app.engine.errors import ModelError
 from app.engine.model import Assembly
@@ -79,7 +80,7 @@ class Collisions:
 
 
 def check(assembly: Assembly, q: ArrayLike | None = None, *, margin: float = 0.0,
-          exact: bool = False, closest: bool = True, boxes: bool | None = None,
+          exact: bool = False, closest: bool = True, boxes: bool = True,
           radius: float | None = None, base: Path | str | None = None) -> Collisions:
     """Check ``assembly`` at joint vectors ``q`` ((J,) or (N, J), default its own values).
 
@@ -99,7 +100,7 @@ def check(assembly: Assembly, q: ArrayLike | None = None, *, margin: float = 0.0
 
 def check_transforms(model: CollisionModel, transforms: ArrayLike, *, margin: float = 0.0,
                      exact: bool = False, closest: bool = True,
-                     boxes: bool | None = None) -> Collisions:
+                     boxes: bool = True) -> Collisions:
     """Check limb transforms ``transforms`` ((L, 4, 4) or (N, L, 4, 4), world) against
     ``model`` (see :func:`check`)."""
     if not (np.isfinite(margin) and margin >= 0):
@@ -118,23 +119,16 @@ def check_transforms(model: CollisionModel, transforms: ArrayLike, *, margin: fl
         return Collisions(parts[0].pairs, *(np.concatenate([getattr(c, f) for c in parts])
                                             for f in ("distance", "exact", "colliding",
                                                       "closest")))
-    W = T[:, model.owner] @ model.local  # (N, G, 4, 4) each geometry in the world
-    C = np.einsum("ngij,gj->ngi", W[..., :3, :3], model.center) + W[..., :3, 3]
-    ga, gb = model.geom_a, model.geom_b
-    bound = (np.linalg.norm(C[:, ga] - C[:, gb], axis=-1)
-             - model.radius[ga] - model.radius[gb])  # (N, P)
+    bound, R, t = broad_phase(T, model.owner, model.local, model.center, model.radius,
+                              model.box, model.half, model.geom_a, model.geom_b, margin,
+                              boxes and not exact, tight=closest)
+    if not (closest or exact or margin > 0):
+        return _verdicts(model, bound, R, t)
     need = np.ones((N, P), dtype=bool) if exact else bound <= margin
-    if (not closest if boxes is None else boxes) and not exact:
-        # the boxes' test on the spheres' survivors
-        rows, cols = np.nonzero(need)
-        if len(rows):
-            tight = np.maximum(bound[rows, cols], box_gaps(model, W, rows, cols))
-            bound[rows, cols] = tight
-            need[rows, cols] = tight <= margin
     d = np.full((N, P), np.nan)
+    rows, cols = np.nonzero(need)
     with model.workspace.lock:
-        narrow = _Narrow(model, W)
-        rows, cols = np.nonzero(need)
+        narrow = _Narrow(model, R, t)
         for n, p in zip(rows.tolist(), cols.tolist(), strict=True):
             d[n, p] = narrow(n, p)
         for n in range(N) if closest else ():  # the closest pair, exactly
@@ -151,30 +145,36 @@ def check_transforms(model: CollisionModel, transforms: ArrayLike, *, margin: fl
     return Collisions(model.pair_names, distance, ex_min <= lb_min, colliding, nearest)
 
 
-def box_gaps(model: CollisionModel, W: NDArray[np.float64], rows: NDArray[np.int64],
-             cols: NDArray[np.int64]) -> NDArray[np.float64]:
-    """(M,) lower bounds of the distance (metres) of geometry pairs ``cols`` at poses
-    ``rows``, from their bounding boxes: the largest gap ``|t . L| - r_a(L) - r_b(L)``
-    over the boxes' 6 face normals L (``t`` from one centre to the other, ``r(L)`` a
-    box's half extent along L: the separating axis test without the 9 edge-edge axes,
-    which cost more than the few pairs they would part); at most 0 when the boxes
-    overlap along every one. ``W`` (N, G, 4, 4) the geometries in the world."""
-    ga, gb = model.geom_a[cols], model.geom_b[cols]
-    A = _mul(W[rows, ga], model.box[ga])  # (M, 4, 4) each box in the world
-    B = _mul(W[rows, gb], model.box[gb])
-    Ra, Rb = A[:, :3, :3], B[:, :3, :3]  # columns: the boxes' face normals
-    R = np.abs(_mul(np.swapaxes(Ra, 1, 2), Rb))  # |a_i . b_j|
-    t = B[:, :3, 3] - A[:, :3, 3]
-    ha, hb = model.half[ga], model.half[gb]
-    on_a = np.abs((Ra * t[:, :, None]).sum(axis=1)) - ha - (R * hb[:, None, :]).sum(axis=2)
-    on_b = np.abs((Rb * t[:, :, None]).sum(axis=1)) - hb - (R * ha[:, :, None]).sum(axis=1)
-    return np.maximum(on_a.max(axis=1), on_b.max(axis=1))
-
-
-def _mul(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``a @ b`` over stacks of small matrices, as broadcast products and a sum (numpy's
-    matmul and einsum take a slow loop on strided stacks of 3x3s: ten times slower)."""
-    return (a[..., :, :, None] * b[..., None, :, :]).sum(axis=-2)
+def _verdicts(model: CollisionModel, bound: NDArray[np.float64], R: NDArray[np.float64],
+              t: NDArray[np.float64]) -> Collisions:
+    """The verdicts alone: coal's boolean collide (no depth, no distance) on the geometry
+    pairs the broad phase left within 0, each limb pair's lowest bound first, and none
+    more of a limb pair once one of its pairs collides at that pose; each pair as b
+    placed in a's coordinates (one transform to hand over). ``distance`` is the broad
+    phase's lower bound."""
+    N, K = len(bound), len(model.pairs)
+    rows, distance = survivors(bound, 0.0, model.starts)
+    colliding = np.zeros((N, K), dtype=bool)
+    done = -1
+    Rr, tr = relative(R, t, rows, model.geom_a, model.geom_b)
+    work, solvers = model.workspace, model.colliders
+    origin, there = coal.Transform3s(), coal.Transform3s()
+    request, result = work.verdict_request, work.verdict
+    with work.lock:  # one loop, no call but coal's (the per-call cost is Python's)
+        for m, (n, k, p) in enumerate(rows.tolist()):
+            key = n * K + k  # pose n, limb pair k
+            if key == done:
+                continue
+            there.setRotation(Rr[m])
+            there.setTranslation(tr[m])
+            result.clear()
+            if solvers[p](origin, there, request, result):
+                colliding[n, k] = True
+                done = key
+    nearest = np.where(colliding.any(axis=1),
+                       np.argmin(np.where(colliding, distance, np.inf), axis=1), -1)
+    return Collisions(model.pair_names, distance, np.zeros((N, K), dtype=bool), colliding,
+                      nearest)
 
 
 def _closest(narrow: _Narrow, n: int, done: NDArray[np.bool_], d: NDArray[np.float64],
@@ -194,10 +194,10 @@ def _closest(narrow: _Narrow, n: int, done: NDArray[np.bool_], d: NDArray[np.flo
 class _Narrow:
     """coal's signed distance of geometry pair ``p`` at pose ``n``, transforms set lazily."""
 
-    def __init__(self, model: CollisionModel, W: NDArray[np.float64]) -> None:
+    def __init__(self, model: CollisionModel, R: NDArray[np.float64],
+                 t: NDArray[np.float64]) -> None:
         self.model = model
-        self.R = np.ascontiguousarray(W[..., :3, :3])  # (N, G, 3, 3): each [n, g] contiguous
-        self.t = np.ascontiguousarray(W[..., :3, 3])
+        self.R, self.t = R, t  # (N, G, 3, 3), (N, G, 3): each [n, g] contiguous
         work = model.workspace
         self.tf, self.request, self.result = work.transforms, work.request, work.result
         self.at = [-1] * len(model.geometries)
@@ -219,4 +219,3 @@ class _Narrow:
             solver = self.solvers[p] = coal.ComputeDistance(g[a], g[b])
         self.result.clear()
         return float(solver(self._place(n, a), self._place(n, b), self.request, self.result))
-

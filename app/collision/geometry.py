@@ -46,6 +46,8 @@ class Workspace:
     transforms: list[coal.Transform3s]
     request: coal.DistanceRequest
     result: coal.DistanceResult
+    verdict_request: coal.CollisionRequest
+    verdict: coal.CollisionResult
     lock: threading.Lock
 
 
@@ -92,8 +94,18 @@ class CollisionModel:
     @cached_property
     def workspace(self) -> Workspace:
         """Reusable coal transforms and request/result objects, with the lock guarding them."""
+        verdict = coal.CollisionRequest()
+        verdict.enable_contact = False  # the verdict alone: GJK, no EPA for a depth
         return Workspace([coal.Transform3s() for _ in self.geometries], coal.DistanceRequest(),
-                         coal.DistanceResult(), threading.Lock())
+                         coal.DistanceResult(), verdict, coal.CollisionResult(),
+                         threading.Lock())
+
+    @cached_property
+    def colliders(self) -> list[coal.ComputeCollision]:
+        """coal's collide of each geometry pair (``geom_a``, ``geom_b`` order), made the
+        first time a verdict is asked."""
+        g = self.geometries
+        return [coal.ComputeCollision(g[a], g[b]) for a, b in zip(*self.geom_lists, strict=True)]
 
     @property
     def colliding_limbs(self) -> tuple[str, ...]:
