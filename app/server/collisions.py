@@ -2,8 +2,10 @@
 
 A listener of the edit session hands each change to one worker thread
 (app.server.latest.Latest: the newest change wins, a stale one is dropped), so
-a slider move pays only the hand-over; the worker checks the new pose with the
-collision model of the assembly's structure (built once per structure, the
+a slider move pays only the hand-over; the worker waits for the live hub to
+have written the pages' message of that change (``after``: the pose goes out
+first, the check does not hold the interpreter meanwhile), then checks the new
+pose with the collision model of the assembly's structure (built once per structure, the
 hulls included, then reused by every move) and keeps the report: the
 revision it is for, the colliding limbs and pairs, the closest pair and its
 signed distance (metres). A robot whose geometry cannot be built (a mesh file
@@ -64,6 +66,7 @@ class CollisionWatch:
         self._lock = threading.Lock()
         self._watchers: list[Callable[[Report], None]] = []
         self._report = Report(-1)
+        self._first: Callable[[int], object] | None = None
         self._worker: Latest[Change] = Latest(self._work, name="collisions")
         self._worker.submit(session.current())
         self._unsubscribe = session.subscribe(self._worker.submit)
@@ -89,11 +92,18 @@ class CollisionWatch:
                     self._watchers.remove(watcher)
         return unsubscribe
 
+    def after(self, first: Callable[[int], object]) -> None:
+        """Have the worker call ``first(revision)`` before it checks a change (the live
+        hub's wait for the pages' message of that change: the pose goes out first)."""
+        self._first = first
+
     def close(self) -> None:
         self._unsubscribe()
         self._worker.close()
 
     def _work(self, change: Change) -> None:
+        if self._first is not None:
+            self._first(change.revision)
         report = report_of(change)
         with self._lock:
             if report.revision < self._report.revision:

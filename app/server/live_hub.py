@@ -21,7 +21,9 @@ A self-collision report (app.server.collisions.CollisionWatch) whose verdict
 differs from the last one pushed (the colliding limbs and pairs, or the error) is
 pushed to every page as ``{"type": "collisions", "revision", "colliding", "limbs",
 "pairs", "closest", "error", "seconds"}`` (the fields of GET /api/collisions), so
-the pages draw the colliding limbs red and name the pair; a page that connects
+the pages draw the colliding limbs red and name the pair; the watch checks a change
+only once the pages' state text of it is written (:meth:`Hub.state_written`, at
+most STATE_FIRST seconds), so the check never delays a slider's pose; a page that connects
 while the robot collides is sent the present report after the state. A
 page that falls behind is sent only what supersedes its backlog (see
 :func:`supersede`). Page to server:
@@ -59,6 +61,8 @@ FULL, POSE, ERROR, PLAYBACK, CLOUD = "full", "pose", "error", "playback", "works
 SHOWN = "cloud"  # the workspace cloud shown or hidden (one toggle for every view)
 PICK = "pick"  # a point clicked in the 3D view (app/server/point_pick.py): every one kept
 COLLISIONS = "collisions"
+#: Longest a collision check waits for the pages' state message of its change (seconds).
+STATE_FIRST = 0.02
 
 
 class Outgoing:
@@ -66,12 +70,13 @@ class Outgoing:
     not while the session commits (so a commit only hands the change on), once for all
     the pages, and not at all when each page has a newer one to send instead."""
 
-    __slots__ = ("_lock", "_text", "change")
+    __slots__ = ("_lock", "_text", "_written", "change")
 
-    def __init__(self, change: Change) -> None:
+    def __init__(self, change: Change, written: Callable[[int], None] | None = None) -> None:
         self.change = change
         self._text: str | None = None
         self._lock = threading.Lock()
+        self._written = written  # told the revision once the text is written
 
     @property
     def written(self) -> bool:
@@ -83,6 +88,8 @@ class Outgoing:
         with self._lock:
             if self._text is None:
                 self._text = write(self.change, full=self.change.structural)
+                if self._written is not None:
+                    self._written(self.change.revision)
             return self._text
 
 
@@ -106,6 +113,8 @@ class Hub:
         self._player: Player | None = None
         self._collisions: CollisionWatch | None = None
         self._verdict: tuple = _verdict(None)  # the last verdict pushed: none collide
+        self._written = threading.Condition()
+        self._written_revision = -1  # the newest change whose state text is written
         self.mover = Mover(session)
 
     def follow(self, player: Player) -> None:
@@ -126,9 +135,26 @@ class Hub:
             self._fan_out((PICK, json.dumps({"type": "pick", "limb": limb, "point": point})))
 
     def follow_collisions(self, watch: CollisionWatch) -> None:
-        """Push every self-collision report of ``watch`` to every page (see the notes)."""
+        """Push every self-collision report of ``watch`` to every page (see the notes);
+        its worker checks a change once the pages' state text of it is written
+        (:meth:`state_written`), so a slider's pose goes out first, the check after."""
         self._collisions = watch
         watch.subscribe(self._on_collisions)
+        watch.after(self.state_written)
+
+    def state_written(self, revision: int, timeout: float | None = None) -> bool:
+        """Wait until the state message of change ``revision`` (or a newer one) is written
+        for the pages, at most ``timeout`` seconds (default STATE_FIRST); at once when no
+        page is connected. Whether it was."""
+        with self._written:
+            return self._written.wait_for(
+                lambda: not self._pages or self._written_revision >= revision,
+                STATE_FIRST if timeout is None else timeout)
+
+    def _on_written(self, revision: int) -> None:
+        with self._written:
+            self._written_revision = max(self._written_revision, revision)
+            self._written.notify_all()
 
     def _on_collisions(self, report: Report) -> None:
         verdict = _verdict(report)
@@ -151,7 +177,8 @@ class Hub:
 
     def _on_change(self, change: Change) -> None:
         if self._pages:
-            self._fan_out((FULL if change.structural else POSE, Outgoing(change)))
+            self._fan_out((FULL if change.structural else POSE,
+                           Outgoing(change, self._on_written)))
 
     def _on_playback(self, status: dict) -> None:
         if self._pages:

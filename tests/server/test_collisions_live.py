@@ -152,3 +152,39 @@ def test_a_slider_move_into_collision_turns_the_solids_red(api):
         assert (viewer.solid_colors("waist") != COLLIDING_RGB).any(axis=1).all()
     finally:
         viewer.close()
+
+
+def test_a_check_waits_for_the_pages_pose_message_of_its_change(monkeypatch):
+    """The pose goes out first: with a page connected, the collision worker checks a
+    change only once the page's state text of it is written (at once after that), so
+    the check never holds the interpreter while the pose message waits for it."""
+    import asyncio
+    import time
+
+    from app.server import live_hub
+    from app.server.collisions import CollisionWatch
+    from app.server.scene import message
+
+    monkeypatch.setattr(live_hub, "STATE_FIRST", 30.0)  # no timeout within the test
+    session = EditSession(load_assembly(PUMA), file="puma")
+    hub, watch = live_hub.Hub(session), CollisionWatch(session)
+    hub.follow_collisions(watch)
+    assert watch.wait(30).revision == session.current().revision  # no page: no wait
+
+    async def page() -> tuple[int, int, int, float]:
+        queue = hub.connect()
+        await queue.get()  # the present state
+        change = await asyncio.to_thread(session.set_values, FOLDED)
+        kind, item = await queue.get()
+        assert kind == POSE and item.change.revision == change.revision
+        await asyncio.sleep(0.3)
+        waiting = watch.report.revision  # not checked yet: its text is not written
+        t = time.perf_counter()
+        item.text(message)
+        report = await asyncio.to_thread(watch.wait, 30)
+        hub.disconnect(queue)
+        return change.revision, waiting, report.revision, time.perf_counter() - t
+
+    revision, waiting, checked, seconds = asyncio.run(page())
+    watch.close()
+    assert waiting < revision and checked == revision and seconds < 10
