@@ -37,7 +37,9 @@ socket listening over loopback; each move is ``set_values`` as the page's slider
 sends it, alternately into a collision and out of it (so every move changes the
 verdict and the report is pushed), and the times are from the call to the page
 socket receiving the new pose, and to it receiving the collisions message of that
-revision.
+revision; three set-ups interleaved: no collision watch, the watch checking each
+change at once (as before), and the watch checking it once the pages' pose message
+is written (app.server.live_hub.Hub.state_written, now).
 
 Last, the batched verdicts (``check(..., closest=False)``, what IK answers, the
 solutions, the cloud and motions use) beside the full check, on the same poses.
@@ -79,10 +81,15 @@ ROBOTS = {"Panda, 7 axes (hulls)": "panda_description/urdf/panda.urdf",
           "ANYmal B, 12 joints (primitives)": "anymal_b_simple_description/robots/anymal.urdf"}
 
 
-def per_pose(fn, n: int) -> float:
-    t = time.perf_counter()
-    fn()
-    return (time.perf_counter() - t) / n
+def per_pose(fn, n: int, rounds: int = 5) -> float:
+    """Seconds of CPU per pose of ``fn`` (which checks ``n`` poses), the best of ``rounds``
+    (CPU time: on the shared machine the wall time is mostly other people's work)."""
+    best = np.inf
+    for _ in range(rounds):
+        t = time.process_time()
+        fn()
+        best = min(best, (time.process_time() - t) / n)
+    return best
 
 
 def moving_values(a: Assembly, q: np.ndarray) -> list[dict[int, float]]:
@@ -120,19 +127,19 @@ def bullet(a: Assembly, values: list[dict[int, float]], folder: Path) -> tuple[f
         pb.setCollisionFilterPair(robot, robot, x, y, 0, physicsClientId=client)
     names = urdf_joint_names(a)
     index = {i: joints[names[lb.name]] for i, lb in enumerate(a.limbs) if lb.moves}
-    hits = 0
+    hits: list[bool] = []
 
     def run() -> None:
-        nonlocal hits
+        hits.clear()
         for v in values:
             for i, x in v.items():
                 pb.resetJointState(robot, index[i], x, physicsClientId=client)
             pb.performCollisionDetection(physicsClientId=client)
-            hits += bool(pb.getContactPoints(robot, robot, physicsClientId=client))
+            hits.append(bool(pb.getContactPoints(robot, robot, physicsClientId=client)))
 
     t = per_pose(run, len(values))
     pb.disconnect(client)
-    return t, hits
+    return t, sum(hits)
 
 
 def mj(a: Assembly, values: list[dict[int, float]], folder: Path) -> tuple[float, int]:
@@ -145,17 +152,17 @@ def mj(a: Assembly, values: list[dict[int, float]], folder: Path) -> tuple[float
     for n, v in enumerate(values):
         for i, x in v.items():
             qpos[n, adr[i]] = x
-    hits = 0
+    hits: list[bool] = []
 
     def run() -> None:
-        nonlocal hits
+        hits.clear()
         for row in qpos:
             data.qpos[:] = row
             mujoco.mj_kinematics(model, data)
             mujoco.mj_collision(model, data)
-            hits += data.ncon > 0
+            hits.append(data.ncon > 0)
 
-    return per_pose(run, len(values)), hits
+    return per_pose(run, len(values)), sum(hits)
 
 
 def hot_path(a: Assembly, q: np.ndarray) -> tuple[float, float, float]:
@@ -221,9 +228,11 @@ class PageSocket:
 
 
 def page_path(a: Assembly, q_hit: np.ndarray, q_free: np.ndarray, moves: int,
-              watch: bool = True) -> tuple[list[float], list[float]]:
+              watch: bool = True, first: bool = True) -> tuple[list[float], list[float]]:
     """Per move (ms): set_values to the page's pose message, and to its collisions message
-    (``watch`` false: the server's collision watch closed first, the pose message alone)."""
+    (``watch`` false: the server's collision watch closed first, the pose message alone;
+    ``first`` false: the watch checks each change at once, not after the pages' pose
+    message is written, as before Hub.state_written)."""
     from app.server.run import Builder
 
     b = Builder(a, port=0).start()
@@ -232,6 +241,8 @@ def page_path(a: Assembly, q_hit: np.ndarray, q_free: np.ndarray, moves: int,
         b.app.state.collisions.wait(60)
         if not watch:
             b.app.state.collisions.close()
+        elif not first:
+            b.app.state.collisions.after(None)
         time.sleep(0.5)
         pose_ms: list[float] = []
         report_ms: list[float] = []
@@ -266,9 +277,8 @@ def verdicts_only(a: Assembly, q: np.ndarray, rounds: int = 3
         assert np.array_equal(r.colliding, check(a, q).colliding)
     model = collision_model(a)
     T = pose_batch(a, q)
-    calls = [int((broad_phase(T, model.owner, model.local, model.center, model.radius,
-                              model.box, model.half, model.geom_a, model.geom_b, 0.0, boxes,
-                              tight=False)[0] <= 0).sum()) for boxes in (False, True)]
+    calls = [int((broad_phase(model, T, 0.0, boxes, tight=False)[0] <= 0).sum())
+             for boxes in (False, True)]
     best = [np.inf, np.inf, np.inf]
     runs = (lambda: check(a, q), lambda: check(a, q, closest=False, boxes=False),
             lambda: check(a, q, closest=False, boxes=True))
@@ -302,8 +312,13 @@ def main() -> None:
             t_mj, n_mj = mj(a, values, Path(tmp))
         rows.append((label, len(m.geometries), len(m.pairs), single, given, batched, verdicts,
                      t_pb, t_mj, (n_ours, n_pb, n_mj)))
-    print(f"{args.poses} random poses each; microseconds per pose (ratio: ours batched / "
-          "the other; verdicts: closest=False, contacts only, as the others give)\n")
+    print(f"{args.poses} random poses each; CPU microseconds per pose, the best of 5 runs. What "
+          "each computes: ours single / given transforms / batched: the verdicts and the "
+          "exact closest pair's signed distance (the depth when colliding); ours verdicts "
+          "(closest=False): the colliding pairs only (coal's boolean collide, no depth, no "
+          "distance); pybullet: contact points (verdict and depth of touching pairs); "
+          "MuJoCo mj_collision: contacts (verdict and depth of touching pairs), no "
+          "distance for separated pairs\n")
     print("| robot | geoms | pairs | ours single | ours, given transforms | ours batched | "
           "ours batched, verdicts | pybullet | MuJoCo | batched / pybullet | "
           "batched / MuJoCo | verdicts / MuJoCo | poses colliding (ours, pybullet, MuJoCo) |")
@@ -327,24 +342,34 @@ def main() -> None:
     q = sample_values(a, 400, 2)
     hit = check(a, q, closest=False).colliding.any(axis=1)
     q_hit, q_free = q[hit], q[~hit]
-    moves = min(args.poses, 60)
-    bare_ms, _ = page_path(a, q_hit, q_free, moves, watch=False)
-    pose_ms, report_ms = page_path(a, q_hit, q_free, moves)
+    moves = min(args.poses, 40)
+    runs: dict[str, tuple[list[float], list[float]]] = {}
+    for _ in range(2):  # the three set-ups interleaved, twice
+        for name, watch, first in (("bare", False, True), ("at once", True, False),
+                                   ("pose first", True, True)):
+            pose, report = page_path(a, q_hit, q_free, moves, watch=watch, first=first)
+            runs.setdefault(name, ([], []))
+            runs[name][0].extend(pose)
+            runs[name][1].extend(report)
     print(f"\nSlider moves on the Panda reaching a page (the real server, viser running), "
-          f"{moves} moves alternately into and out of a collision ({len(q_hit)} colliding "
-          "poses of 400 drawn), milliseconds, median / p95 (goal: under 20); load average "
+          f"{2 * moves} moves per set-up (two interleaved runs of {moves}) alternately into "
+          f"and out of a collision ({len(q_hit)} colliding poses of 400 drawn), "
+          "milliseconds from set_values, median / p95 (goal: under 20); load average "
           f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs:\n")
-    print("| pose message, no collision watch | pose message, with the watch | "
-          "collisions message | with / without (medians) |")
-    print("|---:|---:|---:|---:|")
-    print(f"| {median_p95(bare_ms)} | {median_p95(pose_ms)} | {median_p95(report_ms)} | "
-          f"{statistics.median(pose_ms) / statistics.median(bare_ms):.2f} |")
+    print("| set-up | pose message | collisions message |")
+    print("|---|---:|---:|")
+    for name, label in (("bare", "no collision watch"),
+                        ("at once", "watch checking at once (before)"),
+                        ("pose first", "watch checking once the pose is written (now)")):
+        pose, report = runs[name]
+        print(f"| {label} | {median_p95(pose)} | {median_p95(report) if report else '-'} |")
 
     print(f"\nBatched verdicts only (closest=False) beside the full check, {args.poses} "
           "poses, CPU microseconds per pose (the best of 3 interleaved runs), and the "
           "geometry pairs reaching coal:\n")
     print("| robot | full check | verdicts, spheres | verdicts, spheres + boxes | "
-          "pairs to coal (spheres, + boxes) | full / verdicts+boxes | spheres / + boxes |")
+          "pairs the broad phase leaves (spheres, + boxes) | full / verdicts+boxes | "
+          "spheres / + boxes |")
     print("|---|---:|---:|---:|---|---:|---:|")
     for label, rel in ROBOTS.items():
         r = read_urdf(robots_dir() / rel).assembly

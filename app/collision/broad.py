@@ -1,8 +1,10 @@
 """The broad phase of the self-collision checks, compiled by numba (docs/collision.md).
 
 Over every pose and every geometry pair at once, in one call: each geometry is
-carried to the world (``W = T_limb @ local``), then each pair gets a lower
-bound of its distance from its bounding spheres (``|c_a - c_b| - r_a - r_b``)
+carried to the world (``W = T_limb @ local``); a limb pair whose limbs'
+bounding spheres (around all their geometries' spheres) are apart by over
+``margin`` gives that gap to all its geometry pairs; each pair of the others
+gets a lower bound of its distance from its own bounding spheres (``|c_a - c_b| - r_a - r_b``)
 and, where that leaves it within ``margin``, from its bounding boxes: the
 widest gap between the two boxes' projections on one of the separating axis
 test's 15 axes (the 6 face normals and the 9 cross products of one box's
@@ -22,6 +24,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
+
+from app.collision.geometry import CollisionModel
 
 #: Cross products of two edges whose squared length is below this (nearly parallel
 #: edges) are no axis.
@@ -93,46 +97,61 @@ def _box_gap(BR, Bt, half, n, a, b, stop, M, A, s):  # pragma: no cover - compil
 
 
 @njit(cache=True, nogil=True)
-def _bounds(C, BR, Bt, radius, half, ga, gb, margin, boxes, stop, bound
-            ):  # pragma: no cover - compiled
-    """Each pose's and pair's lower bound (N, P), written into ``bound`` (a box test
-    stops at the first axis whose gap is above ``stop``)."""
+def _bounds(T, limb_center, limb_radius, pairs, starts, C, BR, Bt, radius, half, ga, gb,
+            margin, boxes, stop, bound):  # pragma: no cover - compiled
+    """Each pose's and pair's lower bound (N, P), written into ``bound``: a limb pair whose
+    limbs' spheres are apart by over ``margin`` gives that bound to all its geometry
+    pairs; the others' pairs are tested one by one (a box test stops at the first axis
+    whose gap is above ``stop``)."""
     N, P = bound.shape
+    K, L = pairs.shape[0], limb_center.shape[0]
     M, A, s = np.empty((3, 3)), np.empty((3, 3)), np.empty(3)
+    LC = np.empty((L, 3))
     for n in range(N):
-        for p in range(P):
-            a, b = ga[p], gb[p]
-            d = np.sqrt((C[n, a, 0] - C[n, b, 0]) ** 2 + (C[n, a, 1] - C[n, b, 1]) ** 2
-                        + (C[n, a, 2] - C[n, b, 2]) ** 2) - radius[a] - radius[b]
-            if d <= margin and boxes:
-                d = max(d, _box_gap(BR, Bt, half, n, a, b, stop, M, A, s))
-            bound[n, p] = d
+        for j in range(L):
+            for i in range(3):
+                LC[j, i] = (T[n, j, i, 0] * limb_center[j, 0] + T[n, j, i, 1] * limb_center[j, 1]
+                            + T[n, j, i, 2] * limb_center[j, 2] + T[n, j, i, 3])
+        for k in range(K):
+            la, lb = pairs[k, 0], pairs[k, 1]
+            end = starts[k + 1] if k + 1 < K else P
+            apart = np.sqrt((LC[la, 0] - LC[lb, 0]) ** 2 + (LC[la, 1] - LC[lb, 1]) ** 2
+                            + (LC[la, 2] - LC[lb, 2]) ** 2) - limb_radius[la] - limb_radius[lb]
+            if apart > margin:
+                for p in range(starts[k], end):
+                    bound[n, p] = apart
+                continue
+            for p in range(starts[k], end):
+                a, b = ga[p], gb[p]
+                d = np.sqrt((C[n, a, 0] - C[n, b, 0]) ** 2 + (C[n, a, 1] - C[n, b, 1]) ** 2
+                            + (C[n, a, 2] - C[n, b, 2]) ** 2) - radius[a] - radius[b]
+                if d <= margin and boxes:
+                    d = max(d, _box_gap(BR, Bt, half, n, a, b, stop, M, A, s))
+                bound[n, p] = d
 
 
-def broad_phase(transforms: NDArray[np.float64], owner: NDArray[np.int64],
-                local: NDArray[np.float64], center: NDArray[np.float64],
-                radius: NDArray[np.float64], box: NDArray[np.float64],
-                half: NDArray[np.float64], geom_a: NDArray[np.int64],
-                geom_b: NDArray[np.int64], margin: float, boxes: bool, tight: bool = True
+def broad_phase(model: CollisionModel, transforms: NDArray[np.float64], margin: float,
+                boxes: bool = True, tight: bool = True
                 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    """Lower bounds of the distance of every geometry pair at every pose (see the module).
+    """Lower bounds of the distance of every geometry pair of ``model`` at every pose (see
+    the module).
 
-    ``transforms`` (N, L, 4, 4) the limbs in the world; ``owner`` (G,) each geometry's
-    limb, ``local`` (G, 4, 4) its place in the limb, ``center`` (G, 3) and ``radius``
-    (G,) its bounding sphere, ``box`` (G, 4, 4) and ``half`` (G, 3) its bounding box;
-    ``geom_a``, ``geom_b`` (P,) the pairs; ``boxes`` false: the spheres alone; ``tight``
-    false: a box test stops at the first axis that parts the pair by over ``margin``
-    (enough to leave it out; true: the widest gap, the tightest bound).
-    Returns ``bound`` (N, P) metres, and each geometry's world rotation (N, G, 3, 3)
-    and translation (N, G, 3), contiguous per pose and geometry (for coal).
+    ``transforms`` (N, L, 4, 4) the limbs in the world (a strided view will do);
+    ``boxes`` false: the spheres alone; ``tight`` false: a box test stops at the first
+    axis that parts the pair by over ``margin`` (enough to leave it out; true: the
+    widest gap, the tightest bound). Returns ``bound`` (N, P) metres, and each
+    geometry's world rotation (N, G, 3, 3) and translation (N, G, 3), contiguous per
+    pose and geometry (for coal).
     """
-    T = np.ascontiguousarray(transforms, dtype=np.float64)
-    N, G, P = len(T), len(owner), len(geom_a)
+    T = np.asarray(transforms, dtype=np.float64)
+    N, G, P = len(T), len(model.owner), len(model.geom_a)
     R, t = np.empty((N, G, 3, 3)), np.empty((N, G, 3))
     BR, Bt, C = np.empty((N, G, 3, 3)), np.empty((N, G, 3)), np.empty((N, G, 3))
-    _world(T, owner, local, box, center, R, t, BR, Bt, C)
+    _world(T, model.owner, model.local, model.box, model.center, R, t, BR, Bt, C)
     bound = np.empty((N, P))
-    _bounds(C, BR, Bt, radius, half, geom_a, geom_b, float(margin), bool(boxes),
+    limb_center, limb_radius = model.limb_spheres
+    _bounds(T, limb_center, limb_radius, model.pairs, model.starts, C, BR, Bt, model.radius,
+            model.half, model.geom_a, model.geom_b, float(margin), bool(boxes),
             np.inf if tight else float(margin), bound)
     return bound, R, t
 

@@ -31,7 +31,7 @@ from app.collision.broad import broad_phase, relative, survivors
 from app.collision.geometry import CollisionModel, collision_model
 from app.engine.errors import ModelError
 from app.engine.model import Assembly
-from app.engine.pose import pose_batch
+from app.engine.pose import iter_pose_batch
 
 #: Most (pose, geometry pair) entries one pass of the broad phase holds (a batch is cut).
 CHUNK_PAIRS = 1_000_000
@@ -93,9 +93,11 @@ def check(assembly: Assembly, q: ArrayLike | None = None, *, margin: float = 0.0
     pairs it would part anyway, so there it costs more than it saves).
     """
     q = assembly.joint_values() if q is None else np.asarray(q, dtype=np.float64)
-    T = pose_batch(assembly, np.atleast_2d(q))
-    return check_transforms(collision_model(assembly, radius=radius, base=base), T,
-                            margin=margin, exact=exact, closest=closest, boxes=boxes)
+    model = collision_model(assembly, radius=radius, base=base)
+    parts = [check_transforms(model, T, margin=margin, exact=exact, closest=closest,
+                              boxes=boxes)  # each chunk's (n, L, 4, 4) view, not copied
+             for _, T in iter_pose_batch(assembly, np.atleast_2d(q))]
+    return parts[0] if len(parts) == 1 else _joined(parts)
 
 
 def check_transforms(model: CollisionModel, transforms: ArrayLike, *, margin: float = 0.0,
@@ -114,14 +116,10 @@ def check_transforms(model: CollisionModel, transforms: ArrayLike, *, margin: fl
                           np.full(N, -1, dtype=np.int64))
     step = max(1, CHUNK_PAIRS // max(P, 1))
     if N > step:  # a chunk of poses at a time, so the (N, P) arrays stay bounded
-        parts = [check_transforms(model, T[i:i + step], margin=margin, exact=exact,
-                                  closest=closest, boxes=boxes) for i in range(0, N, step)]
-        return Collisions(parts[0].pairs, *(np.concatenate([getattr(c, f) for c in parts])
-                                            for f in ("distance", "exact", "colliding",
-                                                      "closest")))
-    bound, R, t = broad_phase(T, model.owner, model.local, model.center, model.radius,
-                              model.box, model.half, model.geom_a, model.geom_b, margin,
-                              boxes and not exact, tight=closest)
+        return _joined([check_transforms(model, T[i:i + step], margin=margin, exact=exact,
+                                         closest=closest, boxes=boxes)
+                        for i in range(0, N, step)])
+    bound, R, t = broad_phase(model, T, margin, boxes and not exact, tight=closest)
     if not (closest or exact or margin > 0):
         return _verdicts(model, bound, R, t)
     need = np.ones((N, P), dtype=bool) if exact else bound <= margin
@@ -143,6 +141,12 @@ def check_transforms(model: CollisionModel, transforms: ArrayLike, *, margin: fl
     if not closest:  # only a colliding pose's deepest pair is known to be its closest
         nearest = np.where(colliding.any(axis=1), nearest, -1)
     return Collisions(model.pair_names, distance, ex_min <= lb_min, colliding, nearest)
+
+
+def _joined(parts: list[Collisions]) -> Collisions:
+    """The checks of consecutive batches as one."""
+    return Collisions(parts[0].pairs, *(np.concatenate([getattr(c, f) for c in parts])
+                                        for f in ("distance", "exact", "colliding", "closest")))
 
 
 def _verdicts(model: CollisionModel, bound: NDArray[np.float64], R: NDArray[np.float64],

@@ -107,6 +107,21 @@ class CollisionModel:
         g = self.geometries
         return [coal.ComputeCollision(g[a], g[b]) for a, b in zip(*self.geom_lists, strict=True)]
 
+    @cached_property
+    def limb_spheres(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(L, 3) centres in the limbs' shape coordinates and (L,) radii of a sphere around
+        each limb's geometries' bounding spheres (radius 0 at the origin for a limb without
+        geometry, which is in no pair)."""
+        c = np.einsum("gij,gj->gi", self.local[:, :3, :3], self.center) + self.local[:, :3, 3]
+        L = len(self.limb_names)
+        centre, radius = np.zeros((L, 3)), np.zeros(L)
+        for i in np.unique(self.owner).tolist():
+            mine = self.owner == i
+            r = self.radius[mine, None]
+            centre[i] = ((c[mine] - r).min(axis=0) + (c[mine] + r).max(axis=0)) / 2
+            radius[i] = float((np.linalg.norm(c[mine] - centre[i], axis=1) + r[:, 0]).max())
+        return centre, radius
+
     @property
     def colliding_limbs(self) -> tuple[str, ...]:
         """The limbs that have collision geometry."""

@@ -39,8 +39,7 @@ def robot(which: str, folder: str):
 
 
 def bounds(model: CollisionModel, T, margin=0.0, boxes=True, tight=True):
-    return broad_phase(T, model.owner, model.local, model.center, model.radius, model.box,
-                       model.half, model.geom_a, model.geom_b, margin, boxes, tight=tight)[0]
+    return broad_phase(model, T, margin, boxes, tight=tight)[0]
 
 
 def exact_pairs(model: CollisionModel, T) -> np.ndarray:
