@@ -92,9 +92,10 @@ class CollisionWatch:
                     self._watchers.remove(watcher)
         return unsubscribe
 
-    def after(self, first: Callable[[int], object]) -> None:
+    def after(self, first: Callable[[int], object] | None) -> None:
         """Have the worker call ``first(revision)`` before it checks a change (the live
-        hub's wait for the pages' message of that change: the pose goes out first)."""
+        hub's wait for the pages' message of that change: the pose goes out first);
+        None: check at once."""
         self._first = first
 
     def close(self) -> None:
