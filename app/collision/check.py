@@ -1,17 +1,15 @@
 """Self-collision checks of one pose or a batch (docs/collision.md).
 
-Broad phase first, over the whole batch in numpy: each geometry's bounding
-sphere is carried to the world (``c_world = T_limb @ local @ c``) and a pair's
-distance is at least ``|c_a - c_b| - r_a - r_b``. The pairs that bound leaves
-within ``margin`` get a second test, of their bounding boxes (the separating
-axis test over the boxes' 15 axes, in numpy over all of them at once): the
-widest gap between the two boxes' projections on one axis is a lower bound of
-the distance too, and the larger bound is kept. Only the pairs whose bound is
-at most ``margin`` go to the narrow phase, coal's GJK/EPA distance between the
-two convex geometries (signed: negative is the depth by which they overlap).
-The closest pair of each pose is then found exactly: pairs whose bound is
-below the smallest distance found so far are computed, nearest bound first,
-until none is left.
+Broad phase first, over the whole batch at once (app.collision.broad, compiled
+by numba): a lower bound of every geometry pair's distance from bounding
+spheres (the limbs', then the geometries') and bounding boxes (the separating
+axis test's 15 axes). Only the pairs whose bound is at most ``margin`` go to the
+narrow phase, coal's GJK/EPA distance between the two convex geometries
+(signed: negative is the depth by which they overlap). The closest pair of
+each pose is then found exactly: pairs whose bound is below the smallest
+distance found so far are computed, nearest bound first, until none is left.
+The verdicts alone (``closest`` false, margin 0) ask coal's boolean collide
+instead (GJK without EPA), and stop at a limb pair's first colliding pair.
 
 A pair collides when its signed distance is at most 0 (touching counts).
 Metres; poses are joint vectors in ``assembly.joint_names`` order or limb
@@ -44,8 +42,10 @@ class Collisions:
     ``distance`` (N, K) signed metres: exact where ``exact`` is true, else a lower
     bound above the margin (the broad phase proved the pair that far apart);
     ``colliding`` (N, K) bool; ``closest`` (N,) the index of each pose's closest
-    pair (-1 when no pair is checked), its distance always exact; from a check
-    without ``closest``, the deepest colliding pair, -1 when none collides.
+    pair (-1 when no pair is checked), its distance always exact. From a check of
+    the verdicts alone (``closest`` false, margin 0): ``distance`` the broad phase's
+    lower bound everywhere (``exact`` false), ``closest`` a colliding pair (the one
+    of lowest bound), -1 when none collides.
     """
 
     pairs: tuple[tuple[str, str], ...]
@@ -86,11 +86,9 @@ def check(assembly: Assembly, q: ArrayLike | None = None, *, margin: float = 0.0
 
     ``margin`` (metres, >= 0): pairs nearer than this get exact distances (beside the
     closest); ``exact``: every pair's distance exact (no broad phase); ``closest``
-    false: the verdicts only, no search for a separated pose's closest pair (the
-    batched checks of IK answers, solutions, clouds and motions: several times faster);
-    ``boxes``: the bounding boxes' second test in the broad phase (default: for the
-    verdicts only, ``closest`` false; the closest pair's search computes most of the
-    pairs it would part anyway, so there it costs more than it saves).
+    false: the verdicts only, coal's boolean collide and no distance (the batched
+    checks of IK answers, solutions, clouds and motions: several times faster);
+    ``boxes`` false: the broad phase's bounding spheres alone, no boxes' test.
     """
     q = assembly.joint_values() if q is None else np.asarray(q, dtype=np.float64)
     model = collision_model(assembly, radius=radius, base=base)
