@@ -181,9 +181,11 @@ def _survivors(bound, margin, starts, lowest):  # pragma: no cover - compiled
                 if b <= margin:  # insertion by bound among this limb pair's rows
                     at = row
                     while at > first and bound[n, out[at - 1, 2]] > b:
-                        out[at] = out[at - 1]
+                        out[at, 2] = out[at - 1, 2]
                         at -= 1
-                    out[at, 0], out[at, 1], out[at, 2] = n, k, p
+                    out[at, 2] = p
+                    out[row, 0] = n
+                    out[row, 1] = k
                     row += 1
             lowest[n, k] = low
     return out
