@@ -157,22 +157,22 @@ def _verdicts(model: CollisionModel, bound: NDArray[np.float64], R: NDArray[np.f
     N, K = len(bound), len(model.pairs)
     rows, distance = survivors(bound, 0.0, model.starts)
     colliding = np.zeros((N, K), dtype=bool)
-    done = -1
     Rr, tr = relative(R, t, rows, model.geom_a, model.geom_b)
     work, solvers = model.workspace, model.colliders
     origin, there = coal.Transform3s(), coal.Transform3s()
     request, result = work.verdict_request, work.verdict
+    keys = (rows[:, 0] * K + rows[:, 1]).tolist()  # pose n, limb pair k: n K + k
+    hits: list[int] = []
     with work.lock:  # one loop, no call but coal's (the per-call cost is Python's)
-        for m, (n, k, p) in enumerate(rows.tolist()):
-            key = n * K + k  # pose n, limb pair k
-            if key == done:
+        for key, p, Rm, tm in zip(keys, rows[:, 2].tolist(), list(Rr), list(tr), strict=True):
+            if hits and hits[-1] == key:
                 continue
-            there.setRotation(Rr[m])
-            there.setTranslation(tr[m])
+            there.setRotation(Rm)
+            there.setTranslation(tm)
             result.clear()
             if solvers[p](origin, there, request, result):
-                colliding[n, k] = True
-                done = key
+                hits.append(key)
+    colliding.flat[hits] = True
     nearest = np.where(colliding.any(axis=1),
                        np.argmin(np.where(colliding, distance, np.inf), axis=1), -1)
     return Collisions(model.pair_names, distance, np.zeros((N, K), dtype=bool), colliding,
