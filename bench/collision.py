@@ -13,18 +13,19 @@ filtered off with setCollisionFilterPair); MuJoCo loads our MJCF export (the
 allowed pairs as <exclude>). One pose is: set the joints, then
 
 - ours, single: ``check(assembly, q)`` (pose, broad phase, coal's distances for the
-  survivors, the exact closest pair); ours, batched verdicts: ``check(assembly, Q,
-  closest=False)`` (contacts only, as pybullet and MuJoCo give them); ours, given
-  transforms: ``check_transforms``
-  of one pose's limb transforms (what the server does after a slider move: it has
-  them already); ours, batched: ``check(assembly, Q)`` for all poses at once,
-  divided by their number;
+  survivors, the exact closest pair); ours, given transforms: ``check_transforms`` of
+  one pose's limb transforms (what the server does after a slider move: it has them
+  already); ours, batched: ``check(assembly, Q)`` for all poses at once, divided by
+  their number; ours, batched verdicts: ``check(assembly, Q, closest=False)`` (the
+  colliding pairs only: coal's boolean collide, no depth and no distance);
 - pybullet: ``resetJointState`` per joint, ``performCollisionDetection``,
   ``getContactPoints``;
 - MuJoCo: ``qpos``, ``mj_kinematics``, ``mj_collision``.
 
-pybullet and MuJoCo report contacts only (no distance for separated pairs);
-ours also gives the closest pair's exact distance.
+pybullet and MuJoCo report contacts (the verdict and the depth of touching pairs, no
+distance for separated ones): the like-for-like figure is ours, batched verdicts
+(verdicts / MuJoCo); ours, batched also gives the closest pair's exact distance.
+Times are CPU time, the best of 5 runs.
 
 Then the builder's hot path on the Panda: a slider move (``EditSession.set_values``)
 with and without app.server.collisions.CollisionWatch listening (it only hands
