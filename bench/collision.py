@@ -51,10 +51,10 @@ side in one run.
 from __future__ import annotations
 
 import argparse
-import asyncio
 import json
 import os
 import statistics
+import subprocess
 import sys
 import tempfile
 import threading
@@ -64,7 +64,6 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pybullet as pb
-from websockets.asyncio.client import connect
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
@@ -191,40 +190,71 @@ def hot_path(a: Assembly, q: np.ndarray) -> tuple[float, float, float]:
     return times[0], times[1], times[2]
 
 
+#: The page's side, run in a process of its own (as a browser is): each text message's
+#: arrival time (the machine-wide monotonic clock), type and revision, one JSON line each.
+PAGE = """
+import asyncio, json, sys, time
+from websockets.asyncio.client import connect
+
+async def main():
+    async with connect(sys.argv[1], max_size=None, compression=None) as ws:
+        print(json.dumps({"type": "ready"}), flush=True)
+        async for text in ws:
+            t = time.perf_counter()
+            if isinstance(text, str):
+                m = json.loads(text)
+                print(json.dumps({"t": t, "type": m.get("type"),
+                                  "revision": m.get("revision", -1)}), flush=True)
+
+asyncio.run(main())
+"""
+
+
 class PageSocket:
-    """A page's /api/live socket in its own thread: (arrival time, message) of each text."""
+    """A page's /api/live socket in a process of its own (so the page's work holds none of
+    the server's interpreter): (arrival time, message summary) of each text message."""
 
     def __init__(self, url: str) -> None:
         self.messages: list[tuple[float, dict]] = []
-        self._ready, self._stop = threading.Event(), False
-        self._thread = threading.Thread(target=asyncio.run, args=(self._run(url),), daemon=True)
+        self._arrived = threading.Condition()
+        self._ready = threading.Event()
+        self._child = subprocess.Popen([sys.executable, "-c", PAGE, url],
+                                       stdout=subprocess.PIPE, text=True)
+        self._thread = threading.Thread(target=self._read, daemon=True)
         self._thread.start()
-        self._ready.wait(10)
+        self._ready.wait(30)
 
-    async def _run(self, url: str) -> None:
-        async with connect(url, max_size=None, compression=None) as ws:
-            self._ready.set()
-            while not self._stop:
-                try:
-                    text = await asyncio.wait_for(ws.recv(), timeout=0.2)
-                except TimeoutError:
-                    continue
-                t = time.perf_counter()
-                if isinstance(text, str):
-                    self.messages.append((t, json.loads(text)))
+    def _read(self) -> None:
+        assert self._child.stdout is not None
+        for line in self._child.stdout:
+            m = json.loads(line)
+            if m["type"] == "ready":
+                self._ready.set()
+                continue
+            with self._arrived:
+                self.messages.append((m["t"], m))
+                self._arrived.notify_all()
 
     def first(self, test, timeout: float = 10.0) -> float:
         """The arrival time of the first message ``test(msg)`` accepts (waits for it)."""
-        deadline = time.perf_counter() + timeout
-        while time.perf_counter() < deadline:
-            for t, msg in list(self.messages):
-                if test(msg):
-                    return t
-            time.sleep(0.0002)
-        raise TimeoutError("no such message arrived")
+        with self._arrived:
+            found: list[float] = []
+
+            def seen() -> bool:
+                found.extend(t for t, msg in self.messages if test(msg))
+                return bool(found)
+
+            if not self._arrived.wait_for(seen, timeout):
+                raise TimeoutError("no such message arrived")
+            return found[0]
+
+    def clear(self) -> None:
+        with self._arrived:
+            self.messages.clear()
 
     def close(self) -> None:
-        self._stop = True
+        self._child.terminate()
+        self._child.wait(5)
         self._thread.join(2)
 
 
@@ -249,7 +279,7 @@ def page_path(a: Assembly, q_hit: np.ndarray, q_free: np.ndarray, moves: int,
         report_ms: list[float] = []
         for k in range(moves):
             q = (q_hit if k % 2 == 0 else q_free)[k // 2 % len(q_hit)]
-            page.messages.clear()
+            page.clear()
             t0 = time.perf_counter()
             change = b.session.set_values(dict(zip(a.joint_names, q.tolist(), strict=True)),
                                           origin="bench")
