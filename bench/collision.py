@@ -13,18 +13,19 @@ filtered off with setCollisionFilterPair); MuJoCo loads our MJCF export (the
 allowed pairs as <exclude>). One pose is: set the joints, then
 
 - ours, single: ``check(assembly, q)`` (pose, broad phase, coal's distances for the
-  survivors, the exact closest pair); ours, batched verdicts: ``check(assembly, Q,
-  closest=False)`` (contacts only, as pybullet and MuJoCo give them); ours, given
-  transforms: ``check_transforms``
-  of one pose's limb transforms (what the server does after a slider move: it has
-  them already); ours, batched: ``check(assembly, Q)`` for all poses at once,
-  divided by their number;
+  survivors, the exact closest pair); ours, given transforms: ``check_transforms`` of
+  one pose's limb transforms (what the server does after a slider move: it has them
+  already); ours, batched: ``check(assembly, Q)`` for all poses at once, divided by
+  their number; ours, batched verdicts: ``check(assembly, Q, closest=False)`` (the
+  colliding pairs only: coal's boolean collide, no depth and no distance);
 - pybullet: ``resetJointState`` per joint, ``performCollisionDetection``,
   ``getContactPoints``;
 - MuJoCo: ``qpos``, ``mj_kinematics``, ``mj_collision``.
 
-pybullet and MuJoCo report contacts only (no distance for separated pairs);
-ours also gives the closest pair's exact distance.
+pybullet and MuJoCo report contacts (the verdict and the depth of touching pairs, no
+distance for separated ones): the like-for-like figure is ours, batched verdicts
+(verdicts / MuJoCo); ours, batched also gives the closest pair's exact distance.
+Times are CPU time, the best of 5 runs.
 
 Then the builder's hot path on the Panda: a slider move (``EditSession.set_values``)
 with and without app.server.collisions.CollisionWatch listening (it only hands
@@ -37,7 +38,9 @@ socket listening over loopback; each move is ``set_values`` as the page's slider
 sends it, alternately into a collision and out of it (so every move changes the
 verdict and the report is pushed), and the times are from the call to the page
 socket receiving the new pose, and to it receiving the collisions message of that
-revision.
+revision; three set-ups interleaved: no collision watch, the watch checking each
+change at once (as before), and the watch checking it once the pages' pose message
+is written (app.server.live_hub.Hub.state_written, now).
 
 Last, the batched verdicts (``check(..., closest=False)``, what IK answers, the
 solutions, the cloud and motions use) beside the full check, on the same poses.
@@ -48,10 +51,10 @@ side in one run.
 from __future__ import annotations
 
 import argparse
-import asyncio
 import json
 import os
 import statistics
+import subprocess
 import sys
 import tempfile
 import threading
@@ -61,13 +64,12 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pybullet as pb
-from websockets.asyncio.client import connect
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from app.collision import check, check_transforms, collision_model, find_pairs  # noqa: E402
-from app.collision.check import box_gaps  # noqa: E402
+from app.collision.broad import broad_phase  # noqa: E402
 from app.engine.model import Assembly  # noqa: E402
 from app.engine.pose import pose_batch  # noqa: E402
 from app.formats.mjcf import export_mjcf, joint_name  # noqa: E402
@@ -79,10 +81,15 @@ ROBOTS = {"Panda, 7 axes (hulls)": "panda_description/urdf/panda.urdf",
           "ANYmal B, 12 joints (primitives)": "anymal_b_simple_description/robots/anymal.urdf"}
 
 
-def per_pose(fn, n: int) -> float:
-    t = time.perf_counter()
-    fn()
-    return (time.perf_counter() - t) / n
+def per_pose(fn, n: int, rounds: int = 5) -> float:
+    """Seconds of CPU per pose of ``fn`` (which checks ``n`` poses), the best of ``rounds``
+    (CPU time: on the shared machine the wall time is mostly other people's work)."""
+    best = np.inf
+    for _ in range(rounds):
+        t = time.process_time()
+        fn()
+        best = min(best, (time.process_time() - t) / n)
+    return best
 
 
 def moving_values(a: Assembly, q: np.ndarray) -> list[dict[int, float]]:
@@ -120,19 +127,19 @@ def bullet(a: Assembly, values: list[dict[int, float]], folder: Path) -> tuple[f
         pb.setCollisionFilterPair(robot, robot, x, y, 0, physicsClientId=client)
     names = urdf_joint_names(a)
     index = {i: joints[names[lb.name]] for i, lb in enumerate(a.limbs) if lb.moves}
-    hits = 0
+    hits: list[bool] = []
 
     def run() -> None:
-        nonlocal hits
+        hits.clear()
         for v in values:
             for i, x in v.items():
                 pb.resetJointState(robot, index[i], x, physicsClientId=client)
             pb.performCollisionDetection(physicsClientId=client)
-            hits += bool(pb.getContactPoints(robot, robot, physicsClientId=client))
+            hits.append(bool(pb.getContactPoints(robot, robot, physicsClientId=client)))
 
     t = per_pose(run, len(values))
     pb.disconnect(client)
-    return t, hits
+    return t, sum(hits)
 
 
 def mj(a: Assembly, values: list[dict[int, float]], folder: Path) -> tuple[float, int]:
@@ -145,17 +152,17 @@ def mj(a: Assembly, values: list[dict[int, float]], folder: Path) -> tuple[float
     for n, v in enumerate(values):
         for i, x in v.items():
             qpos[n, adr[i]] = x
-    hits = 0
+    hits: list[bool] = []
 
     def run() -> None:
-        nonlocal hits
+        hits.clear()
         for row in qpos:
             data.qpos[:] = row
             mujoco.mj_kinematics(model, data)
             mujoco.mj_collision(model, data)
-            hits += data.ncon > 0
+            hits.append(data.ncon > 0)
 
-    return per_pose(run, len(values)), hits
+    return per_pose(run, len(values)), sum(hits)
 
 
 def hot_path(a: Assembly, q: np.ndarray) -> tuple[float, float, float]:
@@ -183,47 +190,80 @@ def hot_path(a: Assembly, q: np.ndarray) -> tuple[float, float, float]:
     return times[0], times[1], times[2]
 
 
+#: The page's side, run in a process of its own (as a browser is): each text message's
+#: arrival time (the machine-wide monotonic clock), type and revision, one JSON line each.
+PAGE = """
+import asyncio, json, sys, time
+from websockets.asyncio.client import connect
+
+async def main():
+    async with connect(sys.argv[1], max_size=None, compression=None) as ws:
+        print(json.dumps({"type": "ready"}), flush=True)
+        async for text in ws:
+            t = time.perf_counter()
+            if isinstance(text, str):
+                m = json.loads(text)
+                print(json.dumps({"t": t, "type": m.get("type"),
+                                  "revision": m.get("revision", -1)}), flush=True)
+
+asyncio.run(main())
+"""
+
+
 class PageSocket:
-    """A page's /api/live socket in its own thread: (arrival time, message) of each text."""
+    """A page's /api/live socket in a process of its own (so the page's work holds none of
+    the server's interpreter): (arrival time, message summary) of each text message."""
 
     def __init__(self, url: str) -> None:
         self.messages: list[tuple[float, dict]] = []
-        self._ready, self._stop = threading.Event(), False
-        self._thread = threading.Thread(target=asyncio.run, args=(self._run(url),), daemon=True)
+        self._arrived = threading.Condition()
+        self._ready = threading.Event()
+        self._child = subprocess.Popen([sys.executable, "-c", PAGE, url],
+                                       stdout=subprocess.PIPE, text=True)
+        self._thread = threading.Thread(target=self._read, daemon=True)
         self._thread.start()
-        self._ready.wait(10)
+        self._ready.wait(30)
 
-    async def _run(self, url: str) -> None:
-        async with connect(url, max_size=None, compression=None) as ws:
-            self._ready.set()
-            while not self._stop:
-                try:
-                    text = await asyncio.wait_for(ws.recv(), timeout=0.2)
-                except TimeoutError:
-                    continue
-                t = time.perf_counter()
-                if isinstance(text, str):
-                    self.messages.append((t, json.loads(text)))
+    def _read(self) -> None:
+        assert self._child.stdout is not None
+        for line in self._child.stdout:
+            m = json.loads(line)
+            if m["type"] == "ready":
+                self._ready.set()
+                continue
+            with self._arrived:
+                self.messages.append((m["t"], m))
+                self._arrived.notify_all()
 
     def first(self, test, timeout: float = 10.0) -> float:
         """The arrival time of the first message ``test(msg)`` accepts (waits for it)."""
-        deadline = time.perf_counter() + timeout
-        while time.perf_counter() < deadline:
-            for t, msg in list(self.messages):
-                if test(msg):
-                    return t
-            time.sleep(0.0002)
-        raise TimeoutError("no such message arrived")
+        with self._arrived:
+            found: list[float] = []
+
+            def seen() -> bool:
+                found.extend(t for t, msg in self.messages if test(msg))
+                return bool(found)
+
+            if not self._arrived.wait_for(seen, timeout):
+                raise TimeoutError("no such message arrived")
+            return found[0]
+
+    def clear(self) -> None:
+        with self._arrived:
+            self.messages.clear()
 
     def close(self) -> None:
-        self._stop = True
+        self._child.terminate()
+        self._child.wait(5)
         self._thread.join(2)
 
 
 def page_path(a: Assembly, q_hit: np.ndarray, q_free: np.ndarray, moves: int,
-              watch: bool = True) -> tuple[list[float], list[float]]:
+              watch: bool = True, first: bool = True) -> tuple[list[float], list[float]]:
     """Per move (ms): set_values to the page's pose message, and to its collisions message
-    (``watch`` false: the server's collision watch closed first, the pose message alone)."""
+    (``watch`` false: the server's collision watch closed first, the pose message alone;
+    ``first`` false: the watch checks each change at once, not after the pages' pose
+    message is written, as before Hub.state_written)."""
     from app.server.run import Builder
 
     b = Builder(a, port=0).start()
@@ -232,12 +272,14 @@ def page_path(a: Assembly, q_hit: np.ndarray, q_free: np.ndarray, moves: int,
         b.app.state.collisions.wait(60)
         if not watch:
             b.app.state.collisions.close()
+        elif not first:
+            b.app.state.collisions.after(None)
         time.sleep(0.5)
         pose_ms: list[float] = []
         report_ms: list[float] = []
         for k in range(moves):
             q = (q_hit if k % 2 == 0 else q_free)[k // 2 % len(q_hit)]
-            page.messages.clear()
+            page.clear()
             t0 = time.perf_counter()
             change = b.session.set_values(dict(zip(a.joint_names, q.tolist(), strict=True)),
                                           origin="bench")
@@ -265,12 +307,9 @@ def verdicts_only(a: Assembly, q: np.ndarray, rounds: int = 3
         r = check(a, q, closest=False, boxes=boxes)
         assert np.array_equal(r.colliding, check(a, q).colliding)
     model = collision_model(a)
-    W = pose_batch(a, q)[:, model.owner] @ model.local
-    C = np.einsum("ngij,gj->ngi", W[..., :3, :3], model.center) + W[..., :3, 3]
-    ga, gb = model.geom_a, model.geom_b
-    sphere = np.linalg.norm(C[:, ga] - C[:, gb], axis=-1) - model.radius[ga] - model.radius[gb]
-    rows, cols = np.nonzero(sphere <= 0)  # the pairs coal gets (margin 0)
-    calls = [len(rows), int((box_gaps(model, W, rows, cols) <= 0).sum())]
+    T = pose_batch(a, q)
+    calls = [int((broad_phase(model, T, 0.0, boxes, tight=False)[0] <= 0).sum())
+             for boxes in (False, True)]
     best = [np.inf, np.inf, np.inf]
     runs = (lambda: check(a, q), lambda: check(a, q, closest=False, boxes=False),
             lambda: check(a, q, closest=False, boxes=True))
@@ -304,8 +343,13 @@ def main() -> None:
             t_mj, n_mj = mj(a, values, Path(tmp))
         rows.append((label, len(m.geometries), len(m.pairs), single, given, batched, verdicts,
                      t_pb, t_mj, (n_ours, n_pb, n_mj)))
-    print(f"{args.poses} random poses each; microseconds per pose (ratio: ours batched / "
-          "the other; verdicts: closest=False, contacts only, as the others give)\n")
+    print(f"{args.poses} random poses each; CPU microseconds per pose, the best of 5 runs. What "
+          "each computes: ours single / given transforms / batched: the verdicts and the "
+          "exact closest pair's signed distance (the depth when colliding); ours verdicts "
+          "(closest=False): the colliding pairs only (coal's boolean collide, no depth, no "
+          "distance); pybullet: contact points (verdict and depth of touching pairs); "
+          "MuJoCo mj_collision: contacts (verdict and depth of touching pairs), no "
+          "distance for separated pairs\n")
     print("| robot | geoms | pairs | ours single | ours, given transforms | ours batched | "
           "ours batched, verdicts | pybullet | MuJoCo | batched / pybullet | "
           "batched / MuJoCo | verdicts / MuJoCo | poses colliding (ours, pybullet, MuJoCo) |")
@@ -329,24 +373,34 @@ def main() -> None:
     q = sample_values(a, 400, 2)
     hit = check(a, q, closest=False).colliding.any(axis=1)
     q_hit, q_free = q[hit], q[~hit]
-    moves = min(args.poses, 60)
-    bare_ms, _ = page_path(a, q_hit, q_free, moves, watch=False)
-    pose_ms, report_ms = page_path(a, q_hit, q_free, moves)
+    moves = min(args.poses, 40)
+    runs: dict[str, tuple[list[float], list[float]]] = {}
+    for _ in range(2):  # the three set-ups interleaved, twice
+        for name, watch, first in (("bare", False, True), ("at once", True, False),
+                                   ("pose first", True, True)):
+            pose, report = page_path(a, q_hit, q_free, moves, watch=watch, first=first)
+            runs.setdefault(name, ([], []))
+            runs[name][0].extend(pose)
+            runs[name][1].extend(report)
     print(f"\nSlider moves on the Panda reaching a page (the real server, viser running), "
-          f"{moves} moves alternately into and out of a collision ({len(q_hit)} colliding "
-          "poses of 400 drawn), milliseconds, median / p95 (goal: under 20); load average "
+          f"{2 * moves} moves per set-up (two interleaved runs of {moves}) alternately into "
+          f"and out of a collision ({len(q_hit)} colliding poses of 400 drawn), "
+          "milliseconds from set_values, median / p95 (goal: under 20); load average "
           f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs:\n")
-    print("| pose message, no collision watch | pose message, with the watch | "
-          "collisions message | with / without (medians) |")
-    print("|---:|---:|---:|---:|")
-    print(f"| {median_p95(bare_ms)} | {median_p95(pose_ms)} | {median_p95(report_ms)} | "
-          f"{statistics.median(pose_ms) / statistics.median(bare_ms):.2f} |")
+    print("| set-up | pose message | collisions message |")
+    print("|---|---:|---:|")
+    for name, label in (("bare", "no collision watch"),
+                        ("at once", "watch checking at once (before)"),
+                        ("pose first", "watch checking once the pose is written (now)")):
+        pose, report = runs[name]
+        print(f"| {label} | {median_p95(pose)} | {median_p95(report) if report else '-'} |")
 
     print(f"\nBatched verdicts only (closest=False) beside the full check, {args.poses} "
           "poses, CPU microseconds per pose (the best of 3 interleaved runs), and the "
           "geometry pairs reaching coal:\n")
     print("| robot | full check | verdicts, spheres | verdicts, spheres + boxes | "
-          "pairs to coal (spheres, + boxes) | full / verdicts+boxes | spheres / + boxes |")
+          "pairs the broad phase leaves (spheres, + boxes) | full / verdicts+boxes | "
+          "spheres / + boxes |")
     print("|---|---:|---:|---:|---|---:|---:|")
     for label, rel in ROBOTS.items():
         r = read_urdf(robots_dir() / rel).assembly

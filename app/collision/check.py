@@ -1,17 +1,15 @@
 """Self-collision checks of one pose or a batch (docs/collision.md).
 
-Broad phase first, over the whole batch in numpy: each geometry's bounding
-sphere is carried to the world (``c_world = T_limb @ local @ c``) and a pair's
-distance is at least ``|c_a - c_b| - r_a - r_b``. The pairs that bound leaves
-within ``margin`` get a second test, of their bounding boxes (the separating
-axis test over the boxes' 15 axes, in numpy over all of them at once): the
-widest gap between the two boxes' projections on one axis is a lower bound of
-the distance too, and the larger bound is kept. Only the pairs whose bound is
-at most ``margin`` go to the narrow phase, coal's GJK/EPA distance between the
-two convex geometries (signed: negative is the depth by which they overlap).
-The closest pair of each pose is then found exactly: pairs whose bound is
-below the smallest distance found so far are computed, nearest bound first,
-until none is left.
+Broad phase first, over the whole batch at once (app.collision.broad, compiled
+by numba): a lower bound of every geometry pair's distance from bounding
+spheres (the limbs', then the geometries') and bounding boxes (the separating
+axis test's 15 axes). Only the pairs whose bound is at most ``margin`` go to the
+narrow phase, coal's GJK/EPA distance between the two convex geometries
+(signed: negative is the depth by which they overlap). The closest pair of
+each pose is then found exactly: pairs whose bound is below the smallest
+distance found so far are computed, nearest bound first, until none is left.
+The verdicts alone (``closest`` false, margin 0) ask coal's boolean collide
+instead (GJK without EPA), and stop at a limb pair's first colliding pair.
 
 A pair collides when its signed distance is at most 0 (touching counts).
 Metres; poses are joint vectors in ``assembly.joint_names`` order or limb
@@ -27,10 +25,11 @@ import coal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from app.collision.broad import broad_phase, relative, survivors
 from app.collision.geometry import CollisionModel, collision_model
 from app.engine.errors import ModelError
 from app.engine.model import Assembly
-from app.engine.pose import pose_batch
+from app.engine.pose import iter_pose_batch
 
 #: Most (pose, geometry pair) entries one pass of the broad phase holds (a batch is cut).
 CHUNK_PAIRS = 1_000_000
@@ -43,8 +42,10 @@ class Collisions:
     ``distance`` (N, K) signed metres: exact where ``exact`` is true, else a lower
     bound above the margin (the broad phase proved the pair that far apart);
     ``colliding`` (N, K) bool; ``closest`` (N,) the index of each pose's closest
-    pair (-1 when no pair is checked), its distance always exact; from a check
-    without ``closest``, the deepest colliding pair, -1 when none collides.
+    pair (-1 when no pair is checked), its distance always exact. From a check of
+    the verdicts alone (``closest`` false, margin 0): ``distance`` the broad phase's
+    lower bound everywhere (``exact`` false), ``closest`` a colliding pair (the one
+    of lowest bound), -1 when none collides.
     """
 
     pairs: tuple[tuple[str, str], ...]
@@ -79,27 +80,27 @@ class Collisions:
 
 
 def check(assembly: Assembly, q: ArrayLike | None = None, *, margin: float = 0.0,
-          exact: bool = False, closest: bool = True, boxes: bool | None = None,
+          exact: bool = False, closest: bool = True, boxes: bool = True,
           radius: float | None = None, base: Path | str | None = None) -> Collisions:
     """Check ``assembly`` at joint vectors ``q`` ((J,) or (N, J), default its own values).
 
     ``margin`` (metres, >= 0): pairs nearer than this get exact distances (beside the
     closest); ``exact``: every pair's distance exact (no broad phase); ``closest``
-    false: the verdicts only, no search for a separated pose's closest pair (the
-    batched checks of IK answers, solutions, clouds and motions: several times faster);
-    ``boxes``: the bounding boxes' second test in the broad phase (default: for the
-    verdicts only, ``closest`` false; the closest pair's search computes most of the
-    pairs it would part anyway, so there it costs more than it saves).
+    false: the verdicts only, coal's boolean collide and no distance (the batched
+    checks of IK answers, solutions, clouds and motions: several times faster);
+    ``boxes`` false: the broad phase's bounding spheres alone, no boxes' test.
     """
     q = assembly.joint_values() if q is None else np.asarray(q, dtype=np.float64)
-    T = pose_batch(assembly, np.atleast_2d(q))
-    return check_transforms(collision_model(assembly, radius=radius, base=base), T,
-                            margin=margin, exact=exact, closest=closest, boxes=boxes)
+    model = collision_model(assembly, radius=radius, base=base)
+    parts = [check_transforms(model, T, margin=margin, exact=exact, closest=closest,
+                              boxes=boxes)  # each chunk's (n, L, 4, 4) view, not copied
+             for _, T in iter_pose_batch(assembly, np.atleast_2d(q))]
+    return parts[0] if len(parts) == 1 else _joined(parts)
 
 
 def check_transforms(model: CollisionModel, transforms: ArrayLike, *, margin: float = 0.0,
                      exact: bool = False, closest: bool = True,
-                     boxes: bool | None = None) -> Collisions:
+                     boxes: bool = True) -> Collisions:
     """Check limb transforms ``transforms`` ((L, 4, 4) or (N, L, 4, 4), world) against
     ``model`` (see :func:`check`)."""
     if not (np.isfinite(margin) and margin >= 0):
@@ -113,28 +114,17 @@ def check_transforms(model: CollisionModel, transforms: ArrayLike, *, margin: fl
                           np.full(N, -1, dtype=np.int64))
     step = max(1, CHUNK_PAIRS // max(P, 1))
     if N > step:  # a chunk of poses at a time, so the (N, P) arrays stay bounded
-        parts = [check_transforms(model, T[i:i + step], margin=margin, exact=exact,
-                                  closest=closest, boxes=boxes) for i in range(0, N, step)]
-        return Collisions(parts[0].pairs, *(np.concatenate([getattr(c, f) for c in parts])
-                                            for f in ("distance", "exact", "colliding",
-                                                      "closest")))
-    W = T[:, model.owner] @ model.local  # (N, G, 4, 4) each geometry in the world
-    C = np.einsum("ngij,gj->ngi", W[..., :3, :3], model.center) + W[..., :3, 3]
-    ga, gb = model.geom_a, model.geom_b
-    bound = (np.linalg.norm(C[:, ga] - C[:, gb], axis=-1)
-             - model.radius[ga] - model.radius[gb])  # (N, P)
+        return _joined([check_transforms(model, T[i:i + step], margin=margin, exact=exact,
+                                         closest=closest, boxes=boxes)
+                        for i in range(0, N, step)])
+    bound, R, t = broad_phase(model, T, margin, boxes and not exact, tight=closest)
+    if not (closest or exact or margin > 0):
+        return _verdicts(model, bound, R, t)
     need = np.ones((N, P), dtype=bool) if exact else bound <= margin
-    if (not closest if boxes is None else boxes) and not exact:
-        # the boxes' test on the spheres' survivors
-        rows, cols = np.nonzero(need)
-        if len(rows):
-            tight = np.maximum(bound[rows, cols], box_gaps(model, W, rows, cols))
-            bound[rows, cols] = tight
-            need[rows, cols] = tight <= margin
     d = np.full((N, P), np.nan)
+    rows, cols = np.nonzero(need)
     with model.workspace.lock:
-        narrow = _Narrow(model, W)
-        rows, cols = np.nonzero(need)
+        narrow = _Narrow(model, R, t)
         for n, p in zip(rows.tolist(), cols.tolist(), strict=True):
             d[n, p] = narrow(n, p)
         for n in range(N) if closest else ():  # the closest pair, exactly
@@ -151,30 +141,42 @@ def check_transforms(model: CollisionModel, transforms: ArrayLike, *, margin: fl
     return Collisions(model.pair_names, distance, ex_min <= lb_min, colliding, nearest)
 
 
-def box_gaps(model: CollisionModel, W: NDArray[np.float64], rows: NDArray[np.int64],
-             cols: NDArray[np.int64]) -> NDArray[np.float64]:
-    """(M,) lower bounds of the distance (metres) of geometry pairs ``cols`` at poses
-    ``rows``, from their bounding boxes: the largest gap ``|t . L| - r_a(L) - r_b(L)``
-    over the boxes' 6 face normals L (``t`` from one centre to the other, ``r(L)`` a
-    box's half extent along L: the separating axis test without the 9 edge-edge axes,
-    which cost more than the few pairs they would part); at most 0 when the boxes
-    overlap along every one. ``W`` (N, G, 4, 4) the geometries in the world."""
-    ga, gb = model.geom_a[cols], model.geom_b[cols]
-    A = _mul(W[rows, ga], model.box[ga])  # (M, 4, 4) each box in the world
-    B = _mul(W[rows, gb], model.box[gb])
-    Ra, Rb = A[:, :3, :3], B[:, :3, :3]  # columns: the boxes' face normals
-    R = np.abs(_mul(np.swapaxes(Ra, 1, 2), Rb))  # |a_i . b_j|
-    t = B[:, :3, 3] - A[:, :3, 3]
-    ha, hb = model.half[ga], model.half[gb]
-    on_a = np.abs((Ra * t[:, :, None]).sum(axis=1)) - ha - (R * hb[:, None, :]).sum(axis=2)
-    on_b = np.abs((Rb * t[:, :, None]).sum(axis=1)) - hb - (R * ha[:, :, None]).sum(axis=1)
-    return np.maximum(on_a.max(axis=1), on_b.max(axis=1))
+def _joined(parts: list[Collisions]) -> Collisions:
+    """The checks of consecutive batches as one."""
+    return Collisions(parts[0].pairs, *(np.concatenate([getattr(c, f) for c in parts])
+                                        for f in ("distance", "exact", "colliding", "closest")))
 
 
-def _mul(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``a @ b`` over stacks of small matrices, as broadcast products and a sum (numpy's
-    matmul and einsum take a slow loop on strided stacks of 3x3s: ten times slower)."""
-    return (a[..., :, :, None] * b[..., None, :, :]).sum(axis=-2)
+def _verdicts(model: CollisionModel, bound: NDArray[np.float64], R: NDArray[np.float64],
+              t: NDArray[np.float64]) -> Collisions:
+    """The verdicts alone: coal's boolean collide (no depth, no distance) on the geometry
+    pairs the broad phase left within 0, each limb pair's lowest bound first, and none
+    more of a limb pair once one of its pairs collides at that pose; each pair as b
+    placed in a's coordinates (one transform to hand over). ``distance`` is the broad
+    phase's lower bound."""
+    N, K = len(bound), len(model.pairs)
+    rows, distance = survivors(bound, 0.0, model.starts)
+    colliding = np.zeros((N, K), dtype=bool)
+    Rr, tr = relative(R, t, rows, model.geom_a, model.geom_b)
+    work, solvers = model.workspace, model.colliders
+    origin, there = coal.Transform3s(), coal.Transform3s()
+    request, result = work.verdict_request, work.verdict
+    keys = (rows[:, 0] * K + rows[:, 1]).tolist()  # pose n, limb pair k: n K + k
+    hits: list[int] = []
+    with work.lock:  # one loop, no call but coal's (the per-call cost is Python's)
+        for key, p, Rm, tm in zip(keys, rows[:, 2].tolist(), list(Rr), list(tr), strict=True):
+            if hits and hits[-1] == key:
+                continue
+            there.setRotation(Rm)
+            there.setTranslation(tm)
+            result.clear()
+            if solvers[p](origin, there, request, result):
+                hits.append(key)
+    colliding.flat[hits] = True
+    nearest = np.where(colliding.any(axis=1),
+                       np.argmin(np.where(colliding, distance, np.inf), axis=1), -1)
+    return Collisions(model.pair_names, distance, np.zeros((N, K), dtype=bool), colliding,
+                      nearest)
 
 
 def _closest(narrow: _Narrow, n: int, done: NDArray[np.bool_], d: NDArray[np.float64],
@@ -194,10 +196,10 @@ def _closest(narrow: _Narrow, n: int, done: NDArray[np.bool_], d: NDArray[np.flo
 class _Narrow:
     """coal's signed distance of geometry pair ``p`` at pose ``n``, transforms set lazily."""
 
-    def __init__(self, model: CollisionModel, W: NDArray[np.float64]) -> None:
+    def __init__(self, model: CollisionModel, R: NDArray[np.float64],
+                 t: NDArray[np.float64]) -> None:
         self.model = model
-        self.R = np.ascontiguousarray(W[..., :3, :3])  # (N, G, 3, 3): each [n, g] contiguous
-        self.t = np.ascontiguousarray(W[..., :3, 3])
+        self.R, self.t = R, t  # (N, G, 3, 3), (N, G, 3): each [n, g] contiguous
         work = model.workspace
         self.tf, self.request, self.result = work.transforms, work.request, work.result
         self.at = [-1] * len(model.geometries)
@@ -219,4 +221,3 @@ class _Narrow:
             solver = self.solvers[p] = coal.ComputeDistance(g[a], g[b])
         self.result.clear()
         return float(solver(self._place(n, a), self._place(n, b), self.request, self.result))
-
