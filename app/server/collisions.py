@@ -62,7 +62,10 @@ def report_of(change: Change) -> Report:
 class CollisionWatch:
     """Keeps :attr:`report` for the session's latest change (see the module)."""
 
-    def __init__(self, session: EditSession) -> None:
+    def __init__(self, session: EditSession, ready: Callable[[], None] = lambda: None) -> None:
+        """``ready()`` is called before each check: the kernels' warm-up
+        (app.server.warmup ``Warmup.wait_collision``), so the watch never compiles them."""
+        self._ready = ready
         self._lock = threading.Lock()
         self._watchers: list[Callable[[Report], None]] = []
         self._report = Report(-1)
@@ -103,6 +106,7 @@ class CollisionWatch:
         self._worker.close()
 
     def _work(self, change: Change) -> None:
+        self._ready()
         if self._first is not None:
             self._first(change.revision)
         report = report_of(change)

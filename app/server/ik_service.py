@@ -374,11 +374,11 @@ class KinematicsService:
         limbs to check (app.collision.checkable; built once per structure)."""
         return checkable(assembly)
 
-    @staticmethod
-    def _collides(assembly: Assembly, names: tuple[str, ...], q: Array) -> Kept | None:
+    def _collides(self, assembly: Assembly, names: tuple[str, ...], q: Array) -> Kept | None:
         """Kept (the colliding pairs) when the values ``q`` of joints ``names`` collide."""
         if not checkable(assembly):
             return None
+        self.warmup.wait_collision()  # the collision kernels loaded, never compiled here
         hit, found = colliding_rows(assembly, q, names)
         return Kept([list(p) for p in found.colliding_pairs(0)]) if hit[0] else None
 
@@ -404,6 +404,7 @@ class KinematicsService:
         gap = periodic_difference(Q - q_now, kin.periodic)
         hits: list[list[list[str]]] = [[] for _ in range(len(Q))]
         if len(Q) and checkable(before.layout):
+            self.warmup.wait_collision()
             _, found = colliding_rows(before.assembly, Q, kin.joint_names)
             hits = [[list(p) for p in found.colliding_pairs(i)] for i in range(len(Q))]
         distance = np.linalg.norm(gap, axis=1) if len(Q) else np.zeros(0)  # joint space
@@ -456,6 +457,7 @@ class KinematicsService:
             raise ModelError("the robot has no movable joint")
         ws = workspace_points(change.layout, samples, tool, rng=rng)
         if collision_free and checkable(change.layout):
+            self.warmup.wait_collision()
             hit, _ = colliding_rows(change.layout, ws.q, kin.joint_names)
             ws = Workspace(ws.points[~hit], ws.manipulability[~hit], ws.q[~hit])
             if not len(ws.points):

@@ -120,7 +120,7 @@ def make_services(
     kinematics = KinematicsService(session, warmup)
     hub.follow_kinematics(kinematics)  # every page sees each cloud
     ik_handle = IKHandle(kinematics, viewer) if viewer is not None else None
-    collisions = CollisionWatch(session)  # GET /api/collisions
+    collisions = CollisionWatch(session, warmup.wait_collision)  # GET /api/collisions
     hub.follow_collisions(collisions)  # every page sees each report
     picker = joint_range = None
     if viewer is not None:
@@ -135,7 +135,8 @@ def make_services(
         session=session, library=library, viewer=viewer, journal=journal, hub=hub,
         player=player, warmup=warmup, kinematics=kinematics, ik_handle=ik_handle,
         collisions=collisions, reach=reach,
-        timeline=Timeline(viewer, player) if viewer is not None and timeline else None,
+        timeline=Timeline(viewer, player, warmup.wait_collision)
+        if viewer is not None and timeline else None,
         picker=picker, joint_range=joint_range, simulation=SimRunner(session, viewer),
         http=Http(),
     )

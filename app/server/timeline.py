@@ -16,6 +16,8 @@ label at the tool's place at its first colliding sample (``/motion/collision``,
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 import viser
 
@@ -63,8 +65,11 @@ def limit_text(status: dict) -> str:
 class Timeline:
     """viser's view of the player; :meth:`close` removes it."""
 
-    def __init__(self, viewer: Viewer, player: Player) -> None:
-        self._viewer, self._player = viewer, player
+    def __init__(self, viewer: Viewer, player: Player,
+                 ready: Callable[[], None] = lambda: None) -> None:
+        """``ready()`` before a plan's collision check: the kernels' warm-up
+        (app.server.warmup ``Warmup.wait_collision``)."""
+        self._viewer, self._player, self._ready = viewer, player, ready
         self._server: viser.ViserServer = viewer.server
         self._plan_id = -1
         self._path: np.ndarray | None = None
@@ -146,6 +151,7 @@ class Timeline:
         self._handles, self._path, self._collision = [], None, ""
         if plan is None:
             return
+        self._ready()
         try:
             hit = plan_collision(self._viewer.session.assembly, plan)
         except ModelError:  # the plan is not this robot's

@@ -1,6 +1,8 @@
 """Cold start: ``robot-builder serve`` with an empty numba cache answers the page at once,
-says "kinematics warming up", solves IK on the numpy engine meanwhile, and switches to the
-compiled engine once numba is done (app.server.warmup); the switch itself, in-process."""
+says "kinematics warming up", solves IK on the numpy engine meanwhile, answers the gravity
+torques and the collision report once the warm-up's child has compiled their kernels
+(never compiling them itself), and switches to the compiled engine once numba is done
+(app.server.warmup); the switch itself, in-process."""
 
 from __future__ import annotations
 
@@ -28,6 +30,8 @@ PAGE_WITHIN = 5.0
 #: ...and a warm-up on a fresh install may take this long (minutes on a busy machine).
 READY_WITHIN = 900.0
 TARGET = [0.5, 0.1, 0.6]
+#: The server's CPU seconds by the time the physics kernels are loaded (not compiled).
+PHYSICS_CPU = 12.0
 
 
 def cpu_seconds(pid: int) -> float:
@@ -62,6 +66,17 @@ def test_serve_answers_at_once_with_an_empty_numba_cache(tmp_path):
             assert "kinematics warming up" in proc.stdout.readline()  # said in the terminal
             answer = client.post("/api/kinematics/ik", json={"position": TARGET}).json()
             assert answer["success"] and answer["iterations"] > 0  # LM, numpy engine
+            # The gravity torques (asked by the page at once) and the collision watch wait
+            # for the dynamics' and collision kernels, compiled by the warm-up's child and
+            # only loaded here: compiling them here costs over 30 s of CPU, holding the
+            # interpreter (the server answered nothing meanwhile).
+            gravity = client.get("/api/motors/gravity", timeout=READY_WITHIN)
+            assert gravity.status_code == 200, gravity.text
+            assert gravity.json()["torques"] and set(gravity.json()["torques"]) == set(
+                gravity.json()["joints"])
+            assert client.get("/api/collisions", timeout=READY_WITHIN).status_code == 200
+            cpu = cpu_seconds(proc.pid)
+            assert cpu < PHYSICS_CPU, f"the server ran {cpu:.1f} s of CPU: it compiled"
             deadline = time.perf_counter() + READY_WITHIN
             while status["state"] == "warming" and time.perf_counter() < deadline:
                 time.sleep(0.5)
@@ -91,14 +106,17 @@ def test_a_deferred_warm_up_solves_on_numpy_until_ready(api):
     status = client.get("/api/engine").json()  # deferred: warming from the start
     assert (status["state"], status["engine"], status["seconds"]) == ("warming", "numpy", None)
     assert status["message"].startswith("kinematics warming up")
-    before = client.post("/api/kinematics/ik", json={"position": TARGET}).json()
+    # (IK's collision filter would wait for the warm-up's collision kernels: none here)
+    before = client.post("/api/kinematics/ik", json={"position": TARGET,
+                                                     "avoid_collisions": False}).json()
     assert before["success"] and before["iterations"] > 0
     reached = before["q"]
     warmup.wait()
     status = client.get("/api/engine").json()
     assert status["state"] == "ready" and status["engine"] == "compiled"
     assert status["seconds"] >= 0 and "kinematics ready" in status["message"]
-    after = client.post("/api/kinematics/ik", json={"position": TARGET}).json()
+    after = client.post("/api/kinematics/ik", json={"position": TARGET,
+                                                    "avoid_collisions": False}).json()
     assert after["success"] and after["iterations"] == 0  # by formula, now
     np.testing.assert_allclose(after["q"], reached, atol=1e-6)  # the same configuration
 

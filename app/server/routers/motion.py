@@ -30,7 +30,7 @@ from app.engine.transforms import Array
 from app.motion import keyframes
 from app.motion.coordinated import plan_motion
 from app.motion.sizing import drive_analysis
-from app.server.deps import PlayerDep, SessionDep
+from app.server.deps import PlayerDep, SessionDep, WarmupDep
 from app.server.plan_limits import AxisLimit, plan_limits
 from app.server.plans import check_size, motion_file, plan_answer
 from app.server.playback import Player
@@ -173,7 +173,9 @@ class MotionRequest(Strict):
 
 @router.post("/motion/plan", response_model=PlanAnswer, response_model_exclude_unset=True,
              summary="Plan a motion through keyframes (kept for play and export)")
-def plan(session: SessionDep, player: PlayerDep, body: MotionRequest) -> dict:
+def plan(session: SessionDep, player: PlayerDep, warmup: WarmupDep,
+         body: MotionRequest) -> dict:
+    warmup.wait_collision()  # the answer's collision check: its kernels loaded, not compiled
     kind = "linear" if body.linear else "joint"
     steps = [(name, kind) for name in body.keyframes]
     assembly = session.assembly
@@ -186,7 +188,8 @@ def plan(session: SessionDep, player: PlayerDep, body: MotionRequest) -> dict:
 
 @router.get("/motion/plan", response_model=PlanAnswer, response_model_exclude_unset=True,
             summary="The last planned motion")
-def last_plan(session: SessionDep, player: PlayerDep) -> dict:
+def last_plan(session: SessionDep, player: PlayerDep, warmup: WarmupDep) -> dict:
+    warmup.wait_collision()
     answer = plan_answer(player.require_plan(), session.assembly, planned_now=False)
     return {**answer, "playback": player.status()}
 

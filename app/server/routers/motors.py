@@ -14,7 +14,7 @@ from __future__ import annotations
 from fastapi import APIRouter
 
 from app.engine.motor_library import LIBRARY_FILE, motor_library
-from app.server.deps import PlayerDep, SessionDep, ViewerDep
+from app.server.deps import PlayerDep, SessionDep, ViewerDep, WarmupDep
 from app.server.motor_report import motion_panel, pose_gravity
 from app.server.schemas import Strict
 
@@ -37,8 +37,9 @@ class ReportRequest(Strict):
 
 
 @router.post("/report", summary="The last planned motion's loads, suggestion and margins")
-def report(session: SessionDep, player: PlayerDep, viewer: ViewerDep,
+def report(session: SessionDep, player: PlayerDep, viewer: ViewerDep, warmup: WarmupDep,
            body: ReportRequest) -> dict:
+    warmup.wait_dynamics()  # the dynamics' kernels loaded, never compiled here
     panel = motion_panel(session.assembly, player.require_plan(), suggest=body.suggest,
                          add_motor_mass=body.add_motor_mass)
     if viewer is not None:
@@ -54,5 +55,6 @@ def clear_margins(viewer: ViewerDep) -> dict:
 
 
 @router.get("/gravity", summary="Each joint's gravity torque at the present pose")
-def gravity(session: SessionDep) -> dict:
+def gravity(session: SessionDep, warmup: WarmupDep) -> dict:
+    warmup.wait_dynamics()
     return pose_gravity(session.assembly)
