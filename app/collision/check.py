@@ -26,6 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from app.collision.broad import broad_phase, relative, survivors
+from app.collision.compose import compose_compiled
 from app.collision.geometry import CollisionModel, collision_model
 from app.engine.errors import ModelError
 from app.engine.model import Assembly
@@ -94,7 +95,7 @@ def check(assembly: Assembly, q: ArrayLike | None = None, *, margin: float = 0.0
     model = collision_model(assembly, radius=radius, base=base)
     parts = [check_transforms(model, T, margin=margin, exact=exact, closest=closest,
                               boxes=boxes)  # each chunk's (n, L, 4, 4) view, not copied
-             for _, T in iter_pose_batch(assembly, np.atleast_2d(q))]
+             for _, T in iter_pose_batch(assembly, np.atleast_2d(q), compose=compose_compiled)]
     return parts[0] if len(parts) == 1 else _joined(parts)
 
 

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import warnings
 import weakref
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -333,7 +333,13 @@ def _check_q(assembly: Assembly, q: Array) -> Array:
     return q
 
 
-def _pose_q(assembly: Assembly, q: Array) -> Array:
+#: How world transforms are composed from local ones: (local (L, n, 4, 4), Compiled) ->
+#: world (L, n, 4, 4); :func:`compose_tree` here, a compiled one where a layer above has
+#: one (app.collision.compose).
+Compose = Callable[[Array, Compiled], Array]
+
+
+def _pose_q(assembly: Assembly, q: Array, compose: Compose | None = None) -> Array:
     """q (n, J) -> world transforms (L, n, 4, 4), limbs first."""
     c = _compiled(assembly)
     local = np.empty((len(c.attach), len(q), 4, 4))
@@ -341,7 +347,7 @@ def _pose_q(assembly: Assembly, q: Array) -> Array:
     m = c.moving
     if len(m.limb):
         local[m.limb] = local_joint_transforms(m, (m.values(q) - m.datum).T, c.attach)
-    return compose_tree(local, c)
+    return (compose or compose_tree)(local, c)
 
 
 def limb_transforms(assembly: Assembly, q: ArrayLike | None = None) -> Array:
@@ -359,18 +365,21 @@ DEFAULT_CHUNK_BYTES = 32 * 2**20
 
 
 def iter_pose_batch(
-    assembly: Assembly, q: ArrayLike, *, chunk_bytes: int = DEFAULT_CHUNK_BYTES
+    assembly: Assembly, q: ArrayLike, *, chunk_bytes: int = DEFAULT_CHUNK_BYTES,
+    compose: Compose | None = None,
 ) -> Iterator[tuple[slice, Array]]:
     """Pose many joint-value sets, a chunk at a time: yields ``(rows, (n, L, 4, 4))``.
 
-    q : (N, J). Each chunk's working memory stays near ``chunk_bytes``.
+    q : (N, J). Each chunk's working memory stays near ``chunk_bytes``. ``compose``:
+    how the local transforms are composed (default :func:`compose_tree`; it may
+    compose ``local`` in place).
     """
     q = _check_q(assembly, np.atleast_2d(np.asarray(q, dtype=np.float64)))
     per_set = max(1, len(assembly.limbs)) * 16 * 8 * 3  # local, world and a temporary
     step = max(1, chunk_bytes // per_set)
     for start in range(0, len(q), step):
         rows = slice(start, min(start + step, len(q)))
-        yield rows, np.moveaxis(_pose_q(assembly, q[rows]), 0, 1)
+        yield rows, np.moveaxis(_pose_q(assembly, q[rows], compose), 0, 1)
 
 
 def pose_batch(

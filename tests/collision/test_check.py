@@ -67,13 +67,18 @@ def test_one_pose_equals_its_row_of_a_batch_and_transforms_in(tmp_path):
     a = every_kind(tmp_path)
     q = sample_values(a, 5, 6)
     batch = check(a, q)
+    def same(x: dict, y: dict) -> bool:  # the distances to rounding (a batch's sums)
+        close = x["closest"]["distance"] == pytest.approx(y["closest"]["distance"], abs=1e-12)
+        return close and {**x, "closest": x["closest"]["pair"]} == \
+            {**y, "closest": y["closest"]["pair"]}
+
     for n in range(5):
-        one = check(a, q[n])
-        assert one.summary(0) == batch.summary(n)
-    T = pose_batch(a, q)
+        assert same(check(a, q[n]).summary(0), batch.summary(n))
+    T = pose_batch(a, q)  # (composed by numpy; check's own by app.collision.compose)
     again = check_transforms(collision_model(a), T)
-    assert np.array_equal(again.distance, batch.distance)
-    assert check_transforms(collision_model(a), T[0]).summary(0) == batch.summary(0)
+    np.testing.assert_allclose(again.distance, batch.distance, rtol=0, atol=1e-12)
+    assert np.array_equal(again.colliding, batch.colliding)
+    assert same(check_transforms(collision_model(a), T[0]).summary(0), batch.summary(0))
 
 
 def test_allowed_pairs_are_never_checked(tmp_path):
