@@ -588,10 +588,7 @@ class Assembly:
                 if limb.limits is not None and not (
                     limb.limits[0] - TOL.limit <= x <= limb.limits[1] + TOL.limit
                 ):
-                    raise ModelError(
-                        f"{where}: limb '{limb_name}' value {x:g} is outside its limits "
-                        f"[{limb.limits[0]:g}, {limb.limits[1]:g}]"
-                    )
+                    raise ModelError(f"{where}: limb '{limb_name}' {outside_words(limb, x)}")
 
     def _validate_limb(self, limb: Limb) -> None:
         where = f"limb '{limb.name}'"
@@ -755,9 +752,18 @@ def _check_value(limb: Limb) -> None:
     if limb.limits is not None:
         lo, hi = limb.limits
         if not lo - TOL.limit <= limb.value <= hi + TOL.limit:
-            raise ModelError(
-                f"{where}: value {limb.value:g} is outside its limits [{lo:g}, {hi:g}]"
-            )
+            raise ModelError(f"{where}: {outside_words(limb, limb.value)}")
+
+
+def outside_words(limb: Limb, x: float) -> str:
+    """"value X is outside its limits [LO, HI]" in the file's units (rad or m) and, for a
+    revolute joint, in degrees too (as the page shows them)."""
+    lo, hi = limb.limits if limb.limits is not None else (-np.inf, np.inf)
+    if limb.joint == "prismatic":
+        return f"value {x:g} m is outside its limits [{lo:g}, {hi:g}] m"
+    deg = np.degrees
+    return (f"value {x:g} rad ({deg(x):.4g}°) is outside its limits [{lo:g}, {hi:g}] rad "
+            f"([{deg(lo):.4g}°, {deg(hi):.4g}°])")
 
 
 def _check_physics(limb: Limb) -> None:

@@ -59,7 +59,7 @@ def test_without_samples_the_robot_at_its_values(capsys, robot):
 @pytest.mark.parametrize(("samples", "words"), [
     ({"q": {}}, "must hold a list of samples"),
     ([{"q": {"nope": 1}}], "sample 0: there is no limb 'nope'"),
-    ([{}, {"q": {"cap": 9}}], "sample 1: limb 'cap': value 9 is outside its limits"),
+    ([{}, {"q": {"cap": 9}}], "sample 1: limb 'cap': value 9 rad (515.7°) is outside its limits"),
     ([{"q": {"cap": "1"}}], "sample 0: the value of 'cap' must be a number"),
     ([{"q": {"cap": True}}], "sample 0: the value of 'cap' must be a number"),
     ([{"q": [1, 2]}], "sample 0: q must be an object"),

@@ -46,7 +46,8 @@ CASES = {
         lambda d: d["shapes"]["bar"]["points"][2].__setitem__(0, float("nan")),
         "shape 'bar': point 2 has a non-finite coordinate"),
     "value outside its limits": (
-        lambda d: arm(d).update(value=4.0), "limb 'arm': value 4 is outside its limits"),
+        lambda d: arm(d).update(value=4.0),
+        "limb 'arm': value 4 rad (229.2°) is outside its limits [-3.14, 3.14] rad"),
     "unknown joint type": (
         lambda d: arm(d).update(joint="spherical"), "limb 'arm': unknown joint type 'spherical'"),
     "unknown shape": (
@@ -158,3 +159,22 @@ def test_save_refuses_what_json_cannot_hold(tmp_path):
     with pytest.raises(TypeError):
         write_json_atomic(target, {"bad": np.float32(1)})
     assert target.read_text() == "old"
+
+
+@pytest.mark.parametrize(("joint", "limits", "value", "words"), [
+    ("revolute", [-0.5236, 0.5], 1.2,
+     "keyframe 'home': limb 'arm' value 1.2 rad (68.75°) is outside its limits "
+     "[-0.5236, 0.5] rad ([-30°, 28.65°])"),
+    ("prismatic", [0, 0.2], 0.3,
+     "keyframe 'home': limb 'arm' value 0.3 m is outside its limits [0, 0.2] m"),
+])
+def test_a_value_outside_the_limits_is_said_in_the_page_s_units_too(joint, limits, value,
+                                                                     words):
+    """Revolute values and limits in degrees beside the file's radians (the page speaks
+    degrees), prismatic ones in metres; a keyframe's as a limb's."""
+    data = copy.deepcopy(FORMAT_EXAMPLE)
+    arm(data).update(joint=joint, limits=limits, value=0.0)
+    data["keyframes"] = {"home": {"arm": value}}
+    with pytest.raises(ModelError) as refused:
+        assembly_from_dict(data)
+    assert str(refused.value) == words

@@ -74,7 +74,8 @@ def test_set_values_moves_the_joint_and_marks_unsaved(api):
 @pytest.mark.parametrize(
     ("values", "status", "sentence"),
     [
-        ({"shoulder": 9}, 400, "limb 'shoulder': value 9 is outside its limits [-3, 3]"),
+        ({"shoulder": 9}, 400, "limb 'shoulder': value 9 rad (515.7°) is outside its limits "
+                             "[-3, 3] rad ([-171.9°, 171.9°])"),
         ({"nope": 0.1}, 400, "there is no limb 'nope'"),
         ({"base": 0.1}, 400, "limb 'base' is a root and has no value to set"),
         ({}, 422, "values: Dictionary should have at least 1 item after validation, not 0"),
@@ -531,7 +532,8 @@ def test_live_messages_follow_every_edit_in_every_page(api):
         a.send_text(json.dumps({"type": "values", "values": {"shoulder": 50}, "id": 7}))
         assert json.loads(a.receive_text()) == {
             "type": "error", "id": 7,
-            "message": "limb 'shoulder': value 50 is outside its limits [-3, 3]"}
+            "message": "limb 'shoulder': value 50 rad (2865°) is outside its limits [-3, 3] rad "
+                       "([-171.9°, 171.9°])"}
         a.send_text("not json")
         assert json.loads(a.receive_text())["type"] == "error"
         api.put("/api/shapes/tri", json=TRI)
