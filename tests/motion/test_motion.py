@@ -259,7 +259,8 @@ def test_keyframes_outside_limits_or_on_unknown_limbs_are_refused():
     limited = arm.with_keyframes({"ok": {"elbow": 0.5}}).with_limbs(
         [l if l.name != "elbow" else l.__class__(**{**vars(l), "limits": (-1.0, 1.0)})
          for l in arm.limbs])
-    with pytest.raises(ModelError, match="keyframe 'far': limb 'elbow' value 2 is outside"):
+    with pytest.raises(ModelError,
+                       match=r"keyframe 'far': limb 'elbow' value 2 rad \(114.6°\) is outside"):
         limited.with_keyframes({"far": {"elbow": 2.0}})
     assert limited.keyframe("ok").tolist() == [0.0, 0.5]  # shoulder keeps its value
 
