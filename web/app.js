@@ -156,6 +156,15 @@ export function parseJointValue(text, what, degrees) {
 }
 
 /** x with ``digits`` decimals, never "-0.0" (a value a hair below zero shows as 0). */
+/** A new element: ``tag`` with ``props`` (``dataset`` merged into its data-*) and
+ *  ``children`` appended (the panels' tables and lists, web/kinematics.js, web/reach.js). */
+export const el = (tag, { dataset = {}, ...props } = {}, ...children) => {
+  const e = Object.assign(document.createElement(tag), props);
+  Object.assign(e.dataset, dataset);
+  e.append(...children);
+  return e;
+};
+
 export function fixed(x, digits) {
   const text = (+x).toFixed(digits);
   return /^-0\.?0*$/.test(text) ? text.slice(1) : text;

@@ -6,17 +6,11 @@
 // (docs/collision.md). Everything goes through /api/kinematics; the robot moves by the live state the
 // server sends every page. See docs/builder.md, "Drag the gripper".
 
-import { call, fixed } from "./app.js";
+import { call, el, fixed } from "./app.js";
 import { rotation, project } from "./projection.js";
 import { fromNow, solutionList } from "./solutions.js";
 
 const $ = (id) => document.getElementById(id);
-const el = (tag, { dataset = {}, ...props } = {}, ...children) => {
-  const e = Object.assign(document.createElement(tag), props);
-  Object.assign(e.dataset, dataset);
-  e.append(...children);
-  return e;
-};
 
 const ik = {
   reading: null, solutions: [], cloud: null, shown: -1, inFlight: false, drags: 0,

@@ -7,16 +7,10 @@
 // B reaches in two colours, with the volumes and mean index. Everything goes through
 // /api/reach (app/server/routers/reach.py). See docs/scale.md, "In the builder".
 
-import { call, fixed } from "./app.js";
+import { call, el, fixed } from "./app.js";
 import { canvasPoint, pick, screenOf } from "./draw.js";
 
 const $ = (id) => document.getElementById(id);
-const el = (tag, { dataset = {}, ...props } = {}, ...children) => {
-  const e = Object.assign(document.createElement(tag), props);
-  Object.assign(e.dataset, dataset);
-  e.append(...children);
-  return e;
-};
 const POLL_MS = 250;      // progress while a job runs
 const PICK_POLL_MS = 700; // a voxel clicked in the 3D view, while a map is shown
 

@@ -756,9 +756,10 @@ def _check_value(limb: Limb) -> None:
 
 
 def outside_words(limb: Limb, x: float) -> str:
-    """"value X is outside its limits [LO, HI]" in the file's units (rad or m) and, for a
-    revolute joint, in degrees too (as the page shows them)."""
-    lo, hi = limb.limits if limb.limits is not None else (-np.inf, np.inf)
+    """"value X is outside its limits [LO, HI]" (a limb with limits) in the file's units
+    (rad or m) and, for a revolute joint, in degrees too (as the page shows them)."""
+    assert limb.limits is not None, "only a limb with limits has a value outside them"
+    lo, hi = limb.limits
     if limb.joint == "prismatic":
         return f"value {x:g} m is outside its limits [{lo:g}, {hi:g}] m"
     deg = np.degrees

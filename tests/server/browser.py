@@ -6,9 +6,11 @@ Chromium's arguments, a tab opened on the builder, waits (on state: :func:`wait_
 
 from __future__ import annotations
 
+import contextlib
 import math
 import shutil
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -61,6 +63,31 @@ def open_tab(tab, builder) -> None:
     tab.wait_for_function(
         "r => window.builder && window.builder.drawn.revision >= r", arg=builder_revision(builder)
     )
+
+
+def open_library_robot(builder, name: str) -> None:
+    """Open robots/NAME from the builder's library as the page's Open does (a new revision,
+    not an undo step), from the server's side."""
+    builder.session.commit(lambda _: load_assembly(builder.robots / f"{name}.json"),
+                           file=f"library/{name}", history=False, origin="open")
+
+
+@contextlib.contextmanager
+def fresh_tab(builder, browser, robot: str = "puma", *,
+              size: tuple[int, int] = (1280, 800)) -> Iterator:
+    """A tab of a new browser context on robots/ROBOT opened anew from its file, once the
+    page has drawn it; on leaving, the context is closed and no error the page threw
+    may have gone unseen."""
+    open_library_robot(builder, robot)
+    context = browser.new_context(viewport={"width": size[0], "height": size[1]})
+    page = context.new_page()
+    page.set_default_timeout(TIMEOUT)
+    errors: list[str] = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    open_tab(page, builder)
+    yield page
+    context.close()
+    assert not errors, errors
 
 
 def builder_revision(builder) -> int:

@@ -13,8 +13,7 @@ from playwright.sync_api import expect
 
 from app.collision import check
 from app.engine.pose import pose as pose_of
-from app.formats import load_assembly
-from tests.server.browser import REPO, TIMEOUT, open_tab, running_builder, wait_until
+from tests.server.browser import REPO, TIMEOUT, fresh_tab, running_builder, wait_until
 
 pytestmark = pytest.mark.browser
 expect.set_options(timeout=TIMEOUT)
@@ -31,18 +30,9 @@ def builder(tmp_path_factory):
 
 @pytest.fixture
 def tab(builder, browser):
-    builder.session.commit(lambda _: load_assembly(builder.robots / "puma.json"),
-                           file="library/puma", history=False, origin="open")
-    context = browser.new_context(viewport={"width": 1500, "height": 1000})
-    page = context.new_page()
-    page.set_default_timeout(TIMEOUT)
-    errors: list[str] = []
-    page.on("pageerror", lambda e: errors.append(str(e)))
-    open_tab(page, builder)
-    page.wait_for_function("window.builderIK && window.builderIK.reading !== null")
-    yield page
-    context.close()
-    assert not errors, errors
+    with fresh_tab(builder, browser, size=(1500, 1000)) as page:
+        page.wait_for_function("window.builderIK && window.builderIK.reading !== null")
+        yield page
 
 
 def tool_point(assembly) -> np.ndarray:

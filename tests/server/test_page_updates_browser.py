@@ -18,10 +18,9 @@ from playwright.sync_api import expect
 
 from app.engine.model import Assembly, Limb, Shape
 from app.engine.pose import limb_transforms
-from app.formats import load_assembly
 from app.server.scene import outline_layout
 from tests.formats.robots import meshed
-from tests.server.browser import REPO, TIMEOUT, running_builder
+from tests.server.browser import REPO, TIMEOUT, fresh_tab, running_builder
 
 pytestmark = pytest.mark.browser
 expect.set_options(timeout=TIMEOUT)
@@ -34,19 +33,8 @@ def builder(tmp_path_factory):
 
 @pytest.fixture
 def tab(builder, browser):
-    builder.session.commit(lambda _: load_assembly(builder.robots / "puma.json"),
-                           file="library/puma", history=False, origin="open")
-    context = browser.new_context(viewport={"width": 1280, "height": 800})
-    page = context.new_page()
-    page.set_default_timeout(TIMEOUT)
-    errors: list[str] = []
-    page.on("pageerror", lambda e: errors.append(str(e)))
-    page.goto(builder.url, wait_until="domcontentloaded")
-    page.wait_for_function("r => window.builder && window.builder.drawn.revision >= r",
-                           arg=builder.session.current().revision)
-    yield page
-    context.close()
-    assert not errors, errors
+    with fresh_tab(builder, browser) as page:
+        yield page
 
 
 MARK = """() => {

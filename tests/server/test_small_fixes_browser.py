@@ -12,9 +12,15 @@ import math
 import pytest
 from playwright.sync_api import expect
 
-from app.formats import load_assembly
 from app.server.routers.motion import player_of
-from tests.server.browser import REPO, TIMEOUT, running_builder, wait_until
+from tests.server.browser import (
+    REPO,
+    TIMEOUT,
+    fresh_tab,
+    open_library_robot,
+    running_builder,
+    wait_until,
+)
 
 pytestmark = pytest.mark.browser
 expect.set_options(timeout=TIMEOUT)
@@ -29,26 +35,11 @@ def builder(tmp_path_factory):
     yield from running_builder(tmp_path_factory, sources, parts=REPO / "parts")
 
 
-def open_robot(builder, name: str) -> None:
-    builder.session.commit(lambda _: load_assembly(builder.robots / f"{name}.json"),
-                           file=f"library/{name}", history=False, origin="open")
-
-
 @pytest.fixture
 def tab(builder, browser):
     player_of(builder.app).pause()
-    open_robot(builder, "puma")
-    context = browser.new_context(viewport={"width": 1280, "height": 800})
-    page = context.new_page()
-    page.set_default_timeout(TIMEOUT)
-    errors: list[str] = []
-    page.on("pageerror", lambda e: errors.append(str(e)))
-    page.goto(builder.url, wait_until="domcontentloaded")
-    page.wait_for_function("r => window.builder && window.builder.drawn.revision >= r",
-                           arg=builder.session.current().revision)
-    yield page
-    context.close()
-    assert not errors, errors
+    with fresh_tab(builder, browser) as page:
+        yield page
 
 
 def drawn(tab, builder) -> None:
@@ -72,7 +63,7 @@ def test_the_limb_editor_takes_units(tab, builder):
     expect(tab.locator("#limb-max")).to_have_value(str(round(math.degrees(2.3), 6)))
 
     # a slider's joint: metres, or mm and cm; degrees are refused, naming the units it takes
-    open_robot(builder, "scara")
+    open_library_robot(builder, "scara")
     drawn(tab, builder)
     tab.get_by_test_id("limb-lift").click()
     expect(tab.get_by_test_id("limb-name")).to_have_value("lift")
@@ -118,7 +109,7 @@ def test_no_number_in_the_page_reads_minus_zero(tab, builder):
         }
         return out; }"""
     for robot, limb in (("puma", "waist"), ("scara", "lift")):
-        open_robot(builder, robot)
+        open_library_robot(builder, robot)
         a = builder.session.assembly
         builder.session.set_values({n: -1e-9 for n in a.joint_names})  # a hair below zero
         drawn(tab, builder)

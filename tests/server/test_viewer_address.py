@@ -21,7 +21,7 @@ from app.server.main import create_app
 from app.server.run import Builder
 from app.server.state import EditSession
 from app.server.viewer import Viewer
-from tests.server.browser import REPO, TIMEOUT, open_tab, running_builder
+from tests.server.browser import REPO, TIMEOUT, fresh_tab, running_builder
 
 PUMA = REPO / "robots" / "puma.json"
 
@@ -49,16 +49,21 @@ def viewer():
         v.close()
 
 
+def get_at(viewer, tmp_path, base: str, path: str):
+    """GET ``path`` of the app over ``viewer``, the page at ``base`` (its Host)."""
+    app = create_app(viewer.session, viewer=viewer, workspace=tmp_path,
+                     hosts={"127.0.0.1", "localhost", "::1"})
+    with TestClient(app, base_url=base) as client:
+        return client.get(path)
+
+
 @pytest.mark.parametrize(("base", "address"), [
     ("http://127.0.0.1:8000", "http://localhost:8000/viser/"),
     ("http://localhost:8000", "http://127.0.0.1:8000/viser/"),
     ("http://[::1]:8000", "/viser/"),
 ])
 def test_the_page_is_told_the_other_loopback_name(viewer, tmp_path, base, address):
-    app = create_app(viewer.session, viewer=viewer, workspace=tmp_path,
-                     hosts={"127.0.0.1", "localhost", "::1"})
-    with TestClient(app, base_url=base) as client:
-        answer = client.get("/api/view/address")
+    answer = get_at(viewer, tmp_path, base, "/api/view/address")
     assert answer.status_code == 200, answer.text
     assert answer.json() == {"address": address}
 
@@ -69,10 +74,7 @@ def test_the_page_is_told_the_other_loopback_name(viewer, tmp_path, base, addres
     ("http://[::1]:8000", "frame-ancestors 'self'"),
 ])
 def test_only_the_builder_page_may_frame_viser(viewer, tmp_path, base, framers):
-    app = create_app(viewer.session, viewer=viewer, workspace=tmp_path,
-                     hosts={"127.0.0.1", "localhost", "::1"})
-    with TestClient(app, base_url=base) as client:
-        answer = client.get("/viser/")
+    answer = get_at(viewer, tmp_path, base, "/viser/")
     assert answer.status_code == 200
     assert answer.headers["content-security-policy"] == framers
 
@@ -105,21 +107,15 @@ def builder(tmp_path_factory):
 @pytest.mark.browser
 def test_the_3d_view_is_framed_from_localhost_in_a_process_of_its_own(builder, browser):
     assert builder.url.startswith("http://127.0.0.1:")
-    context = browser.new_context(viewport={"width": 1280, "height": 800})
-    page = context.new_page()
-    errors: list[str] = []
-    page.on("pageerror", lambda e: errors.append(str(e)))
-    open_tab(page, builder)
-    frame = page.locator("#viewer")
-    expect(frame).to_have_attribute("src", f"http://localhost:{builder.port}/viser/",
-                                    timeout=TIMEOUT)
-    viser = page.frame_locator("#viewer")
-    expect(viser.locator("canvas").first).to_be_visible(timeout=TIMEOUT)
-    # an out-of-process iframe is a target of its own in Chromium's DevTools protocol
-    cdp = page.context.new_cdp_session(page)
-    targets = cdp.send("Target.getTargets")["targetInfos"]
-    frames = [t for t in targets if t["type"] == "iframe"]
-    assert any(t["url"].startswith(f"http://localhost:{builder.port}/viser/")
-               for t in frames), targets
-    context.close()
-    assert not errors, errors
+    with fresh_tab(builder, browser) as page:
+        frame = page.locator("#viewer")
+        expect(frame).to_have_attribute("src", f"http://localhost:{builder.port}/viser/",
+                                        timeout=TIMEOUT)
+        viser = page.frame_locator("#viewer")
+        expect(viser.locator("canvas").first).to_be_visible(timeout=TIMEOUT)
+        # an out-of-process iframe is a target of its own in Chromium's DevTools protocol
+        cdp = page.context.new_cdp_session(page)
+        targets = cdp.send("Target.getTargets")["targetInfos"]
+        frames = [t for t in targets if t["type"] == "iframe"]
+        assert any(t["url"].startswith(f"http://localhost:{builder.port}/viser/")
+                   for t in frames), targets
