@@ -215,6 +215,9 @@ async function refreshDrives() {
   sel.replaceChildren(new Option("datasheet (no joint)", ""),
     ...Object.keys(d.drives).map((n) => new Option(`${n}${d.drives[n] ? "" : " (no drive)"}`, n)));
   if ([...sel.options].some((o) => o.value === keep)) sel.value = keep;
+  // an unedited form shows the chosen joint's drive as it now is (removed, undone, set
+  // in another tab); what the user typed stays until Apply or another joint
+  if (sel.value && !ms.formEdited) fillForm(ms.drives[sel.value] || null);
 }
 
 function fillForm(drive) {

@@ -94,6 +94,14 @@ def builder_revision(builder) -> int:
     return builder.session.current().revision
 
 
+def the_tab_client(server):
+    """The one viser client of the tab under test, once a closed tab's client has gone
+    (a module's earlier test leaves its disconnection in flight: its camera goes nowhere)."""
+    wait_until(lambda: len(server.get_clients()) == 1, "the tab's one viser client")
+    (client,) = server.get_clients().values()
+    return client
+
+
 def wait_until(condition, what: str, timeout: float = TIMEOUT / 1000) -> None:
     deadline = time.monotonic() + timeout
     while not condition():

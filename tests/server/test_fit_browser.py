@@ -20,6 +20,7 @@ from tests.server.browser import (
     fresh_tab,
     running_builder,
     settled,
+    the_tab_client,
     wait_until,
 )
 
@@ -60,10 +61,8 @@ def drawn_fraction(client) -> float:
 
 def test_fit_frames_a_new_small_robot(tab, builder):
     server = builder.viewer.server
-    wait_until(lambda: len(server.get_clients()) == 1
-               and camera_view(next(iter(server.get_clients().values()))) is not None,
-               "the tab's viser client and its camera")
-    (client,) = server.get_clients().values()
+    client = the_tab_client(server)
+    wait_until(lambda: camera_view(client) is not None, "the tab's camera")
     before = builder.session.current().revision
     tab.click("#new")
     answer_unsaved(tab)

@@ -24,6 +24,7 @@ from tests.server.browser import (
     open_tab,
     running_builder,
     settled,
+    the_tab_client,
     wait_until,
 )
 from tests.server.calls import Q_GENERAL, Q_WRIST_ALIGNED, tool_pose
@@ -167,8 +168,7 @@ def test_dragging_the_gizmo_with_the_mouse_moves_the_arm(page, builder):
     """The real thing: the mouse grabs the gizmo's x arrow in viser's 3D view and pulls
     it one arrow length outwards; the arm follows and the page's sliders move."""
     server = builder.viewer.server
-    wait_until(lambda: len(server.get_clients()) > 0, "viser's client in the page")
-    camera = next(iter(server.get_clients().values())).camera
+    camera = the_tab_client(server).camera
     T = tool_pose(builder.session.assembly)
     eye = T[:3, 3] + np.array([0.3, -1.2, 0.4])  # close, and clear of viser's panel
     forward = (T[:3, 3] - eye) / np.linalg.norm(T[:3, 3] - eye)

@@ -139,9 +139,11 @@ def test_applying_an_empty_motor_form_names_what_to_fill_in(tab, builder):
     tab.select_option("[data-testid=motor-source]", "waist")
     expect(tab.get_by_test_id("motor-voltage")).to_have_value("24")
     tab.click("[data-testid=motor-remove]")
-    wait_until(lambda: builder.session.assembly.limb("waist").drive is None, "drive removed")
-    tab.select_option("[data-testid=motor-source]", "waist")
+    expect(tab.get_by_test_id("motion-status")).to_have_text("drive removed")
+    assert builder.session.assembly.limb("waist").drive is None
     expect(tab.get_by_test_id("motor-voltage")).to_have_value("")  # no drive: an empty form
+    tab.select_option("[data-testid=motor-source]", "waist")
+    expect(tab.get_by_test_id("motor-voltage")).to_have_value("")
     revision = builder.session.current().revision
     tab.click("[data-testid=motor-apply]")  # it said "limb 'waist': drive: motor has no voltage"
     expect(tab.get_by_test_id("motion-status")).to_have_text(
@@ -154,3 +156,19 @@ def test_applying_an_empty_motor_form_names_what_to_fill_in(tab, builder):
         "from its datasheet, then Apply")
     assert builder.session.current().revision == revision  # refused: nothing changed
     assert builder.session.assembly.limb("waist").drive is None
+
+
+def test_the_motor_form_follows_its_joints_drive_through_remove_and_undo(tab, builder):
+    tab.select_option("[data-testid=motor-source]", "waist")
+    expect(tab.get_by_test_id("motor-voltage")).to_have_value("24")
+    tab.click("[data-testid=motor-remove]")
+    expect(tab.get_by_test_id("motor-voltage")).to_have_value("")  # it kept the removed 24
+    tab.click("[data-testid=undo]")
+    wait_until(lambda: builder.session.assembly.limb("waist").drive is not None, "the undo")
+    expect(tab.get_by_test_id("motor-voltage")).to_have_value("24")  # the drive is back
+    tab.fill("[data-testid=motor-voltage]", "36")  # typed, not applied: it stays
+    tab.click("[data-testid=motor-remove]")
+    wait_until(lambda: builder.session.assembly.limb("waist").drive is None, "the removal")
+    tab.wait_for_function("r => window.motion.refreshed >= r",
+                          arg=builder.session.current().revision)
+    expect(tab.get_by_test_id("motor-voltage")).to_have_value("36")
