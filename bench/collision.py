@@ -40,7 +40,7 @@ verdict and the report is pushed), and the times are from the call to the page
 socket receiving the new pose, and to it receiving the collisions message of that
 revision; three set-ups interleaved: no collision watch, the watch checking each
 change at once (as before), and the watch checking it once the pages' pose message
-is written (app.server.live_hub.Hub.state_written, now).
+is sent (app.server.live_hub.Hub.state_sent, now).
 
 Last, the batched verdicts (``check(..., closest=False)``, what IK answers, the
 solutions, the cloud and motions use) beside the full check, on the same poses.
@@ -263,7 +263,7 @@ def page_path(a: Assembly, q_hit: np.ndarray, q_free: np.ndarray, moves: int,
     """Per move (ms): set_values to the page's pose message, and to its collisions message
     (``watch`` false: the server's collision watch closed first, the pose message alone;
     ``first`` false: the watch checks each change at once, not after the pages' pose
-    message is written, as before Hub.state_written)."""
+    message is sent, as before Hub.state_sent)."""
     from app.server.run import Builder
 
     b = Builder(a, port=0).start()
@@ -391,7 +391,7 @@ def main() -> None:
     print("|---|---:|---:|")
     for name, label in (("bare", "no collision watch"),
                         ("at once", "watch checking at once (before)"),
-                        ("pose first", "watch checking once the pose is written (now)")):
+                        ("pose first", "watch checking once the pose is sent (now)")):
         pose, report = runs[name]
         print(f"| {label} | {median_p95(pose)} | {median_p95(report) if report else '-'} |")
 

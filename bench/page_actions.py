@@ -65,17 +65,24 @@ CHROMIUM_ARGS = [
 DISCARD = ";document.querySelector('[data-testid=\"unsaved-discard\"]')?.click()"
 DRAWN = "window.builder.drawn.revision === window.builder.state().revision"
 
+# One animation frame, resolved once that frame's own callbacks (the page's drawing among
+# them) and its rendering have run: a test made then sees what the frame put on screen. (A
+# test inside a frame callback runs before the callbacks the page asked for during that
+# frame's wait, and counted a frame late what that frame drew.)
+FRAME = ("() => new Promise((r) => requestAnimationFrame(() => setTimeout(r, 0)))")
+
 # Click, then wait frame by frame until `done()` is true; the time in milliseconds.
 TIMED = """async ([click, done]) => {
+  const frame = __FRAME__;
   const t0 = performance.now();
   (new Function(click))();
   const ok = new Function(`return (${done})`);
   while (!ok()) {
     if (performance.now() - t0 > 10000) return -1;
-    await new Promise((r) => requestAnimationFrame(r));
+    await frame();
   }
   return performance.now() - t0;
-}"""
+}""".replace("__FRAME__", FRAME)
 
 
 def panda_zip() -> bytes:
@@ -213,7 +220,7 @@ DRAG = """async ([moves, dx]) => {
   const ik = window.builderIK;
   // wait until the panel has the tool's reading
   const t = performance.now();
-  const frame = () => new Promise((f) => requestAnimationFrame(f));
+  const frame = __FRAME__;
   while (!ik.reading) { if (performance.now() - t > 20000) return []; await frame(); }
   ev('pointerdown', x0, y0);
   const out = [];
@@ -229,7 +236,7 @@ DRAG = """async ([moves, dx]) => {
   }
   ev('pointerup', x0 + dx * moves, y0);
   return out;
-}"""
+}""".replace("__FRAME__", FRAME)
 
 
 def drag(page, server: Server, robot: str, draw: str, moves: int) -> list[float]:
@@ -240,19 +247,20 @@ def drag(page, server: Server, robot: str, draw: str, moves: int) -> list[float]
 
 
 PLAY = """async () => {
+  const frame = __FRAME__;
   const play = document.getElementById('play');
   const t0 = performance.now();
   let frames = 0, seen = window.builder.drawn.revision;
   play.click();
   while (performance.now() - t0 < 30000) {
-    await new Promise((f) => requestAnimationFrame(f));
+    await frame();
     if (window.builder.drawn.revision !== seen) { frames++; seen = window.builder.drawn.revision; }
     const s = window.motion.status;
     if (!s.playing && s.t >= s.duration - 1e-9 && performance.now() - t0 > 50
         && window.builder.drawn.revision === window.builder.state().revision) break;
   }
   return [performance.now() - t0, frames];
-}"""
+}""".replace("__FRAME__", FRAME)
 
 
 def playback(page, server: Server) -> tuple[float, float, int]:

@@ -3,12 +3,17 @@
 A listener of the edit session hands each change to one worker thread
 (app.server.latest.Latest: the newest change wins, a stale one is dropped), so
 a slider move pays only the hand-over; the worker waits for the live hub to
-have written the pages' message of that change (``after``: the pose goes out
+have sent the pages' message of that change (``after``: the pose goes out
 first, the check does not hold the interpreter meanwhile), then checks the new
 pose with the collision model of the assembly's structure (built once per structure, the
 hulls included, then reused by every move) and keeps the report: the
 revision it is for, the colliding limbs and pairs, the closest pair and its
-signed distance (metres). A robot whose geometry cannot be built (a mesh file
+signed distance (metres). It checks in two steps: the verdicts at once (coal's
+boolean collide, a tenth of a millisecond on the Puma), reported with ``closest``
+None; then, once the pose has stayed SETTLE seconds with no newer change, the exact
+closest pair (milliseconds: a Python loop over coal's distances), reported again. A
+drag or a motion playing so costs the verdicts alone per pose, not the interpreter's
+lock for the distances of poses already gone. A robot whose geometry cannot be built (a mesh file
 missing) has a report naming why, and no pairs. Watchers (``subscribe``) hear
 of every new report, from the worker thread.
 """
@@ -27,6 +32,8 @@ from app.server.latest import Latest
 from app.server.state import Change, EditSession
 
 _log = logging.getLogger(__name__)
+#: How long a pose must stay (no newer change) before its closest pair is computed (s).
+SETTLE = 0.1
 
 
 @dataclass(frozen=True)
@@ -46,17 +53,20 @@ class Report:
         return asdict(self)
 
 
-def report_of(change: Change) -> Report:
-    """Check the change's pose (the collision model of its structure, cached)."""
+def report_of(change: Change, *, closest: bool = True) -> Report:
+    """Check the change's pose (the collision model of its structure, cached); without
+    ``closest``, the verdicts alone (coal's boolean collide: a hundred times quicker than
+    the exact closest pair on the Puma), and ``closest`` None."""
     t = time.perf_counter()
     try:
         model = collision_model(change.layout)
     except ModelError as e:
         return Report(change.revision, error=e.message)
-    found = check_transforms(model, change.transforms)
+    found = check_transforms(model, change.transforms, closest=closest)
     summary = found.summary(0)
     return Report(change.revision, summary["colliding"], found.colliding_limbs(0),
-                  summary["pairs"], summary["closest"], seconds=time.perf_counter() - t)
+                  summary["pairs"], summary["closest"] if closest else None,
+                  seconds=time.perf_counter() - t)
 
 
 class CollisionWatch:
@@ -109,7 +119,12 @@ class CollisionWatch:
         self._ready()
         if self._first is not None:
             self._first(change.revision)
-        report = report_of(change)
+        self._publish(report_of(change, closest=False))
+        if self._worker.newer(SETTLE):
+            return  # moving on (a drag, a motion playing): the newer pose is checked next
+        self._publish(report_of(change))
+
+    def _publish(self, report: Report) -> None:
         with self._lock:
             if report.revision < self._report.revision:
                 return

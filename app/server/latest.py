@@ -53,6 +53,13 @@ class Latest(Generic[T]):
                 lambda: self._slot is _EMPTY and not self._busy, timeout=timeout
             )
 
+    def newer(self, timeout: float) -> bool:
+        """From within ``work``: wait at most ``timeout`` seconds for a newer request;
+        whether one is waiting (or the worker is closing)."""
+        with self._cond:
+            return self._cond.wait_for(lambda: self._slot is not _EMPTY or self._closed,
+                                       timeout=timeout)
+
     def close(self) -> None:
         with self._cond:
             self._closed = True

@@ -22,8 +22,9 @@ differs from the last one pushed (the colliding limbs and pairs, or the error) i
 pushed to every page as ``{"type": "collisions", "revision", "colliding", "limbs",
 "pairs", "closest", "error", "seconds"}`` (the fields of GET /api/collisions), so
 the pages draw the colliding limbs red and name the pair; the watch checks a change
-only once the pages' state text of it is written (:meth:`Hub.state_written`, at
-most STATE_FIRST seconds), so the check never delays a slider's pose; a page that connects
+only once every page's state message of it is sent (:meth:`Hub.state_sent`, at
+most STATE_FIRST seconds), so the check never delays a slider's pose, and the 3D
+view draws a change of structure only then too (:meth:`Hub.follow_view`); a page that connects
 while the robot collides is sent the present report after the state. What the
 3D view draws (app.server.viewer ``Viewer.draw``), changed from a page, viser's own
 "Draw" dropdown or by opening a meshed robot, is pushed as ``{"type": "draw",
@@ -67,7 +68,8 @@ SHOWN = "cloud"  # the workspace cloud shown or hidden (one toggle for every vie
 PICK = "pick"  # a point clicked in the 3D view (app/server/point_pick.py): every one kept
 COLLISIONS = "collisions"
 DRAW = "draw"  # what the 3D view draws (lines, solids, both), whoever chose it
-#: Longest a collision check waits for the pages' state message of its change (seconds).
+#: Longest a collision check or the 3D view waits for the pages' state message of its
+#: change (seconds).
 STATE_FIRST = 0.02
 
 
@@ -76,13 +78,12 @@ class Outgoing:
     not while the session commits (so a commit only hands the change on), once for all
     the pages, and not at all when each page has a newer one to send instead."""
 
-    __slots__ = ("_lock", "_text", "_written", "change")
+    __slots__ = ("_lock", "_text", "change")
 
-    def __init__(self, change: Change, written: Callable[[int], None] | None = None) -> None:
+    def __init__(self, change: Change) -> None:
         self.change = change
         self._text: str | None = None
         self._lock = threading.Lock()
-        self._written = written  # told the revision once the text is written
 
     @property
     def written(self) -> bool:
@@ -94,8 +95,6 @@ class Outgoing:
         with self._lock:
             if self._text is None:
                 self._text = write(self.change, full=self.change.structural)
-                if self._written is not None:
-                    self._written(self.change.revision)
             return self._text
 
 
@@ -120,8 +119,8 @@ class Hub:
         self._collisions: CollisionWatch | None = None
         self._verdict: tuple = _verdict(None)  # the last verdict pushed: none collide
         self._draw: str | None = None  # the 3D view's draw mode, once a viewer is followed
-        self._written = threading.Condition()
-        self._written_revision = -1  # the newest change whose state text is written
+        self._sent = threading.Condition()
+        self._sent_revision: dict[int, int] = {}  # each page's queue: the newest change sent
         self.mover = Mover(session)
 
     def follow(self, player: Player) -> None:
@@ -154,25 +153,33 @@ class Hub:
 
     def follow_collisions(self, watch: CollisionWatch) -> None:
         """Push every self-collision report of ``watch`` to every page (see the notes);
-        its worker checks a change once the pages' state text of it is written
-        (:meth:`state_written`), so a slider's pose goes out first, the check after."""
+        its worker checks a change once every page's state message of it is sent
+        (:meth:`state_sent`), so a slider's pose goes out first, the check after."""
         self._collisions = watch
         watch.subscribe(self._on_collisions)
-        watch.after(self.state_written)
+        watch.after(self.state_sent)
 
-    def state_written(self, revision: int, timeout: float | None = None) -> bool:
-        """Wait until the state message of change ``revision`` (or a newer one) is written
-        for the pages, at most ``timeout`` seconds (default STATE_FIRST); at once when no
-        page is connected. Whether it was."""
-        with self._written:
-            return self._written.wait_for(
-                lambda: not self._pages or self._written_revision >= revision,
+    def follow_view(self, viewer: Viewer) -> None:
+        """Have ``viewer`` draw a change of structure once every page's state message of it
+        is sent (:meth:`state_sent`): its rebuild holds Python's lock for tens of
+        milliseconds, which held the pages' message back as long."""
+        viewer.after(self.state_sent)
+
+    def state_sent(self, revision: int, timeout: float | None = None) -> bool:
+        """Wait until every connected page's socket has sent the state message of change
+        ``revision`` (or a newer one), at most ``timeout`` seconds (default STATE_FIRST);
+        at once when no page is connected. Whether it was."""
+        with self._sent:
+            return self._sent.wait_for(
+                lambda: all(r >= revision for r in self._sent_revision.values()),
                 STATE_FIRST if timeout is None else timeout)
 
-    def _on_written(self, revision: int) -> None:
-        with self._written:
-            self._written_revision = max(self._written_revision, revision)
-            self._written.notify_all()
+    def sent(self, queue: asyncio.Queue, revision: int) -> None:
+        """The socket of ``queue`` has sent the state message of change ``revision``."""
+        with self._sent:
+            if id(queue) in self._sent_revision:
+                self._sent_revision[id(queue)] = max(self._sent_revision[id(queue)], revision)
+                self._sent.notify_all()
 
     def _on_collisions(self, report: Report) -> None:
         verdict = _verdict(report)
@@ -195,8 +202,7 @@ class Hub:
 
     def _on_change(self, change: Change) -> None:
         if self._pages:
-            self._fan_out((FULL if change.structural else POSE,
-                           Outgoing(change, self._on_written)))
+            self._fan_out((FULL if change.structural else POSE, Outgoing(change)))
 
     def _on_playback(self, status: dict) -> None:
         if self._pages:
@@ -218,6 +224,8 @@ class Hub:
                 queue.put_nowait((COLLISIONS, collisions_message(present)))
             loop = asyncio.get_running_loop()
             self._pages[loop] = (*self._pages.get(loop, ()), queue)
+            with self._sent:  # its first message (queued above) counts as sent
+                self._sent_revision[id(queue)] = self._session.current().revision
         return queue
 
     def disconnect(self, queue: asyncio.Queue) -> None:
@@ -225,6 +233,9 @@ class Hub:
             pages = {loop: tuple(q for q in queues if q is not queue)
                      for loop, queues in self._pages.items()}
             self._pages = {loop: queues for loop, queues in pages.items() if queues}
+        with self._sent:
+            self._sent_revision.pop(id(queue), None)
+            self._sent.notify_all()
 
 
 def cloud_message(cloud: Cloud) -> str:

@@ -128,6 +128,7 @@ def make_services(
         picker = PointPicker(viewer)  # points clicked in 3D (app/server/point_pick.py)
         hub.follow_picks(picker)  # every page hears of each click
         hub.follow_draw(viewer)  # every page's draw-mode select follows the 3D view's
+        hub.follow_view(viewer)  # a rebuild in 3D after the pages' message of it
         joint_range = JointRange(viewer)  # the selected joint's arc in 3D
     display = ReachDisplay(ReachView(viewer.server) if viewer is not None else None)
     reach = ReachService(session, kinematics, library.workspace / "reach", display)

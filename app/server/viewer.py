@@ -187,6 +187,7 @@ class Viewer:
         self._followers: list[Callable[[Change], None]] = []
         self._draw_watchers: list[Callable[[str], None]] = []  # see watch_draw
         self._deferred = Deferred(self._follow, name="viewer") if deferred else None
+        self._first: Callable[[int], object] | None = None  # see after()
         # viser prints its own (internal) address; the user opens the app's, so keep it quiet.
         with contextlib.redirect_stdout(io.StringIO()):
             self.server = viser.ViserServer(
@@ -355,8 +356,17 @@ class Viewer:
                 client.camera.look_at = centre  # setting the position moved look_at along
         return centre, eye
 
+    def after(self, first: Callable[[int], object] | None) -> None:
+        """Have the deferred follower call ``first(revision)`` before it draws a change of
+        structure (the live hub's wait for the pages' message of it: a rebuild holds
+        Python's lock for tens of milliseconds, the page's message goes out first);
+        None: draw at once. A viewer that follows within the commit never waits."""
+        self._first = first
+
     # -- session -> viser -----------------------------------------------------
     def _follow(self, change: Change) -> None:
+        if change.structural and self._first is not None and self._deferred is not None:
+            self._first(change.revision)
         with self.server.atomic():
             for listener in (self._on_change, *self._followers):
                 try:

@@ -49,8 +49,11 @@ def test_the_live_socket_carries_each_collision_and_its_end(api):
         hit = _report(ws, True)
         assert ["pedestal", "forearm"] in hit["pairs"], hit["pairs"]
         assert {"forearm", "pedestal"} <= set(hit["limbs"])
-        assert hit["closest"]["distance"] < 0
-        assert hit == {"type": "collisions", **api.get("/api/collisions").json()}
+        assert hit["closest"] is None  # pushed with the verdicts, before the distances
+        got = api.get("/api/collisions").json()  # the pose stayed: its closest pair too
+        assert got["closest"]["distance"] < 0 and got["closest"]["pair"] in hit["pairs"]
+        same = ("revision", "colliding", "limbs", "pairs", "error")
+        assert {k: hit[k] for k in same} == {k: got[k] for k in same}
         with api.websocket_connect("ws://127.0.0.1/api/live") as late:  # joins mid-collision
             assert json.loads(late.receive_text())["type"] == "state"
             assert json.loads(late.receive_text())["pairs"] == hit["pairs"]
@@ -156,8 +159,8 @@ def test_a_slider_move_into_collision_turns_the_solids_red(api):
 
 def test_a_check_waits_for_the_pages_pose_message_of_its_change(monkeypatch):
     """The pose goes out first: with a page connected, the collision worker checks a
-    change only once the page's state text of it is written (at once after that), so
-    the check never holds the interpreter while the pose message waits for it."""
+    change only once the page's socket has sent its state message (at once after that),
+    so the check never holds the interpreter while the pose message waits for it."""
     import asyncio
     import time
 
@@ -178,9 +181,10 @@ def test_a_check_waits_for_the_pages_pose_message_of_its_change(monkeypatch):
         kind, item = await queue.get()
         assert kind == POSE and item.change.revision == change.revision
         await asyncio.sleep(0.3)
-        waiting = watch.report.revision  # not checked yet: its text is not written
+        waiting = watch.report.revision  # not checked yet: its message is not sent
         t = time.perf_counter()
         item.text(message)
+        hub.sent(queue, change.revision)  # what the socket's sender says once it sent it
         report = await asyncio.to_thread(watch.wait, 30)
         hub.disconnect(queue)
         return change.revision, waiting, report.revision, time.perf_counter() - t
@@ -188,3 +192,32 @@ def test_a_check_waits_for_the_pages_pose_message_of_its_change(monkeypatch):
     revision, waiting, checked, seconds = asyncio.run(page())
     watch.close()
     assert waiting < revision and checked == revision and seconds < 10
+
+
+def test_a_pose_moving_on_gets_its_verdict_and_a_pose_that_stays_its_closest_pair():
+    """The watch checks every change's verdicts at once and the exact closest pair only
+    of a pose that stays SETTLE seconds: a motion's frames (here 30 changes 5 ms apart)
+    cost the verdicts alone, the pose they end on gets its distances too."""
+    import time
+
+    from app.server.collisions import SETTLE, CollisionWatch
+
+    session = EditSession(load_assembly(PUMA), file="puma")
+    watch = CollisionWatch(session)
+    reports = []
+    watch.subscribe(reports.append)
+    watch.wait(30)
+    reports.clear()
+    try:
+        for k in range(30):
+            session.set_values({"waist": k / 100, **(FOLDED if k == 29 else {})})
+            time.sleep(SETTLE / 20)
+        last = watch.wait(30)
+    finally:
+        watch.close()
+    revision = session.current().revision
+    assert last.revision == revision and last.colliding and last.closest["distance"] < 0
+    with_distances = [r.revision for r in reports if r.closest is not None]
+    assert with_distances == [revision]  # none of the poses passed through
+    first = next(r for r in reports if r.revision == revision)
+    assert first.closest is None and first.pairs == last.pairs  # the verdict came first

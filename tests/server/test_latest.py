@@ -50,3 +50,24 @@ def test_a_failing_request_does_not_stop_the_worker():
         assert handled == [2] and worker.done == 2
     finally:
         worker.close()
+
+
+def test_work_can_ask_whether_a_newer_request_waits():
+    """``newer(timeout)`` from within ``work``: true as soon as a request arrives, false
+    when none came in the time (the collision watch's "has the pose stayed?")."""
+    answers: list[tuple[int, bool]] = []
+    asked = threading.Event()
+
+    def work(request: int) -> None:
+        asked.set()
+        answers.append((request, worker.newer(5.0 if request == 1 else 0.05)))
+
+    worker = Latest(work)
+    try:
+        worker.submit(1)
+        assert asked.wait(5)
+        worker.submit(2)  # arrives while request 1 waits in newer(): it answers at once
+        assert worker.wait_idle(5)
+        assert answers == [(1, True), (2, False)]  # nothing came after 2 in 50 ms
+    finally:
+        worker.close()

@@ -53,3 +53,43 @@ def test_draw_modes_set_during_rebuilds_never_fail_and_the_last_one_holds():
         assert lines and not any(h.visible for h in lines)
     finally:
         viewer.close()
+
+
+def test_a_new_robot_is_drawn_in_3d_once_the_pages_state_message_is_sent(monkeypatch):
+    """A rebuild of viser's scene holds Python's lock for tens of milliseconds: the
+    viewer (on its own thread) draws a change of structure only once every connected
+    page's socket has sent that change's state (app.server.live_hub Hub.follow_view),
+    which the rebuild had held back as long."""
+    import asyncio
+
+    from app.server import live_hub
+    from app.server.scene import message
+
+    monkeypatch.setattr(live_hub, "STATE_FIRST", 30.0)  # no timeout within the test
+    puma, arm7 = (load_assembly(ROBOTS_DIR / f"{n}.json") for n in ("puma", "arm7"))
+    session = EditSession(puma)
+    viewer = Viewer(session, port=0, deferred=True)
+    hub = live_hub.Hub(session)
+    hub.follow_view(viewer)
+
+    async def page() -> tuple[bool, bool]:
+        queue = hub.connect()
+        await queue.get()  # the present state
+        change = await asyncio.to_thread(session.commit, lambda _: arm7)
+        kind, item = await queue.get()
+        assert kind == live_hub.FULL and item.change.revision == change.revision
+        waiting = await asyncio.to_thread(viewer.wait_idle, 0.3)  # not drawn: not sent
+        item.text(message)
+        hub.sent(queue, change.revision)  # what the socket's sender says once it sent it
+        drawn = await asyncio.to_thread(viewer.wait_idle, 10)
+        hub.disconnect(queue)
+        return waiting, drawn
+
+    try:
+        waiting, drawn = asyncio.run(page())
+        assert not waiting and drawn
+        assert viewer.node_name(arm7.limbs[-1].name)  # the new robot is in the scene
+        session.commit(lambda _: puma)  # no page connected: drawn at once
+        assert viewer.wait_idle(timeout=10)
+    finally:
+        viewer.close()

@@ -25,7 +25,7 @@ from app.server.live_hub import ERROR as ERROR
 from app.server.live_hub import FULL as FULL
 from app.server.live_hub import PLAYBACK as PLAYBACK
 from app.server.live_hub import POSE as POSE
-from app.server.live_hub import Move, error_message
+from app.server.live_hub import Hub, Move, error_message
 from app.server.live_hub import supersede as supersede
 from app.server.scene import message
 from app.server.schemas import Values
@@ -65,19 +65,21 @@ def parse_move(raw: str | bytes | None) -> Move | str:
 
 
 
-async def _send(ws: WebSocket, queue: asyncio.Queue) -> None:
+async def _send(ws: WebSocket, queue: asyncio.Queue, hub: Hub) -> None:
     while True:
         backlog = [await queue.get()]
         while not queue.empty():
             backlog.append(queue.get_nowait())
         for item in supersede(backlog):
             if isinstance(item, str):
-                text = item
-            elif item.written or not item.change.structural:
+                await ws.send_text(item)
+                continue
+            if item.written or not item.change.structural:
                 text = item.text(message)  # a pose: quicker written here than in a thread
             else:  # a whole assembly: written off the event loop
                 text = await run_in_threadpool(item.text, message)
             await ws.send_text(text)
+            hub.sent(queue, item.change.revision)
 
 
 @router.websocket("/live")
@@ -86,7 +88,7 @@ async def live(ws: WebSocket, hub: HubDep) -> None:
     pages send, none is more than one commit behind, and no backlog builds."""
     await ws.accept()
     queue = hub.connect()
-    sender = asyncio.create_task(_send(ws, queue))
+    sender = asyncio.create_task(_send(ws, queue, hub))
     try:
         while True:
             event = await ws.receive()
