@@ -31,6 +31,7 @@ degree of lining up), ``singular`` is the engine's flag (app.kinematics.jacobian
 from __future__ import annotations
 
 import threading
+import weakref
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -39,7 +40,7 @@ from numpy.typing import ArrayLike
 
 from app.collision import checkable, colliding_rows, pairs_words
 from app.engine.errors import ModelError
-from app.engine.model import Assembly
+from app.engine.model import Assembly, Structure
 from app.engine.rotations import rotation_angle
 from app.engine.transforms import Array
 from app.kinematics import compiled
@@ -188,7 +189,11 @@ class KinematicsService:
             warmup.start()
         self.session = session
         self._tool = Tool()
-        self._cache: tuple[tuple, Kinematics, float] | None = None
+        # each structure's Kinematics of a tool and its workspace's best manipulability (a
+        # sampled reference: 12 ms on the Puma), kept while an assembly of it lives (in the
+        # session or its undo history), so an undo, redo or reopen finds it
+        self._kinematics: weakref.WeakKeyDictionary[
+            Structure, dict[Tool, tuple[Kinematics, float]]] = weakref.WeakKeyDictionary()
         self._solutions: tuple[int, Array] | None = None  # (structure, (S, J))
         self._watchers: list[Watcher] = []
         self._lock = threading.Lock()
@@ -223,14 +228,19 @@ class KinematicsService:
                 f"{MAX_KINEMATICS_JOINTS} joints and {MAX_KINEMATICS_LIMBS} limbs the "
                 "kinematics tools take on"
             )
-        tool = self.tool(change.layout)
-        key = (id(change.layout), change.structure, tool)
+        return self._kinematics_of(change)[0]
+
+    def _kinematics_of(self, change: Change) -> tuple[Kinematics, float]:
+        """The tool's Kinematics over the change's structure, and the best manipulability
+        of its sampled workspace (the reading's reference)."""
+        a, tool = change.layout, self.tool(change.layout)
         with self._lock:
-            if self._cache is None or self._cache[0] != key:
-                kin = kinematics(change.layout, tool)
-                ws = workspace_points(change.layout, REFERENCE_SAMPLES, tool) if kin.dof else None
-                self._cache = (key, kin, float(ws.manipulability.max()) if ws else 0.0)
-            return self._cache[1]
+            tools = self._kinematics.setdefault(a.structure, {})
+            if tool not in tools:
+                kin = kinematics(a, tool)
+                ws = workspace_points(a, REFERENCE_SAMPLES, tool) if kin.dof else None
+                tools[tool] = (kin, float(ws.manipulability.max()) if ws else 0.0)
+            return tools[tool]
 
     def reading(self, change: Change | None = None) -> Reading:
         """The tool's pose and dexterity at ``change`` (default: the session now)."""
@@ -238,6 +248,7 @@ class KinematicsService:
         kin = self.kinematics(change)
         if kin.dof == 0:
             raise ModelError("the robot has no movable joint")
+        reference = self._kinematics_of(change)[1]
         q = change.assembly.joint_values()
         prog = compiled.program(kin) if compiled.warmed.is_set() else None
         J: Array | None = None
@@ -259,8 +270,6 @@ class KinematicsService:
             J = jac[:, moving]
             dex = dexterity_of(J)
             manip, condition = float(dex.manipulability), float(dex.condition)
-        with self._lock:
-            reference = self._cache[2] if self._cache and self._cache[1] is kin else 0.0
         names = change.assembly.joint_names
         words = ""
         if condition > NEAR_SINGULAR:  # rare: say in words which axes line up

@@ -536,3 +536,24 @@ def test_a_reading_on_one_leg_of_the_hexapod_is_the_numpy_engines():
     assert_close(reading.pose, T[0, 0], atol=1e-12)
     assert abs(reading.manipulability - float(dex.manipulability)) <= 1e-12
     assert abs(reading.condition - float(dex.condition)) <= 1e-9 * float(dex.condition)
+
+
+def test_an_undo_finds_the_kinematics_of_the_robot_it_returns_to(monkeypatch):
+    """Each structure's Kinematics and sampled workspace reference are kept while an
+    assembly of it lives: an undo of an edit (or a redo, a reopen) reuses them instead
+    of sampling the workspace again (12 ms on the Puma, on every undo)."""
+    session = EditSession(load_assembly(PUMA), file="puma")
+    service = KinematicsService(session)
+    before = service.reading()
+    kin = service.kinematics(session.current())
+    sampled: list[int] = []
+    real = ik_service.workspace_points
+    monkeypatch.setattr(ik_service, "workspace_points",
+                        lambda *a, **k: sampled.append(1) or real(*a, **k))
+    first, last = session.assembly.limbs[0].name, session.assembly.limbs[-1].name
+    session.commit(lambda a: a.with_allowed_collisions([[first, last]]))  # a new structure
+    service.reading()  # sampled: its own
+    session.undo()
+    assert service.kinematics(session.current()) is kin and len(sampled) == 1
+    again = service.reading()
+    assert again.reference == before.reference and again.manipulability == before.manipulability
