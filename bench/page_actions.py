@@ -26,8 +26,10 @@ dispatched in the page) to the first animation frame at which the result is on s
 - ``IK drag arm7`` / ``IK drag Panda``: per move of a Shift-drag in the projection
   (the "Drag target" box): a pointer move, until the page has the IK's answer and has
   drawn it; the moves come one after the other (latencies, not queueing);
-- ``playback``: Play of the Puma's home -> work motion at 1x until the page shows its
-  end, against the motion's duration (``on time`` is the ratio; 1.00 is on time).
+- ``playback``: Play of the Puma's home -> work motion at 1x (three times) until the
+  page shows its end, against the motion's duration (1.00 is on time); ``playback
+  start``: the click to the first frame drawn (ms); ``playback pace``: the first frame
+  drawn to the last, against the duration (1.00: once started, it plays at its speed).
 
 The machine is shared: the figures are noisy (the load is printed); compare the
 columns of one run. Goals (docs/builder.md): every click 300 ms, undo and the slider
@@ -54,6 +56,8 @@ REPO = Path(__file__).resolve().parents[1]
 PORT = 8180  # the bench's own range: 8180-8189
 GOALS = {"undo": 50.0, "slider": 50.0, "IK drag Panda": 50.0}
 GOAL_MS = 300.0
+PLAYS = 3  # plays of the motion, each timed
+RATIOS = ("playback", "playback pace", "playback frames")
 CHROMIUM_ARGS = [
     "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
     "--disable-background-networking", "--disable-component-update", "--disable-sync",
@@ -250,27 +254,33 @@ PLAY = """async () => {
   const frame = __FRAME__;
   const play = document.getElementById('play');
   const t0 = performance.now();
-  let frames = 0, seen = window.builder.drawn.revision;
+  let frames = 0, seen = window.builder.drawn.revision, first = null;
   play.click();
   while (performance.now() - t0 < 30000) {
     await frame();
-    if (window.builder.drawn.revision !== seen) { frames++; seen = window.builder.drawn.revision; }
+    if (window.builder.drawn.revision !== seen) {
+      frames++;
+      seen = window.builder.drawn.revision;
+      if (first === null) first = performance.now() - t0;
+    }
     const s = window.motion.status;
     if (!s.playing && s.t >= s.duration - 1e-9 && performance.now() - t0 > 50
         && window.builder.drawn.revision === window.builder.state().revision) break;
   }
-  return [performance.now() - t0, frames];
+  return [performance.now() - t0, frames, first];
 }""".replace("__FRAME__", FRAME)
 
 
-def playback(page, server: Server) -> tuple[float, float, int]:
-    """(wall ms, duration ms, frames drawn) of the Puma's home -> work at 1x."""
+def playback(page, server: Server) -> tuple[float, float, int, float]:
+    """(wall ms, duration ms, frames drawn, ms to the first frame drawn) of the Puma's
+    home -> work at 1x."""
     open_robot(page, "workspace/puma")
     plan = server.call("POST", "motion/plan", {"keyframes": ["home", "work"]})
     assert isinstance(plan, dict)
     page.wait_for_function("() => !document.getElementById('play').disabled")
-    wall, frames = page.evaluate(PLAY)
-    return wall, plan["duration"] * 1000, frames
+    page.wait_for_timeout(500)
+    wall, frames, first = page.evaluate(PLAY)
+    return wall, plan["duration"] * 1000, frames, wall if first is None else first
 
 
 def measure(checkout: Path, workspace: Path, port: int, rounds: int, moves: int,
@@ -283,7 +293,8 @@ def measure(checkout: Path, workspace: Path, port: int, rounds: int, moves: int,
     scara = assembly_to_dict(load_assembly(ROBOTS_DIR / "scara.json"))
     times: dict[str, list[float]] = {k: [] for k in (
         "add limb", "undo", "apply limits", "slider", "import", "open",
-        "IK drag arm7", "IK drag Panda", "playback")}
+        "IK drag arm7", "IK drag Panda", "playback start", "playback", "playback pace",
+        "playback frames")}
     server = Server(checkout, workspace, port)
     try:
         with sync_playwright() as p:
@@ -300,9 +311,12 @@ def measure(checkout: Path, workspace: Path, port: int, rounds: int, moves: int,
                 edit_round(page, k, times, json.dumps({**scara, "name": f"imported {k}"}))
             times["IK drag arm7"] = drag(page, server, "arm7", "lines", moves)
             times["IK drag Panda"] = drag(page, server, "panda", "solids", moves)
-            wall, duration, frames = playback(page, server)
-            times["playback"] = [wall / duration]
-            times["playback frames"] = [frames / (wall / 1000)]
+            for _ in range(PLAYS):
+                wall, duration, frames, first = playback(page, server)
+                times["playback"].append(wall / duration)
+                times["playback pace"].append((wall - first) / duration)
+                times["playback start"].append(first)
+                times["playback frames"].append(frames / (wall / 1000))
             chromium.close()
     finally:
         server.stop()
@@ -344,12 +358,15 @@ def main() -> None:
             ts = times.get(what) or []
             if not ts:
                 cells.append(f"{'-':>18}")
-            elif what.startswith("playback"):
-                cells.append(f"{ts[0]:>18.2f}")
+            elif what in RATIOS:
+                cells.append(f"{statistics.median(ts):>10.2f} ({max(ts):>5.2f})")
             else:
                 cells.append(f"{statistics.median(ts):>10.0f} ({max(ts):>5.0f})")
         print(f"{what:<16}" + "".join(cells))
-    print("playback frames: frames drawn a second while playing")
+    print(f"playback ({PLAYS} plays): start, click to the first frame drawn (ms); playback, "
+          "click to the last frame drawn / the motion's duration; pace, first to last frame "
+          "drawn / duration (1.00: the motion plays at its own speed once started); frames, "
+          "frames drawn a second while playing")
 
 
 if __name__ == "__main__":
