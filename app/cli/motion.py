@@ -123,15 +123,23 @@ def _motor(args: argparse.Namespace) -> int:
     return 0
 
 
+def _span(t0: float, t1: float) -> str:
+    """A time span in seconds as printed, "   0.120-  0.480 s", or "at 0.120 s" (padded
+    alike) for a run of one sample (the page's words; it said "0.120-  0.120 s")."""
+    if f"{t0:.3f}" == f"{t1:.3f}":
+        return f"{f'at {t0:.3f}':>15} s"
+    return f"{t0:7.3f}-{t1:7.3f} s"
+
+
 def plan_summary(plan: Plan) -> str:
     """A few lines: duration, samples, where each axis limits, peak use of limits."""
     lines = [f"{plan.profile} motion of {plan.duration:.4g} s, {len(plan.times)} samples:"]
     lines += [
-        f"  {s.t0:7.3f}-{s.t1:7.3f} s  {s.kind:6} {s.start} -> {s.goal}" for s in plan.segments
+        f"  {_span(s.t0, s.t1)}  {s.kind:6} {s.start} -> {s.goal}" for s in plan.segments
     ]
     lines.append("limited by:")
     lines += [
-        f"  {t0:7.3f}-{t1:7.3f} s  {who} {kind}"
+        f"  {_span(t0, t1)}  {who} {kind}"
         for t0, t1, who, kind in plan.limiting_runs()
         if who is not None
     ]

@@ -119,3 +119,18 @@ def test_bad_moves_say_what_is_wrong_and_write_nothing(tmp_path, capsys, args, w
     assert main(["move", str(path), *args]) == 1
     assert words in capsys.readouterr().err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["arm.json"]
+
+
+def test_move_says_a_one_sample_run_at_its_time(tmp_path, capsys):
+    """A limit holding for one sample is said "at t s", as the page says it (it printed
+    "0.147-  0.147 s")."""
+    out = tmp_path / "m.csv"
+    assert main(["move", str(ROBOTS_DIR / "puma.json"), "--from", "home", "--to", "work",
+                 "--profile", "scurve", "--dt", "0.05", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    runs = printed.split("limited by:\n")[1].split("peak use")[0].splitlines()
+    assert any(line.strip().startswith("at ") for line in runs), printed
+    for line in runs:
+        if "-" in line.split(" s ")[0]:
+            t0, t1 = (float(x) for x in line.split(" s ")[0].split("-"))
+            assert t1 > t0, line
