@@ -735,6 +735,24 @@ const toShown = (limb, x) => (unitOf(limb) === "°" ? x / DEG : x);
 /** A shown number: at most 4 decimals, never "-0". */
 export const fmtShown = (x) => { const v = +x.toFixed(4); return String(Object.is(v, -0) ? 0 : v); };
 const fromShown = (limb, x) => (unitOf(limb) === "°" ? x * DEG : x);
+/** Put ``x`` (the file's radians or metres) in the limb form's field ``id`` as the page
+ *  shows it (degrees to 4 decimals: -30 for the file's -0.523599, not -30.000005); the
+ *  exact value is kept, and given back by {@link fieldValue} while the text is as shown. */
+function showField(id, limb, x) {
+  const text = x === null ? "" : unitOf(limb) === "°" ? fmtShown(toShown(limb, x)) : String(+x.toFixed(6));
+  Object.assign($(id), { value: text });
+  Object.assign($(id).dataset, { shown: text, exact: x === null ? "" : String(x), unit: unitOf(limb) });
+}
+/** The field's value: its exact value in the file's unit ({value, exact}) while its text
+ *  and the joint's unit are as shown, else the text read as ``parseJointValue`` reads it
+ *  ({value} in the unit shown, {blank} or {error}). */
+function fieldValue(id, what, limb) {
+  const el = $(id);
+  if (el.value === el.dataset.shown && el.dataset.exact !== "" && el.dataset.unit === unitOf(limb)) {
+    return { value: +el.dataset.exact, exact: true };
+  }
+  return parseJointValue(el.value, what, unitOf(limb) === "°");
+}
 
 function pointOptions(shapeName) {
   const shape = st.assembly.shapes[shapeName] || addShape.shape;
@@ -754,9 +772,9 @@ function fillEditor() {
   $("limb-joint").value = limb.joint ?? "revolute";
   fillHingeSelects();
   for (const u of document.querySelectorAll('[data-unit="limb"]')) u.textContent = unitOf(limb);
-  $("limb-datum").value = +toShown(limb, limb.datum ?? 0).toFixed(6);
-  $("limb-min").value = limb.limits ? +toShown(limb, limb.limits[0]).toFixed(6) : "";
-  $("limb-max").value = limb.limits ? +toShown(limb, limb.limits[1]).toFixed(6) : "";
+  showField("limb-datum", limb, limb.datum ?? 0);
+  showField("limb-min", limb, limb.limits ? limb.limits[0] : null);
+  showField("limb-max", limb, limb.limits ? limb.limits[1] : null);
   fieldError("limb-datum", null);
   fieldError("limb-limits", null, ["limb-min", "limb-max"]);
 }
@@ -765,20 +783,21 @@ function fillEditor() {
  *  the field). Both limits blank: no limits. Each takes a unit as a joint box does
  *  (`30deg`, `0.5rad`; `100mm`), else it is in the unit shown (° or m). */
 function formNumbers(limb) {
-  const degrees = unitOf(limb) === "°";
-  const datum = parseJointValue($("limb-datum").value, "datum", degrees);
+  const file = (n) => (n.exact ? n.value : fromShown(limb, n.value)); // in radians or metres
+  const datum = fieldValue("limb-datum", "datum", limb);
   if (fieldError("limb-datum", datum.error)) throw new Error(datum.error);
-  const lo = parseJointValue($("limb-min").value, "lower limit", degrees);
-  const hi = parseJointValue($("limb-max").value, "upper limit", degrees);
+  const lo = fieldValue("limb-min", "lower limit", limb);
+  const hi = fieldValue("limb-max", "upper limit", limb);
   let problem = lo.error || hi.error || null;
-  if (!problem && lo.blank !== hi.blank) problem = "give both limits, or leave both blank for a joint without limits";
-  if (!problem && !lo.blank && lo.value > hi.value) {
-    problem = `the lower limit ${lo.value}${unitOf(limb)} is above the upper ${hi.value}${unitOf(limb)}`;
+  if (!problem && !!lo.blank !== !!hi.blank) problem = "give both limits, or leave both blank for a joint without limits";
+  if (!problem && !lo.blank && file(lo) > file(hi)) {
+    const shown = (n) => fmtShown(toShown(limb, file(n)));
+    problem = `the lower limit ${shown(lo)}${unitOf(limb)} is above the upper ${shown(hi)}${unitOf(limb)}`;
   }
   if (fieldError("limb-limits", problem, ["limb-min", "limb-max"])) throw new Error(problem);
   return {
-    datum: datum.blank ? 0 : fromShown(limb, datum.value),
-    limits: lo.blank ? null : [fromShown(limb, lo.value), fromShown(limb, hi.value)],
+    datum: datum.blank ? 0 : file(datum),
+    limits: lo.blank ? null : [file(lo), file(hi)],
   };
 }
 

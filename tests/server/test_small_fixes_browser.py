@@ -60,7 +60,7 @@ def test_the_limb_editor_takes_units(tab, builder):
     forearm = builder.session.assembly.limb("forearm")
     assert forearm.datum == pytest.approx(math.radians(10))
     assert forearm.limits == pytest.approx((math.radians(-130), 2.3))
-    expect(tab.locator("#limb-max")).to_have_value(str(round(math.degrees(2.3), 6)))
+    expect(tab.locator("#limb-max")).to_have_value(str(round(math.degrees(2.3), 4)))
 
     # a slider's joint: metres, or mm and cm; degrees are refused, naming the units it takes
     open_library_robot(builder, "scara")
@@ -172,3 +172,27 @@ def test_the_motor_form_follows_its_joints_drive_through_remove_and_undo(tab, bu
     tab.wait_for_function("r => window.motion.refreshed >= r",
                           arg=builder.session.current().revision)
     expect(tab.get_by_test_id("motor-voltage")).to_have_value("36")
+
+
+def test_the_limb_editor_shows_a_files_radians_as_round_degrees_and_keeps_them(tab, builder):
+    """A file's limits in radians rounded to 6 decimals (-0.523599 and 2.617994: -30 and
+    150 degrees) show as -30 and 150, not -30.000005 and 149.999981; an Apply that leaves them as shown keeps the file's numbers
+    exactly, and a limit typed anew is read as typed."""
+    import dataclasses
+
+    builder.session.commit(lambda a: a.with_limbs(
+        dataclasses.replace(limb, limits=(-0.523599, 2.617994), value=0.1)
+        if limb.name == "forearm" else limb for limb in a.limbs))
+    drawn(tab, builder)
+    tab.get_by_test_id("limb-forearm").click()
+    expect(tab.locator("#limb-min")).to_have_value("-30")  # it showed -30.000005
+    expect(tab.locator("#limb-max")).to_have_value("150")
+    tab.fill("#limb-name", "elbow_link")  # another field changed, the limits left as shown
+    tab.click("#limb-apply")
+    expect(tab.get_by_test_id("status")).to_have_text("limb changed")
+    assert builder.session.assembly.limb("elbow_link").limits == (-0.523599, 2.617994)
+    tab.fill("#limb-max", "120.5")  # typed: read as typed, in degrees
+    tab.click("#limb-apply")
+    expect(tab.get_by_test_id("status")).to_have_text("limb changed")
+    assert builder.session.assembly.limb("elbow_link").limits == pytest.approx(
+        (-0.523599, math.radians(120.5)), abs=1e-12)
