@@ -131,7 +131,28 @@ class Plan:
         }
         if self.tool is not None:
             out["tool"] = self.tool.tolist()
+        out["units"] = self.units_dict()
         return out
+
+    def units_dict(self) -> dict:
+        """The JSON form's units: ``time`` (and ``duration``, the segments' ``t0``/``t1``)
+        in s, ``tool`` in m and, when the plan knows its joints' units (planned from the
+        robot), each joint's ``positions`` ("rad" or "m"), ``velocities`` ("rad/s"),
+        ``accelerations`` ("rad/s^2") and ``limits`` (``speed``, ``acceleration``,
+        ``jerk``: "rad/s", "rad/s^2", "rad/s^3"); "m" for a prismatic joint."""
+        units: dict = {"time": "s"}
+        if self.tool is not None:
+            units["tool"] = "m"
+        if len(self.units) == len(self.joint_names):
+            names = self.joint_names
+            units["positions"] = dict(zip(names, self.units, strict=True))
+            units["velocities"] = {n: f"{u}/s" for n, u in zip(names, self.units, strict=True)}
+            units["accelerations"] = {n: f"{u}/s^2"
+                                      for n, u in zip(names, self.units, strict=True)}
+            units["limits"] = {n: {"speed": f"{u}/s", "acceleration": f"{u}/s^2",
+                                   "jerk": f"{u}/s^3"}
+                               for n, u in zip(names, self.units, strict=True)}
+        return units
 
     def to_csv(self) -> str:
         """CSV: time, each joint's position then each joint's velocity, the

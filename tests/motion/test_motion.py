@@ -206,12 +206,22 @@ def test_csv_units_follow_each_joints_kind(linear):
     assert units == {"limiting": None, "limit": None}
     assert joint_units(scara) == tuple(
         "m" if joints[n] == "prismatic" else "rad" for n in scara.joint_names)
+    # the JSON export says the same (it said no unit at all)
+    said = json.loads(json.dumps(plan.to_dict()))["units"]
+    assert said["time"] == "s" and ("tool" in said) == linear
+    for name, joint in joints.items():
+        u = "m" if joint == "prismatic" else "rad"
+        assert (said["positions"][name], said["velocities"][name],
+                said["accelerations"][name]) == (u, f"{u}/s", f"{u}/s^2")
+        assert said["limits"][name] == {"speed": f"{u}/s", "acceleration": f"{u}/s^2",
+                                        "jerk": f"{u}/s^3"}
 
 
 def test_a_plan_of_bare_joint_names_has_no_csv():
     plan = plan_joint_move(["a", "b"], [0.0, 0.0], [1.0, 1.0], np.ones((2, 3)))
     with pytest.raises(ModelError, match="does not know its joints' units"):
         plan.to_csv()
+    assert plan.to_dict()["units"] == {"time": "s"}  # no joint unit it does not know
 
 
 @given(st.text(min_size=1, max_size=20), st.sampled_from(["s", "rad", "m/s", "m^3"]))

@@ -176,8 +176,9 @@ def test_the_motor_form_follows_its_joints_drive_through_remove_and_undo(tab, bu
 
 def test_the_limb_editor_shows_a_files_radians_as_round_degrees_and_keeps_them(tab, builder):
     """A file's limits in radians rounded to 6 decimals (-0.523599 and 2.617994: -30 and
-    150 degrees) show as -30 and 150, not -30.000005 and 149.999981; an Apply that leaves them as shown keeps the file's numbers
-    exactly, and a limit typed anew is read as typed."""
+    150 degrees) show as -30 and 150, not -30.000005 and 149.999981; an Apply that
+    leaves them as shown keeps the file's numbers exactly, and a limit typed anew is
+    read as typed."""
     import dataclasses
 
     builder.session.commit(lambda a: a.with_limbs(
