@@ -166,7 +166,11 @@ def mj(a: Assembly, values: list[dict[int, float]], folder: Path) -> tuple[float
 
 
 def hot_path(a: Assembly, q: np.ndarray) -> tuple[float, float, float]:
-    """Per move: set_values alone, set_values with the watch, the watch's check."""
+    """Per move: set_values alone, set_values until the watch reports the move's verdict
+    (its first report; the closest pair follows once the pose has stayed), the watch's
+    verdict check."""
+    import threading
+
     from app.server.collisions import CollisionWatch
     from app.server.state import EditSession
 
@@ -175,17 +179,26 @@ def hot_path(a: Assembly, q: np.ndarray) -> tuple[float, float, float]:
     for watching in (False, True):
         session = EditSession(a, file="bench")
         watch = CollisionWatch(session) if watching else None
+        reported = threading.Condition()
+        checks: dict[int, float] = {}
+
+        def heard(report, reported=reported, checks=checks) -> None:
+            with reported:
+                checks.setdefault(report.revision, report.seconds)
+                reported.notify_all()
+
         if watch is not None:
             watch.wait(60)
+            watch.subscribe(heard)
         t = time.perf_counter()
-        checks = []
         for values in moves:
-            session.set_values(values)
+            revision = session.set_values(values).revision
             if watch is not None:  # one move at a time, as a slider sends them
-                checks.append(watch.wait(10).seconds)
+                with reported:
+                    reported.wait_for(lambda r=revision, c=checks: r in c, 10)
         times.append((time.perf_counter() - t) / len(moves))
         if watch is not None:
-            times.append(float(np.median(checks)))
+            times.append(float(np.median(list(checks.values()))))
             watch.close()
     return times[0], times[1], times[2]
 
@@ -365,8 +378,8 @@ def main() -> None:
     q = sample_values(a, min(args.poses, 100), 1)
     alone, watched, worker = hot_path(a, q)
     print(f"\nSlider moves on the Panda (hulls), {len(q)} moves, milliseconds per move:\n")
-    print("| set_values alone | set_values + collision watch (move to report) | "
-          "the watch's check alone (median) |")
+    print("| set_values alone | set_values + collision watch (move to its verdict) | "
+          "the watch's verdict check alone (median) |")
     print("|---:|---:|---:|")
     print(f"| {alone * 1e3:.2f} | {watched * 1e3:.2f} | {worker * 1e3:.2f} |")
 
