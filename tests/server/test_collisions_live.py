@@ -194,14 +194,18 @@ def test_a_check_waits_for_the_pages_pose_message_of_its_change(monkeypatch):
     assert waiting < revision and checked == revision and seconds < 10
 
 
-def test_a_pose_moving_on_gets_its_verdict_and_a_pose_that_stays_its_closest_pair():
+def test_a_pose_moving_on_gets_its_verdict_and_a_pose_that_stays_its_closest_pair(
+        monkeypatch):
     """The watch checks every change's verdicts at once and the exact closest pair only
-    of a pose that stays SETTLE seconds: a motion's frames (here 30 changes 5 ms apart)
-    cost the verdicts alone, the pose they end on gets its distances too."""
+    of a pose that stays SETTLE seconds: a motion's frames (here 30 changes 5 ms apart,
+    SETTLE made 1 s so that no stall of a loaded machine settles one) cost the verdicts
+    alone, the pose they end on gets its distances too."""
     import time
 
-    from app.server.collisions import SETTLE, CollisionWatch
+    from app.server import collisions
+    from app.server.collisions import CollisionWatch
 
+    monkeypatch.setattr(collisions, "SETTLE", 1.0)
     session = EditSession(load_assembly(PUMA), file="puma")
     watch = CollisionWatch(session)
     reports = []
@@ -211,7 +215,7 @@ def test_a_pose_moving_on_gets_its_verdict_and_a_pose_that_stays_its_closest_pai
     try:
         for k in range(30):
             session.set_values({"waist": k / 100, **(FOLDED if k == 29 else {})})
-            time.sleep(SETTLE / 20)
+            time.sleep(0.005)
         last = watch.wait(30)
     finally:
         watch.close()
