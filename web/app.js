@@ -71,15 +71,23 @@ export function status(text, kind = false) {
   s.className = kind === true || kind === "error" ? "error" : kind === "working" ? "working" : "ok";
 }
 
-/** Run fn with the busy mark on (shown at once, so every click has an answer within a frame). */
+/** Wait this long before the whole page takes the progress cursor (ms): restyling every
+ *  element for it costs ~5 ms each way, on every click, and a quick answer needs none. */
+const BUSY_CURSOR_AFTER = 300;
+let busyCursor = null;
+
+/** Run fn with the busy mark on (shown at once, so every click has an answer within a
+ *  frame), and the progress cursor over the page once it has taken BUSY_CURSOR_AFTER. */
 export async function withBusy(fn) {
-  busyCount++;
-  document.body.classList.add("busy");
+  if (busyCount++ === 0) {
+    busyCursor = setTimeout(() => document.body.classList.add("busy"), BUSY_CURSOR_AFTER);
+  }
   $("busy").hidden = false;
   try {
     return await fn();
   } finally {
     if (--busyCount === 0) {
+      clearTimeout(busyCursor);
       document.body.classList.remove("busy");
       $("busy").hidden = true;
     }

@@ -415,6 +415,36 @@ def test_every_click_is_answered_at_once(tabs, builder):
     expect(tab.get_by_test_id("status")).to_have_text(re.compile(r"^limb added$|^quick hits "))
 
 
+def test_a_slow_answer_gets_the_progress_cursor_a_quick_one_does_not(tabs, builder):
+    """The busy mark shows at once; the progress cursor over the whole page (restyling
+    every element, ~5 ms each way) only once a request has taken 0.3 s."""
+    import time
+
+    tab, _ = tabs
+    builder.session.set_values({"waist": 0.3})  # something to undo
+    expect(tab.locator("#undo")).to_be_enabled()
+    watch = """() => { window.__cursor = []; const t0 = performance.now();
+        window.__watching?.disconnect();
+        window.__watching = new MutationObserver(() => window.__cursor.push(
+            [performance.now() - t0, document.body.classList.contains('busy')]));
+        window.__watching.observe(document.body,
+                                  { attributes: true, attributeFilter: ['class'] }); }"""
+    tab.evaluate(watch)
+    tab.click("#undo")  # quick: no progress cursor
+    expect(tab.get_by_test_id("busy")).to_be_hidden()
+    tab.wait_for_timeout(400)
+    assert tab.evaluate("window.__cursor") == []
+    tab.route("**/api/redo", lambda route: (time.sleep(0.8), route.continue_()))
+    tab.evaluate(watch)
+    tab.click("#redo")  # slow: the cursor after 0.3 s, gone with the answer
+    expect(tab.get_by_test_id("busy")).to_be_hidden(timeout=TIMEOUT)
+    changes = tab.evaluate("window.__cursor")
+    assert [on for _, on in changes] == [True, False], changes
+    assert changes[0][0] >= 250, changes
+    tab.unroute("**/api/redo")
+    tab.evaluate("window.__watching.disconnect()")
+
+
 def test_the_picture_button_downloads_the_view(tabs, builder):
     tab, _ = tabs
     with tab.expect_download() as download:
