@@ -748,7 +748,7 @@ const fromShown = (limb, x) => (unitOf(limb) === "°" ? x * DEG : x);
  *  exact value is kept, and given back by {@link fieldValue} while the text is as shown. */
 function showField(id, limb, x) {
   const text = x === null ? "" : unitOf(limb) === "°" ? fmtShown(toShown(limb, x)) : String(+x.toFixed(6));
-  Object.assign($(id), { value: text });
+  $(id).value = text;
   Object.assign($(id).dataset, { shown: text, exact: x === null ? "" : String(x), unit: unitOf(limb) });
 }
 /** The field's value: its exact value in the file's unit ({value, exact}) while its text

@@ -221,6 +221,11 @@ class KinematicsService:
     def kinematics(self, change: Change) -> Kinematics:
         """The tool's Kinematics over the change's structure (built once per structure);
         ModelError for a robot past MAX_KINEMATICS_JOINTS or MAX_KINEMATICS_LIMBS."""
+        return self._kinematics_of(change)[0]
+
+    def _kinematics_of(self, change: Change) -> tuple[Kinematics, float]:
+        """:meth:`kinematics`, and the best manipulability of the tool's sampled workspace
+        (the reading's reference)."""
         a = change.layout
         if len(a.joint_names) > MAX_KINEMATICS_JOINTS or len(a.limbs) > MAX_KINEMATICS_LIMBS:
             raise ModelError(
@@ -228,12 +233,7 @@ class KinematicsService:
                 f"{MAX_KINEMATICS_JOINTS} joints and {MAX_KINEMATICS_LIMBS} limbs the "
                 "kinematics tools take on"
             )
-        return self._kinematics_of(change)[0]
-
-    def _kinematics_of(self, change: Change) -> tuple[Kinematics, float]:
-        """The tool's Kinematics over the change's structure, and the best manipulability
-        of its sampled workspace (the reading's reference)."""
-        a, tool = change.layout, self.tool(change.layout)
+        tool = self.tool(a)
         with self._lock:
             tools = self._kinematics.setdefault(a.structure, {})
             if tool not in tools:
@@ -245,10 +245,9 @@ class KinematicsService:
     def reading(self, change: Change | None = None) -> Reading:
         """The tool's pose and dexterity at ``change`` (default: the session now)."""
         change = self.session.current() if change is None else change
-        kin = self.kinematics(change)
+        kin, reference = self._kinematics_of(change)
         if kin.dof == 0:
             raise ModelError("the robot has no movable joint")
-        reference = self._kinematics_of(change)[1]
         q = change.assembly.joint_values()
         prog = compiled.program(kin) if compiled.warmed.is_set() else None
         J: Array | None = None

@@ -74,12 +74,12 @@ def open_library_robot(builder, name: str) -> None:
 
 @contextlib.contextmanager
 def fresh_tab(builder, browser, robot: str = "puma", *,
-              size: tuple[int, int] = (1280, 800)) -> Iterator:
-    """A tab of a new browser context on robots/ROBOT opened anew from its file, once the
-    page has drawn it; on leaving, the context is closed and no error the page threw
-    may have gone unseen."""
+              size: tuple[int, int] = (1280, 800), **options) -> Iterator:
+    """A tab of a new browser context (Playwright's ``options`` beside the viewport) on
+    robots/ROBOT opened anew from its file, once the page has drawn it; on leaving, the
+    context is closed and no error the page threw may have gone unseen."""
     open_library_robot(builder, robot)
-    context = browser.new_context(viewport={"width": size[0], "height": size[1]})
+    context = browser.new_context(viewport={"width": size[0], "height": size[1]}, **options)
     page = context.new_page()
     page.set_default_timeout(TIMEOUT)
     errors: list[str] = []

@@ -72,17 +72,7 @@ def browser():
 @pytest.fixture
 def page(builder, browser):
     """A fresh tab on the arm robot (opened anew, so every test starts from the file)."""
-    from app.formats import load_assembly
-    from tests.server.browser import TIMEOUT, open_tab
+    from tests.server.browser import fresh_tab
 
-    builder.session.commit(lambda _: load_assembly(builder.robots / "arm.json"),
-                           file="library/arm", history=False)
-    context = browser.new_context(viewport={"width": 1500, "height": 900}, accept_downloads=True)
-    tab = context.new_page()
-    tab.set_default_timeout(TIMEOUT)
-    errors: list[str] = []
-    tab.on("pageerror", lambda e: errors.append(str(e)))
-    open_tab(tab, builder)
-    yield tab
-    context.close()
-    assert not errors, errors
+    with fresh_tab(builder, browser, "arm", size=(1500, 900), accept_downloads=True) as tab:
+        yield tab

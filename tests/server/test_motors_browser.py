@@ -16,9 +16,8 @@ from playwright.sync_api import expect
 
 from app.dynamics.torques import gravity_torques
 from app.engine.motor_library import motor_library
-from app.formats import load_assembly
 from app.server.routers.motion import player_of
-from tests.server.browser import REPO, TIMEOUT, open_tab, running_builder, wait_until
+from tests.server.browser import REPO, fresh_tab, running_builder, wait_until
 
 pytestmark = pytest.mark.browser
 
@@ -32,17 +31,8 @@ def builder(tmp_path_factory):
 @pytest.fixture
 def tab(builder, browser):
     """A fresh tab on the Puma, opened anew from its file."""
-    builder.session.commit(lambda _: load_assembly(builder.robots / "puma.json"),
-                           file="library/puma", history=False)
-    context = browser.new_context(viewport={"width": 1500, "height": 1000})
-    page = context.new_page()
-    page.set_default_timeout(TIMEOUT)
-    errors: list[str] = []
-    page.on("pageerror", lambda e: errors.append(str(e)))
-    open_tab(page, builder)
-    yield page
-    context.close()
-    assert not errors, errors
+    with fresh_tab(builder, browser, size=(1500, 1000)) as page:
+        yield page
 
 
 def shown_gravity(tab, joint: str) -> float:
