@@ -173,6 +173,8 @@ function drawCursor(ctx, frame, cursor) {
   ctx.beginPath(); ctx.moveTo(px(cursor), T); ctx.lineTo(px(cursor), H - 4); ctx.stroke();
 }
 
+const cssSize = (r) => `${Math.round(r.width)}x${Math.round(r.height)}`;
+
 /** :func:`plot` with a moving playhead: the plot without it is drawn once per ``key``
  *  (the plan, the canvas's size, the units; anew when its CSS size changes) and kept in an offscreen copy, so that a new
  *  playhead (every playback frame, 40 a second) only copies it back and draws one line. */
@@ -180,16 +182,22 @@ function plotAt(canvas, key, options, cursor) {
   const W = canvas.width, H = canvas.height;
   let kept = canvas.kept;
   if (!kept || kept.W !== W || kept.H !== H || kept.key.some((k, i) => k !== key[i])) {
-    // (its CSS size is watched, not read: reading it each frame forced a layout each frame)
+    // (its CSS size is watched, not read: reading it each frame forced a layout each frame;
+    // the observer's first call, and any of the size plotted, is no change)
     if (!canvas.watched) {
-      canvas.watched = new ResizeObserver(() => { canvas.kept = null; drawPlan(); });
+      canvas.watched = new ResizeObserver(([e]) => {
+        if (cssSize(e.contentRect) === canvas.kept?.css) return;
+        canvas.kept = null;
+        drawPlan();
+      });
       canvas.watched.observe(canvas);
     }
     const frame = plot(canvas, { ...options(), cursor: null });
+    const css = cssSize({ width: canvas.clientWidth, height: canvas.clientHeight }); // laid out once a plot
     const copy = document.createElement("canvas");
     copy.width = W; copy.height = H;
     copy.getContext("2d").drawImage(canvas, 0, 0);
-    kept = canvas.kept = { key, W, H, copy, frame };
+    kept = canvas.kept = { key, W, H, copy, frame, css };
   }
   const ctx = canvas.getContext("2d");
   ctx.clearRect(0, 0, W, H);

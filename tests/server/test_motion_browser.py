@@ -238,3 +238,10 @@ def test_a_playback_frame_moves_the_playhead_and_draws_nothing_else(tab, builder
         .getContext('2d').getImageData(0, 0, 40, 40).data)""")
     assert after == before  # the corner (the legend, away from the playhead): untouched
     assert inked(tab, "plot-position") > 500 and inked(tab, "plot-speed") > 500
+    # another size of the plots (a narrower window) plots them anew; the same size never
+    # (the size watcher's first call had re-plotted them once, at a random moment)
+    width = tab.evaluate("document.querySelector('[data-testid=plot-position]').clientWidth")
+    tab.set_viewport_size({"width": 1100, "height": 1000})
+    tab.wait_for_function("w => document.querySelector('[data-testid=plot-position]')"
+                          ".clientWidth !== w", arg=width)
+    tab.wait_for_function("() => window.__drawn > 0")
