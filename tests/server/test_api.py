@@ -543,23 +543,28 @@ def test_live_messages_follow_every_edit_in_every_page(api):
 
 def test_a_change_is_written_once_for_every_page_and_not_while_it_is_committed(
         api, monkeypatch):
+    import threading
+
     import app.server.routers.live as live
 
-    written = []
+    written, writers = [], []
     real = live.message
-    monkeypatch.setattr(live, "message",
-                        lambda c, **kw: written.append(c.revision) or real(c, **kw))
+    monkeypatch.setattr(live, "message", lambda c, **kw: writers.append(
+        threading.get_ident()) or written.append(c.revision) or real(c, **kw))
     with api.websocket_connect(LIVE) as a, api.websocket_connect(LIVE) as b, \
             api.websocket_connect(LIVE) as c:
         for ws in (a, b, c):
             ws.receive_text()
         written.clear()  # (each page's first message is its own)
+        writers.clear()
         hub = api.app.state.hub
         with api.session.lock:  # a commit only hands the change on to the pages' senders
             change = api.session.set_values({"shoulder": 0.5})
-            assert written == []
+            # (a sender may already be writing it on its own thread: not within the commit)
+            assert threading.get_ident() not in writers
         texts = [ws.receive_text() for ws in (a, b, c)]
         assert written == [change.revision]  # once, for the three pages
+        assert threading.get_ident() not in writers  # by a page's sender, not the commit
         assert texts[0] == texts[1] == texts[2]
         assert json.loads(texts[0])["values"]["shoulder"] == 0.5
         assert len(hub._pages) == 1  # one event loop serves the three pages

@@ -415,34 +415,48 @@ def test_every_click_is_answered_at_once(tabs, builder):
     expect(tab.get_by_test_id("status")).to_have_text(re.compile(r"^limb added$|^quick hits "))
 
 
+#: Click the button ``id`` in the page and record, from the click (ms), the busy mark shown
+#: or hidden ("mark") and the page's progress cursor on or off ("cursor") until the answer.
+CLICK_WATCHED = """async (id) => {
+  const out = [], t0 = performance.now(), busy = document.getElementById('busy');
+  const seen = new MutationObserver((ms) => { for (const m of ms) out.push(m.target === busy
+      ? [performance.now() - t0, 'mark', !busy.hidden]
+      : [performance.now() - t0, 'cursor', document.body.classList.contains('busy')]); });
+  seen.observe(document.body, { attributes: true, attributeFilter: ['class'] });
+  seen.observe(busy, { attributes: true, attributeFilter: ['hidden'] });
+  document.getElementById(id).click();
+  while (window.builder.busy()) await new Promise((r) => setTimeout(r, 10));
+  await new Promise((r) => setTimeout(r, 50));
+  seen.disconnect();
+  return out; }"""
+
+
+def cursor_of(events: list) -> tuple[float, list]:
+    """When the busy mark went (ms after the click) and the cursor's changes."""
+    end = [t for t, what, on in events if what == "mark" and not on][-1]
+    return end, [(t, on) for t, what, on in events if what == "cursor"]
+
+
 def test_a_slow_answer_gets_the_progress_cursor_a_quick_one_does_not(tabs, builder):
     """The busy mark shows at once; the progress cursor over the whole page (restyling
-    every element, ~5 ms each way) only once a request has taken 0.3 s."""
+    every element, ~5 ms each way) only once a request has taken 0.3 s, and it goes with
+    the answer: an answer within 0.3 s never gets it."""
     import time
 
     tab, _ = tabs
     builder.session.set_values({"waist": 0.3})  # something to undo
     expect(tab.locator("#undo")).to_be_enabled()
-    watch = """() => { window.__cursor = []; const t0 = performance.now();
-        window.__watching?.disconnect();
-        window.__watching = new MutationObserver(() => window.__cursor.push(
-            [performance.now() - t0, document.body.classList.contains('busy')]));
-        window.__watching.observe(document.body,
-                                  { attributes: true, attributeFilter: ['class'] }); }"""
-    tab.evaluate(watch)
-    tab.click("#undo")  # quick: no progress cursor
-    expect(tab.get_by_test_id("busy")).to_be_hidden()
-    tab.wait_for_timeout(400)
-    assert tab.evaluate("window.__cursor") == []
+    end, cursor = cursor_of(tab.evaluate(CLICK_WATCHED, "undo"))  # quick, on an idle machine
+    if end < 300:
+        assert cursor == [], (end, cursor)
+    else:  # (a loaded machine: the cursor, if any, came at 0.3 s and went with the answer)
+        assert cursor in ([], [(cursor[0][0], True), (cursor[-1][0], False)]), (end, cursor)
+        assert not cursor or cursor[0][0] >= 295, (end, cursor)
     tab.route("**/api/redo", lambda route: (time.sleep(0.8), route.continue_()))
-    tab.evaluate(watch)
-    tab.click("#redo")  # slow: the cursor after 0.3 s, gone with the answer
-    expect(tab.get_by_test_id("busy")).to_be_hidden(timeout=TIMEOUT)
-    changes = tab.evaluate("window.__cursor")
-    assert [on for _, on in changes] == [True, False], changes
-    assert changes[0][0] >= 250, changes
+    end, cursor = cursor_of(tab.evaluate(CLICK_WATCHED, "redo"))  # slow: held 0.8 s
     tab.unroute("**/api/redo")
-    tab.evaluate("window.__watching.disconnect()")
+    assert end >= 800 and [on for _, on in cursor] == [True, False], (end, cursor)
+    assert 295 <= cursor[0][0] < end <= cursor[1][0] + 1, (end, cursor)
 
 
 def test_the_picture_button_downloads_the_view(tabs, builder):
